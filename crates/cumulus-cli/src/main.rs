@@ -1,0 +1,112 @@
+//! `cumulus`: render, benchmark and inspect Cumulus scenes from the command line.
+
+mod bench;
+mod info;
+mod output;
+mod render;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "cumulus", version, about = "Real-time physically based cumulus cloudscapes (wgpu)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// Options every scene-taking command shares.
+#[derive(clap::Args)]
+pub struct SceneArgs {
+    /// Scene file (TOML, see docs/scene.md); default: scenes/default.toml.
+    pub scene: Option<PathBuf>,
+    /// Override a scene key, e.g. `--set sun.elevation_deg=10` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<String>,
+    /// Image size, overriding camera.size.
+    #[arg(long, value_name = "WxH", value_parser = parse_size)]
+    pub size: Option<[u32; 2]>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a still: tonemapped sRGB PNG, optionally linear-radiance EXR.
+    Render {
+        #[command(flatten)]
+        scene: SceneArgs,
+        /// Output PNG.
+        #[arg(short, long, default_value = "out.png")]
+        output: PathBuf,
+        /// Also write the linear HDR radiance (cd/m^2 per channel) as OpenEXR.
+        #[arg(long, value_name = "FILE")]
+        exr: Option<PathBuf>,
+    },
+    /// Time every pass with GPU timestamp queries over N frames (after warm-up).
+    Bench {
+        #[command(flatten)]
+        scene: SceneArgs,
+        /// Frames to time.
+        #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+        frames: u32,
+        /// Untimed frames first.
+        #[arg(long, default_value_t = 5)]
+        warmup: u32,
+        /// Print one JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Describe the GPU adapter the renderer picks: name, backend, driver, features, limits.
+    Info,
+}
+
+/// Parses `WxH` (e.g. `320x180`).
+fn parse_size(s: &str) -> Result<[u32; 2], String> {
+    let bad = || format!("`{s}` is not an image size: expected WxH with positive integers, e.g. 1280x720");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let w: u32 = w.trim().parse().map_err(|_| bad())?;
+    let h: u32 = h.trim().parse().map_err(|_| bad())?;
+    if w == 0 || h == 0 {
+        return Err(bad());
+    }
+    Ok([w, h])
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render { scene, output, exr } => render::run(&scene, &output, exr.as_deref()),
+        Command::Bench { scene, frames, warmup, json } => bench::run(&scene, frames, warmup, json),
+        Command::Info => info::run(),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+impl SceneArgs {
+    /// Loads the scene (or the default preset) with the overrides applied; returns it with the
+    /// image size to render.
+    pub fn load(&self) -> anyhow::Result<(cumulus::model::Scene, [u32; 2])> {
+        let scene = match &self.scene {
+            Some(path) => cumulus::model::Scene::load(path, &self.overrides)?,
+            None => {
+                let default = PathBuf::from("scenes/default.toml");
+                if default.exists() {
+                    cumulus::model::Scene::load(&default, &self.overrides)?
+                } else {
+                    // Run from outside the repository: the same preset, built in.
+                    cumulus::model::Scene::parse(DEFAULT_SCENE, "scenes/default.toml (built in)", &self.overrides)?
+                }
+            }
+        };
+        let size = self.size.unwrap_or(scene.camera.size);
+        Ok((scene, size))
+    }
+}
+
+const DEFAULT_SCENE: &str = include_str!("../../../scenes/default.toml");

@@ -1,0 +1,1 @@
+//! CPU twin of the atmosphere model (filled in alongside the WGSL passes).

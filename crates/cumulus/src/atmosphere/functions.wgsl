@@ -1,0 +1,146 @@
+// What the LUTs give the rest of the renderer: sun radiance, sky ambient and aerial perspective
+// at any point of the atmosphere, and the ray march that fills the per-frame LUTs.
+
+#import common
+
+// Transmittance from radius r along a ray of zenith cosine mu to the top of the atmosphere,
+// ignoring the planet (callers that need it apply `planet_shadow`).
+fn transmittance_to_top(r: f32, mu: f32) -> vec3<f32> {
+    return textureSampleLevel(transmittance_lut, lut_sampler, transmittance_uv(clamp_radius(r), mu), 0.0).rgb;
+}
+
+// 0 where the planet hides the sun (direction `sun`) from point p, else 1: the sun is below the
+// geometric horizon of p. Written with the horizon cosine rather than a ray-sphere test, which
+// loses all precision for points near the surface (|p|^2 - R^2 cancels in f32).
+fn planet_shadow(p: vec3<f32>, sun: vec3<f32>) -> f32 {
+    let r = length(p);
+    let s = atmosphere.bottom_radius / r;
+    let mu_horizon = -sqrt(max(0.0, 1.0 - s * s));
+    return select(0.0, 1.0, dot(p, sun) / r >= mu_horizon);
+}
+
+// Transmittance of sunlight reaching point p (km, planet-centred), per channel.
+fn sun_transmittance(p: vec3<f32>, sun: vec3<f32>) -> vec3<f32> {
+    let r = length(p);
+    return transmittance_to_top(r, dot(p, sun) / r) * planet_shadow(p, sun);
+}
+
+// Transmittance between two points inside the atmosphere, from the LUT by the ratio of the
+// transmittances to the top along the same line (Bruneton 2017, GetTransmittance). The line is
+// taken in the direction that points away from the planet so neither lookup meets the ground.
+fn transmittance_between(p0: vec3<f32>, p1: vec3<f32>) -> vec3<f32> {
+    let d = p1 - p0;
+    let len = length(d);
+    if len < 1e-6 {
+        return vec3<f32>(1.0);
+    }
+    var a = p0;
+    var b = p1;
+    var dir = d / len;
+    // March from the lower end upward: from the lower point the direction toward the other is
+    // the one of the two that climbs, so its ray to the top never meets the ground.
+    if dot(b, dir) < dot(a, dir) {
+        a = p1;
+        b = p0;
+        dir = -dir;
+    }
+    let ra = length(a);
+    let rb = length(b);
+    let ta = transmittance_to_top(ra, dot(a, dir) / ra);
+    let tb = transmittance_to_top(rb, dot(b, dir) / rb);
+    return min(ta / max(tb, vec3<f32>(1e-30)), vec3<f32>(1.0));
+}
+
+// Multiple-scattering transfer Psi_ms at radius r for a sun of zenith cosine mu_s (Hillaire eq. 10).
+fn multiscattering(r: f32, mu_s: f32) -> vec3<f32> {
+    return textureSampleLevel(multiscattering_lut, lut_sampler, multiscattering_uv(clamp_radius(r), mu_s), 0.0).rgb;
+}
+
+// Sky irradiance on a horizontal surface at point p, per unit sun illuminance.
+fn sky_irradiance(p: vec3<f32>, sun: vec3<f32>) -> vec3<f32> {
+    let r = length(p);
+    return textureSampleLevel(irradiance_lut, lut_sampler, irradiance_uv(clamp_radius(r), dot(p, sun) / r), 0.0).rgb;
+}
+
+// Sun radiance arriving at p: illuminance at the top times the transmittance to p (lux, per channel).
+fn sun_illuminance_at(p: vec3<f32>) -> vec3<f32> {
+    return frame.sun_illuminance.xyz * sun_transmittance(p, frame.sun_direction.xyz);
+}
+
+// Sky ambient irradiance on a horizontal surface at p (lux, per channel).
+fn sky_ambient_at(p: vec3<f32>) -> vec3<f32> {
+    return frame.sun_illuminance.xyz * sky_irradiance(p, frame.sun_direction.xyz);
+}
+
+struct AerialPerspective {
+    inscatter: vec3<f32>,     // radiance added along the segment, lux-scaled (absolute units)
+    transmittance: vec3<f32>, // per channel
+}
+
+// Aerial perspective from the camera to a point at `distance` km along the view ray through
+// screen position uv: in-scatter from the froxel volume, transmittance from the LUT ratio.
+fn aerial_perspective(uv: vec2<f32>, view_dir: vec3<f32>, distance: f32) -> AerialPerspective {
+    let w = sqrt(clamp(distance / AERIAL_PERSPECTIVE_MAX_KM, 0.0, 1.0));
+    let first = 0.5 / f32(AERIAL_PERSPECTIVE_SIZE.z);
+    var inscatter = textureSampleLevel(aerial_perspective_lut, lut_sampler, vec3<f32>(uv, max(w, first)), 0.0).rgb;
+    // Before the first slice centre, fade to zero in-scatter at the camera.
+    inscatter *= clamp(w / first, 0.0, 1.0);
+    var ap: AerialPerspective;
+    ap.inscatter = inscatter * frame.sun_illuminance.xyz;
+    let p0 = frame.camera_position.xyz;
+    ap.transmittance = transmittance_between(p0, p0 + view_dir * distance);
+    return ap;
+}
+
+struct Scattered {
+    luminance: vec3<f32>,     // per unit sun illuminance
+    transmittance: vec3<f32>,
+}
+
+// In-scattered radiance along a ray from `origin` (km) in direction `dir`, up to `t_limit` km,
+// the ground or the top of the atmosphere, whichever comes first: single scattering with the
+// Rayleigh and Cornette-Shanks phase functions plus all higher orders through Psi_ms (Hillaire
+// eq. 11), each segment integrated analytically for its constant medium (Hillaire §5.4).
+fn integrate_scattered_luminance(origin: vec3<f32>, dir: vec3<f32>, sun: vec3<f32>, steps: u32, t_limit: f32) -> Scattered {
+    var result: Scattered;
+    result.luminance = vec3<f32>(0.0);
+    result.transmittance = vec3<f32>(1.0);
+    let t_top = ray_sphere(origin, dir, atmosphere.top_radius);
+    if t_top < 0.0 {
+        return result;
+    }
+    let t_ground = ray_sphere(origin, dir, atmosphere.bottom_radius);
+    var t_max = t_top;
+    if t_ground > 0.0 {
+        t_max = t_ground;
+    }
+    t_max = min(t_max, t_limit);
+    let cos_theta = dot(dir, sun);
+    let phase_r = rayleigh_phase(cos_theta);
+    let phase_m = mie_phase(cos_theta, atmosphere.mie_g);
+    for (var k = 0u; k < steps; k++) {
+        let t0 = segment_boundary(k, steps, t_max);
+        let t1 = segment_boundary(k + 1u, steps, t_max);
+        let dt = t1 - t0;
+        let p = origin + dir * (0.5 * (t0 + t1));
+        let r = length(p);
+        let m = medium_at(r - atmosphere.bottom_radius);
+        let mu_s = dot(p, sun) / r;
+        let sun_t = transmittance_to_top(r, mu_s) * planet_shadow(p, sun);
+        let psi_ms = multiscattering(r, mu_s);
+        let scattering = m.rayleigh_scattering + m.mie_scattering;
+        let source = (m.rayleigh_scattering * phase_r + m.mie_scattering * phase_m) * sun_t + scattering * psi_ms;
+        let segment_t = exp(-m.extinction * dt);
+        // Integral over the segment of source * exp(-extinction * s) ds, for constant medium.
+        let integral = select(source * dt, (source - source * segment_t) / m.extinction, m.extinction > vec3<f32>(1e-9));
+        result.luminance += result.transmittance * integral;
+        result.transmittance *= segment_t;
+    }
+    return result;
+}
+
+// A ray direction in a local frame where the zenith is +y and the sun lies in the x-y plane.
+fn local_direction(cos_zenith: f32, azimuth: f32) -> vec3<f32> {
+    let sin_zenith = sqrt(max(0.0, 1.0 - cos_zenith * cos_zenith));
+    return vec3<f32>(sin_zenith * cos(azimuth), cos_zenith, sin_zenith * sin(azimuth));
+}

@@ -1,0 +1,200 @@
+//! Rust mirrors of the uniform structs in `atmosphere/types.wgsl` (same names, same layout; the
+//! layout test below holds them together).
+
+use bytemuck::{Pod, Zeroable};
+use cumulus_core::scene::{self, Scene};
+use glam::Vec3;
+
+/// Metres per kilometre: the shaders work in km so planet-scale positions keep f32 precision.
+const M_PER_KM: f32 = 1000.0;
+
+/// Mean apparent angular radius of the sun, radians (0.533 degrees across).
+pub const SUN_ANGULAR_RADIUS: f32 = 0.004_653;
+
+/// Linear limb-darkening coefficient of the solar disk in the visible (Allen's Astrophysical
+/// Quantities, u near 0.6 at 550 nm).
+pub const SUN_LIMB_DARKENING: f32 = 0.6;
+
+/// Mirror of WGSL `Atmosphere`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct AtmosphereUniform {
+    pub rayleigh_scattering: [f32; 4],
+    pub mie_scattering: [f32; 4],
+    pub mie_extinction: [f32; 4],
+    pub ozone_absorption: [f32; 4],
+    pub ground_albedo: [f32; 4],
+    pub bottom_radius: f32,
+    pub top_radius: f32,
+    pub rayleigh_scale_height: f32,
+    pub mie_scale_height: f32,
+    pub ozone_center: f32,
+    pub ozone_half_width: f32,
+    pub mie_g: f32,
+    pub _pad: f32,
+}
+
+fn per_km(c: [f32; 3]) -> [f32; 4] {
+    [c[0] * M_PER_KM, c[1] * M_PER_KM, c[2] * M_PER_KM, 0.0]
+}
+
+impl AtmosphereUniform {
+    /// The scene's atmosphere (SI units) in the shaders' kilometre units.
+    pub fn new(atmosphere: &scene::Atmosphere, ground: &scene::Ground) -> Self {
+        let a = atmosphere;
+        let mie_extinction = [0, 1, 2].map(|i| a.mie_scattering[i] + a.mie_absorption[i]);
+        let albedo = ground.albedo;
+        Self {
+            rayleigh_scattering: per_km(a.rayleigh_scattering),
+            mie_scattering: per_km(a.mie_scattering),
+            mie_extinction: per_km(mie_extinction),
+            ozone_absorption: per_km(a.ozone_absorption),
+            ground_albedo: [albedo[0], albedo[1], albedo[2], 0.0],
+            bottom_radius: a.planet_radius_m / M_PER_KM,
+            top_radius: a.top_radius_m / M_PER_KM,
+            rayleigh_scale_height: a.rayleigh_scale_height_m / M_PER_KM,
+            mie_scale_height: a.mie_scale_height_m / M_PER_KM,
+            ozone_center: a.ozone_center_m / M_PER_KM,
+            ozone_half_width: a.ozone_half_width_m / M_PER_KM,
+            mie_g: a.mie_g,
+            _pad: 0.0,
+        }
+    }
+}
+
+/// Mirror of WGSL `Frame`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct FrameUniform {
+    pub camera_position: [f32; 4],
+    pub camera_forward: [f32; 4],
+    pub camera_right: [f32; 4],
+    pub camera_up: [f32; 4],
+    pub sun_direction: [f32; 4],
+    pub sun_illuminance: [f32; 4],
+    pub size: [u32; 2],
+    pub exposure: f32,
+    pub tonemapper: u32,
+    pub sun_angular_radius: f32,
+    pub sun_limb_darkening: f32,
+    pub _pad: [f32; 2],
+}
+
+fn vec4(v: Vec3) -> [f32; 4] {
+    [v.x, v.y, v.z, 0.0]
+}
+
+/// Camera position in the shaders' planet-centred kilometre frame. The scene's (x, z) are
+/// distances along the ground from the origin, wrapped onto the sphere, and y is the altitude
+/// above it: the world axes are the planet frame at the origin, whose up is +y.
+pub fn planet_position_km(position_m: [f32; 3], planet_radius_m: f32) -> Vec3 {
+    let [x, y, z] = position_m;
+    let radius_km = (planet_radius_m + y) / M_PER_KM;
+    Vec3::new(x, planet_radius_m, z).normalize() * radius_km
+}
+
+/// Linear exposure from EV100 (Lagarde and de Rousiers 2014, "Moving Frostbite to PBR", eq. 12):
+/// the multiplier that maps the scene's luminance to the display's unit range.
+pub fn exposure_from_ev100(ev100: f32) -> f32 {
+    1.0 / (1.2 * 2f32.powf(ev100))
+}
+
+impl FrameUniform {
+    /// Camera, sun and output settings of `scene` for an image of `size` pixels.
+    pub fn new(scene: &Scene, size: [u32; 2]) -> Self {
+        let cam = &scene.camera;
+        let forward = cam.forward();
+        // World up is +y; the scene file forbids looking straight up or down.
+        let right = forward.cross(Vec3::Y).normalize();
+        let up = right.cross(forward);
+        let tan_half = (cam.fov_y_deg.to_radians() * 0.5).tan();
+        let aspect = size[0] as f32 / size[1] as f32;
+        let e = scene.sun.illuminance_lux;
+        Self {
+            camera_position: vec4(planet_position_km(cam.position_m, scene.atmosphere.planet_radius_m)),
+            camera_forward: vec4(forward),
+            camera_right: vec4(right * tan_half * aspect),
+            camera_up: vec4(up * tan_half),
+            sun_direction: vec4(scene.sun.direction()),
+            sun_illuminance: [e, e, e, 0.0],
+            size,
+            exposure: exposure_from_ev100(scene.render.exposure_ev100),
+            tonemapper: tonemapper_index(scene.render.tonemapper),
+            sun_angular_radius: SUN_ANGULAR_RADIUS,
+            sun_limb_darkening: SUN_LIMB_DARKENING,
+            _pad: [0.0; 2],
+        }
+    }
+}
+
+/// The WGSL `TONEMAP_*` constant of a tonemapper (compose.wgsl).
+fn tonemapper_index(t: scene::Tonemapper) -> u32 {
+    match t {
+        scene::Tonemapper::Agx => 0,
+        scene::Tonemapper::Aces => 1,
+        scene::Tonemapper::Reinhard => 2,
+        scene::Tonemapper::Linear => 3,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::{offset_of, size_of};
+
+    /// Size and member offsets of WGSL struct `name` as naga lays it out.
+    fn wgsl_layout(name: &str) -> (u32, Vec<(String, u32)>) {
+        let src = include_str!("types.wgsl");
+        let module = naga::front::wgsl::parse_str(src).expect("types.wgsl parses");
+        let mut layouter = naga::proc::Layouter::default();
+        layouter.update(module.to_ctx()).expect("layout");
+        for (handle, ty) in module.types.iter() {
+            if ty.name.as_deref() == Some(name)
+                && let naga::TypeInner::Struct { members, span } = &ty.inner
+            {
+                let _ = handle;
+                return (*span, members.iter().map(|m| (m.name.clone().unwrap(), m.offset)).collect());
+            }
+        }
+        panic!("no struct {name} in types.wgsl");
+    }
+
+    macro_rules! assert_layout {
+        ($ty:ty, $name:literal, [$($field:ident),* $(,)?]) => {{
+            let (size, members) = wgsl_layout($name);
+            assert_eq!(size as usize, size_of::<$ty>(), "size of {}", $name);
+            let rust = [$((stringify!($field), offset_of!($ty, $field))),*];
+            assert_eq!(members.len(), rust.len(), "member count of {}", $name);
+            for ((wname, woff), (rname, roff)) in members.iter().zip(rust) {
+                assert_eq!(wname, rname, "member order of {}", $name);
+                assert_eq!(*woff as usize, roff, "offset of {}.{}", $name, wname);
+            }
+        }};
+    }
+
+    #[test]
+    fn atmosphere_layout_matches_wgsl() {
+        assert_layout!(AtmosphereUniform, "Atmosphere", [
+            rayleigh_scattering, mie_scattering, mie_extinction, ozone_absorption, ground_albedo,
+            bottom_radius, top_radius, rayleigh_scale_height, mie_scale_height, ozone_center,
+            ozone_half_width, mie_g, _pad,
+        ]);
+    }
+
+    #[test]
+    fn frame_layout_matches_wgsl() {
+        assert_layout!(FrameUniform, "Frame", [
+            camera_position, camera_forward, camera_right, camera_up, sun_direction, sun_illuminance,
+            size, exposure, tonemapper, sun_angular_radius, sun_limb_darkening, _pad,
+        ]);
+    }
+
+    #[test]
+    fn camera_above_origin_is_radial() {
+        let p = planet_position_km([0.0, 300.0, 0.0], 6_360_000.0);
+        assert!((p - Vec3::new(0.0, 6360.3, 0.0)).length() < 1e-3);
+        // Off the origin the altitude is still measured along the local vertical.
+        let q = planet_position_km([500_000.0, 1000.0, 0.0], 6_360_000.0);
+        assert!((q.length() - 6361.0).abs() < 1e-3);
+    }
+}

@@ -1,0 +1,25 @@
+//! The library's one error type.
+
+/// Everything that can go wrong in the renderer. Errors caused by the caller's input name the
+/// input and what is allowed; none of them is a panic.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// No GPU adapter matched the request (or none exists).
+    #[error("{0}")]
+    NoAdapter(String),
+    /// The adapter refused to create a device with the features and limits the renderer needs.
+    #[error("could not create a GPU device on {adapter}: {message}")]
+    RequestDevice { adapter: String, message: String },
+    /// A parameter is outside what the renderer or the device supports.
+    #[error("{name} = {value} is not supported: allowed {allowed}")]
+    InvalidParam { name: String, value: String, allowed: String },
+    /// A GPU validation or out-of-memory error surfaced while encoding or submitting work.
+    #[error("GPU error in {context}: {message}")]
+    Gpu { context: String, message: String },
+    /// Mapping a buffer for readback failed.
+    #[error("reading back GPU results failed: {0}")]
+    Map(#[from] wgpu::BufferAsyncError),
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;

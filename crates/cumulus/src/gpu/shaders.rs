@@ -1,0 +1,160 @@
+//! WGSL assembly: each pass has one WGSL file beside its Rust module; shared code is pulled in
+//! with `#import name` lines, resolved here from a fixed table (each module at most once, in
+//! dependency order). A unit test validates every assembled shader with naga, so a shader error
+//! fails `cargo test` without a GPU.
+
+/// Shared WGSL modules, by import name.
+const MODULES: &[(&str, &str)] = &[
+    ("atmosphere_types", include_str!("../atmosphere/types.wgsl")),
+    ("bindings", include_str!("../atmosphere/bindings.wgsl")),
+    ("common", include_str!("../atmosphere/common.wgsl")),
+    ("functions", include_str!("../atmosphere/functions.wgsl")),
+];
+
+/// Entry-point shaders, one per pass, by pass name.
+pub const PASSES: &[(&str, &str)] = &[
+    ("transmittance_lut", include_str!("../atmosphere/transmittance_lut.wgsl")),
+    ("multiscattering_lut", include_str!("../atmosphere/multiscattering_lut.wgsl")),
+    ("irradiance_lut", include_str!("../atmosphere/irradiance_lut.wgsl")),
+    ("sky_view_lut", include_str!("../atmosphere/sky_view_lut.wgsl")),
+    ("aerial_perspective", include_str!("../atmosphere/aerial_perspective.wgsl")),
+    ("sky", include_str!("../sky/sky.wgsl")),
+    ("compose", include_str!("../compose/compose.wgsl")),
+];
+
+/// The flattened source of pass `name`, with every `#import` replaced by its module.
+///
+/// # Panics
+/// If `name` or an imported module is not in the tables: a programming error caught by the
+/// unit test below, never user input.
+pub fn source(name: &str) -> String {
+    let (_, src) = PASSES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .unwrap_or_else(|| panic!("no WGSL pass named {name}"));
+    let mut out = String::new();
+    let mut included = Vec::new();
+    append(src, &mut out, &mut included);
+    out
+}
+
+fn append(src: &str, out: &mut String, included: &mut Vec<&'static str>) {
+    for line in src.lines() {
+        if let Some(module) = line.trim().strip_prefix("#import ") {
+            let module = module.trim();
+            let (key, text) = MODULES
+                .iter()
+                .find(|(n, _)| *n == module)
+                .unwrap_or_else(|| panic!("no WGSL module named {module}"));
+            if !included.contains(key) {
+                included.push(key);
+                append(text, out, included);
+            }
+        } else {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+}
+
+/// A compute pass's pipeline and the group-0 bindings its entry point actually uses.
+pub struct ComputeShader {
+    pub name: &'static str,
+    pub pipeline: wgpu::ComputePipeline,
+    group0: Vec<u32>,
+}
+
+impl ComputeShader {
+    /// Builds pass `name` (entry point `main`, layout derived from the shader).
+    pub fn new(device: &wgpu::Device, name: &'static str) -> Self {
+        let src = source(name);
+        let group0 = used_bindings(&src, 0);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(name),
+            source: wgpu::ShaderSource::Wgsl(src.into()),
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(name),
+            layout: None,
+            module: &module,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        Self { name, pipeline, group0 }
+    }
+
+    /// Binding indices of group 0 that the entry point reads: the entries its derived layout
+    /// expects, so shared bind groups can be built for each pass without listing them by hand.
+    pub fn group0_bindings(&self) -> &[u32] {
+        &self.group0
+    }
+
+    /// Records one timed compute pass of this shader.
+    pub fn dispatch(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut super::Timer,
+        bind_groups: &[&wgpu::BindGroup],
+        workgroups: [u32; 3],
+    ) {
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some(self.name),
+            timestamp_writes: timer.pass(self.name),
+        });
+        pass.set_pipeline(&self.pipeline);
+        for (i, group) in bind_groups.iter().enumerate() {
+            pass.set_bind_group(i as u32, Some(*group), &[]);
+        }
+        pass.dispatch_workgroups(workgroups[0], workgroups[1], workgroups[2]);
+    }
+}
+
+/// Reflects the flattened WGSL with naga: bindings of `group` used by the first entry point.
+fn used_bindings(src: &str, group: u32) -> Vec<u32> {
+    let module = naga::front::wgsl::parse_str(src).expect("pass WGSL parses (checked by unit test)");
+    let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+        .validate(&module)
+        .expect("pass WGSL validates (checked by unit test)");
+    let entry = info.get_entry_point(0);
+    let mut used: Vec<u32> = module
+        .global_variables
+        .iter()
+        .filter(|(handle, _)| !entry[*handle].is_empty())
+        .filter_map(|(_, var)| var.binding.as_ref())
+        .filter(|b| b.group == group)
+        .map(|b| b.binding)
+        .collect();
+    used.sort_unstable();
+    used
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Parses and validates one flattened shader, reporting naga's message with the pass name.
+    pub(crate) fn validate(name: &str) -> naga::Module {
+        let src = source(name);
+        let module = naga::front::wgsl::parse_str(&src)
+            .unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(&src)));
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default())
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(&src)));
+        module
+    }
+
+    #[test]
+    fn every_pass_validates() {
+        for (name, _) in PASSES {
+            validate(name);
+        }
+    }
+
+    #[test]
+    fn imports_are_included_once() {
+        let src = source("sky");
+        assert_eq!(src.matches("struct Atmosphere {").count(), 1);
+        assert!(!src.contains("#import"));
+    }
+}

@@ -1,0 +1,17 @@
+//! Cumulus: real-time, physically based cumulus cloudscapes on wgpu, after Yusov,
+//! *High-Performance Rendering of Realistic Cumulus Clouds Using Pre-Computed Lighting* (HPG 2014).
+//!
+//! This crate is the renderer library: no window, no command line. A frame is recorded by
+//! [`Renderer`]; [`gpu::GpuContext`] opens a device headlessly; the scene description lives in
+//! [`model`] (the `cumulus-core` crate, shared with the CPU ground truth).
+
+pub mod atmosphere;
+pub mod compose;
+mod error;
+pub mod gpu;
+pub mod renderer;
+pub mod sky;
+
+pub use cumulus_core as model;
+pub use error::{Error, Result};
+pub use renderer::{render_image, Image, Renderer};

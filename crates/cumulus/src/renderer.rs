@@ -1,0 +1,154 @@
+//! The renderer: owns the passes and runs a frame. The frame's data flow reads top to bottom in
+//! [`Renderer::render`].
+
+use crate::atmosphere::{Atmosphere, AtmosphereUniform, FrameUniform};
+use crate::compose::ComposePass;
+use crate::gpu::{GpuContext, Timer};
+use crate::sky::SkyPass;
+use crate::{Error, Result};
+use cumulus_core::Scene;
+
+/// Linear HDR radiance target: f32, because the sun disk (about 1e9 cd/m^2) exceeds f16.
+pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+/// Display-referred output, sRGB-encoded by the compose pass.
+pub const LDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
+/// The most passes a frame records (precompute included), for the timer's query set.
+pub const MAX_PASSES: u32 = 16;
+
+/// Size-dependent targets and their bind groups.
+struct Targets {
+    size: [u32; 2],
+    hdr: wgpu::Texture,
+    ldr: wgpu::Texture,
+    sky_output: wgpu::BindGroup,
+    compose_io: wgpu::BindGroup,
+}
+
+pub struct Renderer {
+    atmosphere: Atmosphere,
+    sky: SkyPass,
+    compose: ComposePass,
+    targets: Option<Targets>,
+    /// The atmosphere the precomputed LUTs were built for; `None` until the first build.
+    built_for: Option<AtmosphereUniform>,
+    atmosphere_uniform: AtmosphereUniform,
+    frame_uniform: FrameUniform,
+}
+
+fn target(device: &wgpu::Device, label: &str, size: [u32; 2], format: wgpu::TextureFormat) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage: wgpu::TextureUsages::STORAGE_BINDING
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    })
+}
+
+impl Renderer {
+    pub fn new(device: &wgpu::Device) -> Self {
+        let atmosphere = Atmosphere::new(device);
+        let sky = SkyPass::new(device, &atmosphere.resources);
+        let compose = ComposePass::new(device, &atmosphere.resources);
+        Self {
+            atmosphere,
+            sky,
+            compose,
+            targets: None,
+            built_for: None,
+            atmosphere_uniform: bytemuck::Zeroable::zeroed(),
+            frame_uniform: bytemuck::Zeroable::zeroed(),
+        }
+    }
+
+    /// Takes the scene for the next frame: uploads uniforms and (re)creates the targets when the
+    /// image size changes. `size` overrides the scene's image size.
+    pub fn prepare(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<()> {
+        let max = device.limits().max_texture_dimension_2d;
+        if size[0] == 0 || size[1] == 0 || size[0] > max || size[1] > max {
+            return Err(Error::InvalidParam {
+                name: "image size".into(),
+                value: format!("{}x{}", size[0], size[1]),
+                allowed: format!("1..={max} pixels per side on this device"),
+            });
+        }
+        if self.targets.as_ref().map(|t| t.size) != Some(size) {
+            let hdr = target(device, "cumulus.hdr", size, HDR_FORMAT);
+            let ldr = target(device, "cumulus.ldr", size, LDR_FORMAT);
+            let hdr_view = hdr.create_view(&Default::default());
+            let ldr_view = ldr.create_view(&Default::default());
+            let sky_output = self.sky.bind_target(device, &hdr_view);
+            let compose_io = self.compose.bind_targets(device, &hdr_view, &ldr_view);
+            self.targets = Some(Targets { size, hdr, ldr, sky_output, compose_io });
+        }
+        self.atmosphere_uniform = AtmosphereUniform::new(&scene.atmosphere, &scene.ground);
+        self.frame_uniform = FrameUniform::new(scene, size);
+        self.atmosphere.resources.upload(queue, &self.atmosphere_uniform, &self.frame_uniform);
+        Ok(())
+    }
+
+    /// Forces the atmosphere-only LUTs to be rebuilt on the next frame (benchmarks time them).
+    pub fn invalidate_luts(&mut self) {
+        self.built_for = None;
+    }
+
+    /// Records one frame: LUTs that changed, per-frame LUTs, sky, compose.
+    ///
+    /// # Panics
+    /// If called before [`Renderer::prepare`].
+    pub fn render(&mut self, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
+        let targets = self.targets.as_ref().expect("Renderer::prepare before render");
+        // Transmittance, multiple scattering and sky irradiance depend on the atmosphere alone.
+        if self.built_for != Some(self.atmosphere_uniform) {
+            self.atmosphere.encode_precompute(encoder, timer);
+            self.built_for = Some(self.atmosphere_uniform);
+        }
+        // Sky view and aerial perspective follow the camera and the sun.
+        self.atmosphere.encode_frame(encoder, timer);
+        // Sky, sun and ground radiance into the HDR target.
+        self.sky.encode(encoder, timer, &targets.sky_output, targets.size);
+        // Exposure, tonemap, sRGB.
+        self.compose.encode(encoder, timer, &targets.compose_io, targets.size);
+        timer.resolve(encoder);
+    }
+
+    /// The linear HDR radiance of the last frame (cd/m^2 per channel).
+    pub fn hdr_texture(&self) -> Option<&wgpu::Texture> {
+        self.targets.as_ref().map(|t| &t.hdr)
+    }
+
+    /// The tonemapped sRGB image of the last frame.
+    pub fn ldr_texture(&self) -> Option<&wgpu::Texture> {
+        self.targets.as_ref().map(|t| &t.ldr)
+    }
+
+    /// The atmosphere's resources (LUTs), for tests and debug views.
+    pub fn atmosphere(&self) -> &crate::atmosphere::AtmosphereResources {
+        &self.atmosphere.resources
+    }
+}
+
+/// A rendered still: linear radiance and the tonemapped sRGB pixels, row-major, top row first.
+pub struct Image {
+    pub size: [u32; 2],
+    pub hdr: Vec<[f32; 4]>,
+    pub ldr: Vec<[u8; 4]>,
+}
+
+/// Renders one still of `scene` at `size` headlessly and reads it back.
+pub fn render_image(ctx: &GpuContext, scene: &Scene, size: [u32; 2]) -> Result<Image> {
+    let mut renderer = Renderer::new(&ctx.device);
+    renderer.prepare(&ctx.device, &ctx.queue, scene, size)?;
+    let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.frame") });
+    renderer.render(&mut encoder, &mut Timer::disabled());
+    ctx.queue.submit([encoder.finish()]);
+    let hdr = crate::gpu::read_texture_rgba32f(&ctx.device, &ctx.queue, renderer.hdr_texture().expect("prepared"))?;
+    let ldr_bytes = crate::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, renderer.ldr_texture().expect("prepared"))?;
+    Ok(Image { size, hdr, ldr: bytemuck::pod_collect_to_vec(&ldr_bytes) })
+}

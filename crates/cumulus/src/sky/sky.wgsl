@@ -1,0 +1,84 @@
+// Sky pass: per pixel, the radiance that reaches the camera from the sky, the sun disk and the
+// ground, in absolute units (cd/m^2 per channel), written to the HDR target. Clouds, in later
+// passes, are composed over this.
+
+#import functions
+
+@group(1) @binding(0) var hdr_out: texture_storage_2d<rgba32float, write>;
+
+// Sub-pixel samples per axis where the sun disk may cover part of a pixel.
+const SUN_SUBSAMPLES: u32 = 8u;
+
+fn view_direction(pixel: vec2<f32>) -> vec3<f32> {
+    let uv = pixel / vec2<f32>(frame.size);
+    let ndc = vec2<f32>(2.0 * uv.x - 1.0, 1.0 - 2.0 * uv.y);
+    return normalize(frame.camera_forward.xyz + ndc.x * frame.camera_right.xyz + ndc.y * frame.camera_up.xyz);
+}
+
+// Radiance of the sun disk in direction dir, per unit illuminance at the top of the atmosphere:
+// the linear limb-darkening law I(mu) = 1 - u (1 - mu), normalised so the disk integrates to 1
+// (mean intensity over the disk is 1 - u/3).
+fn sun_disk(dir: vec3<f32>) -> f32 {
+    let alpha = frame.sun_angular_radius;
+    let cos_angle = dot(dir, frame.sun_direction.xyz);
+    let cos_alpha = cos(alpha);
+    if cos_angle < cos_alpha {
+        return 0.0;
+    }
+    let angle = acos(min(cos_angle, 1.0));
+    let x = angle / alpha;
+    let mu = sqrt(max(0.0, 1.0 - x * x));
+    let u = frame.sun_limb_darkening;
+    let solid_angle = 2.0 * PI * (1.0 - cos_alpha);
+    return (1.0 - u * (1.0 - mu)) / (solid_angle * (1.0 - u / 3.0));
+}
+
+// The sun disk averaged over the pixel, so a disk smaller than a pixel keeps its energy.
+fn sun_disk_pixel(pixel: vec2<f32>, center_dir: vec3<f32>) -> f32 {
+    let pixel_angle = 2.0 * length(frame.camera_up.xyz) / f32(frame.size.y);
+    let angle = acos(clamp(dot(center_dir, frame.sun_direction.xyz), -1.0, 1.0));
+    if angle > frame.sun_angular_radius + 1.5 * pixel_angle {
+        return 0.0;
+    }
+    var sum = 0.0;
+    for (var j = 0u; j < SUN_SUBSAMPLES; j++) {
+        for (var i = 0u; i < SUN_SUBSAMPLES; i++) {
+            let offset = (vec2<f32>(f32(i), f32(j)) + 0.5) / f32(SUN_SUBSAMPLES) - 0.5;
+            sum += sun_disk(view_direction(pixel + offset));
+        }
+    }
+    return sum / f32(SUN_SUBSAMPLES * SUN_SUBSAMPLES);
+}
+
+@compute @workgroup_size(8, 8)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    if any(id.xy >= frame.size) {
+        return;
+    }
+    let pixel = vec2<f32>(id.xy) + 0.5;
+    let dir = view_direction(pixel);
+    let camera = frame.camera_position.xyz;
+    let sun = frame.sun_direction.xyz;
+    let e_sun = frame.sun_illuminance.xyz;
+    let r = clamp_radius(length(camera));
+    let angles = zenith_and_sun_azimuth(camera, dir, sun);
+    // In-scatter along the view ray up to the ground or into space.
+    let inscatter = textureSampleLevel(sky_view_lut, lut_sampler, sky_view_uv(r, angles.x, angles.y), 0.0).rgb;
+    var radiance = inscatter * e_sun;
+    let t_ground = ray_sphere(camera, dir, atmosphere.bottom_radius);
+    if t_ground > 0.0 {
+        // Lambertian ground lit by the attenuated sun and the sky, seen through the atmosphere.
+        let pg = camera + dir * t_ground;
+        let normal = normalize(pg);
+        let cos_sun = dot(normal, sun);
+        let irradiance = sun_transmittance(pg, sun) * max(cos_sun, 0.0) + sky_irradiance(pg, sun);
+        let ground = atmosphere.ground_albedo.xyz / PI * irradiance * e_sun;
+        radiance += ground * transmittance_between(camera, pg);
+    } else {
+        let disk = sun_disk_pixel(pixel, dir);
+        if disk > 0.0 {
+            radiance += disk * e_sun * transmittance_to_top(length(camera), dot(normalize(camera), dir));
+        }
+    }
+    textureStore(hdr_out, id.xy, vec4<f32>(radiance, 1.0));
+}
