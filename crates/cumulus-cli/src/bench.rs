@@ -1,11 +1,23 @@
 //! `cumulus bench`: per-pass GPU milliseconds (median, min, max) over N frames.
 
 use crate::SceneArgs;
-use cumulus::gpu::{GpuContext, Timer};
+use cumulus::gpu::{GpuContext, Timer, TimingMode};
 use cumulus::renderer::MAX_PASSES;
 use cumulus::Renderer;
 use serde::Serialize;
 use std::time::Instant;
+
+/// How `bench` times passes.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum TimerChoice {
+    /// Timestamp queries on GPUs; wall clock per pass on software (CPU) adapters, whose
+    /// timestamps do not bracket the work.
+    Auto,
+    /// GPU timestamp queries at pass boundaries, one submission per frame.
+    Timestamps,
+    /// One submission per pass, waited for and timed on the CPU clock.
+    Wall,
+}
 
 #[derive(Serialize)]
 struct PassStats {
@@ -23,11 +35,13 @@ struct Report {
     backend: String,
     size: [u32; 2],
     frames: u32,
-    timestamps: bool,
+    /// "timestamps", "wall" or "off" (no timestamp support: totals only).
+    timer: &'static str,
     passes: Vec<PassStats>,
     /// Median over frames of the sum of the per-frame passes.
     total_ms_median: f64,
-    /// Median CPU wall time from submit to completion of a frame (all passes).
+    /// Median CPU wall time of a whole frame, recording to completion (all passes, precompute
+    /// included; in wall-timer mode also one wait per pass).
     wall_ms_median: f64,
 }
 
@@ -40,12 +54,17 @@ fn median(v: &mut [f64]) -> f64 {
     if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }
 
-pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool) -> anyhow::Result<()> {
+pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: TimerChoice) -> anyhow::Result<()> {
     let (scene, size) = args.load()?;
     let ctx = GpuContext::new()?;
     let mut renderer = Renderer::new(&ctx.device);
     renderer.prepare(&ctx.device, &ctx.queue, &scene, size)?;
-    let mut timer = Timer::new(&ctx.device, &ctx.queue, MAX_PASSES);
+    let mut timer = match timing {
+        TimerChoice::Timestamps => Timer::timestamps(&ctx.device, &ctx.queue, MAX_PASSES),
+        TimerChoice::Wall => Timer::wall(&ctx.device, &ctx.queue),
+        TimerChoice::Auto if ctx.info.device_type == wgpu::DeviceType::Cpu => Timer::wall(&ctx.device, &ctx.queue),
+        TimerChoice::Auto => Timer::timestamps(&ctx.device, &ctx.queue, MAX_PASSES),
+    };
     let mut per_pass: Vec<(&'static str, Vec<f64>)> = Vec::new();
     let mut totals = Vec::new();
     let mut walls = Vec::new();
@@ -53,9 +72,9 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool) -> anyhow::Re
         // Rebuild the atmosphere-only LUTs every frame so their cost is measured too.
         renderer.invalidate_luts();
         timer.begin_frame();
+        let start = Instant::now();
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
         renderer.render(&mut encoder, &mut timer);
-        let start = Instant::now();
         ctx.queue.submit([encoder.finish()]);
         let timings = timer.read(&ctx.device)?;
         ctx.device.poll(wgpu::PollType::wait_indefinitely())?;
@@ -91,7 +110,11 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool) -> anyhow::Re
         backend: format!("{:?}", ctx.info.backend),
         size,
         frames,
-        timestamps: timer.is_enabled(),
+        timer: match timer.mode() {
+            TimingMode::Timestamps => "timestamps",
+            TimingMode::Wall => "wall",
+            TimingMode::Off => "off",
+        },
         passes,
         total_ms_median: median(&mut totals),
         wall_ms_median: median(&mut walls),
@@ -106,8 +129,10 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool) -> anyhow::Re
 
 fn print_table(r: &Report) {
     println!("{} ({}), {}x{}, {} frames", r.adapter, r.backend, r.size[0], r.size[1], r.frames);
-    if !r.timestamps {
-        println!("(no timestamp queries on this adapter: wall time only)");
+    match r.timer {
+        "wall" => println!("(wall clock per pass: one submission each, waited for)"),
+        "off" => println!("(no timestamp queries on this adapter: frame wall time only)"),
+        _ => println!("(GPU timestamp queries)"),
     }
     println!("{:<24} {:>10} {:>10} {:>10}", "pass", "median ms", "min ms", "max ms");
     for p in &r.passes {
@@ -115,6 +140,6 @@ fn print_table(r: &Report) {
         println!("{:<24} {:>10.3} {:>10.3} {:>10.3}", format!("{}{tag}", p.name), p.ms_median, p.ms_min, p.ms_max);
     }
     println!("{:<24} {:>10.3}", "total (per frame)", r.total_ms_median);
-    println!("{:<24} {:>10.3}", "wall (submit→done)", r.wall_ms_median);
+    println!("{:<24} {:>10.3}", "wall (whole frame)", r.wall_ms_median);
     println!("* rebuilt only when the atmosphere changes; timed every frame here, not in the total");
 }

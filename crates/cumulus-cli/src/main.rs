@@ -55,6 +55,9 @@ enum Command {
         /// Print one JSON object instead of the table.
         #[arg(long)]
         json: bool,
+        /// How to time passes.
+        #[arg(long, value_enum, default_value_t = bench::TimerChoice::Auto)]
+        timer: bench::TimerChoice,
     },
     /// Describe the GPU adapter the renderer picks: name, backend, driver, features, limits.
     Info,
@@ -76,7 +79,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render { scene, output, exr } => render::run(&scene, &output, exr.as_deref()),
-        Command::Bench { scene, frames, warmup, json } => bench::run(&scene, frames, warmup, json),
+        Command::Bench { scene, frames, warmup, json, timer } => bench::run(&scene, frames, warmup, json, timer),
         Command::Info => info::run(),
     };
     match result {

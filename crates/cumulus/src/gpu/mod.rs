@@ -9,4 +9,4 @@ pub use context::{AdapterChoice, GpuContext};
 pub use shaders::ComputeShader;
 pub use readback::read_texture_rgba32f;
 pub use readback::read_texture_rgba16f;
-pub use timer::{PassTiming, Timer};
+pub use timer::{PassTiming, Timer, TimingMode};

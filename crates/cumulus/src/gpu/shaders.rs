@@ -98,15 +98,16 @@ impl ComputeShader {
         bind_groups: &[&wgpu::BindGroup],
         workgroups: [u32; 3],
     ) {
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some(self.name),
-            timestamp_writes: timer.pass(self.name),
-        });
-        pass.set_pipeline(&self.pipeline);
-        for (i, group) in bind_groups.iter().enumerate() {
-            pass.set_bind_group(i as u32, Some(*group), &[]);
+        {
+            let timestamp_writes = timer.begin_pass(self.name, encoder);
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(self.name), timestamp_writes });
+            pass.set_pipeline(&self.pipeline);
+            for (i, group) in bind_groups.iter().enumerate() {
+                pass.set_bind_group(i as u32, Some(*group), &[]);
+            }
+            pass.dispatch_workgroups(workgroups[0], workgroups[1], workgroups[2]);
         }
-        pass.dispatch_workgroups(workgroups[0], workgroups[1], workgroups[2]);
+        timer.end_pass(encoder);
     }
 }
 
