@@ -319,12 +319,13 @@ impl fmt::Display for Location {
 #[non_exhaustive]
 pub enum SceneError {
     /// The scene file could not be read.
-    #[error("{}: cannot read the scene file: {source}", path.display())]
+    // The OS error is part of the message, not a `source`, so error chains print it once.
+    #[error("{}: cannot read the scene file: {error}", path.display())]
     Read {
         /// The path as given.
         path: PathBuf,
         /// The operating system's error.
-        source: io::Error,
+        error: io::Error,
     },
     /// The text is not valid TOML.
     #[error("{at}: TOML syntax error: {message}")]
@@ -400,9 +401,9 @@ impl Scene {
     ///
     /// [`SceneError::Read`] if the file cannot be read, otherwise as [`Scene::parse`].
     pub fn load(path: &Path, overrides: &[String]) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
+        let text = std::fs::read_to_string(path).map_err(|error| SceneError::Read {
             path: path.to_path_buf(),
-            source,
+            error,
         })?;
         Self::parse(&text, &path.display().to_string(), overrides)
     }

@@ -1,0 +1,157 @@
+//! The `cumulus` command end to end, on whatever adapter is present (the software GPU in CI).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn cumulus(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_cumulus"))
+        .args(args)
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+        .output()
+        .expect("cumulus runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A fresh, empty directory under the target dir for one test's outputs.
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn gpu_tests_skipped() -> bool {
+    std::env::var("CUMULUS_SKIP_GPU_TESTS").as_deref() == Ok("1")
+}
+
+#[test]
+fn render_writes_png_and_exr_and_nothing_else() {
+    if gpu_tests_skipped() {
+        return;
+    }
+    let dir = scratch("render");
+    let png = dir.join("sky.png");
+    let exr = dir.join("sky.exr");
+    let o = cumulus(&["render", "--size", "64x36", "-o", png.to_str().unwrap(), "--exr", exr.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(&png).expect("PNG decodes").to_rgba8();
+    assert_eq!(img.dimensions(), (64, 36));
+    let hdr = exr::prelude::read_first_rgba_layer_from_file(
+        &exr,
+        |res, _| vec![[0f32; 3]; res.width() * res.height()],
+        |px: &mut Vec<[f32; 3]>, pos, (r, g, b, _a): (f32, f32, f32, f32)| px[pos.y() * 64 + pos.x()] = [r, g, b],
+    )
+    .expect("EXR decodes");
+    let pixels = &hdr.layer_data.channel_data.pixels;
+    assert_eq!(pixels.len(), 64 * 36);
+    assert!(pixels.iter().flatten().all(|v| v.is_finite() && *v >= 0.0));
+    // Linear radiance, not display values: the sky is thousands of cd/m^2.
+    assert!(pixels[0][2] > 100.0, "EXR top-left blue {}", pixels[0][2]);
+    let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(names.len(), 2, "only the two outputs, no temporary files: {names:?}");
+}
+
+#[test]
+fn sunset_preset_renders() {
+    if gpu_tests_skipped() {
+        return;
+    }
+    let dir = scratch("sunset");
+    let png = dir.join("sunset.png");
+    let o = cumulus(&["render", "scenes/sunset.toml", "--size", "64x36", "-o", png.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(png.exists());
+}
+
+#[test]
+fn bad_scene_is_a_clear_error_and_writes_nothing() {
+    let dir = scratch("bad_scene");
+    let scene = dir.join("bad.toml");
+    std::fs::write(&scene, "[camera]\nfov_y_deg = 500\n").unwrap();
+    let png = dir.join("out.png");
+    let o = cumulus(&["render", scene.to_str().unwrap(), "-o", png.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("bad.toml:2:13") && err.contains("camera.fov_y_deg") && err.contains("1..=170"), "{err}");
+    assert!(!png.exists());
+}
+
+#[test]
+fn bad_override_names_the_override() {
+    let o = cumulus(&["render", "--set", "sun.elevation_deg=high", "-o", "/nonexistent/x.png"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--set sun.elevation_deg=high"), "{}", stderr(&o));
+}
+
+#[test]
+fn bad_size_argument_is_rejected() {
+    for size in ["0x10", "64", "axb", "64x-3"] {
+        let o = cumulus(&["render", "--size", size]);
+        assert!(!o.status.success(), "--size {size} accepted");
+        assert!(stderr(&o).contains("WxH"), "--size {size}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn size_beyond_the_device_limit_is_an_error() {
+    if gpu_tests_skipped() {
+        return;
+    }
+    let dir = scratch("too_big");
+    let png = dir.join("big.png");
+    let o = cumulus(&["render", "--size", "100000x10", "-o", png.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("100000x10") && err.contains("pixels per side"), "{err}");
+    assert!(!png.exists());
+}
+
+#[test]
+fn unwritable_output_is_a_clear_error() {
+    if gpu_tests_skipped() {
+        return;
+    }
+    let o = cumulus(&["render", "--size", "16x16", "-o", "/nonexistent-dir/x.png"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("/nonexistent-dir/x.png"), "{}", stderr(&o));
+}
+
+#[test]
+fn bench_json_has_the_documented_keys() {
+    if gpu_tests_skipped() {
+        return;
+    }
+    let o = cumulus(&["bench", "--size", "32x18", "--frames", "3", "--warmup", "1", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("bench --json prints JSON");
+    for key in ["adapter", "backend", "size", "frames", "passes", "total_ms_median"] {
+        assert!(v.get(key).is_some(), "missing {key} in {v}");
+    }
+    assert_eq!(v["size"], serde_json::json!([32, 18]));
+    assert_eq!(v["frames"], 3);
+    let passes = v["passes"].as_array().unwrap();
+    let names: Vec<&str> = passes.iter().map(|p| p["name"].as_str().unwrap()).collect();
+    for pass in ["transmittance_lut", "multiscattering_lut", "sky_view_lut", "aerial_perspective", "sky", "compose"] {
+        assert!(names.contains(&pass), "pass {pass} not timed: {names:?}");
+    }
+    for p in passes {
+        let (min, med, max) = (p["ms_min"].as_f64().unwrap(), p["ms_median"].as_f64().unwrap(), p["ms_max"].as_f64().unwrap());
+        assert!(min >= 0.0 && min <= med && med <= max, "{p}");
+    }
+}
+
+#[test]
+fn info_names_the_adapter() {
+    if gpu_tests_skipped() {
+        return;
+    }
+    let o = cumulus(&["info"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    for field in ["adapter:", "backend:", "device type:", "driver:", "features:", "max_texture_dimension_2d"] {
+        assert!(out.contains(field), "info lacks {field}: {out}");
+    }
+}

@@ -1,0 +1,137 @@
+//! The default scene, rendered small on whatever adapter is present (the software GPU in CI), is
+//! plausible by measurement: finite everywhere, zenith bluer than the horizon, the sun disk where
+//! the camera should see it, the ground below the horizon.
+
+use cumulus::gpu::GpuContext;
+use cumulus::model::Scene;
+use glam::Vec3;
+
+const SIZE: [u32; 2] = [160, 90];
+
+/// A device, or `None` when CUMULUS_SKIP_GPU_TESTS=1 and none exists (otherwise no adapter fails).
+fn context() -> Option<GpuContext> {
+    match GpuContext::new() {
+        Ok(ctx) => Some(ctx),
+        Err(e) if std::env::var("CUMULUS_SKIP_GPU_TESTS").as_deref() == Ok("1") => {
+            eprintln!("skipping GPU test: {e}");
+            None
+        }
+        Err(e) => panic!("{e} (set CUMULUS_SKIP_GPU_TESTS=1 to skip GPU tests)"),
+    }
+}
+
+fn default_scene(overrides: &[&str]) -> Scene {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/default.toml");
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    Scene::load(std::path::Path::new(path), &overrides).expect("default scene loads")
+}
+
+fn pixel(img: &cumulus::Image, x: u32, y: u32) -> [f32; 4] {
+    img.hdr[(y * img.size[0] + x) as usize]
+}
+
+/// Mean radiance of row y.
+fn row_mean(img: &cumulus::Image, y: u32) -> Vec3 {
+    let sum: Vec3 = (0..img.size[0]).map(|x| Vec3::from_slice(&pixel(img, x, y)[..3])).sum();
+    sum / img.size[0] as f32
+}
+
+/// Where direction `dir` lands on the image of `scene`'s camera (pixel coordinates), if in front.
+fn project(scene: &Scene, dir: Vec3) -> Option<(f32, f32)> {
+    let forward = scene.camera.forward();
+    let right = forward.cross(Vec3::Y).normalize();
+    let up = right.cross(forward);
+    let tan_half = (scene.camera.fov_y_deg.to_radians() * 0.5).tan();
+    let aspect = SIZE[0] as f32 / SIZE[1] as f32;
+    let z = dir.dot(forward);
+    if z <= 0.0 {
+        return None;
+    }
+    let ndc_x = dir.dot(right) / z / (tan_half * aspect);
+    let ndc_y = dir.dot(up) / z / tan_half;
+    Some(((ndc_x + 1.0) * 0.5 * SIZE[0] as f32, (1.0 - ndc_y) * 0.5 * SIZE[1] as f32))
+}
+
+#[test]
+fn default_scene_is_finite_and_sky_is_bluer_at_the_zenith() {
+    let Some(ctx) = context() else { return };
+    // Look up steeply so the top rows are near the zenith and the horizon is in view.
+    let scene = default_scene(&["camera.pitch_deg=30", "camera.fov_y_deg=70"]);
+    let img = cumulus::render_image(&ctx, &scene, SIZE).unwrap();
+    assert!(img.hdr.iter().flatten().all(|v| v.is_finite()), "NaN or Inf in the HDR image");
+    assert!(img.hdr.iter().all(|p| p[..3].iter().all(|&v| v >= 0.0)), "negative radiance");
+    let (_, horizon_y) = project(&scene, Vec3::new(0.0, 0.0, -1.0)).unwrap();
+    let top = row_mean(&img, 0);
+    let near_horizon = row_mean(&img, horizon_y as u32 - 2);
+    let blueness = |c: Vec3| c.z / c.x;
+    eprintln!("zenith {top} (b/r {:.2}), near horizon {near_horizon} (b/r {:.2})", blueness(top), blueness(near_horizon));
+    assert!(
+        blueness(top) > 1.3 * blueness(near_horizon),
+        "zenith blue/red {:.2} should exceed the horizon's {:.2}",
+        blueness(top),
+        blueness(near_horizon)
+    );
+    // The sky is brighter toward the horizon than at the zenith (Rayleigh optical depth grows).
+    assert!(near_horizon.length() > top.length());
+}
+
+#[test]
+fn sun_disk_is_where_the_camera_sees_it() {
+    let Some(ctx) = context() else { return };
+    // Turn the camera toward the default sun (elevation 40, azimuth 150) and offset it in view.
+    let scene = default_scene(&["camera.yaw_deg=140", "camera.pitch_deg=35"]);
+    let img = cumulus::render_image(&ctx, &scene, SIZE).unwrap();
+    let (sx, sy) = project(&scene, scene.sun.direction()).expect("sun in front of the camera");
+    let (mut best, mut best_at) = (0.0f32, (0, 0));
+    for y in 0..SIZE[1] {
+        for x in 0..SIZE[0] {
+            let l = pixel(&img, x, y)[1];
+            if l > best {
+                best = l;
+                best_at = (x, y);
+            }
+        }
+    }
+    let (bx, by) = (best_at.0 as f32 + 0.5, best_at.1 as f32 + 0.5);
+    assert!(
+        (bx - sx).abs() <= 1.0 && (by - sy).abs() <= 1.0,
+        "brightest pixel at ({bx}, {by}); the sun projects to ({sx:.1}, {sy:.1})"
+    );
+    // The disk outshines the sky around it by orders of magnitude, and it keeps its energy when
+    // smaller than a pixel: the pixels around it sum to about the sun's illuminance times the
+    // transmittance (between 0.6 and 1 at 40 degrees), divided by the pixel solid angle.
+    let sky = pixel(&img, (sx as u32).saturating_sub(6), sy as u32)[1];
+    assert!(best > 1000.0 * sky, "sun {best} vs nearby sky {sky}");
+    let pixel_angle = 2.0 * (scene.camera.fov_y_deg.to_radians() * 0.5).tan() / SIZE[1] as f32;
+    let mut energy = 0.0;
+    for y in by as u32 - 2..=by as u32 + 2 {
+        for x in bx as u32 - 2..=bx as u32 + 2 {
+            energy += (pixel(&img, x, y)[1] - sky) * pixel_angle * pixel_angle;
+        }
+    }
+    let ratio = energy / scene.sun.illuminance_lux;
+    eprintln!("sun at ({bx}, {by}) vs projected ({sx:.1}, {sy:.1}); {best:.3e} vs sky {sky:.3e}; energy ratio {ratio:.3}");
+    assert!((0.6..1.0).contains(&ratio), "sun disk carries {ratio:.3} of the top-of-atmosphere illuminance");
+}
+
+#[test]
+fn ground_lies_below_the_horizon() {
+    let Some(ctx) = context() else { return };
+    let scene = default_scene(&["camera.pitch_deg=0"]);
+    let img = cumulus::render_image(&ctx, &scene, SIZE).unwrap();
+    // Pitch 0 puts the horizon at mid-height (dipped by a fraction of a pixel at 300 m).
+    let (_, horizon_y) = project(&scene, Vec3::new(0.0, 0.0, -1.0)).unwrap();
+    let ground = row_mean(&img, SIZE[1] - 1);
+    let sky = row_mean(&img, horizon_y as u32 - 3);
+    // Grey ground (albedo 0.3) lit by the yellowed sun is much redder than the blue sky,
+    // and uniform across the row.
+    assert!(ground.x / ground.z > 1.2 * sky.x / sky.z, "ground {ground} vs sky {sky}");
+    for y in horizon_y as u32 + 2..SIZE[1] {
+        let row = row_mean(&img, y);
+        assert!(row.x / row.z > sky.x / sky.z, "row {y} below the horizon looks like sky: {row}");
+    }
+    for y in 0..horizon_y as u32 - 1 {
+        let row = row_mean(&img, y);
+        assert!(row.z > row.x, "row {y} above the horizon should be blue sky: {row}");
+    }
+}
