@@ -253,6 +253,16 @@ pub struct Clouds {
     pub extinction_per_m: f32,
     /// Seed of the cloud noise, any integer in 0..=4294967295.
     pub seed: u32,
+    /// Density model of the reference particle: `falloff_noise`, `thresholded` or `pyroclastic`.
+    pub density_model: DensityModel,
+    /// Phase function of the cloud droplets: `hg_draine` (fitted to Mie) or `hg`.
+    pub phase: PhaseModel,
+    /// Asymmetry of the `hg` phase function, unitless, in (-1, 1).
+    pub phase_g: f32,
+    /// Effective droplet diameter of the `hg_draine` fit, micrometres, in 5..=50.
+    pub droplet_diameter_um: f32,
+    /// Resolution preset of the precomputed particle LUTs: `low`, `default` or `high`.
+    pub lut_quality: LutQuality,
 }
 
 impl Default for Clouds {
@@ -265,8 +275,48 @@ impl Default for Clouds {
             density: 1.0,
             extinction_per_m: 0.07,
             seed: 1,
+            density_model: DensityModel::FalloffNoise,
+            phase: PhaseModel::HgDraine,
+            phase_g: 0.85,
+            droplet_diameter_um: 20.0,
+            lut_quality: LutQuality::Default,
         }
     }
+}
+
+/// Density of the reference particle (the three models of Yusov's samples).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DensityModel {
+    /// Radial falloff plus fractal noise.
+    #[default]
+    FalloffNoise,
+    /// The same, thresholded to 0 or 1.
+    Thresholded,
+    /// A sphere displaced radially by noise.
+    Pyroclastic,
+}
+
+/// Phase function of scattering by cloud droplets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PhaseModel {
+    /// Henyey-Greenstein with asymmetry `phase_g`.
+    Hg,
+    /// The HG + Draine blend fitted to Mie scattering by droplets of `droplet_diameter_um`
+    /// (Jendersie and d'Eon 2023).
+    #[default]
+    HgDraine,
+}
+
+/// Resolution preset of the precomputed particle LUTs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LutQuality {
+    Low,
+    #[default]
+    Default,
+    High,
 }
 
 /// Unit vector for a compass azimuth (0 = north = -z, 90 = east = +x) and an elevation above the
@@ -646,6 +696,16 @@ impl Clouds {
             "clouds.extinction_per_m",
             self.extinction_per_m,
             Allowed::above(0.0, 1.0, "1/m"),
+        )?;
+        check(
+            "clouds.phase_g",
+            self.phase_g,
+            Allowed::open(-1.0, 1.0, "unitless"),
+        )?;
+        check(
+            "clouds.droplet_diameter_um",
+            self.droplet_diameter_um,
+            Allowed::closed(5.0, 50.0, "micrometres"),
         )
     }
 }

@@ -227,7 +227,7 @@ mod tests {
         let src = include_str!("common.wgsl");
         let find = |name: &str| -> String {
             let line = src.lines().find(|l| l.starts_with(&format!("const {name}:"))).unwrap();
-            line.split('(').nth(1).unwrap().split(')').next().unwrap().replace('u', "").replace(' ', "")
+            line.split('(').nth(1).unwrap().split(')').next().unwrap().replace(['u', ' '], "")
         };
         let join = |v: &[u32]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(",");
         assert_eq!(find("TRANSMITTANCE_LUT_SIZE"), join(&TRANSMITTANCE_LUT_SIZE));
