@@ -3,6 +3,9 @@
 //! can use it without a device.
 
 pub mod atmosphere;
+pub mod noise;
+pub mod particle;
+pub mod phase;
 pub mod scene;
 
 pub use scene::{Scene, SceneError};

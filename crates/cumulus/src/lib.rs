@@ -9,6 +9,7 @@ pub mod atmosphere;
 pub mod compose;
 mod error;
 pub mod gpu;
+pub mod lut;
 pub mod renderer;
 pub mod sky;
 

@@ -9,6 +9,8 @@ const MODULES: &[(&str, &str)] = &[
     ("bindings", include_str!("../atmosphere/bindings.wgsl")),
     ("common", include_str!("../atmosphere/common.wgsl")),
     ("functions", include_str!("../atmosphere/functions.wgsl")),
+    ("particle", include_str!("../lut/particle.wgsl")),
+    ("phase", include_str!("../lut/phase.wgsl")),
 ];
 
 /// Entry-point shaders, one per pass, by pass name.
@@ -20,6 +22,7 @@ pub const PASSES: &[(&str, &str)] = &[
     ("aerial_perspective", include_str!("../atmosphere/aerial_perspective.wgsl")),
     ("sky", include_str!("../sky/sky.wgsl")),
     ("compose", include_str!("../compose/compose.wgsl")),
+    ("optical_depth_lut", include_str!("../lut/optical_depth.wgsl")),
 ];
 
 /// The flattened source of pass `name`, with every `#import` replaced by its module.
