@@ -4,8 +4,19 @@ use crate::Result;
 
 /// Reads mip 0 of a 2D or 3D texture into tightly packed rows (all depth slices, in order).
 pub fn read_texture_bytes(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> Result<Vec<u8>> {
+    let depth = if texture.dimension() == wgpu::TextureDimension::D3 { texture.size().depth_or_array_layers } else { 1 };
+    read_texture_slices(device, queue, texture, 0..depth)
+}
+
+/// Reads depth slices `slices` of mip 0 of a texture into tightly packed rows.
+pub fn read_texture_slices(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+    slices: std::ops::Range<u32>,
+) -> Result<Vec<u8>> {
     let size = texture.size();
-    let depth = if texture.dimension() == wgpu::TextureDimension::D3 { size.depth_or_array_layers } else { 1 };
+    let depth = slices.end - slices.start;
     let texel = texture
         .format()
         .block_copy_size(None)
@@ -20,7 +31,10 @@ pub fn read_texture_bytes(device: &wgpu::Device, queue: &wgpu::Queue, texture: &
     });
     let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.readback") });
     encoder.copy_texture_to_buffer(
-        texture.as_image_copy(),
+        wgpu::TexelCopyTextureInfo {
+            origin: wgpu::Origin3d { x: 0, y: 0, z: slices.start },
+            ..texture.as_image_copy()
+        },
         wgpu::TexelCopyBufferInfo {
             buffer: &buffer,
             layout: wgpu::TexelCopyBufferLayout {
@@ -68,10 +82,11 @@ pub fn read_texture_rgba32f(device: &wgpu::Device, queue: &wgpu::Queue, texture:
 
 /// Reads an `Rgba16Float` texture as RGBA texels, widened to f32.
 pub fn read_texture_rgba16f(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> Result<Vec<[f32; 4]>> {
-    let bytes = read_texture_bytes(device, queue, texture)?;
-    let halves: Vec<u16> = bytemuck::pod_collect_to_vec(&bytes);
-    Ok(halves
-        .chunks_exact(4)
-        .map(|t| [0, 1, 2, 3].map(|i| half::f16::from_bits(t[i]).to_f32()))
-        .collect())
+    Ok(rgba16f_texels(&read_texture_bytes(device, queue, texture)?))
+}
+
+/// `Rgba16Float` texel bytes widened to f32.
+pub fn rgba16f_texels(bytes: &[u8]) -> Vec<[f32; 4]> {
+    let halves: Vec<u16> = bytemuck::pod_collect_to_vec(bytes);
+    halves.chunks_exact(4).map(|t| [0, 1, 2, 3].map(|i| half::f16::from_bits(t[i]).to_f32())).collect()
 }

@@ -11,6 +11,7 @@ const MODULES: &[(&str, &str)] = &[
     ("functions", include_str!("../atmosphere/functions.wgsl")),
     ("particle", include_str!("../lut/particle.wgsl")),
     ("phase", include_str!("../lut/phase.wgsl")),
+    ("scattering", include_str!("../lut/scattering_common.wgsl")),
 ];
 
 /// Entry-point shaders, one per pass, by pass name.
@@ -23,6 +24,10 @@ pub const PASSES: &[(&str, &str)] = &[
     ("sky", include_str!("../sky/sky.wgsl")),
     ("compose", include_str!("../compose/compose.wgsl")),
     ("optical_depth_lut", include_str!("../lut/optical_depth.wgsl")),
+    ("scattering_single", include_str!("../lut/scattering_single.wgsl")),
+    ("scattering_gather", include_str!("../lut/scattering_gather.wgsl")),
+    ("scattering_integrate", include_str!("../lut/scattering_integrate.wgsl")),
+    ("scattering_surface", include_str!("../lut/scattering_surface.wgsl")),
 ];
 
 /// The flattened source of pass `name`, with every `#import` replaced by its module.

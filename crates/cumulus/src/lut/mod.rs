@@ -3,3 +3,5 @@
 //! homogeneous sphere, computed by compute passes.
 
 pub mod optical_depth;
+pub mod scattering;
+pub mod cache;

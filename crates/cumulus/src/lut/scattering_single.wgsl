@@ -1,0 +1,16 @@
+// Single scattering (without the phase function) at every node of the volume table: the source
+// of the first gather (method.md §3, PrecomputeSingleSctrPS).
+
+#import scattering
+
+@group(1) @binding(0) var output: texture_storage_3d<rgba16float, write>;
+
+@compute @workgroup_size(4, 4, 4)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    let size = params.volume_size;
+    if id.x >= size.x || id.y >= size.y || id.z >= size.z * size.w {
+        return;
+    }
+    let t = volume_texel(id);
+    textureStore(output, id, single_scattering(t.p, t.v, params.steps));
+}
