@@ -17,12 +17,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let dir = normalize(frame.camera_forward.xyz + ndc.x * frame.camera_right.xyz + ndc.y * frame.camera_up.xyz);
     let origin = frame.camera_position.xyz;
     let sun = frame.sun_direction.xyz;
-    let t_ground = ray_sphere(origin, dir, atmosphere.bottom_radius);
-    let t_top = ray_sphere(origin, dir, atmosphere.top_radius);
-    var t_end = select(t_top, t_ground, t_ground > 0.0);
-    if t_end < 0.0 {
-        t_end = 0.0;
-    }
+    let t_end = ray_extent_from(origin, dir).length;
     let cos_theta = dot(dir, sun);
     let phase_r = rayleigh_phase(cos_theta);
     let phase_m = mie_phase(cos_theta, atmosphere.mie_g);

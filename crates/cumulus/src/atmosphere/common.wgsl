@@ -24,32 +24,49 @@ const AERIAL_PERSPECTIVE_MAX_KM: f32 = 64.0;
 
 // Integration sample counts (per ray), shared with the CPU twin.
 const TRANSMITTANCE_STEPS: u32 = 256u;
-const MULTISCATTERING_STEPS: u32 = 20u;
-const MULTISCATTERING_DIRECTIONS_SQRT: u32 = 8u;
+const MULTISCATTERING_STEPS: u32 = 40u;
+const MULTISCATTERING_ZENITH_BANDS: u32 = 16u; // per side of the horizon
+const MULTISCATTERING_AZIMUTHS: u32 = 8u;       // over half a turn, mirrored
 const SKY_VIEW_STEPS: u32 = 40u;
 const IRRADIANCE_STEPS: u32 = 16u;
-const IRRADIANCE_DIRECTIONS_SQRT: u32 = 8u;
+const IRRADIANCE_ZENITH_BANDS: u32 = 16u;
+const IRRADIANCE_AZIMUTHS: u32 = 8u; // over half a turn, mirrored
 const AERIAL_PERSPECTIVE_STEPS_PER_SLICE: u32 = 2u;
 
-// Distance along a ray (origin o, unit direction d) to the sphere of radius `radius` around the
-// planet centre: the nearest intersection ahead, or -1 if none. Inside the sphere this is the exit.
-fn ray_sphere(o: vec3<f32>, d: vec3<f32>, radius: f32) -> f32 {
-    let b = dot(o, d);
-    let c = dot(o, o) - radius * radius;
-    let disc = b * b - c;
-    if disc < 0.0 {
-        return -1.0;
+// Where a ray from radius r with zenith cosine mu leaves the atmosphere: at the ground (if it
+// meets it) or at the top. After Bruneton 2017 (DistanceToTopAtmosphereBoundary,
+// RayIntersectsGround), with the discriminants written as (R - r)(R + r) + r^2 mu^2: the textbook
+// r^2 (mu^2 - 1) + R^2 cancels catastrophically in f32 at planet scale, so a ray starting on the
+// ground or at the top would "hit" its own origin.
+struct RayExtent {
+    length: f32,
+    hits_ground: bool,
+}
+
+fn ray_extent(r: f32, mu: f32) -> RayExtent {
+    let r2mu2 = r * r * mu * mu;
+    let bottom = atmosphere.bottom_radius;
+    let disc_ground = (bottom - r) * (bottom + r) + r2mu2;
+    if mu < 0.0 && disc_ground >= 0.0 {
+        // (r^2 - R^2) / (-r mu + sqrt(disc)): the root without cancellation.
+        let length = max((r - bottom) * (r + bottom), 0.0) / max(-r * mu + sqrt(disc_ground), 1e-20);
+        return RayExtent(length, true);
     }
-    let s = sqrt(disc);
-    let t0 = -b - s;
-    let t1 = -b + s;
-    if t0 >= 0.0 {
-        return t0;
-    }
-    if t1 >= 0.0 {
-        return t1;
-    }
-    return -1.0;
+    return RayExtent(distance_to_top(r, mu), false);
+}
+
+// Distance from radius r along zenith cosine mu to the top of the atmosphere, through the planet
+// if the ray meets it (callers that care use `ray_extent`).
+fn distance_to_top(r: f32, mu: f32) -> f32 {
+    let top = atmosphere.top_radius;
+    let disc = (top - r) * (top + r) + r * r * mu * mu;
+    return max(0.0, -r * mu + sqrt(max(disc, 0.0)));
+}
+
+// The same for a ray from point `origin` (km, planet-centred) in unit direction `dir`.
+fn ray_extent_from(origin: vec3<f32>, dir: vec3<f32>) -> RayExtent {
+    let r = length(origin);
+    return ray_extent(r, dot(origin, dir) / r);
 }
 
 struct Medium {
@@ -203,26 +220,6 @@ fn zenith_and_sun_azimuth(p: vec3<f32>, view: vec3<f32>, sun: vec3<f32>) -> vec2
 // A point clamped into the shell the LUTs cover, so altitude 0 and the top stay inside.
 fn clamp_radius(r: f32) -> f32 {
     return clamp(r, atmosphere.bottom_radius + 1e-4, atmosphere.top_radius - 1e-4);
-}
-
-// Direction of sample i of n*n on the unit sphere, stratified with equal area (uniform density).
-fn sphere_direction(i: u32, n: u32) -> vec3<f32> {
-    let a = (f32(i % n) + 0.5) / f32(n);
-    let b = (f32(i / n) + 0.5) / f32(n);
-    let cos_theta = 1.0 - 2.0 * b;
-    let sin_theta = sqrt(max(0.0, 1.0 - cos_theta * cos_theta));
-    let phi = 2.0 * PI * a;
-    return vec3<f32>(sin_theta * cos(phi), cos_theta, sin_theta * sin(phi));
-}
-
-// Direction of sample i of n*n on the upper hemisphere (+y), cosine-distributed (Malley's method):
-// the mean radiance over these directions times pi is the irradiance on a horizontal plane.
-fn cosine_hemisphere_direction(i: u32, n: u32) -> vec3<f32> {
-    let a = (f32(i % n) + 0.5) / f32(n);
-    let b = (f32(i / n) + 0.5) / f32(n);
-    let radius = sqrt(b);
-    let phi = 2.0 * PI * a;
-    return vec3<f32>(radius * cos(phi), sqrt(max(0.0, 1.0 - b)), radius * sin(phi));
 }
 
 // Quadratically spaced ray segments: boundary k of n along [0, t_max]. Crowds samples near the

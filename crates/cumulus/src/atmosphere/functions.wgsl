@@ -105,16 +105,7 @@ fn integrate_scattered_luminance(origin: vec3<f32>, dir: vec3<f32>, sun: vec3<f3
     var result: Scattered;
     result.luminance = vec3<f32>(0.0);
     result.transmittance = vec3<f32>(1.0);
-    let t_top = ray_sphere(origin, dir, atmosphere.top_radius);
-    if t_top < 0.0 {
-        return result;
-    }
-    let t_ground = ray_sphere(origin, dir, atmosphere.bottom_radius);
-    var t_max = t_top;
-    if t_ground > 0.0 {
-        t_max = t_ground;
-    }
-    t_max = min(t_max, t_limit);
+    let t_max = min(ray_extent_from(origin, dir).length, t_limit);
     let cos_theta = dot(dir, sun);
     let phase_r = rayleigh_phase(cos_theta);
     let phase_m = mie_phase(cos_theta, atmosphere.mie_g);

@@ -15,7 +15,8 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let mu = params.y;
     let origin = vec3<f32>(0.0, r, 0.0);
     let dir = vec3<f32>(sqrt(max(0.0, 1.0 - mu * mu)), mu, 0.0);
-    let t_max = max(ray_sphere(origin, dir, atmosphere.top_radius), 0.0);
+    // The LUT's rays all reach the top: its parameterisation stops at the horizon.
+    let t_max = distance_to_top(r, mu);
     var optical_depth = vec3<f32>(0.0);
     for (var k = 0u; k < TRANSMITTANCE_STEPS; k++) {
         // Uniform midpoint rule: the parameterisation already concentrates texels at the horizon.

@@ -65,10 +65,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     // In-scatter along the view ray up to the ground or into space.
     let inscatter = textureSampleLevel(sky_view_lut, lut_sampler, sky_view_uv(r, angles.x, angles.y), 0.0).rgb;
     var radiance = inscatter * e_sun;
-    let t_ground = ray_sphere(camera, dir, atmosphere.bottom_radius);
-    if t_ground > 0.0 {
+    let extent = ray_extent_from(camera, dir);
+    if extent.hits_ground {
         // Lambertian ground lit by the attenuated sun and the sky, seen through the atmosphere.
-        let pg = camera + dir * t_ground;
+        let pg = camera + dir * extent.length;
         let normal = normalize(pg);
         let cos_sun = dot(normal, sun);
         let irradiance = sun_transmittance(pg, sun) * max(cos_sun, 0.0) + sky_irradiance(pg, sun);
