@@ -3,7 +3,10 @@
 mod bench;
 mod info;
 mod output;
+mod precompute;
+mod preview;
 mod render;
+mod verify;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -59,6 +62,23 @@ enum Command {
         #[arg(long, value_enum, default_value_t = bench::TimerChoice::Auto)]
         timer: bench::TimerChoice,
     },
+    /// Precompute the reference particle's LUTs (optical depth, single and multiple scattering).
+    Precompute {
+        #[command(flatten)]
+        scene: SceneArgs,
+        /// Resolution preset (default: the scene's clouds.lut_quality).
+        #[arg(long, value_enum)]
+        quality: Option<precompute::Quality>,
+        /// Write PNG slices of every LUT into this directory.
+        #[arg(long, value_name = "DIR")]
+        preview: Option<PathBuf>,
+        /// Check the tables against ground truth (energy balance, Monte Carlo).
+        #[arg(long)]
+        verify: bool,
+        /// Print one JSON object instead of the tables.
+        #[arg(long)]
+        json: bool,
+    },
     /// Describe the GPU adapter the renderer picks: name, backend, driver, features, limits.
     Info,
 }
@@ -80,6 +100,9 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Render { scene, output, exr } => render::run(&scene, &output, exr.as_deref()),
         Command::Bench { scene, frames, warmup, json, timer } => bench::run(&scene, frames, warmup, json, timer),
+        Command::Precompute { scene, quality, preview, verify, json } => {
+            precompute::run(&scene, &precompute::Options { quality, preview: preview.as_deref(), verify, json })
+        }
         Command::Info => info::run(),
     };
     match result {

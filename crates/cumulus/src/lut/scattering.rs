@@ -44,6 +44,9 @@ pub struct ScatteringSettings {
 /// Level k has optical radius tau_min * 2^k: thin (0.125) to beyond any cloud particle (256).
 const DEFAULT_TAU_MIN: f32 = 0.125;
 const DEFAULT_LEVELS: u32 = 12;
+/// An order carrying less than this fraction of `tolerance` has converged whatever its ratio to
+/// the previous one (at such sizes the f16 tables' rounding dominates the ratio).
+const NEGLIGIBLE_ORDER: f64 = 0.05;
 /// Largest node count per axis: more buys nothing measurable and would only cost precompute time.
 const MAX_NODES: u32 = 256;
 
@@ -215,15 +218,9 @@ fn cell_weight(i: u32, n: u32, range: f64, clip: f64, big_f: impl Fn(f64) -> f64
 /// Outgoing flux through the sphere's surface of a radiance table in the viewing convention,
 /// `value(i_theta_s, i_phi, i_theta_v)` at nodes over theta_v in [0, theta_range], of which the
 /// inward hemisphere [0, pi/2] counts: the integral over the surface and the hemisphere of
-/// L cos(theta_v). With `phase`, each cell's radiance is multiplied by the light's phase function
-/// averaged over the cell (single scattering is stored without it, and the phase varies faster
-/// than the grid).
-fn surface_flux(
-    n: [u32; 3],
-    theta_range: f64,
-    phase: Option<&PhaseFunction>,
-    value: impl Fn(u32, u32, u32) -> f64,
-) -> f64 {
+/// L cos(theta_v), by the nodes' cell weights. For smooth tables (orders >= 2); single
+/// scattering carries the sharply peaked phase function and uses [`single_scattering_flux`].
+fn surface_flux(n: [u32; 3], theta_range: f64, value: impl Fn(u32, u32, u32) -> f64) -> f64 {
     let [n_s, n_phi, n_v] = n;
     let d_phi = PI / f64::from(n_phi - 1);
     let mut total = 0.0;
@@ -235,41 +232,53 @@ fn surface_flux(
             for j in 0..n_v {
                 // cos(theta_v) sin(theta_v) d theta_v over the inward hemisphere.
                 let w_v = cell_weight(j, n_v, theta_range, 0.5 * PI, |t| 0.5 * t.sin().powi(2));
-                if w_v == 0.0 {
-                    continue;
-                }
-                let factor = phase.map_or(1.0, |p| cell_phase(p, [i, k, j], n, theta_range));
-                total += w_s * w_phi * w_v * factor * value(i, k, j);
+                total += w_s * w_phi * w_v * value(i, k, j);
             }
         }
     }
     total
 }
 
-/// Sub-samples per axis when averaging the phase function over a cell.
-const PHASE_SUBSAMPLES: u32 = 6;
+/// Samples of the single-scattering flux integral.
+const SINGLE_FLUX_SAMPLES: u32 = 1 << 16;
 
-/// The light's phase function p(-light . v) averaged over a (theta_s, phi, theta_v) cell, weighted
-/// like the flux integral. In the local frame the light is (sin theta_s, 0, -cos theta_s).
-fn cell_phase(phase: &PhaseFunction, at: [u32; 3], n: [u32; 3], theta_range: f64) -> f64 {
-    let h = [PI / f64::from(n[0] - 1), PI / f64::from(n[1] - 1), theta_range / f64::from(n[2] - 1)];
-    let centre = [node(at[0], n[0], PI), node(at[1], n[1], PI), node(at[2], n[2], theta_range)];
-    let m = PHASE_SUBSAMPLES;
-    let (mut sum, mut weight) = (0.0, 0.0);
-    for a in 0..m {
-        let ts = (centre[0] + h[0] * ((f64::from(a) + 0.5) / f64::from(m) - 0.5)).clamp(0.0, PI);
-        for b in 0..m {
-            let phi = centre[1] + h[1] * ((f64::from(b) + 0.5) / f64::from(m) - 0.5);
-            for c in 0..m {
-                let tv = (centre[2] + h[2] * ((f64::from(c) + 0.5) / f64::from(m) - 0.5)).clamp(0.0, 0.5 * PI);
-                let w = ts.sin() * tv.sin() * tv.cos();
-                let cos = -(ts.sin() * tv.sin() * phi.cos() - ts.cos() * tv.cos());
-                sum += w * phase.eval(cos);
-                weight += w;
+/// Single-scattered flux leaving the sphere over the incident flux (pi), for single scattering
+/// without the phase `ss(p, v)`: the integral over the surface and the inward hemisphere of
+/// phase(-light . v) ss cos(theta_v). The phase function of cloud droplets peaks within a degree,
+/// far narrower than any table cell, so directions are drawn from the phase function itself
+/// (the scattered light's direction -v around the light) and points uniformly over the surface:
+/// flux / pi = 4 mean(ss cos(theta_v)) over samples with v inward. Stratified and deterministic.
+pub fn single_scattering_flux(phase: &PhaseFunction, ss: impl Fn(glam::DVec3, glam::DVec3) -> f64) -> f64 {
+    let n = (SINGLE_FLUX_SAMPLES as f64).sqrt() as u32;
+    let mut sum = 0.0;
+    for a in 0..n {
+        for b in 0..n {
+            // A low-discrepancy offset per stratum (R2 sequence) decorrelates the four dimensions.
+            let k = f64::from(a * n + b);
+            let u = [
+                (f64::from(a) + (k * 0.754_877_666).fract()) / f64::from(n),
+                (k * 0.569_840_291).fract(),
+                (f64::from(b) + (k * 0.362_437_95).fract()) / f64::from(n),
+                (k * 0.618_033_988_7).fract(),
+            ];
+            let cos_p = 2.0 * u[0] - 1.0;
+            let az_p = 2.0 * PI * u[1];
+            let sin_p = (1.0 - cos_p * cos_p).max(0.0).sqrt();
+            let p = glam::DVec3::new(sin_p * az_p.cos(), sin_p * az_p.sin(), cos_p);
+            let cos_scatter = phase.sample(u[3], u[2]);
+            let sin_scatter = (1.0 - cos_scatter * cos_scatter).max(0.0).sqrt();
+            let az = 2.0 * PI * ((k * 0.414_213_562).fract());
+            // The scattered light travels along `out` (angle acos(cos_scatter) from the light);
+            // the camera that sees it looks along v = -out.
+            let out = glam::DVec3::new(sin_scatter * az.cos(), sin_scatter * az.sin(), cos_scatter);
+            let v = -out;
+            let cos_v = v.dot(-p);
+            if cos_v > 0.0 {
+                sum += ss(p, v) * cos_v;
             }
         }
     }
-    if weight > 0.0 { sum / weight } else { phase.eval(-(centre[0].sin() * centre[2].sin() * centre[1].cos() - centre[0].cos() * centre[2].cos())) }
+    4.0 * sum / f64::from(n * n)
 }
 
 /// Sub-samples per axis of an input cell when averaging the phase function for the gather kernel.
@@ -500,6 +509,7 @@ pub fn compute(
         let scattered: Vec<f64> = tau.iter().map(|&t| 1.0 - transmitted_fraction(f64::from(t))).collect();
         let mut orders = 1;
         let mut converged = [false; 4];
+        let mut previous_flux = [f64::INFINITY; 4];
         let mut acc_parity = 0usize;
         for order in 2..=settings.max_orders {
             p.order = order;
@@ -517,16 +527,23 @@ pub fn compute(
             queue.submit([encoder.finish()]);
             acc_parity ^= 1;
             orders = order;
-            // Energy this order sends out through the surface: the outermost shell of L_n.
+            // Energy this order sends out through the surface (the outermost shell of L_n), and
+            // what all later orders would add if each kept the ratio q of this one to the last:
+            // flux q / (1 - q). The series has converged when that is below `tolerance` of the
+            // scattered energy: a bare "this order is small" test is fooled by slowly decaying
+            // series (thick particles), whose many small orders add up to a lot.
             let shell = read_shell(device, queue, &l_next_tex, settings)?;
             for c in 0..active {
-                let flux = surface_flux([vs, vp, vv], PI, None, |i, k, j| f64::from(shell[((j * vp + k) * vs + i) as usize][c])) / PI;
-                converged[c] = flux < f64::from(settings.tolerance) * scattered[c];
+                let flux = surface_flux([vs, vp, vv], PI, |i, k, j| f64::from(shell[((j * vp + k) * vs + i) as usize][c])) / PI;
+                // The ratio needs two orders; until then nothing has converged.
+                let q = if previous_flux[c].is_finite() { (flux / previous_flux[c]).min(1.0) } else { 1.0 };
+                let remaining = if q < 1.0 { flux * q / (1.0 - q) } else { f64::INFINITY };
+                // Orders below f16 resolution make q meaningless noise; they have converged too.
+                let negligible = flux < NEGLIGIBLE_ORDER * f64::from(settings.tolerance) * scattered[c];
+                converged[c] = negligible || remaining < f64::from(settings.tolerance) * scattered[c];
+                previous_flux[c] = flux;
             }
-            progress(
-                "scattering",
-                (batch as f32 + order as f32 / settings.max_orders as f32) / batches as f32,
-            );
+            progress("scattering", (batch as f32 + order as f32 / settings.max_orders as f32) / batches as f32);
             if converged[..active].iter().all(|&c| c) {
                 break;
             }
@@ -551,17 +568,18 @@ pub fn compute(
 
     // Energy balance per level from the surface parts, then the tail that closes it.
     let parts = crate::gpu::read_texture_rgba16f(device, queue, &surface_tex)?;
-    let mut data = vec![[0f32; 2]; parts.len()];
     let n = [ss, sp, sv];
     let index = |level: u32, i: u32, k: u32, j: u32| (((j + sv * level) * sp + k) * ss + i) as usize;
+    let mut data = vec![[0f32; 2]; parts.len()];
     for (level, report) in reports.iter_mut().enumerate() {
         let level = level as u32;
-        let flux = |channel: usize, phase: Option<&PhaseFunction>| {
-            surface_flux(n, 0.5 * PI, phase, |i, k, j| f64::from(parts[index(level, i, k, j)][channel])) / PI
-        };
-        report.single = flux(0, Some(&settings.phase));
-        report.multiple = flux(1, None);
-        let last = flux(2, None);
+        let tau = f64::from(report.tau);
+        report.single = single_scattering_flux(&settings.phase, |p, v| {
+            interpolate(settings, &parts, &settings.surface_coords(tau, p, v, glam::DVec3::Z))[0]
+        });
+        let flux = |channel: usize| surface_flux(n, 0.5 * PI, |i, k, j| f64::from(parts[index(level, i, k, j)][channel])) / PI;
+        report.multiple = flux(1);
+        let last = flux(2);
         let scale = if report.converged || last <= 0.0 {
             0.0
         } else {
@@ -610,4 +628,86 @@ fn read_shell(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Textur
     let [_, _, vv, vr] = s.volume;
     let bytes = crate::gpu::readback::read_texture_slices(device, queue, texture, vv * (vr - 1)..vv * vr)?;
     Ok(crate::gpu::readback::rgba16f_texels(&bytes))
+}
+
+/// Where a (point, view, light) configuration falls in the surface LUT: fractional node
+/// coordinates (theta_s, phi, theta_v, level) and the thin-particle scale factors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfaceCoords {
+    pub nodes: [f64; 4],
+    /// Below the thinnest level, single scattering scales with tau and orders >= 2 with tau^2.
+    pub thin_scale: [f64; 2],
+}
+
+impl ScatteringSettings {
+    /// Where `p` on the unit sphere, seen along `v` (into it), lit by light travelling along
+    /// `light`, falls in the surface LUT of a particle of optical radius `tau`.
+    pub fn surface_coords(&self, tau: f64, p: glam::DVec3, v: glam::DVec3, light: glam::DVec3) -> SurfaceCoords {
+        let p_hat = p.normalize();
+        let z = -p_hat;
+        let mut t = light - light.dot(z) * z;
+        if t.length_squared() < 1e-12 {
+            // On the light axis every azimuth is equivalent (WGSL `local_frame` does the same).
+            t = glam::DVec3::X - z.x * z;
+        }
+        let x = t.normalize();
+        let y = z.cross(x);
+        let theta_s = p_hat.dot(light).clamp(-1.0, 1.0).acos();
+        let theta_v = v.dot(z).clamp(-1.0, 1.0).acos().min(0.5 * PI);
+        let phi = v.dot(y).atan2(v.dot(x)).abs();
+        let [ns, np, nv] = self.surface;
+        let ratio = (tau / f64::from(self.tau_min)).min(1.0);
+        SurfaceCoords {
+            nodes: [
+                theta_s / PI * f64::from(ns - 1),
+                phi / PI * f64::from(np - 1),
+                theta_v / (0.5 * PI) * f64::from(nv - 1),
+                (tau / f64::from(self.tau_min)).log2().clamp(0.0, f64::from(self.levels - 1)),
+            ],
+            thin_scale: [ratio, ratio * ratio],
+        }
+    }
+}
+
+impl ScatteringLut {
+    /// (single scattering without the phase, orders >= 2) leaving the particle toward a camera
+    /// that looks at `p` along `v`, per unit irradiance of light travelling along `light`, read
+    /// from the table as the shaders read it (linear in every coordinate).
+    pub fn lookup(&self, tau: f64, p: glam::DVec3, v: glam::DVec3, light: glam::DVec3) -> [f64; 2] {
+        let c = self.settings.surface_coords(tau, p, v, light);
+        let [single, multiple] = interpolate(&self.settings, &self.data, &c);
+        [single * c.thin_scale[0], multiple * c.thin_scale[1]]
+    }
+
+    /// GPU memory of the runtime table, bytes (Rg16Float).
+    pub fn bytes(&self) -> u64 {
+        self.data.len() as u64 * 4
+    }
+}
+
+/// Multilinear interpolation of a surface table (`[f32; N]` texels, x fastest) at fractional
+/// node coordinates, over the 16 surrounding nodes: what the texture units do in the shaders.
+fn interpolate<const N: usize>(settings: &ScatteringSettings, data: &[[f32; N]], c: &SurfaceCoords) -> [f64; N] {
+    let [ns, np, nv] = settings.surface;
+    let dims = [ns, np, nv, settings.levels];
+    let base: [u32; 4] = std::array::from_fn(|a| (c.nodes[a].floor() as u32).min(dims[a].saturating_sub(2)));
+    let frac: [f64; 4] = std::array::from_fn(|a| if dims[a] < 2 { 0.0 } else { c.nodes[a] - f64::from(base[a]) });
+    let mut out = [0.0; N];
+    for corner in 0..16u32 {
+        let mut w = 1.0;
+        let mut idx = [0u32; 4];
+        for a in 0..4 {
+            let bit = (corner >> a) & 1;
+            idx[a] = (base[a] + bit).min(dims[a] - 1);
+            w *= if bit == 1 { frac[a] } else { 1.0 - frac[a] };
+        }
+        if w == 0.0 {
+            continue;
+        }
+        let t = data[(((idx[2] + nv * idx[3]) * np + idx[1]) * ns + idx[0]) as usize];
+        for ch in 0..N {
+            out[ch] += w * f64::from(t[ch]);
+        }
+    }
+    out
 }

@@ -1,0 +1,40 @@
+//! `cumulus precompute --preview DIR`: PNG slices of every LUT, named after what they show.
+
+use anyhow::Context;
+use cumulus::lut::scattering::ScatteringLut;
+use std::path::Path;
+
+/// Writes a grey-scale image of `values` (row-major, `w` x `h`) normalised to its maximum, with
+/// an sRGB curve so dim structure stays visible.
+fn write_slice(path: &Path, w: u32, h: u32, values: &[f32]) -> anyhow::Result<()> {
+    let max = values.iter().copied().fold(0.0f32, f32::max).max(1e-20);
+    let pixels: Vec<[u8; 4]> = values
+        .iter()
+        .map(|&v| {
+            let x = (v / max).clamp(0.0, 1.0).powf(1.0 / 2.2);
+            let g = (x * 255.0).round() as u8;
+            [g, g, g, 255]
+        })
+        .collect();
+    crate::output::write_png(path, [w, h], &pixels)
+}
+
+/// Per level, two slices of the surface LUT at view azimuth 0 (toward the light's side): single
+/// scattering and orders >= 2, theta_s across (0 = shadowed pole, right = lit pole), theta_v down
+/// (0 = along the inward normal at the top, grazing at the bottom).
+pub fn write_scattering(dir: &Path, lut: &ScatteringLut) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create preview directory {}", dir.display()))?;
+    let [ns, np, nv] = lut.settings.surface;
+    for level in 0..lut.settings.levels {
+        let tau = lut.settings.tau(level);
+        for (channel, name) in [(0, "single"), (1, "multiple")] {
+            let values: Vec<f32> = (0..nv)
+                .flat_map(|j| (0..ns).map(move |i| (i, j)))
+                .map(|(i, j)| lut.data[(((j + nv * level) * np) * ns + i) as usize][channel])
+                .collect();
+            let path = dir.join(format!("scattering_{name}_tau{tau:07.3}_phi0.png"));
+            write_slice(&path, ns, nv, &values)?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,138 @@
+//! `cumulus precompute --verify`: the scattering LUTs checked against ground truth.
+//! - Energy: for a non-absorbing particle, scattered exitance plus unscattered transmission must
+//!   equal the incident flux. Integrated here by stratified sampling *through the runtime lookup*
+//!   (interpolation included, the exact phase function applied to single scattering), so it checks
+//!   the final tables, independently of the quadrature the precompute used.
+//! - Radiance: single + multiple scattering leaving one homogeneous particle, from the LUTs, against
+//!   the Monte-Carlo path tracer of `cumulus-reference`, for random (point, view, light) and
+//!   optical radii between the table's levels.
+
+use cumulus::lut::scattering::{single_scattering_flux, transmitted_fraction, ScatteringLut};
+use cumulus_reference::sphere::exit_radiance;
+use glam::DVec3;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+#[derive(Serialize, Debug)]
+pub struct Verification {
+    /// The level's energy ratio farthest from 1.
+    pub energy_ratio: f64,
+    /// Energy ratio of every level, thinnest first.
+    pub energy_ratios: Vec<f64>,
+    /// Mean relative error of LUT radiance (single + multiple) against Monte Carlo.
+    pub ms_mean_rel_error: f64,
+    pub ms_max_rel_error: f64,
+    /// Mean relative standard error of the Monte-Carlo estimates themselves.
+    pub mc_mean_rel_stderr: f64,
+    pub configurations: u32,
+}
+
+/// Stratified samples per level for the energy integral.
+const ENERGY_STRATA: u32 = 256;
+/// Random (point, view, optical radius) configurations compared with Monte Carlo (the bar asks
+/// for at least 50).
+pub const CONFIGURATIONS: u32 = 60;
+/// Optical radii of the configurations: log-uniform over this range, between the table's levels.
+const TAU_RANGE: [f64; 2] = [0.25, 16.0];
+/// Monte-Carlo paths per configuration: a relative standard error near 1%, well under the 3% bar.
+const MC_PATHS: u32 = 40_000;
+/// Views no more grazing than this (cosine to the inward normal): the radiance of near-tangent
+/// chords is tiny, and relative errors there say nothing.
+const MIN_VIEW_COSINE: f64 = 0.2;
+
+const LIGHT: DVec3 = DVec3::Z;
+
+/// SplitMix64 (Steele, Lea and Flood 2014): the verification's sample positions, reproducible.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    fn next_f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// A point on the unit sphere and a cosine-distributed view direction into it.
+fn point_and_view(u: [f64; 4]) -> (DVec3, DVec3) {
+    let cos_s = 2.0 * u[0] - 1.0;
+    let sin_s = (1.0 - cos_s * cos_s).max(0.0).sqrt();
+    let azimuth = 2.0 * PI * u[1];
+    let p = DVec3::new(sin_s * azimuth.cos(), sin_s * azimuth.sin(), cos_s);
+    let inward = -p;
+    let helper = if inward.x.abs() < 0.9 { DVec3::X } else { DVec3::Y };
+    let t = inward.cross(helper).normalize();
+    let b = inward.cross(t);
+    let radius = u[2].sqrt();
+    let phi = 2.0 * PI * u[3];
+    let v = t * (radius * phi.cos()) + b * (radius * phi.sin()) + inward * (1.0 - u[2]).max(0.0).sqrt();
+    (p, v)
+}
+
+/// Radiance toward a camera looking at p along v, per unit irradiance, from the LUT.
+fn lut_radiance(lut: &ScatteringLut, tau: f64, p: DVec3, v: DVec3) -> f64 {
+    let [single, multiple] = lut.lookup(tau, p, v, LIGHT);
+    lut.settings.phase.eval(-LIGHT.dot(v)) * single + multiple
+}
+
+pub fn verify(lut: &ScatteringLut) -> anyhow::Result<Verification> {
+    let s = &lut.settings;
+    let mut rng = SplitMix(0x5eed);
+    // Energy through the runtime lookup: single scattering by sampling the phase function
+    // (scattering::single_scattering_flux), orders >= 2 by stratified cosine-weighted sampling,
+    // flux / pi = 4 pi * mean radiance; plus the unscattered transmission.
+    let energy_ratios: Vec<f64> = (0..s.levels)
+        .map(|level| {
+            let tau = f64::from(s.tau(level));
+            let single = single_scattering_flux(&s.phase, |p, v| lut.lookup(tau, p, v, LIGHT)[0]);
+            let n = ENERGY_STRATA;
+            let mut sum = 0.0;
+            for a in 0..n {
+                for b in 0..n {
+                    let u = [
+                        (f64::from(a) + rng.next_f64()) / f64::from(n),
+                        rng.next_f64(),
+                        (f64::from(b) + rng.next_f64()) / f64::from(n),
+                        rng.next_f64(),
+                    ];
+                    let (p, v) = point_and_view(u);
+                    sum += lut.lookup(tau, p, v, LIGHT)[1];
+                }
+            }
+            single + 4.0 * PI * sum / f64::from(n * n) + transmitted_fraction(tau)
+        })
+        .collect();
+    let energy_ratio = energy_ratios.iter().copied().max_by(|a, b| (a - 1.0).abs().total_cmp(&(b - 1.0).abs())).unwrap_or(1.0);
+
+    let mut errors = Vec::new();
+    let mut mc_stderr = Vec::new();
+    while errors.len() < CONFIGURATIONS as usize {
+        let u = [rng.next_f64(), rng.next_f64(), rng.next_f64(), rng.next_f64()];
+        let (p, v) = point_and_view(u);
+        if v.dot(-p) < MIN_VIEW_COSINE {
+            continue;
+        }
+        let tau = TAU_RANGE[0] * (TAU_RANGE[1] / TAU_RANGE[0]).powf(rng.next_f64());
+        let seed = rng.next_u64();
+        let mc = exit_radiance(tau, s.phase, p, v, LIGHT, MC_PATHS, seed);
+        let truth = mc.single + mc.multiple;
+        let stderr = (mc.single_stderr.powi(2) + mc.multiple_stderr.powi(2)).sqrt();
+        errors.push((lut_radiance(lut, tau, p, v) - truth).abs() / truth);
+        mc_stderr.push(stderr / truth);
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    Ok(Verification {
+        energy_ratio,
+        energy_ratios,
+        ms_mean_rel_error: mean(&errors),
+        ms_max_rel_error: errors.iter().copied().fold(0.0, f64::max),
+        mc_mean_rel_stderr: mean(&mc_stderr),
+        configurations: CONFIGURATIONS,
+    })
+}

@@ -1,0 +1,60 @@
+//! The scattering LUTs of the homogeneous particle: energy balance and order convergence.
+
+use cumulus::gpu::{GpuContext, Timer};
+use cumulus::lut::scattering::{compute, ScatteringSettings};
+use cumulus::model::phase::PhaseFunction;
+use cumulus::model::scene::LutQuality;
+
+fn context() -> Option<GpuContext> {
+    match GpuContext::new() {
+        Ok(ctx) => Some(ctx),
+        Err(e) if std::env::var("CUMULUS_SKIP_GPU_TESTS").as_deref() == Ok("1") => {
+            eprintln!("skipping GPU test: {e}");
+            None
+        }
+        Err(e) => panic!("{e} (set CUMULUS_SKIP_GPU_TESTS=1 to skip GPU tests)"),
+    }
+}
+
+/// Isotropic scattering at low resolution: every level whose series converged keeps its energy
+/// within 2% (the design bar; measured 0.986..1.000 on lavapipe), thin levels converge within a
+/// few orders, and levels cut at `max_orders` are closed by the tail to 1 exactly.
+#[test]
+fn isotropic_particle_conserves_energy() {
+    let Some(ctx) = context() else { return };
+    let settings = ScatteringSettings::for_quality(LutQuality::Low, PhaseFunction::henyey_greenstein(0.0));
+    let mut timer = Timer::wall(&ctx.device, &ctx.queue);
+    let lut = compute(&ctx.device, &ctx.queue, &settings, &mut timer, &mut |_, _| {}).unwrap();
+    for l in &lut.levels {
+        eprintln!(
+            "tau {:7.3}: orders {:3} converged {} single {:.4} multiple {:.4} tail {:.4} transmitted {:.4} -> {:.4}",
+            l.tau, l.orders, l.converged, l.single, l.multiple, l.tail, l.transmitted, l.energy_ratio()
+        );
+        assert!((l.energy_ratio() - 1.0).abs() < 0.02, "tau {}: energy ratio {}", l.tau, l.energy_ratio());
+        if l.converged {
+            assert_eq!(l.tail, 0.0);
+        } else {
+            assert!((l.energy_ratio() - 1.0).abs() < 1e-3, "the tail closes the balance");
+        }
+    }
+    assert!(lut.levels[0].converged && lut.levels[0].orders < 16, "the thinnest level converges quickly");
+    assert!(lut.data.iter().flatten().all(|v| v.is_finite() && *v >= 0.0));
+}
+
+#[test]
+fn invalid_settings_name_the_setting() {
+    let limits = wgpu::Limits::default();
+    let phase = PhaseFunction::henyey_greenstein(0.5);
+    let mut s = ScatteringSettings::for_quality(LutQuality::Default, phase);
+    s.volume[0] = 0;
+    let e = s.validate(&limits).unwrap_err().to_string();
+    assert!(e.contains("scattering.volume") && e.contains("2..=256"), "{e}");
+    let mut s = ScatteringSettings::for_quality(LutQuality::Default, phase);
+    s.levels = 1000;
+    let e = s.validate(&limits).unwrap_err().to_string();
+    assert!(e.contains("scattering.levels") && e.contains("2048"), "{e}");
+    let mut s = ScatteringSettings::for_quality(LutQuality::Default, phase);
+    s.volume = [16, 17, 64, 16];
+    let e = s.validate(&limits).unwrap_err().to_string();
+    assert!(e.contains("scattering.volume"), "{e}");
+}
