@@ -4,19 +4,23 @@ use anyhow::Context;
 use cumulus::lut::scattering::ScatteringLut;
 use std::path::Path;
 
+/// Each LUT texel becomes a block of this many pixels, so small tables are legible.
+const TEXEL_PIXELS: u32 = 8;
+
 /// Writes a grey-scale image of `values` (row-major, `w` x `h`) normalised to its maximum, with
 /// an sRGB curve so dim structure stays visible.
 fn write_slice(path: &Path, w: u32, h: u32, values: &[f32]) -> anyhow::Result<()> {
     let max = values.iter().copied().fold(0.0f32, f32::max).max(1e-20);
-    let pixels: Vec<[u8; 4]> = values
-        .iter()
-        .map(|&v| {
-            let x = (v / max).clamp(0.0, 1.0).powf(1.0 / 2.2);
-            let g = (x * 255.0).round() as u8;
+    let (pw, ph) = (w * TEXEL_PIXELS, h * TEXEL_PIXELS);
+    let pixels: Vec<[u8; 4]> = (0..pw * ph)
+        .map(|i| {
+            let (x, y) = (i % pw / TEXEL_PIXELS, i / pw / TEXEL_PIXELS);
+            let v = (values[(y * w + x) as usize] / max).clamp(0.0, 1.0).powf(1.0 / 2.2);
+            let g = (v * 255.0).round() as u8;
             [g, g, g, 255]
         })
         .collect();
-    crate::output::write_png(path, [w, h], &pixels)
+    crate::output::write_png(path, [pw, ph], &pixels)
 }
 
 /// Per level, two slices of the surface LUT at view azimuth 0 (toward the light's side): single

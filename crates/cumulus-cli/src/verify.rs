@@ -1,8 +1,9 @@
 //! `cumulus precompute --verify`: the scattering LUTs checked against ground truth.
-//! - Energy: for a non-absorbing particle, scattered exitance plus unscattered transmission must
-//!   equal the incident flux. Integrated here by stratified sampling *through the runtime lookup*
-//!   (interpolation included, the exact phase function applied to single scattering), so it checks
-//!   the final tables, independently of the quadrature the precompute used.
+//! - Energy: for a non-absorbing particle, scattered exitance plus transmission must equal the
+//!   incident flux. Integrated here by sampling *through the runtime lookup* (interpolation
+//!   included), so it checks the final tables independently of the precompute's quadrature; the
+//!   balance is that of the problem the tables solve, the delta-truncated particle, whose light
+//!   scattered into the droplets' forward peak counts as transmitted.
 //! - Radiance: single + multiple scattering leaving one homogeneous particle, from the LUTs, against
 //!   the Monte-Carlo path tracer of `cumulus-reference`, for random (point, view, light) and
 //!   optical radii between the table's levels.
@@ -34,8 +35,9 @@ const ENERGY_STRATA: u32 = 256;
 pub const CONFIGURATIONS: u32 = 60;
 /// Optical radii of the configurations: log-uniform over this range, between the table's levels.
 const TAU_RANGE: [f64; 2] = [0.25, 16.0];
-/// Monte-Carlo paths per configuration: a relative standard error near 1%, well under the 3% bar.
-const MC_PATHS: u32 = 40_000;
+/// Monte-Carlo paths per configuration: a mean relative standard error under 1% with the cloud
+/// phase function (whose forward peak makes multiple scattering noisy), well under the 3% bar.
+const MC_PATHS: u32 = 320_000;
 /// Views no more grazing than this (cosine to the inward normal): the radiance of near-tangent
 /// chords is tiny, and relative errors there say nothing.
 const MIN_VIEW_COSINE: f64 = 0.2;
@@ -84,13 +86,15 @@ fn lut_radiance(lut: &ScatteringLut, tau: f64, p: DVec3, v: DVec3) -> f64 {
 pub fn verify(lut: &ScatteringLut) -> anyhow::Result<Verification> {
     let s = &lut.settings;
     let mut rng = SplitMix(0x5eed);
+    let (smooth, truncated) = s.phase.delta_truncated();
     // Energy through the runtime lookup: single scattering by sampling the phase function
     // (scattering::single_scattering_flux), orders >= 2 by stratified cosine-weighted sampling,
     // flux / pi = 4 pi * mean radiance; plus the unscattered transmission.
     let energy_ratios: Vec<f64> = (0..s.levels)
         .map(|level| {
             let tau = f64::from(s.tau(level));
-            let single = single_scattering_flux(&s.phase, |p, v| lut.lookup(tau, p, v, LIGHT)[0]);
+            // The balance of the delta-truncated particle the tables solve (scattering.rs).
+            let single = single_scattering_flux(&smooth, |p, v| (1.0 - truncated) * lut.lookup(tau, p, v, LIGHT)[0]);
             let n = ENERGY_STRATA;
             let mut sum = 0.0;
             for a in 0..n {
@@ -105,7 +109,7 @@ pub fn verify(lut: &ScatteringLut) -> anyhow::Result<Verification> {
                     sum += lut.lookup(tau, p, v, LIGHT)[1];
                 }
             }
-            single + 4.0 * PI * sum / f64::from(n * n) + transmitted_fraction(tau)
+            single + 4.0 * PI * sum / f64::from(n * n) + transmitted_fraction(tau * (1.0 - truncated))
         })
         .collect();
     let energy_ratio = energy_ratios.iter().copied().max_by(|a, b| (a - 1.0).abs().total_cmp(&(b - 1.0).abs())).unwrap_or(1.0);
@@ -125,6 +129,10 @@ pub fn verify(lut: &ScatteringLut) -> anyhow::Result<Verification> {
         let stderr = (mc.single_stderr.powi(2) + mc.multiple_stderr.powi(2)).sqrt();
         errors.push((lut_radiance(lut, tau, p, v) - truth).abs() / truth);
         mc_stderr.push(stderr / truth);
+        if std::env::var("DBG").is_ok() {
+            let [ss, ms] = lut.lookup(tau, p, v, LIGHT);
+            eprintln!("tau {tau:6.2} cos_s {:+.2} cos_v {:.2} ss {:.4}/{:.4} ms {:.4}/{:.4} err {:.3}", p.z, v.dot(-p), ss * s.phase.eval(-LIGHT.dot(v)), mc.single, ms, mc.multiple, errors.last().unwrap());
+        }
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     Ok(Verification {

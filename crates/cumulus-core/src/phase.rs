@@ -129,6 +129,27 @@ impl PhaseFunction {
         valid.then_some(Self { g_hg, g_d, alpha, w_d })
     }
 
+    /// The delta-Eddington truncation of the HG lobe (Joseph, Wiscombe and Weinman 1976): the
+    /// lobe HG(g) is replaced by f δ(forward) + (1 - f) HG(g / (1 + g)) with f = g², which keeps
+    /// the mean cosine. Returns the remaining smooth phase function (the truncated HG lobe and the
+    /// Draine lobe, renormalised) and the truncated fraction F = (1 - w_D) f of all scattering.
+    /// Scattering into the forward peak is then treated as no scattering, with extinction scaled
+    /// by 1 - F: the similarity principle, which lets multiple scattering be solved on an angular
+    /// grid far coarser than the droplets' sub-degree forward peak.
+    #[must_use]
+    pub fn delta_truncated(&self) -> (PhaseFunction, f64) {
+        let g = self.g_hg.max(0.0);
+        let f = g * g;
+        let fraction = (1.0 - self.w_d) * f;
+        let smooth = Self {
+            g_hg: self.g_hg / (1.0 + g),
+            g_d: self.g_d,
+            alpha: self.alpha,
+            w_d: if fraction < 1.0 { self.w_d / (1.0 - fraction) } else { 1.0 },
+        };
+        (smooth, fraction)
+    }
+
     /// The parameter block of the WGSL `PhaseParams` struct, `(g_hg, g_d, alpha, w_d)`; plain HG
     /// is `(g, 0, 0, 0)`.
     #[must_use]

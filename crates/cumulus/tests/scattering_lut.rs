@@ -41,6 +41,22 @@ fn isotropic_particle_conserves_energy() {
     assert!(lut.data.iter().flatten().all(|v| v.is_finite() && *v >= 0.0));
 }
 
+/// The WebGPU-core fallback: without FLOAT32_FILTERABLE the volume tables are f16, whose rounding
+/// compounds over the orders; it must still work and stay near the balance (measured within 1.5%
+/// on lavapipe at low quality).
+#[test]
+fn core_features_fallback_still_conserves_energy() {
+    let Some(ctx) = context() else { return };
+    let (device, queue) = pollster::block_on(ctx.adapter.request_device(&wgpu::DeviceDescriptor::default()))
+        .expect("a device with no optional features");
+    assert!(!device.features().contains(wgpu::Features::FLOAT32_FILTERABLE));
+    let settings = ScatteringSettings::for_quality(LutQuality::Low, PhaseFunction::henyey_greenstein(0.0));
+    let lut = compute(&device, &queue, &settings, &mut Timer::disabled(), &mut |_, _| {}).unwrap();
+    for l in &lut.levels {
+        assert!((l.energy_ratio() - 1.0).abs() < 0.03, "tau {}: energy ratio {} (f16 tables)", l.tau, l.energy_ratio());
+    }
+}
+
 #[test]
 fn invalid_settings_name_the_setting() {
     let limits = wgpu::Limits::default();

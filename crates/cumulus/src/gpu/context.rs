@@ -3,13 +3,14 @@
 //! The adapter is the best available one (discrete > integrated > virtual > software), unless
 //! `WGPU_BACKEND` (e.g. `vulkan`, `metal`, `dx12`, `gl`) restricts the backends or
 //! `WGPU_ADAPTER_NAME` (a case-insensitive substring) names one. The device gets only the
-//! features the renderer uses; optional ones (timestamp queries) are requested when present and
-//! their absence only disables what needs them.
+//! features the renderer uses; optional ones are requested when present and their absence only
+//! disables what needs them: timestamp queries (per-pass timing) and 32-bit float filtering (f32
+//! volume tables in the scattering precompute, else f16).
 
 use crate::{Error, Result};
 
-/// Features the renderer uses when the adapter has them; none is required.
-const OPTIONAL_FEATURES: wgpu::Features = wgpu::Features::TIMESTAMP_QUERY;
+/// Features the renderer uses when the adapter has them; none is required (WebGPU core suffices).
+const OPTIONAL_FEATURES: wgpu::Features = wgpu::Features::TIMESTAMP_QUERY.union(wgpu::Features::FLOAT32_FILTERABLE);
 
 /// How the adapter was selected, for `cumulus info` and error messages.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -30,12 +30,31 @@ pub const PASSES: &[(&str, &str)] = &[
     ("scattering_surface", include_str!("../lut/scattering_surface.wgsl")),
 ];
 
-/// The flattened source of pass `name`, with every `#import` replaced by its module.
+/// Words a pass may leave for its Rust side to choose, with the value used when it does not (and
+/// by the validation test): the storage format of the scattering passes' volume tables
+/// (`rgba16float` where the adapter cannot filter 32-bit floats).
+pub const DEFAULT_DEFINES: &[(&str, &str)] = &[("VOLUME_FORMAT", "rgba32float")];
+
+/// The flattened source of pass `name`, with every `#import` replaced by its module and the
+/// [`DEFAULT_DEFINES`] applied.
 ///
 /// # Panics
 /// If `name` or an imported module is not in the tables: a programming error caught by the
 /// unit test below, never user input.
 pub fn source(name: &str) -> String {
+    source_with(name, DEFAULT_DEFINES)
+}
+
+/// [`source`] with `defines` (word, value) substituted instead of the defaults.
+pub fn source_with(name: &str, defines: &[(&str, &str)]) -> String {
+    let mut src = flatten(name);
+    for (word, value) in defines {
+        src = src.replace(word, value);
+    }
+    src
+}
+
+fn flatten(name: &str) -> String {
     let (_, src) = PASSES
         .iter()
         .find(|(n, _)| *n == name)
@@ -75,7 +94,12 @@ pub struct ComputeShader {
 impl ComputeShader {
     /// Builds pass `name` (entry point `main`, layout derived from the shader).
     pub fn new(device: &wgpu::Device, name: &'static str) -> Self {
-        let src = source(name);
+        Self::with_defines(device, name, DEFAULT_DEFINES)
+    }
+
+    /// Builds pass `name` with `defines` substituted (see [`DEFAULT_DEFINES`]).
+    pub fn with_defines(device: &wgpu::Device, name: &'static str, defines: &[(&str, &str)]) -> Self {
+        let src = source_with(name, defines);
         let group0 = used_bindings(&src, 0);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(name),

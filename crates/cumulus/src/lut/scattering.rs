@@ -54,7 +54,7 @@ impl ScatteringSettings {
     pub fn for_quality(quality: LutQuality, phase: PhaseFunction) -> Self {
         let (volume, surface, max_orders) = match quality {
             LutQuality::Low => ([12, 7, 12, 10], [16, 9, 8], 32),
-            LutQuality::Default => ([16, 9, 16, 16], [32, 17, 16], 64),
+            LutQuality::Default => ([40, 7, 12, 24], [32, 17, 16], 64),
             LutQuality::High => ([24, 13, 24, 24], [64, 33, 32], 128),
         };
         Self {
@@ -139,6 +139,7 @@ struct ScatteringParams {
     volume_size: [u32; 4],
     surface_size: [u32; 4],
     tau: [f32; 4],
+    tau_ms: [f32; 4],
     phase: [f32; 4],
     first_level: u32,
     steps: u32,
@@ -147,7 +148,9 @@ struct ScatteringParams {
 }
 
 /// Energy balance of one level, each flux relative to the incident flux (pi for unit irradiance
-/// on the unit disk).
+/// on the unit disk), for the problem solved: the delta-truncated particle (optical radius
+/// tau (1 - F), smooth phase function), whose light scattered into the forward peak counts as
+/// transmitted.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LevelReport {
     pub tau: f32,
@@ -160,7 +163,7 @@ pub struct LevelReport {
     pub multiple: f64,
     /// The added tail (0 when converged).
     pub tail: f64,
-    /// Unscattered transmission (analytic).
+    /// Transmission of the truncated particle (analytic), forward-peak scattering included.
     pub transmitted: f64,
 }
 
@@ -295,7 +298,7 @@ pub const MAX_KERNEL_WEIGHTS: u32 = 16_384;
 /// balanced (Sinkhorn) so that (a) every output direction's weights sum to 1 (a uniform radiance
 /// field stays uniform) and (b) sum over outputs of W * cell_out = cell_in (every input
 /// direction's energy is scattered out exactly once).
-pub fn gather_kernel(settings: &ScatteringSettings) -> Vec<f32> {
+pub fn gather_kernel(phase: &PhaseFunction, settings: &ScatteringSettings) -> Vec<f32> {
     let n_theta = settings.volume[2];
     let n_full = 2 * (settings.volume[1] - 1);
     let d_theta = PI / f64::from(n_theta - 1);
@@ -323,7 +326,7 @@ pub fn gather_kernel(settings: &ScatteringSettings) -> Vec<f32> {
                     for b in 0..m {
                         let phi = dphi + d_phi * ((f64::from(b) + 0.5) / f64::from(m) - 0.5);
                         let cos = co * theta.cos() + so * theta.sin() * phi.cos();
-                        sum += theta.sin() * settings.phase.eval(cos);
+                        sum += theta.sin() * phase.eval(cos);
                         weight += theta.sin();
                     }
                 }
@@ -354,7 +357,16 @@ pub fn gather_kernel(settings: &ScatteringSettings) -> Vec<f32> {
         .collect()
 }
 
-/// A rgba16float 3D texture usable as storage output and filtered input.
+/// Texel format of the volume tables: f32 if the device filters it, else f16.
+fn volume_format(device: &wgpu::Device) -> wgpu::TextureFormat {
+    if device.features().contains(wgpu::Features::FLOAT32_FILTERABLE) {
+        wgpu::TextureFormat::Rgba32Float
+    } else {
+        wgpu::TextureFormat::Rgba16Float
+    }
+}
+
+/// A volume-table 3D texture usable as storage output and filtered input.
 fn volume_texture(device: &wgpu::Device, label: &str, size: [u32; 3]) -> (wgpu::Texture, wgpu::TextureView) {
     let texture = device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
@@ -362,7 +374,7 @@ fn volume_texture(device: &wgpu::Device, label: &str, size: [u32; 3]) -> (wgpu::
         mip_level_count: 1,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D3,
-        format: wgpu::TextureFormat::Rgba16Float,
+        format: volume_format(device),
         usage: wgpu::TextureUsages::STORAGE_BINDING
             | wgpu::TextureUsages::TEXTURE_BINDING
             | wgpu::TextureUsages::COPY_SRC
@@ -404,10 +416,15 @@ pub fn compute(
     let volume_size = [vs, vp, vv * vr];
     let surface_size = [ss, sp, sv * settings.levels];
 
-    let single_pass = ComputeShader::new(device, "scattering_single");
-    let gather_pass = ComputeShader::new(device, "scattering_gather");
-    let integrate_pass = ComputeShader::new(device, "scattering_integrate");
-    let surface_pass = ComputeShader::new(device, "scattering_surface");
+    // Orders are summed through dozens of passes: f16 tables lose a few parts in ten thousand at
+    // every store, which compounds into percents of energy for thick particles. So the volume
+    // tables are f32 where the adapter can filter them (FLOAT32_FILTERABLE), f16 otherwise.
+    let format = volume_format(device);
+    let defines = [("VOLUME_FORMAT", if format == wgpu::TextureFormat::Rgba32Float { "rgba32float" } else { "rgba16float" })];
+    let single_pass = ComputeShader::with_defines(device, "scattering_single", &defines);
+    let gather_pass = ComputeShader::with_defines(device, "scattering_gather", &defines);
+    let integrate_pass = ComputeShader::with_defines(device, "scattering_integrate", &defines);
+    let surface_pass = ComputeShader::with_defines(device, "scattering_surface", &defines);
 
     let params_buffer = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("cumulus.scattering.params"),
@@ -451,7 +468,9 @@ pub fn compute(
     let (_acc_b, acc_b_view) = volume_texture(device, "cumulus.scattering.accumulated_b", volume_size);
     let (surface_tex, surface_view) = volume_texture(device, "cumulus.scattering.surface_parts", surface_size);
 
-    let mut kernel = gather_kernel(settings);
+    // Orders >= 2 are solved for the delta-truncated particle (see scattering_common.wgsl).
+    let (ms_phase, truncated) = settings.phase.delta_truncated();
+    let mut kernel = gather_kernel(&ms_phase, settings);
     kernel.resize(MAX_KERNEL_WEIGHTS as usize, 0.0);
     let kernel_buffer = wgpu::util::DeviceExt::create_buffer_init(
         device,
@@ -490,11 +509,13 @@ pub fn compute(
         let first = batch * 4;
         let tau: [f32; 4] = std::array::from_fn(|c| settings.tau((first + c as u32).min(settings.levels - 1)));
         let active = (settings.levels - first).min(4) as usize;
+        let tau_ms = tau.map(|t| t * (1.0 - truncated) as f32);
         let mut p = ScatteringParams {
             volume_size: settings.volume,
             surface_size: [ss, sp, sv, settings.levels],
             tau,
-            phase: settings.phase.gpu_params(),
+            tau_ms,
+            phase: ms_phase.gpu_params(),
             first_level: first,
             steps: settings.steps,
             order: 1,
@@ -505,8 +526,8 @@ pub fn compute(
         single_pass.dispatch(&mut encoder, timer, &[&g_single, &single_out], workgroups(volume_size));
         queue.submit([encoder.finish()]);
 
-        // Scattered energy of a non-absorbing particle: everything not transmitted.
-        let scattered: Vec<f64> = tau.iter().map(|&t| 1.0 - transmitted_fraction(f64::from(t))).collect();
+        // Scattered energy of the truncated, non-absorbing particle: everything not transmitted.
+        let scattered: Vec<f64> = tau_ms.iter().map(|&t| 1.0 - transmitted_fraction(f64::from(t))).collect();
         let mut orders = 1;
         let mut converged = [false; 4];
         let mut previous_flux = [f64::INFINITY; 4];
@@ -561,21 +582,23 @@ pub fn compute(
                 single: 0.0,
                 multiple: 0.0,
                 tail: 0.0,
-                transmitted: transmitted_fraction(f64::from(tau[c])),
+                transmitted: transmitted_fraction(f64::from(tau_ms[c])),
             });
         }
     }
 
     // Energy balance per level from the surface parts, then the tail that closes it.
-    let parts = crate::gpu::read_texture_rgba16f(device, queue, &surface_tex)?;
+    let parts = read_volume(device, queue, &surface_tex, 0..surface_size[2])?;
     let n = [ss, sp, sv];
     let index = |level: u32, i: u32, k: u32, j: u32| (((j + sv * level) * sp + k) * ss + i) as usize;
     let mut data = vec![[0f32; 2]; parts.len()];
     for (level, report) in reports.iter_mut().enumerate() {
         let level = level as u32;
         let tau = f64::from(report.tau);
-        report.single = single_scattering_flux(&settings.phase, |p, v| {
-            interpolate(settings, &parts, &settings.surface_coords(tau, p, v, glam::DVec3::Z))[0]
+        // The balance of the problem solved, the truncated particle: its single scattering is the
+        // stored one (true tau, TMS attenuation) scaled to tau_ms, with the smooth phase function.
+        report.single = single_scattering_flux(&ms_phase, |p, v| {
+            (1.0 - truncated) * interpolate(settings, &parts, &settings.surface_coords(tau, p, v, glam::DVec3::Z))[0]
         });
         let flux = |channel: usize| surface_flux(n, 0.5 * PI, |i, k, j| f64::from(parts[index(level, i, k, j)][channel])) / PI;
         report.multiple = flux(1);
@@ -623,11 +646,19 @@ pub(crate) fn upload_rg16f(queue: &wgpu::Queue, texture: &wgpu::Texture, data: &
     );
 }
 
+/// Depth slices of a volume table (either format) as f32 texels.
+fn read_volume(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture, slices: std::ops::Range<u32>) -> Result<Vec<[f32; 4]>> {
+    let bytes = crate::gpu::readback::read_texture_slices(device, queue, texture, slices)?;
+    Ok(match texture.format() {
+        wgpu::TextureFormat::Rgba32Float => bytemuck::pod_collect_to_vec(&bytes),
+        _ => crate::gpu::readback::rgba16f_texels(&bytes),
+    })
+}
+
 /// The outermost radius block (r = 1) of a volume table, as (theta_s, phi, theta_v) texels.
 fn read_shell(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture, s: &ScatteringSettings) -> Result<Vec<[f32; 4]>> {
     let [_, _, vv, vr] = s.volume;
-    let bytes = crate::gpu::readback::read_texture_slices(device, queue, texture, vv * (vr - 1)..vv * vr)?;
-    Ok(crate::gpu::readback::rgba16f_texels(&bytes))
+    read_volume(device, queue, texture, vv * (vr - 1)..vv * vr)
 }
 
 /// Where a (point, view, light) configuration falls in the surface LUT: fractional node

@@ -9,6 +9,10 @@
 //   J_1(x, v) = p(-LIGHT . v) T_sun(x),  T_sun(x) = exp(-tau * distance from x toward the sun).
 //
 // Four optical radii are computed at once, one per RGBA channel, sharing every position and fetch.
+// Orders >= 2 are solved for the delta-truncated particle (phase.rs `delta_truncated`): the
+// droplets' sub-degree forward peak counts as unscattered light, the optical radius shrinks to
+// tau_ms = tau (1 - F) and the phase function is the smooth remainder; single scattering keeps
+// the true tau and, at run time, the true phase function.
 // By symmetry about LIGHT the point is parameterised by (r, theta_s) in the x-z plane; by mirror
 // symmetry about that plane the view azimuth needs only [0, pi].
 // CPU twin of the coordinate maps: lut/scattering.rs (tests hold them together).
@@ -19,7 +23,8 @@ struct ScatteringParams {
     volume_size: vec4<u32>,  // n_theta_s, n_phi, n_theta_v, n_r of the volume (iteration) tables
     surface_size: vec4<u32>, // n_theta_s, n_phi, n_theta_v, n_levels of the surface LUT
     tau: vec4<f32>,          // optical radius of this batch's four levels, one per channel
-    phase: vec4<f32>,        // PhaseParams: g_hg, g_d, alpha, w_d
+    tau_ms: vec4<f32>,       // their delta-truncated optical radii, for orders >= 2
+    phase: vec4<f32>,        // PhaseParams of the truncated phase function: g_hg, g_d, alpha, w_d
     first_level: u32,        // surface-LUT level of channel 0
     steps: u32,              // segments per chord
     order: u32,              // scattering order the gather pass produces (>= 2)
@@ -91,9 +96,8 @@ fn exit_distance(p: vec3<f32>, d: vec3<f32>) -> f32 {
 // Single scattering without the phase function, per channel: the integral over the chord from p
 // along v of tau exp(-tau (s + d_sun(s))), the exponent taken linear within each segment (exact for
 // any tau when the path to the sun changes linearly). Segments crowd cubically toward p.
-fn single_scattering(p: vec3<f32>, v: vec3<f32>, steps: u32) -> vec4<f32> {
+fn single_scattering(p: vec3<f32>, v: vec3<f32>, steps: u32, tau: vec4<f32>) -> vec4<f32> {
     let t_exit = exit_distance(p, v);
-    let tau = params.tau;
     var sum = vec4<f32>(0.0);
     var s0 = 0.0;
     var a0 = s0 + exit_distance(p, -LIGHT);
@@ -154,7 +158,7 @@ fn volume_lookup(p: vec3<f32>, v: vec3<f32>) -> VolumeLookup {
 // table with filtering. Exponential weights are exact per segment; J is taken at the midpoints.
 fn integrate_source(source: texture_3d<f32>, p: vec3<f32>, v: vec3<f32>, steps: u32) -> vec4<f32> {
     let t_exit = exit_distance(p, v);
-    let tau = params.tau;
+    let tau = params.tau_ms;
     var sum = vec4<f32>(0.0);
     var s0 = 0.0;
     for (var k = 1u; k <= steps; k++) {

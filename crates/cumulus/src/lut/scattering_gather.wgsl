@@ -13,8 +13,8 @@
 
 @group(1) @binding(0) var previous: texture_3d<f32>;      // L_{n-1} (n = 2: single scattering, no phase)
 @group(1) @binding(1) var accumulated: texture_3d<f32>;   // J_2 + ... + J_{n-1} (unused for n = 2)
-@group(1) @binding(2) var source_out: texture_storage_3d<rgba16float, write>;      // J_n
-@group(1) @binding(3) var accumulated_out: texture_storage_3d<rgba16float, write>; // J_2 + ... + J_n
+@group(1) @binding(2) var source_out: texture_storage_3d<VOLUME_FORMAT, write>;      // J_n
+@group(1) @binding(3) var accumulated_out: texture_storage_3d<VOLUME_FORMAT, write>; // J_2 + ... + J_n
 // W[theta_out][theta_in][delta_phi], four to a vec4 (uniform arrays have a 16-byte stride); a
 // uniform buffer because storage loads in loops are several times slower on Mesa's lavapipe.
 @group(1) @binding(4) var<uniform> kernel: array<vec4<f32>, MAX_KERNEL_VEC4>;

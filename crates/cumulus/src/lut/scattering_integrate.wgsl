@@ -4,7 +4,7 @@
 #import scattering
 
 @group(1) @binding(0) var source: texture_3d<f32>; // J_n
-@group(1) @binding(1) var output: texture_storage_3d<rgba16float, write>; // L_n
+@group(1) @binding(1) var output: texture_storage_3d<VOLUME_FORMAT, write>; // L_n
 
 @compute @workgroup_size(4, 4, 4)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {

@@ -8,7 +8,7 @@
 
 @group(1) @binding(0) var accumulated: texture_3d<f32>; // J_2 + ... + J_N
 @group(1) @binding(1) var last: texture_3d<f32>;        // J_N
-@group(1) @binding(2) var output: texture_storage_3d<rgba16float, write>;
+@group(1) @binding(2) var output: texture_storage_3d<VOLUME_FORMAT, write>;
 
 @compute @workgroup_size(4, 4, 4)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -20,7 +20,11 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let f = local_frame(p);
     let v = frame_direction(f, node(id.z, size.z, 0.5 * PI), node(id.y, size.y, PI));
     let steps = 2u * params.steps;
-    let ss = single_scattering(p, v, steps);
+    // Single scattering as the TMS method computes it (Nakajima and Tanaka 1988): scattering with
+    // the true coefficient tau (the true phase function is applied at run time, forward peak
+    // included) and attenuation with the truncated tau_ms, because light scattered into the
+    // forward peak carries on almost undeviated.
+    let ss = single_scattering(p, v, steps, params.tau_ms) * (params.tau / params.tau_ms);
     let ms = integrate_source(accumulated, p, v, steps);
     let tail = integrate_source(last, p, v, steps);
     for (var c = 0u; c < 4u; c++) {
