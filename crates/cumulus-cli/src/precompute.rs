@@ -4,6 +4,7 @@
 use crate::SceneArgs;
 use anyhow::Context;
 use cumulus::gpu::{GpuContext, Timer};
+use cumulus::lut::optical_depth::{OpticalDepthLut, OpticalDepthSettings};
 use cumulus::lut::scattering::{self, ScatteringLut, ScatteringSettings};
 use cumulus::model::phase::PhaseFunction;
 use cumulus::model::scene::LutQuality;
@@ -84,6 +85,15 @@ pub fn run(args: &SceneArgs, opts: &Options<'_>) -> anyhow::Result<()> {
     });
     let mut timer = Timer::wall(&ctx.device, &ctx.queue);
     let start = std::time::Instant::now();
+    let od_settings = OpticalDepthSettings {
+        density_model: scene.clouds.density_model,
+        seed: scene.clouds.seed,
+        ..OpticalDepthSettings::default()
+    };
+    let od = OpticalDepthLut::new(&ctx.device, &ctx.queue, &od_settings).context("optical-depth LUT")?;
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    od.encode(&mut encoder, &mut timer);
+    ctx.queue.submit([encoder.finish()]);
     let lut = scattering::compute(&ctx.device, &ctx.queue, &settings, &mut timer, &mut |stage, done| {
         if let Some(bar) = &bar {
             bar.set_message(stage.to_string());
@@ -97,16 +107,18 @@ pub fn run(args: &SceneArgs, opts: &Options<'_>) -> anyhow::Result<()> {
     }
     let stages = stage_totals(&timer.read(&ctx.device)?);
 
+    let od_texels = od.read(&ctx.device, &ctx.queue)?;
     if let Some(dir) = opts.preview {
         crate::preview::write_scattering(dir, &lut)?;
+        crate::preview::write_optical_depth(dir, &od.settings, &od_texels)?;
     }
-    let verify = opts.verify.then(|| crate::verify::verify(&lut)).transpose()?;
+    let verify = opts.verify.then(|| crate::verify::verify(&lut, &od.settings, &od_texels)).transpose()?;
     let report = Report {
         adapter: ctx.info.name.clone(),
         quality: format!("{quality:?}").to_lowercase(),
         stages,
         total_ms,
-        bytes: lut.bytes(),
+        bytes: lut.bytes() + od.bytes(),
         levels: lut.levels.iter().map(level_json).collect(),
         verify,
     };
@@ -158,6 +170,7 @@ fn print_report(r: &Report, lut: &ScatteringLut) {
         );
     }
     if let Some(v) = &r.verify {
+        println!("optical depth: mean |error| of the stored chord-mean density {:.5}, max {:.4}", v.od_mean_abs_error, v.od_max_abs_error);
         println!("energy ratio (through the runtime lookup, worst level): {:.4}", v.energy_ratio);
         println!(
             "radiance vs Monte Carlo: mean relative error {:.4}, max {:.4} over {} configurations",

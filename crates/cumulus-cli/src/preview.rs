@@ -1,6 +1,7 @@
 //! `cumulus precompute --preview DIR`: PNG slices of every LUT, named after what they show.
 
 use anyhow::Context;
+use cumulus::lut::optical_depth::OpticalDepthSettings;
 use cumulus::lut::scattering::ScatteringLut;
 use std::path::Path;
 
@@ -39,6 +40,22 @@ pub fn write_scattering(dir: &Path, lut: &ScatteringLut) -> anyhow::Result<()> {
             let path = dir.join(format!("scattering_{name}_tau{tau:07.3}_phi0.png"));
             write_slice(&path, ns, nv, &values)?;
         }
+    }
+    Ok(())
+}
+
+/// Slices of the optical-depth LUT: for a few view directions (theta_d, phi_d bins), the chord-mean
+/// density over the entry point (theta_s down, phi_s across).
+pub fn write_optical_depth(dir: &Path, settings: &OpticalDepthSettings, texels: &[[f32; 4]]) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create preview directory {}", dir.display()))?;
+    let [ns, np, nd, nq] = settings.resolution;
+    for (k, l) in [(0, 0), (nd / 2, 0), (nd - 1, 0), (nd / 2, nq / 4)] {
+        let values: Vec<f32> = (0..ns)
+            .flat_map(|i| (0..np).map(move |j| (i, j)))
+            .map(|(i, j)| texels[(((k + nd * l) * np + j) * ns + i) as usize][0])
+            .collect();
+        let path = dir.join(format!("optical_depth_theta_d{k:02}_phi_d{l:02}.png"));
+        write_slice(&path, np, ns, &values)?;
     }
     Ok(())
 }

@@ -4,11 +4,17 @@
 //!   included), so it checks the final tables independently of the precompute's quadrature; the
 //!   balance is that of the problem the tables solve, the delta-truncated particle, whose light
 //!   scattered into the droplets' forward peak counts as transmitted.
+//! - Optical depth: stored chord-mean densities of the optical-depth LUT against direct
+//!   integration through the noisy particle on the CPU, at random texels.
 //! - Radiance: single + multiple scattering leaving one homogeneous particle, from the LUTs, against
 //!   the Monte-Carlo path tracer of `cumulus-reference`, for random (point, view, light) and
 //!   optical radii between the table's levels.
 
+use cumulus::lut::optical_depth::OpticalDepthSettings;
 use cumulus::lut::scattering::{single_scattering_flux, transmitted_fraction, ScatteringLut};
+use cumulus::model::noise::NoiseVolume;
+use cumulus::model::particle::{chord_mean_density, optical_depth_ray};
+use glam::Vec4;
 use cumulus_reference::sphere::exit_radiance;
 use glam::DVec3;
 use serde::Serialize;
@@ -16,6 +22,9 @@ use std::f64::consts::PI;
 
 #[derive(Serialize, Debug)]
 pub struct Verification {
+    /// Mean absolute error of the optical-depth LUT's chord-mean density at random texels.
+    pub od_mean_abs_error: f64,
+    pub od_max_abs_error: f64,
     /// The level's energy ratio farthest from 1.
     pub energy_ratio: f64,
     /// Energy ratio of every level, thinnest first.
@@ -83,9 +92,36 @@ fn lut_radiance(lut: &ScatteringLut, tau: f64, p: DVec3, v: DVec3) -> f64 {
     lut.settings.phase.eval(-LIGHT.dot(v)) * single + multiple
 }
 
-pub fn verify(lut: &ScatteringLut) -> anyhow::Result<Verification> {
+/// Random texels of the optical-depth LUT checked against direct integration.
+const OD_TEXELS: u32 = 2000;
+/// Midpoint samples of the reference chord integration (the LUT uses 64).
+const OD_REFERENCE_SAMPLES: u32 = 1024;
+
+/// Stored chord-mean densities against `chord_mean_density` at the texels' own rays: (mean, max)
+/// absolute error.
+fn optical_depth_errors(settings: &OpticalDepthSettings, texels: &[[f32; 4]], rng: &mut SplitMix) -> (f64, f64) {
+    let noise = NoiseVolume::new(settings.seed);
+    let [ns, np, nd, nq] = settings.resolution;
+    let (mut sum, mut max) = (0.0f64, 0.0f64);
+    for _ in 0..OD_TEXELS {
+        let pick = |n: u32, rng: &mut SplitMix| (rng.next_u64() % u64::from(n)) as u32;
+        let (i, j, k, l) = (pick(ns, rng), pick(np, rng), pick(nd, rng), pick(nq, rng));
+        let centre = |i: u32, n: u32| (i as f32 + 0.5) / n as f32;
+        let coords = Vec4::new(centre(i, ns), centre(j, np), centre(k, nd), centre(l, nq));
+        let (entry, dir) = optical_depth_ray(coords);
+        let reference = chord_mean_density(settings.density_model, &noise, entry, dir, OD_REFERENCE_SAMPLES).mean;
+        let stored = texels[(((k + nd * l) * np + j) * ns + i) as usize][0];
+        let e = f64::from((stored - reference).abs());
+        sum += e;
+        max = max.max(e);
+    }
+    (sum / f64::from(OD_TEXELS), max)
+}
+
+pub fn verify(lut: &ScatteringLut, od: &OpticalDepthSettings, od_texels: &[[f32; 4]]) -> anyhow::Result<Verification> {
     let s = &lut.settings;
     let mut rng = SplitMix(0x5eed);
+    let (od_mean_abs_error, od_max_abs_error) = optical_depth_errors(od, od_texels, &mut SplitMix(0x0d));
     let (smooth, truncated) = s.phase.delta_truncated();
     // Energy through the runtime lookup: single scattering by sampling the phase function
     // (scattering::single_scattering_flux), orders >= 2 by stratified cosine-weighted sampling,
@@ -136,6 +172,8 @@ pub fn verify(lut: &ScatteringLut) -> anyhow::Result<Verification> {
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     Ok(Verification {
+        od_mean_abs_error,
+        od_max_abs_error,
         energy_ratio,
         energy_ratios,
         ms_mean_rel_error: mean(&errors),

@@ -241,6 +241,11 @@ impl OpticalDepthLut {
         self.shader.dispatch(encoder, timer, &[&self.inputs, &self.output], self.workgroups);
     }
 
+    /// The LUT's texels read back (r = chord-mean density, g = first-matter fraction), x fastest.
+    pub fn read(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Vec<[f32; 4]>> {
+        crate::gpu::read_texture_rgba16f(device, queue, &self.texture)
+    }
+
     /// GPU memory of the noise volume and the LUT, bytes.
     pub fn bytes(&self) -> u64 {
         let texels = |t: &wgpu::Texture| {
