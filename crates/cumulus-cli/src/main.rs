@@ -69,6 +69,9 @@ enum Command {
         /// Resolution preset (default: the scene's clouds.lut_quality).
         #[arg(long, value_enum)]
         quality: Option<precompute::Quality>,
+        /// Write the LUTs as a cache file (particle_luts.bin) into this directory.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
         /// Write PNG slices of every LUT into this directory.
         #[arg(long, value_name = "DIR")]
         preview: Option<PathBuf>,
@@ -100,9 +103,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Render { scene, output, exr } => render::run(&scene, &output, exr.as_deref()),
         Command::Bench { scene, frames, warmup, json, timer } => bench::run(&scene, frames, warmup, json, timer),
-        Command::Precompute { scene, quality, preview, verify, json } => {
-            precompute::run(&scene, &precompute::Options { quality, preview: preview.as_deref(), verify, json })
-        }
+        Command::Precompute { scene, quality, out, preview, verify, json } => precompute::run(
+            &scene,
+            &precompute::Options { quality, out: out.as_deref(), preview: preview.as_deref(), verify, json },
+        ),
         Command::Info => info::run(),
     };
     match result {

@@ -4,9 +4,8 @@
 use crate::SceneArgs;
 use anyhow::Context;
 use cumulus::gpu::{GpuContext, Timer};
-use cumulus::lut::optical_depth::{OpticalDepthLut, OpticalDepthSettings};
-use cumulus::lut::scattering::{self, ScatteringLut, ScatteringSettings};
-use cumulus::model::phase::PhaseFunction;
+use cumulus::lut::scattering::{self, ScatteringLut};
+use cumulus::lut::{LutSettings, ParticleLuts};
 use cumulus::model::scene::LutQuality;
 use serde::Serialize;
 use std::path::Path;
@@ -60,8 +59,12 @@ impl From<Quality> for LutQuality {
     }
 }
 
+/// Name of the cache file `--out DIR` writes.
+pub const CACHE_FILE: &str = "particle_luts.bin";
+
 pub struct Options<'a> {
     pub quality: Option<Quality>,
+    pub out: Option<&'a Path>,
     pub preview: Option<&'a Path>,
     pub verify: bool,
     pub json: bool,
@@ -70,8 +73,7 @@ pub struct Options<'a> {
 pub fn run(args: &SceneArgs, opts: &Options<'_>) -> anyhow::Result<()> {
     let (scene, _) = args.load()?;
     let quality: LutQuality = opts.quality.map(Into::into).unwrap_or(scene.clouds.lut_quality);
-    let phase = PhaseFunction::from_clouds(&scene.clouds);
-    let settings = ScatteringSettings::for_quality(quality, phase);
+    let settings = LutSettings::new(&scene.clouds, quality);
     let ctx = GpuContext::new()?;
 
     let bar = (!opts.json).then(|| {
@@ -85,47 +87,46 @@ pub fn run(args: &SceneArgs, opts: &Options<'_>) -> anyhow::Result<()> {
     });
     let mut timer = Timer::wall(&ctx.device, &ctx.queue);
     let start = std::time::Instant::now();
-    let od_settings = OpticalDepthSettings {
-        density_model: scene.clouds.density_model,
-        seed: scene.clouds.seed,
-        ..OpticalDepthSettings::default()
-    };
-    let od = OpticalDepthLut::new(&ctx.device, &ctx.queue, &od_settings).context("optical-depth LUT")?;
-    let mut encoder = ctx.device.create_command_encoder(&Default::default());
-    od.encode(&mut encoder, &mut timer);
-    ctx.queue.submit([encoder.finish()]);
-    let lut = scattering::compute(&ctx.device, &ctx.queue, &settings, &mut timer, &mut |stage, done| {
+    let luts = ParticleLuts::compute(&ctx.device, &ctx.queue, &settings, &mut timer, &mut |stage, done| {
         if let Some(bar) = &bar {
             bar.set_message(stage.to_string());
             bar.set_position((done * 1000.0) as u64);
         }
     })
-    .context("scattering LUT precompute failed")?;
+    .context("LUT precompute failed")?;
     let total_ms = start.elapsed().as_secs_f64() * 1e3;
     if let Some(bar) = &bar {
         bar.finish_and_clear();
     }
     let stages = stage_totals(&timer.read(&ctx.device)?);
 
+    let (od, lut) = (&luts.optical_depth, &luts.scattering);
+    if let Some(dir) = opts.out {
+        let path = dir.join(CACHE_FILE);
+        luts.save(&ctx.device, &ctx.queue, &settings, &path)?;
+        if !opts.json {
+            eprintln!("wrote {}", path.display());
+        }
+    }
     let od_texels = od.read(&ctx.device, &ctx.queue)?;
     if let Some(dir) = opts.preview {
-        crate::preview::write_scattering(dir, &lut)?;
+        crate::preview::write_scattering(dir, lut)?;
         crate::preview::write_optical_depth(dir, &od.settings, &od_texels)?;
     }
-    let verify = opts.verify.then(|| crate::verify::verify(&lut, &od.settings, &od_texels)).transpose()?;
+    let verify = opts.verify.then(|| crate::verify::verify(lut, &od.settings, &od_texels)).transpose()?;
     let report = Report {
         adapter: ctx.info.name.clone(),
         quality: format!("{quality:?}").to_lowercase(),
         stages,
         total_ms,
-        bytes: lut.bytes() + od.bytes(),
+        bytes: luts.bytes(),
         levels: lut.levels.iter().map(level_json).collect(),
         verify,
     };
     if opts.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print_report(&report, &lut);
+        print_report(&report, lut);
     }
     Ok(())
 }

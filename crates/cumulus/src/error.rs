@@ -17,6 +17,9 @@ pub enum Error {
     /// A GPU validation or out-of-memory error surfaced while encoding or submitting work.
     #[error("GPU error in {context}: {message}")]
     Gpu { context: String, message: String },
+    /// A file could not be written (the LUT cache).
+    #[error("cannot write {path}: {message}")]
+    Write { path: String, message: String },
     /// Mapping a buffer for readback failed.
     #[error("reading back GPU results failed: {0}")]
     Map(#[from] wgpu::BufferAsyncError),

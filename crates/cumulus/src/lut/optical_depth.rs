@@ -164,7 +164,8 @@ impl OpticalDepthLut {
             format: LUT_FORMAT,
             usage: wgpu::TextureUsages::STORAGE_BINDING
                 | wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::COPY_SRC,
+                | wgpu::TextureUsages::COPY_SRC
+                | wgpu::TextureUsages::COPY_DST,
             view_formats: &[],
         });
         if let Some(error) = pollster::block_on(out_of_memory.pop()) {
@@ -239,6 +240,27 @@ impl OpticalDepthLut {
     /// Records the precompute: one timed dispatch over every texel of the LUT.
     pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
         self.shader.dispatch(encoder, timer, &[&self.inputs, &self.output], self.workgroups);
+    }
+
+    /// Fills the LUT from texel bytes in its format (a cache file's copy) instead of computing it.
+    pub fn upload(&self, queue: &wgpu::Queue, bytes: &[u8]) {
+        let size = self.texture.size();
+        queue.write_texture(
+            self.texture.as_image_copy(),
+            bytes,
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(size.width * LUT_TEXEL_BYTES as u32),
+                rows_per_image: Some(size.height),
+            },
+            size,
+        );
+    }
+
+    /// Bytes of the LUT's texels in its format.
+    pub fn texel_bytes(&self) -> u64 {
+        let s = self.texture.size();
+        u64::from(s.width) * u64::from(s.height) * u64::from(s.depth_or_array_layers) * LUT_TEXEL_BYTES
     }
 
     /// The LUT's texels read back (r = chord-mean density, g = first-matter fraction), x fastest.

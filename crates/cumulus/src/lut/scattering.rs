@@ -620,23 +620,32 @@ pub fn compute(
     }
     progress("scattering", 1.0);
 
-    let texture = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("cumulus.scattering.lut"),
-        size: wgpu::Extent3d { width: ss, height: sp, depth_or_array_layers: sv * settings.levels },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D3,
-        format: wgpu::TextureFormat::Rg16Float,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::COPY_SRC,
-        view_formats: &[],
-    });
-    upload_rg16f(queue, &texture, &data, [ss, sp, sv * settings.levels]);
-    let view = texture.create_view(&Default::default());
-    Ok(ScatteringLut { settings: *settings, texture, view, data, levels: reports })
+    Ok(ScatteringLut::from_data(device, queue, *settings, data, reports))
+}
+
+impl ScatteringLut {
+    /// The runtime table from its texels (computed, or read from a cache file).
+    pub fn from_data(device: &wgpu::Device, queue: &wgpu::Queue, settings: ScatteringSettings, data: Vec<[f32; 2]>, levels: Vec<LevelReport>) -> Self {
+        let [ss, sp, sv] = settings.surface;
+        let size = [ss, sp, sv * settings.levels];
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("cumulus.scattering.lut"),
+            size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: size[2] },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D3,
+            format: wgpu::TextureFormat::Rg16Float,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        upload_rg16f(queue, &texture, &data, size);
+        let view = texture.create_view(&Default::default());
+        Self { settings, texture, view, data, levels }
+    }
 }
 
 /// Uploads (R, G) f32 pairs into an `Rg16Float` texture.
-pub(crate) fn upload_rg16f(queue: &wgpu::Queue, texture: &wgpu::Texture, data: &[[f32; 2]], size: [u32; 3]) {
+fn upload_rg16f(queue: &wgpu::Queue, texture: &wgpu::Texture, data: &[[f32; 2]], size: [u32; 3]) {
     let halves: Vec<u16> = data.iter().flatten().map(|&v| half::f16::from_f32(v).to_bits()).collect();
     queue.write_texture(
         texture.as_image_copy(),
