@@ -165,10 +165,6 @@ pub fn verify(lut: &ScatteringLut, od: &OpticalDepthSettings, od_texels: &[[f32;
         let stderr = (mc.single_stderr.powi(2) + mc.multiple_stderr.powi(2)).sqrt();
         errors.push((lut_radiance(lut, tau, p, v) - truth).abs() / truth);
         mc_stderr.push(stderr / truth);
-        if std::env::var("DBG").is_ok() {
-            let [ss, ms] = lut.lookup(tau, p, v, LIGHT);
-            eprintln!("tau {tau:6.2} cos_s {:+.2} cos_v {:.2} ss {:.4}/{:.4} ms {:.4}/{:.4} err {:.3}", p.z, v.dot(-p), ss * s.phase.eval(-LIGHT.dot(v)), mc.single, ms, mc.multiple, errors.last().unwrap());
-        }
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     Ok(Verification {
