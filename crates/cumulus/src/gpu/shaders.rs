@@ -12,6 +12,7 @@ const MODULES: &[(&str, &str)] = &[
     ("particle", include_str!("../lut/particle.wgsl")),
     ("phase", include_str!("../lut/phase.wgsl")),
     ("scattering", include_str!("../lut/scattering_common.wgsl")),
+    ("scattering_lookup", include_str!("../lut/scattering_lookup.wgsl")),
 ];
 
 /// Entry-point shaders, one per pass, by pass name.

@@ -1,0 +1,160 @@
+//! The WGSL run-time lookup of the scattering LUT equals its CPU twin (coordinates and values) on
+//! random configurations, on the GPU.
+
+use cumulus::gpu::{GpuContext, Timer};
+use cumulus::lut::scattering::{compute, ScatteringSettings};
+use cumulus::model::phase::PhaseFunction;
+use cumulus::model::scene::LutQuality;
+use glam::DVec3;
+use wgpu::util::DeviceExt;
+
+fn context() -> Option<GpuContext> {
+    match GpuContext::new() {
+        Ok(ctx) => Some(ctx),
+        Err(e) if std::env::var("CUMULUS_SKIP_GPU_TESTS").as_deref() == Ok("1") => {
+            eprintln!("skipping GPU test: {e}");
+            None
+        }
+        Err(e) => panic!("{e} (set CUMULUS_SKIP_GPU_TESTS=1 to skip GPU tests)"),
+    }
+}
+
+const ENTRY: &str = r#"
+@group(0) @binding(0) var lut: texture_3d<f32>;
+@group(0) @binding(1) var lut_sampler: sampler;
+@group(0) @binding(2) var<uniform> info: ScatteringLutInfo;
+@group(0) @binding(3) var<storage, read> cases: array<vec4<f32>>; // (p, tau), (v, 0), (light, 0)
+@group(0) @binding(4) var<storage, read_write> results: array<vec4<f32>>; // nodes; (value, thin scale)
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    let n = arrayLength(&results) / 2u;
+    if id.x >= n {
+        return;
+    }
+    let p = cases[3u * id.x];
+    let v = cases[3u * id.x + 1u].xyz;
+    let light = cases[3u * id.x + 2u].xyz;
+    let c = scattering_lut_coords(info, p.w, p.xyz, v, light);
+    results[2u * id.x] = c.nodes;
+    results[2u * id.x + 1u] = vec4<f32>(scattering_lookup(lut, lut_sampler, info, p.w, p.xyz, v, light), c.thin_scale);
+}
+"#;
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn unit(&mut self) -> DVec3 {
+        let c = 2.0 * self.next() - 1.0;
+        let s = (1.0 - c * c).sqrt();
+        let a = 2.0 * std::f64::consts::PI * self.next();
+        DVec3::new(s * a.cos(), s * a.sin(), c)
+    }
+}
+
+#[test]
+fn gpu_lookup_matches_cpu_twin() {
+    let Some(ctx) = context() else { return };
+    let settings = ScatteringSettings::for_quality(LutQuality::Low, PhaseFunction::henyey_greenstein(0.6));
+    let lut = compute(&ctx.device, &ctx.queue, &settings, &mut Timer::disabled(), &mut |_, _| {}).unwrap();
+
+    let mut rng = Rng(3);
+    let mut cases = Vec::new();
+    let mut expected = Vec::new();
+    for i in 0..256 {
+        let p = rng.unit();
+        // Views into the sphere; a few with the light along the point's axis (degenerate frame).
+        let mut v = rng.unit();
+        if v.dot(p) > 0.0 {
+            v = -v;
+        }
+        let light = if i % 16 == 0 { -p } else { rng.unit() };
+        let tau = 0.05 * (4000.0f64).powf(rng.next()); // below tau_min to beyond the last level
+        let c = settings.surface_coords(tau, p, v, light);
+        expected.push((c, lut.lookup(tau, p, v, light)));
+        cases.extend_from_slice(&[p.x as f32, p.y as f32, p.z as f32, tau as f32]);
+        cases.extend_from_slice(&[v.x as f32, v.y as f32, v.z as f32, 0.0]);
+        cases.extend_from_slice(&[light.x as f32, light.y as f32, light.z as f32, 0.0]);
+    }
+
+    let src = format!("{}\n{ENTRY}", include_str!("../src/lut/scattering_lookup.wgsl"));
+    let device = &ctx.device;
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: None, source: wgpu::ShaderSource::Wgsl(src.into()) });
+    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: None,
+        layout: None,
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    let [ns, np, nv] = settings.surface;
+    let mut info = [0u8; 32];
+    info[..16].copy_from_slice(bytemuck::cast_slice(&[ns, np, nv, settings.levels]));
+    info[16..20].copy_from_slice(&settings.tau_min.to_le_bytes());
+    let buffer = |contents: &[u8], usage| device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: None, contents, usage });
+    let info_buf = buffer(&info, wgpu::BufferUsages::UNIFORM);
+    let cases_buf = buffer(bytemuck::cast_slice(&cases), wgpu::BufferUsages::STORAGE);
+    let results_bytes = (expected.len() * 32) as u64;
+    let results = device.create_buffer(&wgpu::BufferDescriptor {
+        label: None,
+        size: results_bytes,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let readback = device.create_buffer(&wgpu::BufferDescriptor {
+        label: None,
+        size: results_bytes,
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        ..Default::default()
+    });
+    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: None,
+        layout: &pipeline.get_bind_group_layout(0),
+        entries: &[
+            wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&lut.view) },
+            wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(&sampler) },
+            wgpu::BindGroupEntry { binding: 2, resource: info_buf.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 3, resource: cases_buf.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 4, resource: results.as_entire_binding() },
+        ],
+    });
+    let mut encoder = device.create_command_encoder(&Default::default());
+    {
+        let mut pass = encoder.begin_compute_pass(&Default::default());
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, Some(&bind_group), &[]);
+        pass.dispatch_workgroups((expected.len() as u32).div_ceil(64), 1, 1);
+    }
+    encoder.copy_buffer_to_buffer(&results, 0, &readback, 0, results_bytes);
+    ctx.queue.submit([encoder.finish()]);
+    let got: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&cumulus::gpu::readback::map_blocking(device, &readback).unwrap());
+
+    let (mut worst_node, mut worst_value) = (0.0f64, 0.0f64);
+    for (i, (c, value)) in expected.iter().enumerate() {
+        let nodes = got[2 * i];
+        for a in 0..4 {
+            worst_node = worst_node.max((f64::from(nodes[a]) - c.nodes[a]).abs());
+        }
+        let (gpu, scale) = ([got[2 * i + 1][0], got[2 * i + 1][1]], [got[2 * i + 1][2], got[2 * i + 1][3]]);
+        for k in 0..2 {
+            assert!((f64::from(scale[k]) - c.thin_scale[k]).abs() < 1e-5, "case {i}: thin scale");
+            // Texture filtering on GPUs weights with 8-bit fractions at worst (WebGPU allows it):
+            // allow that much of the local spread of the table.
+            let err = (f64::from(gpu[k]) - value[k]).abs() / value[k].abs().max(1e-3);
+            worst_value = worst_value.max(err);
+        }
+    }
+    eprintln!("worst node-coordinate difference {worst_node:.2e}, worst relative value difference {worst_value:.2e}");
+    // f32 acos/atan2 against f64: node coordinates agree to a few ulps of the grid.
+    assert!(worst_node < 2e-3, "node coordinates differ by {worst_node}");
+    assert!(worst_value < 1e-2, "looked-up values differ by {worst_value}");
+}
