@@ -166,14 +166,14 @@ fn precompute_reports_stages_levels_and_previews() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("precompute --json prints JSON");
     let stages: Vec<&str> = v["stages"].as_array().unwrap().iter().map(|s| s["name"].as_str().unwrap()).collect();
-    for stage in ["scattering_single", "scattering_gather", "scattering_integrate", "scattering_surface"] {
+    for stage in ["optical_depth_lut", "scattering_single", "scattering_gather", "scattering_integrate", "scattering_surface"] {
         assert!(stages.contains(&stage), "stage {stage} missing: {stages:?}");
     }
     assert!(v["bytes"].as_u64().unwrap() > 0);
     let levels = v["levels"].as_array().unwrap();
     assert_eq!(levels.len(), 12);
-    // Two slices per level.
-    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2 * levels.len());
+    // Two scattering slices per level and four optical-depth slices.
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2 * levels.len() + 4);
 }
 
 /// `--verify` at default quality with the default (cloud-droplet) phase function. The energy bar
