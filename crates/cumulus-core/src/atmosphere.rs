@@ -231,28 +231,6 @@ fn km(metres: f32) -> f64 {
     f64::from(metres / M_PER_KM)
 }
 
-/// Distance along a ray (origin o, unit direction d) to the sphere of radius `radius` around the
-/// planet centre: the nearest intersection ahead, or -1 if none; inside the sphere, the exit.
-/// Twin of WGSL `ray_sphere`. The reference integrators use the `(r, mu)` forms of Bruneton 2017
-/// instead, because at `|o| = radius` exactly this form cannot tell a grazing exit from a hit.
-pub fn ray_sphere(o: DVec3, d: DVec3, radius: f64) -> f64 {
-    let b = o.dot(d);
-    let c = o.dot(o) - radius * radius;
-    let disc = b * b - c;
-    if disc < 0.0 {
-        return -1.0;
-    }
-    let s = disc.sqrt();
-    let (t0, t1) = (-b - s, -b + s);
-    if t0 >= 0.0 {
-        t0
-    } else if t1 >= 0.0 {
-        t1
-    } else {
-        -1.0
-    }
-}
-
 /// Rayleigh phase function, per steradian.
 pub fn rayleigh_phase(cos_theta: f64) -> f64 {
     3.0 / (16.0 * PI) * (1.0 + cos_theta * cos_theta)
@@ -768,6 +746,28 @@ impl AtmosphereModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Distance along a ray (origin o, unit direction d) to the sphere of radius `radius` around the
+    /// planet centre: the nearest intersection ahead, or -1 if none; inside the sphere, the exit.
+    /// The textbook form, kept as an independent check of the `(r, mu)` forms of Bruneton 2017 that
+    /// the model uses (at `|o| = radius` exactly this one cannot tell a grazing exit from a hit).
+    fn ray_sphere(o: DVec3, d: DVec3, radius: f64) -> f64 {
+        let b = o.dot(d);
+        let c = o.dot(o) - radius * radius;
+        let disc = b * b - c;
+        if disc < 0.0 {
+            return -1.0;
+        }
+        let s = disc.sqrt();
+        let (t0, t1) = (-b - s, -b + s);
+        if t0 >= 0.0 {
+            t0
+        } else if t1 >= 0.0 {
+            t1
+        } else {
+            -1.0
+        }
+    }
 
     fn model() -> AtmosphereModel {
         AtmosphereModel::new(&scene::Atmosphere::default(), &scene::Ground::default())
