@@ -178,8 +178,8 @@ fn precompute_reports_stages_levels_and_previews() {
 
 /// `--verify` at default quality with the default (cloud-droplet) phase function. The energy bar
 /// (within 2% at every level, through the runtime lookup) holds; the radiance bar against Monte
-/// Carlo (mean relative error <= 3%) does not yet: measured 6.7% on lavapipe (Monte-Carlo noise 1.1%), so this guards
-/// against regressions at 9% until the transport is refined.
+/// Carlo (mean relative error <= 3%) does not yet: measured 4.1% on lavapipe (Monte-Carlo noise
+/// 1.1%), so this guards against regressions at 6% until the transport is refined.
 #[test]
 fn precompute_verify_meets_the_energy_bar() {
     if gpu_tests_skipped() {
@@ -191,7 +191,7 @@ fn precompute_verify_meets_the_energy_bar() {
     let energy = v["energy_ratio"].as_f64().unwrap();
     assert!((0.98..=1.02).contains(&energy), "energy ratio {energy}");
     let error = v["ms_mean_rel_error"].as_f64().unwrap();
-    assert!(error < 0.09, "mean relative error against Monte Carlo {error}");
+    assert!(error < 0.06, "mean relative error against Monte Carlo {error}");
     assert!(v["configurations"].as_u64().unwrap() >= 50);
     assert!(v["mc_mean_rel_stderr"].as_f64().unwrap() < 0.015, "Monte Carlo noise must be well under the error");
 }
