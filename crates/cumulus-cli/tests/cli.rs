@@ -178,7 +178,7 @@ fn precompute_reports_stages_levels_and_previews() {
 
 /// `--verify` at default quality with the default (cloud-droplet) phase function. The energy bar
 /// (within 2% at every level, through the runtime lookup) holds; the radiance bar against Monte
-/// Carlo (mean relative error <= 3%) does not yet: measured 4.1% on lavapipe (Monte-Carlo noise
+/// Carlo (mean relative error <= 3%) does not yet: measured 4.3% on lavapipe (Monte-Carlo noise
 /// 1.1%), so this guards against regressions at 6% until the transport is refined.
 #[test]
 fn precompute_verify_meets_the_energy_bar() {

@@ -57,6 +57,22 @@ fn core_features_fallback_still_conserves_energy() {
     }
 }
 
+/// The surface tables take the accumulated orders from the accumulator the last gather wrote:
+/// with a single multiple-scattering order, "multiple" is that order, not an empty table.
+#[test]
+fn surface_tables_read_the_latest_orders() {
+    let Some(ctx) = context() else { return };
+    let mut settings = ScatteringSettings::for_quality(LutQuality::Low, PhaseFunction::henyey_greenstein(0.0));
+    settings.max_orders = 2;
+    let two = compute(&ctx.device, &ctx.queue, &settings, &mut Timer::disabled(), &mut |_, _| {}).unwrap();
+    settings.max_orders = 3;
+    let three = compute(&ctx.device, &ctx.queue, &settings, &mut Timer::disabled(), &mut |_, _| {}).unwrap();
+    for (a, b) in two.levels.iter().zip(&three.levels) {
+        assert!(a.multiple > 0.0, "tau {}: order 2 missing from the surface table", a.tau);
+        assert!(b.multiple > a.multiple, "tau {}: order 3 adds to order 2 ({} vs {})", a.tau, b.multiple, a.multiple);
+    }
+}
+
 #[test]
 fn invalid_settings_name_the_setting() {
     let limits = wgpu::Limits::default();

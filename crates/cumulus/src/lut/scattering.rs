@@ -54,7 +54,7 @@ impl ScatteringSettings {
     /// Resolution presets. Measured against Monte Carlo with the cloud phase function (HG-Draine,
     /// 20 um) on the 2-core software GPU: accuracy is bought mostly with theta_s resolution (the
     /// shadowed side of thick particles) and view-direction resolution (the forward-peaked
-    /// remainder of the phase function); at default quality, mean radiance error 4.1% for 59 s.
+    /// remainder of the phase function); at default quality, mean radiance error 4.3% for 59 s.
     pub fn for_quality(quality: LutQuality, phase: PhaseFunction) -> Self {
         let (volume, surface, max_orders) = match quality {
             LutQuality::Low => ([12, 7, 12, 10], [16, 9, 8], 32),
@@ -502,9 +502,11 @@ pub fn compute(
         })
     });
     let integrate_io = bind_group(device, &integrate_pass, 1, &[&j_view, &l_next_view]);
+    // Indexed by the ping-pong parity after the last gather: a gather at parity 0 writes
+    // accumulator b and flips the parity to 1, one at parity 1 writes a and flips it to 0.
     let surface_io = [
-        bind_group(device, &surface_pass, 1, &[&acc_b_view, &j_view, &surface_view]),
         bind_group(device, &surface_pass, 1, &[&acc_a_view, &j_view, &surface_view]),
+        bind_group(device, &surface_pass, 1, &[&acc_b_view, &j_view, &surface_view]),
     ];
 
     let batches = settings.levels.div_ceil(4);
