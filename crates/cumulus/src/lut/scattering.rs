@@ -2,12 +2,15 @@
 //! "Pre-computed lighting"; method.md §3), with the HPG version's density axis as the particle's
 //! optical radius tau, so thin and thick particles are both right.
 //!
-//! Orders are computed one by one through 4D volume tables (gather J_n, integrate L_n) until an
-//! order adds less than `tolerance` of the scattered energy. Where `max_orders` stops the series
+//! Orders are computed one by one through 4D volume tables (gather J_n, integrate L_n) until the
+//! orders still to come (estimated from the ratio of the last two) add less than `tolerance` of
+//! the scattered energy. Orders >= 2 are solved for the delta-truncated particle (the droplets'
+//! sub-degree forward peak counts as unscattered light, `PhaseFunction::delta_truncated`), single
+//! scattering is TMS-corrected (Nakajima and Tanaka 1988). Where `max_orders` stops the series
 //! first (thick particles need thousands of orders), the remaining tail is added with the shape of
 //! the last order and the size that closes the energy balance: the scattered flux of a
-//! non-absorbing particle is exactly the incident flux minus the unscattered transmission. The
-//! sample instead stops at 18 orders and loses about 46% of the exiting energy.
+//! non-absorbing particle is exactly the incident flux minus the transmission. The sample instead
+//! stops at 18 orders and loses about 46% of the exiting energy.
 //!
 //! The runtime table (see [`ScatteringLut`]) is a 3D texture `n_theta_s x n_phi x (n_theta_v *
 //! levels)`, `Rg16Float`: R = single scattering without the phase function (multiply by
