@@ -23,20 +23,11 @@ use cumulus::model::atmosphere::{
 };
 use glam::{DVec2, DVec3};
 
+mod common;
+use common::context;
+
 /// Image size given to `Renderer::prepare` (it sets the aspect ratio of the froxel frustum).
 const IMAGE_SIZE: [u32; 2] = [160, 90];
-
-/// A device, or `None` when CUMULUS_SKIP_GPU_TESTS=1 and none exists (otherwise no adapter fails).
-fn context() -> Option<GpuContext> {
-    match GpuContext::new() {
-        Ok(ctx) => Some(ctx),
-        Err(e) if std::env::var("CUMULUS_SKIP_GPU_TESTS").as_deref() == Ok("1") => {
-            eprintln!("skipping GPU test: {e}");
-            None
-        }
-        Err(e) => panic!("{e} (set CUMULUS_SKIP_GPU_TESTS=1 to skip GPU tests)"),
-    }
-}
 
 /// The default scene (camera 300 m up, looking north and 8 degrees up) with the sun at
 /// `sun_elevation_deg`.

@@ -2,23 +2,13 @@
 //! plausible by measurement: finite everywhere, zenith bluer than the horizon, the sun disk where
 //! the camera should see it, the ground below the horizon.
 
-use cumulus::gpu::GpuContext;
 use cumulus::model::Scene;
 use glam::Vec3;
 
-const SIZE: [u32; 2] = [160, 90];
+mod common;
+use common::context;
 
-/// A device, or `None` when CUMULUS_SKIP_GPU_TESTS=1 and none exists (otherwise no adapter fails).
-fn context() -> Option<GpuContext> {
-    match GpuContext::new() {
-        Ok(ctx) => Some(ctx),
-        Err(e) if std::env::var("CUMULUS_SKIP_GPU_TESTS").as_deref() == Ok("1") => {
-            eprintln!("skipping GPU test: {e}");
-            None
-        }
-        Err(e) => panic!("{e} (set CUMULUS_SKIP_GPU_TESTS=1 to skip GPU tests)"),
-    }
-}
+const SIZE: [u32; 2] = [160, 90];
 
 fn default_scene(overrides: &[&str]) -> Scene {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/default.toml");

@@ -7,16 +7,8 @@ use cumulus::lut::{LutSettings, LutSource, ParticleLuts};
 use cumulus::model::scene::{Clouds, LutQuality};
 use std::path::Path;
 
-fn context() -> Option<GpuContext> {
-    match GpuContext::new() {
-        Ok(ctx) => Some(ctx),
-        Err(e) if std::env::var("CUMULUS_SKIP_GPU_TESTS").as_deref() == Ok("1") => {
-            eprintln!("skipping GPU test: {e}");
-            None
-        }
-        Err(e) => panic!("{e} (set CUMULUS_SKIP_GPU_TESTS=1 to skip GPU tests)"),
-    }
-}
+mod common;
+use common::context;
 
 fn load_or_compute(ctx: &GpuContext, settings: &LutSettings, path: &Path) -> (ParticleLuts, LutSource) {
     ParticleLuts::load_or_compute(&ctx.device, &ctx.queue, settings, path, &mut Timer::disabled(), &mut |_, _| {}).unwrap()

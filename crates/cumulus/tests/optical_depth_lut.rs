@@ -18,6 +18,9 @@ use glam::{Vec3, Vec4};
 use std::sync::Mutex;
 use std::time::Instant;
 
+mod common;
+use common::context;
+
 const MODELS: [DensityModel; 3] = [DensityModel::FalloffNoise, DensityModel::Thresholded, DensityModel::Pyroclastic];
 /// Rays per density model in the lookup test.
 const LOOKUP_RAYS: usize = 256;
@@ -26,18 +29,6 @@ const LOOKUP_RAYS: usize = 256;
 const REFERENCE_SAMPLES: u32 = 1024;
 
 static GPU: Mutex<()> = Mutex::new(());
-
-/// A device, or `None` when CUMULUS_SKIP_GPU_TESTS=1 and none exists (otherwise no adapter fails).
-fn context() -> Option<GpuContext> {
-    match GpuContext::new() {
-        Ok(ctx) => Some(ctx),
-        Err(e) if std::env::var("CUMULUS_SKIP_GPU_TESTS").as_deref() == Ok("1") => {
-            eprintln!("skipping GPU test: {e}");
-            None
-        }
-        Err(e) => panic!("{e} (set CUMULUS_SKIP_GPU_TESTS=1 to skip GPU tests)"),
-    }
-}
 
 /// xorshift64*: a small deterministic generator for test vectors.
 struct Rng(u64);

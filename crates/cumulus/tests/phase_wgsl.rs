@@ -10,10 +10,12 @@
 //! at g = 0.9999). The tolerance, [`RELATIVE_TOLERANCE`], leaves room for GPUs whose `sqrt` and division
 //! are only as accurate as WGSL requires (2.5 ulp each).
 
-use cumulus::gpu::GpuContext;
 use cumulus::gpu::readback::map_blocking;
 use cumulus::model::phase::PhaseFunction;
 use wgpu::util::DeviceExt;
+
+mod common;
+use common::context;
 
 /// Largest relative difference allowed between the shader and the f64 twin on the same inputs.
 /// The shader's error is a handful of f32 roundings (a few times 6e-8 each), and its forward
@@ -46,18 +48,6 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
 
 fn shader_source() -> String {
     format!("{}\n{ENTRY_POINT}", include_str!("../src/lut/phase.wgsl"))
-}
-
-/// A device, or `None` when CUMULUS_SKIP_GPU_TESTS=1 and none exists (otherwise no adapter fails).
-fn context() -> Option<GpuContext> {
-    match GpuContext::new() {
-        Ok(ctx) => Some(ctx),
-        Err(e) if std::env::var("CUMULUS_SKIP_GPU_TESTS").as_deref() == Ok("1") => {
-            eprintln!("skipping GPU test: {e}");
-            None
-        }
-        Err(e) => panic!("{e} (set CUMULUS_SKIP_GPU_TESTS=1 to skip GPU tests)"),
-    }
 }
 
 /// The phase functions of the table: HG across its range (the forward peak at g = 0.9999 is

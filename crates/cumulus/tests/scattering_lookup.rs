@@ -1,23 +1,15 @@
 //! The WGSL run-time lookup of the scattering LUT equals its CPU twin (coordinates and values) on
 //! random configurations, on the GPU.
 
-use cumulus::gpu::{GpuContext, Timer};
+use cumulus::gpu::Timer;
 use cumulus::lut::scattering::{compute, ScatteringSettings};
 use cumulus::model::phase::PhaseFunction;
 use cumulus::model::scene::LutQuality;
 use glam::DVec3;
 use wgpu::util::DeviceExt;
 
-fn context() -> Option<GpuContext> {
-    match GpuContext::new() {
-        Ok(ctx) => Some(ctx),
-        Err(e) if std::env::var("CUMULUS_SKIP_GPU_TESTS").as_deref() == Ok("1") => {
-            eprintln!("skipping GPU test: {e}");
-            None
-        }
-        Err(e) => panic!("{e} (set CUMULUS_SKIP_GPU_TESTS=1 to skip GPU tests)"),
-    }
-}
+mod common;
+use common::context;
 
 const ENTRY: &str = r#"
 @group(0) @binding(0) var lut: texture_3d<f32>;
@@ -141,8 +133,8 @@ fn gpu_lookup_matches_cpu_twin() {
     let (mut worst_node, mut worst_value) = (0.0f64, 0.0f64);
     for (i, (c, value)) in expected.iter().enumerate() {
         let nodes = got[2 * i];
-        for a in 0..4 {
-            worst_node = worst_node.max((f64::from(nodes[a]) - c.nodes[a]).abs());
+        for (gpu_node, cpu_node) in nodes.iter().zip(c.nodes) {
+            worst_node = worst_node.max((f64::from(*gpu_node) - cpu_node).abs());
         }
         let (gpu, scale) = ([got[2 * i + 1][0], got[2 * i + 1][1]], [got[2 * i + 1][2], got[2 * i + 1][3]]);
         for k in 0..2 {

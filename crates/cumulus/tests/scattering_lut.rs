@@ -1,20 +1,12 @@
 //! The scattering LUTs of the homogeneous particle: energy balance and order convergence.
 
-use cumulus::gpu::{GpuContext, Timer};
+use cumulus::gpu::Timer;
 use cumulus::lut::scattering::{compute, ScatteringSettings};
 use cumulus::model::phase::PhaseFunction;
 use cumulus::model::scene::LutQuality;
 
-fn context() -> Option<GpuContext> {
-    match GpuContext::new() {
-        Ok(ctx) => Some(ctx),
-        Err(e) if std::env::var("CUMULUS_SKIP_GPU_TESTS").as_deref() == Ok("1") => {
-            eprintln!("skipping GPU test: {e}");
-            None
-        }
-        Err(e) => panic!("{e} (set CUMULUS_SKIP_GPU_TESTS=1 to skip GPU tests)"),
-    }
-}
+mod common;
+use common::context;
 
 /// Isotropic scattering at low resolution: every level whose series converged keeps its energy
 /// within 2% (the design bar; measured 0.986..1.000 on lavapipe), thin levels converge within a
