@@ -31,17 +31,9 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let dt = (t_slice - t_prev) / f32(AERIAL_PERSPECTIVE_STEPS_PER_SLICE);
         for (var k = 0u; k < AERIAL_PERSPECTIVE_STEPS_PER_SLICE; k++) {
             let p = origin + dir * (t_prev + (f32(k) + 0.5) * dt);
-            let r = length(p);
-            let m = medium_at(r - atmosphere.bottom_radius);
-            let mu_s = dot(p, sun) / r;
-            let sun_t = transmittance_to_top(r, mu_s) * planet_shadow(p, sun);
-            let scattering = m.rayleigh_scattering + m.mie_scattering;
-            let source = (m.rayleigh_scattering * phase_r + m.mie_scattering * phase_m) * sun_t
-                + scattering * multiscattering(r, mu_s);
-            let segment_t = exp(-m.extinction * dt);
-            let integral = select(source * dt, (source - source * segment_t) / m.extinction, m.extinction > vec3<f32>(1e-9));
-            luminance += throughput * integral;
-            throughput *= segment_t;
+            let m = medium_at(length(p) - atmosphere.bottom_radius);
+            luminance += throughput * inscatter_source(p, sun, m, phase_r, phase_m) * segment_weight(m.extinction, dt);
+            throughput *= exp(-m.extinction * dt);
         }
         t_prev = t_slice;
         textureStore(output, vec3<u32>(id.xy, z), vec4<f32>(luminance, dot(throughput, vec3<f32>(1.0 / 3.0))));

@@ -97,6 +97,23 @@ struct Scattered {
     transmittance: vec3<f32>,
 }
 
+// Integral over a segment of length dt of exp(-extinction s) ds, for a constant medium: the
+// weight of a constant source across the segment (Hillaire §5.4, energy-conserving integration).
+fn segment_weight(extinction: vec3<f32>, dt: f32) -> vec3<f32> {
+    return select(vec3<f32>(dt), (1.0 - exp(-extinction * dt)) / extinction, extinction > vec3<f32>(1e-9));
+}
+
+// Radiance scattered toward the viewer per unit length at p, per unit sun illuminance: single
+// scattering of the sun (phase values for the view ray given) plus all higher orders through
+// Psi_ms (Hillaire eq. 11). `m` is the medium at p.
+fn inscatter_source(p: vec3<f32>, sun: vec3<f32>, m: Medium, phase_r: f32, phase_m: f32) -> vec3<f32> {
+    let r = length(p);
+    let mu_s = dot(p, sun) / r;
+    let sun_t = transmittance_to_top(r, mu_s) * planet_shadow(p, sun);
+    let scattering = m.rayleigh_scattering + m.mie_scattering;
+    return (m.rayleigh_scattering * phase_r + m.mie_scattering * phase_m) * sun_t + scattering * multiscattering(r, mu_s);
+}
+
 // In-scattered radiance along a ray from `origin` (km) in direction `dir`, up to `t_limit` km,
 // the ground or the top of the atmosphere, whichever comes first: single scattering with the
 // Rayleigh and Cornette-Shanks phase functions plus all higher orders through Psi_ms (Hillaire
@@ -116,16 +133,8 @@ fn integrate_scattered_luminance(origin: vec3<f32>, dir: vec3<f32>, sun: vec3<f3
         let p = origin + dir * (0.5 * (t0 + t1));
         let r = length(p);
         let m = medium_at(r - atmosphere.bottom_radius);
-        let mu_s = dot(p, sun) / r;
-        let sun_t = transmittance_to_top(r, mu_s) * planet_shadow(p, sun);
-        let psi_ms = multiscattering(r, mu_s);
-        let scattering = m.rayleigh_scattering + m.mie_scattering;
-        let source = (m.rayleigh_scattering * phase_r + m.mie_scattering * phase_m) * sun_t + scattering * psi_ms;
-        let segment_t = exp(-m.extinction * dt);
-        // Integral over the segment of source * exp(-extinction * s) ds, for constant medium.
-        let integral = select(source * dt, (source - source * segment_t) / m.extinction, m.extinction > vec3<f32>(1e-9));
-        result.luminance += result.transmittance * integral;
-        result.transmittance *= segment_t;
+        result.luminance += result.transmittance * inscatter_source(p, sun, m, phase_r, phase_m) * segment_weight(m.extinction, dt);
+        result.transmittance *= exp(-m.extinction * dt);
     }
     return result;
 }

@@ -52,11 +52,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
                 let m = medium_at(rp - atmosphere.bottom_radius);
                 let sun_t = transmittance_to_top(rp, dot(p, sun) / rp) * planet_shadow(p, sun);
                 let scattering = m.rayleigh_scattering + m.mie_scattering;
-                let segment_t = exp(-m.extinction * dt);
-                let weight = select(vec3<f32>(dt), (1.0 - segment_t) / m.extinction, m.extinction > vec3<f32>(1e-9));
+                let weight = segment_weight(m.extinction, dt);
                 l += throughput * scattering * sun_t * ISOTROPIC_PHASE * weight;
                 l_f += throughput * scattering * weight;
-                throughput *= segment_t;
+                throughput *= exp(-m.extinction * dt);
             }
             if extent.hits_ground {
                 let pg = origin + dir * t_max;
