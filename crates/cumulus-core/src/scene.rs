@@ -34,7 +34,7 @@ pub struct Scene {
     pub ground: Ground,
     /// Exposure and tone mapping of the output image.
     pub render: Render,
-    /// The cloud layer (parsed and validated, not rendered yet).
+    /// The cloud layer.
     pub clouds: Clouds,
 }
 
@@ -235,7 +235,7 @@ impl Tonemapper {
     }
 }
 
-/// A layer of clouds (reserved for later work: parsed and validated now, not yet rendered).
+/// The cloud layer: its particles (lattice, weather, animation) and their optics.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Clouds {
@@ -263,6 +263,30 @@ pub struct Clouds {
     pub droplet_diameter_um: f32,
     /// Resolution preset of the precomputed particle LUTs: `low`, `default` or `high`.
     pub lut_quality: LutQuality,
+    /// Concentric rings of the camera-centred particle lattice, each with cells twice the size
+    /// of the ring inside it, in 1..=8.
+    pub rings: u32,
+    /// Cells across the part of a ring the next ring does not cover, a multiple of 4 in 8..=256
+    /// (each ring is this plus 8 cells across: 4 on each side overlap the next ring).
+    pub cells_per_ring: u32,
+    /// Particles stacked in each cell, in 1..=8.
+    pub layers: u32,
+    /// Cell size of the innermost ring, metres, in 20..=5000.
+    pub cell_size_m: f32,
+    /// Time of the frame, seconds, in 0..=10000000: the clouds drift with the wind and evolve.
+    pub time_s: f32,
+    /// Wind speed at cloud altitude, metres per second, in 0..=100.
+    pub wind_speed_mps: f32,
+    /// Compass azimuth the wind blows toward, degrees (0 = north, 90 = east), in -360..=360.
+    pub wind_toward_deg: f32,
+    /// How fast cloud shapes change, unitless, in 0..=10: at 1 they renew in about 10 minutes.
+    pub evolution_speed: f32,
+    /// Optional weather map: a PNG whose red (or grey) channel is the local cloud cover, tiled
+    /// over the ground with `weather_map_extent_m` per repeat. A relative path is relative to
+    /// the scene file's folder.
+    pub weather_map: Option<PathBuf>,
+    /// Ground extent of one repeat of the weather map, metres, in 1000..=10000000.
+    pub weather_map_extent_m: f32,
 }
 
 impl Default for Clouds {
@@ -280,6 +304,16 @@ impl Default for Clouds {
             phase_g: 0.85,
             droplet_diameter_um: 20.0,
             lut_quality: LutQuality::Default,
+            rings: 4,
+            cells_per_ring: 64,
+            layers: 3,
+            cell_size_m: 200.0,
+            time_s: 0.0,
+            wind_speed_mps: 6.0,
+            wind_toward_deg: 70.0,
+            evolution_speed: 1.0,
+            weather_map: None,
+            weather_map_extent_m: 100_000.0,
         }
     }
 }
@@ -455,7 +489,14 @@ impl Scene {
             path: path.to_path_buf(),
             error,
         })?;
-        Self::parse(&text, &path.display().to_string(), overrides)
+        let mut scene = Self::parse(&text, &path.display().to_string(), overrides)?;
+        // Paths in a scene file are relative to the file's folder.
+        if let (Some(map), Some(folder)) = (&scene.clouds.weather_map, path.parent())
+            && map.is_relative()
+        {
+            scene.clouds.weather_map = Some(folder.join(map));
+        }
+        Ok(scene)
     }
 
     /// Parses scene `text`, applies `overrides` (`key.path=value`, in order) and validates the
@@ -706,7 +747,47 @@ impl Clouds {
             "clouds.droplet_diameter_um",
             self.droplet_diameter_um,
             Allowed::closed(5.0, 50.0, "micrometres"),
+        )?;
+        check_count("clouds.rings", self.rings, 1, 8, 1)?;
+        check_count("clouds.cells_per_ring", self.cells_per_ring, 8, 256, 4)?;
+        check_count("clouds.layers", self.layers, 1, 8, 1)?;
+        check(
+            "clouds.cell_size_m",
+            self.cell_size_m,
+            Allowed::closed(20.0, 5000.0, "m"),
+        )?;
+        check(
+            "clouds.time_s",
+            self.time_s,
+            Allowed::closed(0.0, 1e7, "s"),
+        )?;
+        check(
+            "clouds.wind_speed_mps",
+            self.wind_speed_mps,
+            Allowed::closed(0.0, 100.0, "m/s"),
+        )?;
+        check(
+            "clouds.wind_toward_deg",
+            self.wind_toward_deg,
+            Allowed::closed(-360.0, 360.0, "degrees"),
+        )?;
+        check(
+            "clouds.evolution_speed",
+            self.evolution_speed,
+            Allowed::closed(0.0, 10.0, "unitless"),
+        )?;
+        check(
+            "clouds.weather_map_extent_m",
+            self.weather_map_extent_m,
+            Allowed::closed(1000.0, 1e7, "m"),
         )
+    }
+
+    /// Horizontal wind velocity `[x east, z south]`, metres per second.
+    #[must_use]
+    pub fn wind_velocity(&self) -> [f32; 2] {
+        let d = direction(self.wind_toward_deg, 0.0) * self.wind_speed_mps;
+        [d.x, d.z]
     }
 }
 
@@ -806,6 +887,19 @@ fn check(path: &'static str, value: f32, allowed: Allowed) -> Result<(), Issue> 
         allowed: allowed.to_string(),
         limited_by: None,
     })
+}
+
+/// Checks a count: `min..=max` and a multiple of `multiple`.
+fn check_count(path: &'static str, value: u32, min: u32, max: u32, multiple: u32) -> Result<(), Issue> {
+    if (min..=max).contains(&value) && value % multiple == 0 {
+        return Ok(());
+    }
+    let allowed = if multiple > 1 {
+        format!("a multiple of {multiple} in {min}..={max}")
+    } else {
+        format!("an integer in {min}..={max}")
+    };
+    Err(Issue { path, value: value.to_string(), allowed, limited_by: None })
 }
 
 /// Checks every component of a vector against the same range.

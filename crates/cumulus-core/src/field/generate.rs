@@ -1,0 +1,365 @@
+//! Particle generation, the CPU twin of `field_generate.wgsl` (one thread per lattice slot there,
+//! one call of [`particle`] here). Every quantity is a continuous function of the world cell,
+//! the time and the camera position, so clouds drift and evolve smoothly and the camera moving
+//! changes particles only through the LOD morph weights (method.md §4, "Animation").
+//!
+//! Per slot (ring r, cell (i, j), layer l):
+//! - cover d: the mean over up to 4×4 sub-samples of the cell (so coarse rings see the
+//!   fraction of their cell under cloud, not one aliased sample) of
+//!   sat((local cover − detail) / softness), the detail map evolving with 3D noise;
+//! - the column's height in layers is d · L; layer l is present by sat(d·L − l), which sets the
+//!   particle's density (times 3D shape noise) and size;
+//! - size, jitter and rotation about the local vertical (the random azimuth of the
+//!   optical-depth lookup) come from a hash of the world cell, layer and seed.
+
+use super::coverage::{pcg_hash, unit, CoverageMaps, DETAIL_PERIOD_M, WEATHER_AMPLITUDE, WEATHER_PERIOD_M};
+use super::lattice::Lattice;
+use crate::noise::NoiseVolume;
+use crate::scene::{Clouds, Scene};
+use bytemuck::{Pod, Zeroable};
+use glam::{Quat, Vec2, Vec3, Vec4};
+
+/// Ground period of the 3D shape and evolution noise, metres (the noise volume tiles).
+pub const SHAPE_PERIOD_M: f32 = 8_000.0;
+/// Width of the cover ramp: cover rises from 0 to 1 as the detail value falls this far below the
+/// local cover.
+pub const COVER_SOFTNESS: f32 = 0.15;
+/// Swing of the evolving 3D noise added to the detail map.
+pub const EVOLUTION_AMPLITUDE: f32 = 0.3;
+/// Seconds for the evolution noise to move one lattice cell (a new pattern) at speed 1.
+pub const EVOLUTION_PERIOD_S: f64 = 600.0;
+/// Horizontal semi-axis of a full-size particle, in cell sizes: neighbours overlap.
+pub const HORIZONTAL_SPREAD: f32 = 0.75;
+/// Vertical semi-axis of a full-size particle, in layer heights.
+pub const VERTICAL_SPREAD: f32 = 0.75;
+/// Horizontal jitter of particle centres, in cell sizes.
+pub const JITTER: f32 = 0.5;
+/// Particles lighter than this (density × morph) are dropped.
+pub const MIN_DENSITY: f32 = 1e-3;
+/// Flag bit: the particle's bounding sphere meets the camera frustum.
+pub const FLAG_VISIBLE: u32 = 1;
+
+/// One particle as the GPU stores it (64 bytes, the WGSL `Particle` of `field_types.wgsl`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct Particle {
+    /// Centre, world metres (x east, y up, z south; the planet's centre at (0, −R, 0)).
+    pub center: [f32; 3],
+    /// Density scale in [0, 1] (times the layer's extinction in shading).
+    pub density: f32,
+    /// Semi-axes along the particle's local (tangent east, vertical, tangent south), metres.
+    pub semi_axes: [f32; 3],
+    /// LOD morph weight in [0, 1]: multiplies the density.
+    pub morph: f32,
+    /// Rotation from particle space to world (x, y, z, w): the local vertical frame turned by a
+    /// random azimuth.
+    pub rotation: [f32; 4],
+    /// `Lattice::id` of the slot.
+    pub id: u32,
+    /// `FLAG_*` bits.
+    pub flags: u32,
+    /// Sun transmittance for single and multiple scattering (written by light occlusion; 1 here).
+    pub sun_transmittance: [f32; 2],
+}
+
+impl Particle {
+    /// Largest semi-axis: the bounding sphere's radius.
+    #[must_use]
+    pub fn radius(&self) -> f32 {
+        self.semi_axes[0].max(self.semi_axes[1]).max(self.semi_axes[2])
+    }
+}
+
+/// Six planes `n·p + w >= 0` inside (world metres).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frustum {
+    pub planes: [Vec4; 6],
+}
+
+impl Frustum {
+    /// The camera frustum: apex `eye`, orthonormal `forward`, `right`, `up`, tangents of the half
+    /// angles, far plane at `far`.
+    #[must_use]
+    pub fn perspective(eye: Vec3, forward: Vec3, right: Vec3, up: Vec3, tan_half: Vec2, far: f32) -> Self {
+        let plane = |n: Vec3| {
+            let n = n.normalize();
+            n.extend(-n.dot(eye))
+        };
+        Self {
+            planes: [
+                plane(forward * tan_half.x + right),
+                plane(forward * tan_half.x - right),
+                plane(forward * tan_half.y + up),
+                plane(forward * tan_half.y - up),
+                plane(forward),
+                (-forward).extend(forward.dot(eye) + far),
+            ],
+        }
+    }
+
+    /// Everything passes.
+    #[must_use]
+    pub fn everything() -> Self {
+        Self { planes: [Vec4::new(0.0, 0.0, 0.0, 1.0); 6] }
+    }
+
+    /// Whether a sphere meets the frustum (conservative near the corners).
+    #[must_use]
+    pub fn meets_sphere(&self, c: Vec3, r: f32) -> bool {
+        self.planes.iter().all(|p| p.truncate().dot(c) + p.w >= -r)
+    }
+
+    /// Whether a sphere swept from `c` along `-toward_sun · length` meets the frustum: the
+    /// particle can shadow something inside it (conservative, plane by plane).
+    #[must_use]
+    pub fn meets_swept_sphere(&self, c: Vec3, r: f32, toward_sun: Vec3, length: f32) -> bool {
+        let e = c - toward_sun * length;
+        self.planes.iter().all(|p| (p.truncate().dot(c) + p.w).max(p.truncate().dot(e) + p.w) >= -r)
+    }
+}
+
+/// Everything generation reads (the GPU pass gets the same values as a uniform).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldParams {
+    pub lattice: Lattice,
+    /// Camera (x, z) on the ground plane, metres: the lattice's centre.
+    pub camera_ground: Vec2,
+    pub planet_radius: f32,
+    pub altitude: f32,
+    pub thickness: f32,
+    pub coverage: f32,
+    pub seed: u32,
+    /// World extent of one user weather-map repeat (unused for the procedural one).
+    pub weather_extent: f32,
+    /// Drift of each map by the wind, in its own periods, wrapped to [0, 1) (computed in f64 so
+    /// long times keep their precision): detail, weather.
+    pub detail_offset: Vec2,
+    pub weather_offset: Vec2,
+    /// Shape-noise texture-space offset: the wind's drift (x, z) and the evolution phase (y).
+    pub shape_offset: Vec3,
+    pub frustum: Frustum,
+    pub toward_sun: Vec3,
+    /// How far toward the sun a particle may be from what it shadows, metres.
+    pub shadow_reach: f32,
+    /// Keep every slot (no density or frustum culling): for tests and lattice views.
+    pub keep_all: bool,
+}
+
+/// Position on a spherical planet of the ground point (x, z) raised to altitude `h`, in world
+/// metres: the point (x, R, z) projected radially onto the sphere of radius R + h (the mapping
+/// of the atmosphere's camera), in a form free of cancellation near the origin.
+#[must_use]
+pub fn curved_position(ground: Vec2, h: f32, planet_radius: f32) -> Vec3 {
+    let rho2 = ground.length_squared();
+    let len = (rho2 + planet_radius * planet_radius).sqrt();
+    let scale = (planet_radius + h) / len;
+    // y = (R + h)·R/len − R = h·R/len − R·ρ²/(len·(len + R)).
+    let y = h * planet_radius / len - planet_radius * rho2 / (len * (len + planet_radius));
+    Vec3::new(ground.x * scale, y, ground.y * scale)
+}
+
+/// The local vertical at ground point (x, z).
+#[must_use]
+pub fn local_up(ground: Vec2, planet_radius: f32) -> Vec3 {
+    Vec3::new(ground.x, planet_radius, ground.y).normalize()
+}
+
+/// Rotation taking +y to the unit vector `up` (the shortest arc), as written in WGSL.
+#[must_use]
+pub fn arc_from_y(up: Vec3) -> Quat {
+    // q = normalize(1 + y·up, y × up), y × up = (up.z, 0, −up.x).
+    let q = Vec4::new(up.z, 0.0, -up.x, 1.0 + up.y).normalize();
+    Quat::from_xyzw(q.x, q.y, q.z, q.w)
+}
+
+fn saturate(x: f32) -> f32 {
+    x.clamp(0.0, 1.0)
+}
+
+fn lerp(a: f32, b: f32, t: f32) -> f32 {
+    a + (b - a) * t
+}
+
+impl FieldParams {
+    /// The field of `scene`'s cloud layer seen by its camera. `aspect` is the image's
+    /// width / height.
+    #[must_use]
+    pub fn new(scene: &Scene, aspect: f32) -> Self {
+        let clouds = &scene.clouds;
+        let lattice = lattice_of(clouds);
+        let cam = &scene.camera;
+        let planet_radius = scene.atmosphere.planet_radius_m;
+        let camera_ground = Vec2::new(cam.position_m[0], cam.position_m[2]);
+        let eye = curved_position(camera_ground, cam.position_m[1], planet_radius);
+        let forward = cam.forward();
+        // As the atmosphere's frame uniform: world up is +y.
+        let right = forward.cross(Vec3::Y).normalize();
+        let up = right.cross(forward);
+        let tan_y = (cam.fov_y_deg.to_radians() * 0.5).tan();
+        let reach = lattice.reach();
+        let far = reach * std::f32::consts::SQRT_2 + clouds.altitude_m + clouds.thickness_m;
+        let frustum = Frustum::perspective(eye, forward, right, up, Vec2::new(tan_y * aspect, tan_y), far);
+        let toward_sun = scene.sun.direction();
+        let top = clouds.altitude_m + clouds.thickness_m;
+        let shadow_reach = (top / toward_sun.y.max(0.05)).min(2.0 * reach);
+        let t = f64::from(clouds.time_s);
+        let [wx, wz] = clouds.wind_velocity();
+        let drift = |period: f64| {
+            let wrap = |v: f64| (v / period).rem_euclid(1.0) as f32;
+            Vec2::new(wrap(f64::from(wx) * t), wrap(f64::from(wz) * t))
+        };
+        let shape = drift(f64::from(SHAPE_PERIOD_M));
+        let cells = f64::from(crate::noise::NOISE_SIZE / crate::noise::LATTICE_STEP);
+        let phase = (f64::from(clouds.evolution_speed) * t / EVOLUTION_PERIOD_S / cells).rem_euclid(1.0) as f32;
+        Self {
+            lattice,
+            camera_ground,
+            planet_radius,
+            altitude: clouds.altitude_m,
+            thickness: clouds.thickness_m,
+            coverage: clouds.coverage,
+            seed: clouds.seed,
+            weather_extent: clouds.weather_map_extent_m,
+            detail_offset: drift(f64::from(DETAIL_PERIOD_M)),
+            weather_offset: drift(f64::from(if clouds.weather_map.is_some() { clouds.weather_map_extent_m } else { WEATHER_PERIOD_M })),
+            shape_offset: Vec3::new(shape.x, phase, shape.y),
+            frustum,
+            toward_sun,
+            shadow_reach,
+            keep_all: false,
+        }
+    }
+
+    /// Cover at ground point `p` (x, z), in [0, 1].
+    fn cover(&self, maps: &CoverageMaps, noise: &NoiseVolume, p: Vec2) -> f32 {
+        let local = if maps.user_weather {
+            saturate(maps.weather.sample(p / self.weather_extent - self.weather_offset) * 2.0 * self.coverage)
+        } else {
+            saturate(self.coverage + WEATHER_AMPLITUDE * (maps.weather.sample(p / WEATHER_PERIOD_M - self.weather_offset) - 0.5))
+        };
+        let q = p / SHAPE_PERIOD_M;
+        let evolving = noise.sample_trilinear(Vec3::new(q.x, 0.0, q.y) - self.shape_offset);
+        let detail = maps.detail.sample(p / DETAIL_PERIOD_M - self.detail_offset) + EVOLUTION_AMPLITUDE * (evolving - 0.5);
+        saturate((local - detail) / COVER_SOFTNESS)
+    }
+
+    /// The particle of slot (ring, i, j, layer), or `None` where there is none (in the ring's
+    /// hole, too light, or culled).
+    #[must_use]
+    pub fn particle(&self, maps: &CoverageMaps, noise: &NoiseVolume, ring: u32, i: u32, j: u32, layer: u32) -> Option<Particle> {
+        let l = &self.lattice;
+        if l.in_hole(ring, i, j) {
+            return None;
+        }
+        let s = l.step(ring);
+        let cell = l.cell(ring, i, j, self.camera_ground);
+        let centre = l.centre(ring, cell);
+        let morph = l.morph(ring, centre, self.camera_ground);
+        if morph <= 0.0 && !self.keep_all {
+            return None;
+        }
+        // Mean cover over n × n sub-samples of the cell.
+        let n = (1u32 << ring).min(4);
+        let mut cover = 0.0;
+        for a in 0..n {
+            for b in 0..n {
+                let offset = (Vec2::new(a as f32, b as f32) + Vec2::splat(0.5)) / n as f32 - Vec2::splat(0.5);
+                cover += self.cover(maps, noise, centre + offset * s);
+            }
+        }
+        cover /= (n * n) as f32;
+        let layers = l.layers as f32;
+        let presence = saturate(cover * layers - layer as f32);
+        if presence <= 0.0 && !self.keep_all {
+            return None;
+        }
+        // Per-slot random numbers from the world cell, ring, layer and seed.
+        let key = pcg_hash(self.seed ^ pcg_hash(cell.x as u32 ^ pcg_hash(cell.y as u32 ^ pcg_hash(ring | layer << 8))));
+        let u = [unit(pcg_hash(key)), unit(pcg_hash(key ^ 1)), unit(pcg_hash(key ^ 2)), unit(pcg_hash(key ^ 3)), unit(pcg_hash(key ^ 4))];
+        let layer_height = self.thickness / layers;
+        let height = (layer as f32 + 0.5) * layer_height + (u[1] - 0.5) * 0.25 * layer_height;
+        let q = centre / SHAPE_PERIOD_M;
+        let shape = noise.sample_trilinear(Vec3::new(q.x, height / SHAPE_PERIOD_M, q.y) - self.shape_offset);
+        let density = presence * lerp(0.5, 1.0, shape);
+        let size = lerp(0.4, 1.0, saturate(presence / 0.5)) * lerp(0.8, 1.2, shape);
+        let horizontal = HORIZONTAL_SPREAD * s * lerp(0.85, 1.15, u[0]) * size;
+        let vertical = (VERTICAL_SPREAD * layer_height * size).min(horizontal);
+        let ground = centre + (Vec2::new(u[2], u[3]) - Vec2::splat(0.5)) * JITTER * s;
+        let center = curved_position(ground, self.altitude + height, self.planet_radius);
+        let up = local_up(ground, self.planet_radius);
+        let rotation = arc_from_y(up) * Quat::from_rotation_y(std::f32::consts::TAU * u[4]);
+        let radius = horizontal.max(vertical);
+        let visible = self.frustum.meets_sphere(center, radius);
+        if !self.keep_all && (density * morph < MIN_DENSITY || !(visible || self.frustum.meets_swept_sphere(center, radius, self.toward_sun, self.shadow_reach))) {
+            return None;
+        }
+        Some(Particle {
+            center: center.to_array(),
+            density,
+            semi_axes: [horizontal, vertical, horizontal],
+            morph,
+            rotation: rotation.to_array(),
+            id: Lattice::id(ring, i, j, layer),
+            flags: if visible { FLAG_VISIBLE } else { 0 },
+            sun_transmittance: [1.0, 1.0],
+        })
+    }
+
+    /// Every particle of the frame, by id.
+    #[must_use]
+    pub fn generate(&self, maps: &CoverageMaps, noise: &NoiseVolume) -> Vec<Particle> {
+        let l = &self.lattice;
+        let mut out = Vec::new();
+        for layer in 0..l.layers {
+            for ring in 0..l.rings {
+                for j in 0..l.dim() {
+                    for i in 0..l.dim() {
+                        out.extend(self.particle(maps, noise, ring, i, j, layer));
+                    }
+                }
+            }
+        }
+        out.sort_by_key(|p| p.id);
+        out
+    }
+}
+
+/// The lattice of a cloud layer.
+#[must_use]
+pub fn lattice_of(clouds: &Clouds) -> Lattice {
+    Lattice { rings: clouds.rings, inner: clouds.cells_per_ring, layers: clouds.layers, cell_size: clouds.cell_size_m }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn curved_position_is_on_the_sphere() {
+        let r = 6_360_000.0;
+        for (g, h) in [(Vec2::ZERO, 1500.0), (Vec2::new(40_000.0, -25_000.0), 2000.0), (Vec2::new(1e6, 0.0), 10.0)] {
+            let p = curved_position(g, h, r);
+            let from_centre = (p.as_dvec3() + glam::DVec3::new(0.0, f64::from(r), 0.0)).length();
+            assert!((from_centre - f64::from(r + h)).abs() < 1.0, "{g} {h}: {from_centre}");
+        }
+        // Near the origin the world is flat.
+        assert!((curved_position(Vec2::new(100.0, 50.0), 1000.0, r) - Vec3::new(100.0, 1000.0, 50.0)).length() < 0.05);
+    }
+
+    #[test]
+    fn arc_turns_y_to_up() {
+        let up = Vec3::new(0.1, 0.99, -0.05).normalize();
+        assert!((arc_from_y(up) * Vec3::Y - up).length() < 1e-6);
+    }
+
+    #[test]
+    fn frustum_contains_what_is_ahead() {
+        let f = Frustum::perspective(Vec3::ZERO, Vec3::NEG_Z, Vec3::X, Vec3::Y, Vec2::new(1.0, 0.5), 1000.0);
+        assert!(f.meets_sphere(Vec3::new(0.0, 0.0, -10.0), 0.1));
+        assert!(!f.meets_sphere(Vec3::new(0.0, 0.0, 10.0), 0.1));
+        assert!(!f.meets_sphere(Vec3::new(0.0, 100.0, -10.0), 1.0));
+        // Above the view, but its shadow falls into it.
+        assert!(f.meets_swept_sphere(Vec3::new(0.0, 100.0, -50.0), 1.0, Vec3::Y, 200.0));
+        assert!(!f.meets_sphere(Vec3::new(0.0, 0.0, -1100.0), 1.0));
+    }
+}
