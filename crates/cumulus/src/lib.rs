@@ -8,6 +8,7 @@
 pub mod atmosphere;
 pub mod compose;
 mod error;
+pub mod field;
 pub mod gpu;
 pub mod lut;
 pub mod renderer;

@@ -140,36 +140,11 @@ fn tonemapper_index(t: scene::Tonemapper) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::mem::{offset_of, size_of};
-
-    /// Size and member offsets of WGSL struct `name` as naga lays it out.
-    fn wgsl_layout(name: &str) -> (u32, Vec<(String, u32)>) {
-        let src = include_str!("types.wgsl");
-        let module = naga::front::wgsl::parse_str(src).expect("types.wgsl parses");
-        let mut layouter = naga::proc::Layouter::default();
-        layouter.update(module.to_ctx()).expect("layout");
-        for (handle, ty) in module.types.iter() {
-            if ty.name.as_deref() == Some(name)
-                && let naga::TypeInner::Struct { members, span } = &ty.inner
-            {
-                let _ = handle;
-                return (*span, members.iter().map(|m| (m.name.clone().unwrap(), m.offset)).collect());
-            }
-        }
-        panic!("no struct {name} in types.wgsl");
-    }
 
     macro_rules! assert_layout {
-        ($ty:ty, $name:literal, [$($field:ident),* $(,)?]) => {{
-            let (size, members) = wgsl_layout($name);
-            assert_eq!(size as usize, size_of::<$ty>(), "size of {}", $name);
-            let rust = [$((stringify!($field), offset_of!($ty, $field))),*];
-            assert_eq!(members.len(), rust.len(), "member count of {}", $name);
-            for ((wname, woff), (rname, roff)) in members.iter().zip(rust) {
-                assert_eq!(wname, rname, "member order of {}", $name);
-                assert_eq!(*woff as usize, roff, "offset of {}.{}", $name, wname);
-            }
-        }};
+        ($ty:ty, $name:literal, [$($field:ident),* $(,)?]) => {
+            crate::gpu::shaders::assert_wgsl_layout!(include_str!("types.wgsl"), $ty, $name, [$($field),*])
+        };
     }
 
     #[test]

@@ -90,3 +90,17 @@ pub fn rgba16f_texels(bytes: &[u8]) -> Vec<[f32; 4]> {
     let halves: Vec<u16> = bytemuck::pod_collect_to_vec(bytes);
     halves.chunks_exact(4).map(|t| [0, 1, 2, 3].map(|i| half::f16::from_bits(t[i]).to_f32())).collect()
 }
+
+/// Copies `size` bytes of `buffer` from `offset` (a `COPY_SRC` buffer) and reads them back.
+pub fn read_buffer(device: &wgpu::Device, queue: &wgpu::Queue, buffer: &wgpu::Buffer, offset: u64, size: u64) -> Result<Vec<u8>> {
+    let staging = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("cumulus.readback.buffer"),
+        size,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut encoder = device.create_command_encoder(&Default::default());
+    encoder.copy_buffer_to_buffer(buffer, offset, &staging, 0, size);
+    queue.submit([encoder.finish()]);
+    map_blocking(device, &staging)
+}

@@ -13,6 +13,7 @@ const MODULES: &[(&str, &str)] = &[
     ("phase", include_str!("../lut/phase.wgsl")),
     ("scattering", include_str!("../lut/scattering_common.wgsl")),
     ("scattering_lookup", include_str!("../lut/scattering_lookup.wgsl")),
+    ("field_types", include_str!("../field/field_types.wgsl")),
 ];
 
 /// Entry-point shaders, one per pass, by pass name.
@@ -29,6 +30,8 @@ pub const PASSES: &[(&str, &str)] = &[
     ("scattering_gather", include_str!("../lut/scattering_gather.wgsl")),
     ("scattering_integrate", include_str!("../lut/scattering_integrate.wgsl")),
     ("scattering_surface", include_str!("../lut/scattering_surface.wgsl")),
+    ("field_generate", include_str!("../field/field_generate.wgsl")),
+    ("field_args", include_str!("../field/field_args.wgsl")),
 ];
 
 /// Words a pass may leave for its Rust side to choose, with the value used when it does not (and
@@ -143,6 +146,41 @@ impl ComputeShader {
         timer.end_pass(encoder);
     }
 }
+
+/// Size and member (name, offset) list of WGSL struct `name` in `src`, as naga lays it out: tests
+/// check that a Rust `Pod` mirror matches.
+#[cfg(test)]
+pub(crate) fn wgsl_struct_layout(src: &str, name: &str) -> (u32, Vec<(String, u32)>) {
+    let module = naga::front::wgsl::parse_str(src).expect("WGSL parses");
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).expect("layout");
+    for (_, ty) in module.types.iter() {
+        if ty.name.as_deref() == Some(name)
+            && let naga::TypeInner::Struct { members, span } = &ty.inner
+        {
+            return (*span, members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset)).collect());
+        }
+    }
+    panic!("no struct {name} in the WGSL");
+}
+
+/// Asserts that `Pod` type `$ty` has the size and member offsets of WGSL struct `$name` in `$src`,
+/// member by member in order.
+#[cfg(test)]
+macro_rules! assert_wgsl_layout {
+    ($src:expr, $ty:ty, $name:literal, [$($field:ident),* $(,)?]) => {{
+        let (size, members) = crate::gpu::shaders::wgsl_struct_layout($src, $name);
+        assert_eq!(size as usize, std::mem::size_of::<$ty>(), "size of {}", $name);
+        let rust = [$((stringify!($field), std::mem::offset_of!($ty, $field))),*];
+        assert_eq!(members.len(), rust.len(), "member count of {}", $name);
+        for ((wname, woff), (rname, roff)) in members.iter().zip(rust) {
+            assert_eq!(wname, rname, "member order of {}", $name);
+            assert_eq!(*woff as usize, roff, "offset of {}.{}", $name, wname);
+        }
+    }};
+}
+#[cfg(test)]
+pub(crate) use assert_wgsl_layout;
 
 /// Reflects the flattened WGSL with naga: bindings of `group` used by the first entry point.
 fn used_bindings(src: &str, group: u32) -> Vec<u32> {

@@ -1,0 +1,42 @@
+// The cloud field's shared types: the particle record every cloud pass reads (cumulus-core
+// field::Particle) and the generation uniform (field::FieldUniform).
+
+struct Particle {
+    center: vec3f,
+    density: f32,
+    semi_axes: vec3f,
+    morph: f32,
+    // Particle space to world, (x, y, z, w).
+    rotation: vec4f,
+    id: u32,
+    flags: u32,
+    // Sun transmittance for single and multiple scattering.
+    sun_transmittance: vec2f,
+}
+
+const FLAG_VISIBLE: u32 = 1u;
+
+struct FieldUniform {
+    camera_ground: vec2f,
+    planet_radius: f32,
+    altitude: f32,
+    thickness: f32,
+    coverage: f32,
+    seed: u32,
+    weather_extent: f32,
+    detail_offset: vec2f,
+    weather_offset: vec2f,
+    shape_offset: vec3f,
+    shadow_reach: f32,
+    toward_sun: vec3f,
+    cell_size: f32,
+    rings: u32,
+    inner: u32,
+    layers: u32,
+    // FIELD_KEEP_ALL | FIELD_USER_WEATHER
+    flags: u32,
+    planes: array<vec4f, 6>,
+}
+
+const FIELD_KEEP_ALL: u32 = 1u;
+const FIELD_USER_WEATHER: u32 = 2u;
