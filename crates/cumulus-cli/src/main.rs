@@ -1,6 +1,7 @@
 //! `cumulus`: render, benchmark and inspect Cumulus scenes from the command line.
 
 mod bench;
+mod export;
 mod info;
 mod output;
 mod precompute;
@@ -82,8 +83,43 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Export the frame's cloud particles (JSON), their density field (Mitsuba .vol) and a
+    /// top-down view (PNG).
+    Export {
+        #[command(flatten)]
+        scene: SceneArgs,
+        /// Particles after culling, with scene, camera and sun, as JSON.
+        #[arg(long, value_name = "FILE")]
+        particles: Option<PathBuf>,
+        /// The summed density field over --box, as a Mitsuba grid volume.
+        #[arg(long, value_name = "FILE")]
+        volume: Option<PathBuf>,
+        /// Box of the volume, world metres: x0,y0,z0,x1,y1,z1.
+        #[arg(long = "box", value_name = "X0,Y0,Z0,X1,Y1,Z1", value_parser = parse_box)]
+        bounds: Option<[f32; 6]>,
+        /// Voxels along the box's longest side (voxels are cubes).
+        #[arg(long, default_value_t = 128, value_parser = clap::value_parser!(u32).range(1..=4096))]
+        res: u32,
+        /// A top-down view of the field's optical depth around the camera, as PNG.
+        #[arg(long, value_name = "FILE")]
+        top_view: Option<PathBuf>,
+        /// Pixels per side of the top view.
+        #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(16..=8192))]
+        top_view_size: u32,
+    },
     /// Describe the GPU adapter the renderer picks: name, backend, driver, features, limits.
     Info,
+}
+
+/// Parses `x0,y0,z0,x1,y1,z1` (six finite numbers).
+fn parse_box(s: &str) -> Result<[f32; 6], String> {
+    let bad = || format!("`{s}` is not a box: expected x0,y0,z0,x1,y1,z1 in metres, e.g. -2000,1000,-2000,2000,3000,2000");
+    let values: Vec<f32> = s.split(',').map(|v| v.trim().parse::<f32>()).collect::<Result<_, _>>().map_err(|_| bad())?;
+    let values: [f32; 6] = values.try_into().map_err(|_| bad())?;
+    if values.iter().any(|v| !v.is_finite()) {
+        return Err(bad());
+    }
+    Ok(values)
 }
 
 /// Parses `WxH` (e.g. `320x180`).
@@ -106,6 +142,10 @@ fn main() -> ExitCode {
         Command::Precompute { scene, quality, out, preview, verify, json } => precompute::run(
             &scene,
             &precompute::Options { quality, out: out.as_deref(), preview: preview.as_deref(), verify, json },
+        ),
+        Command::Export { scene, particles, volume, bounds, res, top_view, top_view_size } => export::run(
+            &scene,
+            &export::Options { particles: particles.as_deref(), volume: volume.as_deref(), bounds, res, top_view: top_view.as_deref(), top_view_size },
         ),
         Command::Info => info::run(),
     };

@@ -23,6 +23,11 @@ fn atomically(path: &Path, write: impl FnOnce(&Path) -> anyhow::Result<()>) -> a
     result
 }
 
+/// Writes `bytes` to `path`.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    atomically(path, |tmp| std::fs::write(tmp, bytes).with_context(|| format!("cannot write {}", path.display())))
+}
+
 /// Writes 8-bit sRGB RGBA pixels as PNG.
 pub fn write_png(path: &Path, size: [u32; 2], pixels: &[[u8; 4]]) -> anyhow::Result<()> {
     atomically(path, |tmp| {

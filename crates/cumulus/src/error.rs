@@ -14,6 +14,9 @@ pub enum Error {
     /// A parameter is outside what the renderer or the device supports.
     #[error("{name} = {value} is not supported: allowed {allowed}")]
     InvalidParam { name: String, value: String, allowed: String },
+    /// The scene's weather map cannot be used.
+    #[error(transparent)]
+    WeatherMap(#[from] cumulus_core::field::WeatherMapError),
     /// A GPU validation or out-of-memory error surfaced while encoding or submitting work.
     #[error("GPU error in {context}: {message}")]
     Gpu { context: String, message: String },

@@ -2,7 +2,7 @@
 //!
 //! Two tileable 2D maps, both sampled bilinearly with wrapping (the GPU reads the same f32 texels
 //! with `textureLoad` and filters them the same way):
-//! - the **detail** map, fractal value noise equalised to a uniform distribution on [0, 1]: a
+//! - the **detail** map, fractal gradient noise equalised to a uniform distribution on [0, 1]: a
 //!   point is cloudy where its detail value is below the local cover, so the cover is the
 //!   fraction of ground under cloud;
 //! - the **weather** map, the local cover: procedural large-scale noise around `coverage` by
@@ -70,27 +70,32 @@ pub fn unit(h: u32) -> f32 {
     (h >> 8) as f32 / 16_777_216.0
 }
 
-/// Tileable fractal value noise on a `size`² grid: `octaves` octaves of lattice noise with
-/// `frequency · 2^k` cells per period, quintic-interpolated, amplitudes halving.
-fn fractal_value_noise(size: u32, frequency: u32, octaves: u32, seed: u32) -> Vec<f32> {
+/// Tileable fractal gradient noise (Perlin 2002) on a `size`² grid: `octaves` octaves with
+/// `frequency · 2^k` cells per period, random unit gradients at the lattice points, quintic
+/// fades, amplitudes halving. Gradient rather than value noise: thresholded value noise shows
+/// blocky, axis-aligned shapes.
+fn fractal_gradient_noise(size: u32, frequency: u32, octaves: u32, seed: u32) -> Vec<f32> {
     let n = size as usize;
     let mut out = vec![0.0f32; n * n];
     let fade = |t: f32| t * t * t * (t * (t * 6.0 - 15.0) + 10.0);
+    let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
     for octave in 0..octaves {
         let cells = frequency << octave;
         let key = pcg_hash(seed ^ pcg_hash(octave));
-        let value = |x: u32, y: u32| unit(pcg_hash(key ^ pcg_hash((x % cells) + cells * (y % cells))));
+        let gradient = |x: u32, y: u32| {
+            let angle = std::f32::consts::TAU * unit(pcg_hash(key ^ pcg_hash((x % cells) + cells * (y % cells))));
+            Vec2::new(angle.cos(), angle.sin())
+        };
         let amplitude = 0.5f32.powi(octave as i32);
         for y in 0..n {
             for x in 0..n {
-                let u = (x as f32 + 0.5) / size as f32 * cells as f32;
-                let v = (y as f32 + 0.5) / size as f32 * cells as f32;
-                let (x0, y0) = (u.floor() as u32, v.floor() as u32);
-                let (fx, fy) = (fade(u.fract()), fade(v.fract()));
-                let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
-                let a = lerp(value(x0, y0), value(x0 + 1, y0), fx);
-                let b = lerp(value(x0, y0 + 1), value(x0 + 1, y0 + 1), fx);
-                out[x + n * y] += amplitude * lerp(a, b, fy);
+                let p = (Vec2::new(x as f32, y as f32) + Vec2::splat(0.5)) / size as f32 * cells as f32;
+                let (x0, y0) = (p.x.floor() as u32, p.y.floor() as u32);
+                let f = p - p.floor();
+                let corner = |dx: u32, dy: u32| gradient(x0 + dx, y0 + dy).dot(f - Vec2::new(dx as f32, dy as f32));
+                let a = lerp(corner(0, 0), corner(1, 0), fade(f.x));
+                let b = lerp(corner(0, 1), corner(1, 1), fade(f.x));
+                out[x + n * y] += amplitude * lerp(a, b, fade(f.y));
             }
         }
     }
@@ -111,7 +116,7 @@ fn equalise(values: &mut [f32]) {
 /// The equalised detail map of `seed`.
 #[must_use]
 pub fn detail_map(seed: u32) -> Map2 {
-    let mut data = fractal_value_noise(DETAIL_SIZE, DETAIL_FREQUENCY, 4, pcg_hash(seed ^ 0x0de7_a11));
+    let mut data = fractal_gradient_noise(DETAIL_SIZE, DETAIL_FREQUENCY, 4, pcg_hash(seed ^ 0x0de7_a11));
     equalise(&mut data);
     Map2 { size: [DETAIL_SIZE; 2], data }
 }
@@ -120,7 +125,7 @@ pub fn detail_map(seed: u32) -> Map2 {
 /// [`WEATHER_AMPLITUDE`] · (value − 0.5)).
 #[must_use]
 pub fn procedural_weather(seed: u32) -> Map2 {
-    let mut data = fractal_value_noise(WEATHER_SIZE, WEATHER_FREQUENCY, 3, pcg_hash(seed ^ 0x0ea7_e11));
+    let mut data = fractal_gradient_noise(WEATHER_SIZE, WEATHER_FREQUENCY, 3, pcg_hash(seed ^ 0x0ea7_e11));
     equalise(&mut data);
     Map2 { size: [WEATHER_SIZE; 2], data }
 }

@@ -4,11 +4,12 @@
 //! changes particles only through the LOD morph weights (method.md §4, "Animation").
 //!
 //! Per slot (ring r, cell (i, j), layer l):
-//! - cover d: the mean over up to 4×4 sub-samples of the cell (so coarse rings see the
-//!   fraction of their cell under cloud, not one aliased sample) of
-//!   sat((local cover − detail) / softness), the detail map evolving with 3D noise;
-//! - the column's height in layers is d · L; layer l is present by sat(d·L − l), which sets the
-//!   particle's density (times 3D shape noise) and size;
+//! - cover c = sat((local cover − detail) / softness), the detail map evolving with 3D noise,
+//!   at up to 4×4 sub-samples of the cell, so coarse rings see their cells' cloudy fraction
+//!   rather than one aliased sample: the peak sets the column, the mean/peak ratio the
+//!   particle's footprint (area-preserving), the centroid its position;
+//! - the column's height in layers is peak · L; layer l is present by sat(peak·L − l), which
+//!   sets the particle's density (times 3D shape noise) and size;
 //! - size, jitter and rotation about the local vertical (the random azimuth of the
 //!   optical-depth lookup) come from a hash of the world cell, layer and seed.
 
@@ -34,6 +35,8 @@ pub const HORIZONTAL_SPREAD: f32 = 0.75;
 pub const VERTICAL_SPREAD: f32 = 0.75;
 /// Horizontal jitter of particle centres, in cell sizes.
 pub const JITTER: f32 = 0.5;
+/// Smallest cloudy fraction of a cell a particle's footprint shrinks to.
+pub const MIN_AREA: f32 = 0.1;
 /// Particles lighter than this (density × morph) are dropped.
 pub const MIN_DENSITY: f32 = 1e-3;
 /// Flag bit: the particle's bounding sphere meets the camera frustum.
@@ -258,18 +261,23 @@ impl FieldParams {
         if morph <= 0.0 && !self.keep_all {
             return None;
         }
-        // Mean cover over n × n sub-samples of the cell.
+        // Cover over n × n sub-samples of the cell: its mean (the cloudy area), its peak (the
+        // tallest column) and its centroid.
         let n = (1u32 << ring).min(4);
-        let mut cover = 0.0;
+        let (mut sum, mut peak, mut centroid) = (0.0f32, 0.0f32, Vec2::ZERO);
         for a in 0..n {
             for b in 0..n {
                 let offset = (Vec2::new(a as f32, b as f32) + Vec2::splat(0.5)) / n as f32 - Vec2::splat(0.5);
-                cover += self.cover(maps, noise, centre + offset * s);
+                let c = self.cover(maps, noise, centre + offset * s);
+                sum += c;
+                peak = peak.max(c);
+                centroid += c * offset;
             }
         }
-        cover /= (n * n) as f32;
+        let centroid = if sum > 0.0 { centroid / sum } else { Vec2::ZERO };
+        let area = (sum / (n * n) as f32 / peak.max(1e-3)).clamp(MIN_AREA, 1.0);
         let layers = l.layers as f32;
-        let presence = saturate(cover * layers - layer as f32);
+        let presence = saturate(peak * layers - layer as f32);
         if presence <= 0.0 && !self.keep_all {
             return None;
         }
@@ -281,10 +289,14 @@ impl FieldParams {
         let q = centre / SHAPE_PERIOD_M;
         let shape = noise.sample_trilinear(Vec3::new(q.x, height / SHAPE_PERIOD_M, q.y) - self.shape_offset);
         let density = presence * lerp(0.5, 1.0, shape);
+        // A coarse cell partly under cloud gets a smaller particle over its cloudy part, not a
+        // thinner one over all of it: opaque clouds covering a fraction of the cell let the
+        // rest of the light through, a thin veil over the whole cell would not.
+        let footprint = area.sqrt();
         let size = lerp(0.4, 1.0, saturate(presence / 0.5)) * lerp(0.8, 1.2, shape);
-        let horizontal = HORIZONTAL_SPREAD * s * lerp(0.85, 1.15, u[0]) * size;
+        let horizontal = HORIZONTAL_SPREAD * s * lerp(0.85, 1.15, u[0]) * size * footprint;
         let vertical = (VERTICAL_SPREAD * layer_height * size).min(horizontal);
-        let ground = centre + (Vec2::new(u[2], u[3]) - Vec2::splat(0.5)) * JITTER * s;
+        let ground = centre + (centroid + (Vec2::new(u[2], u[3]) - Vec2::splat(0.5)) * JITTER * footprint) * s;
         let center = curved_position(ground, self.altitude + height, self.planet_radius);
         let up = local_up(ground, self.planet_radius);
         let rotation = arc_from_y(up) * Quat::from_rotation_y(std::f32::consts::TAU * u[4]);

@@ -4,6 +4,7 @@
 //! tests compare with the GPU and the reference path tracer and `cumulus export` use.
 
 pub mod coverage;
+pub mod density;
 pub mod generate;
 pub mod lattice;
 

@@ -23,6 +23,7 @@ const HORIZONTAL_SPREAD: f32 = 0.75;
 const VERTICAL_SPREAD: f32 = 0.75;
 const JITTER: f32 = 0.5;
 const MIN_DENSITY: f32 = 1e-3;
+const MIN_AREA: f32 = 0.1;
 const TAU: f32 = 6.283185307179586;
 
 fn pcg_hash(v: u32) -> u32 {
@@ -168,16 +169,24 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         return;
     }
     let n = min(1u << ring, 4u);
-    var c = 0.0;
+    var sum = 0.0;
+    var peak = 0.0;
+    var centroid = vec2f(0.0);
     for (var a = 0u; a < n; a++) {
         for (var b = 0u; b < n; b++) {
             let offset = (vec2f(f32(a), f32(b)) + 0.5) / f32(n) - 0.5;
-            c += cover(centre + offset * s);
+            let c = cover(centre + offset * s);
+            sum += c;
+            peak = max(peak, c);
+            centroid += c * offset;
         }
     }
-    c /= f32(n * n);
+    if sum > 0.0 {
+        centroid /= sum;
+    }
+    let area = clamp(sum / f32(n * n) / max(peak, 1e-3), MIN_AREA, 1.0);
     let layers = f32(field.layers);
-    let presence = saturate(c * layers - f32(layer));
+    let presence = saturate(peak * layers - f32(layer));
     if presence <= 0.0 && !keep_all {
         return;
     }
@@ -192,10 +201,11 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let q = centre / SHAPE_PERIOD_M;
     let shape = noise_sample(vec3f(q.x, height / SHAPE_PERIOD_M, q.y) - field.shape_offset);
     let density = presence * mix(0.5, 1.0, shape);
+    let footprint = sqrt(area);
     let size = mix(0.4, 1.0, saturate(presence / 0.5)) * mix(0.8, 1.2, shape);
-    let horizontal = HORIZONTAL_SPREAD * s * mix(0.85, 1.15, u0) * size;
+    let horizontal = HORIZONTAL_SPREAD * s * mix(0.85, 1.15, u0) * size * footprint;
     let vertical = min(VERTICAL_SPREAD * layer_height * size, horizontal);
-    let ground = centre + (vec2f(u2, u3) - 0.5) * JITTER * s;
+    let ground = centre + (centroid + (vec2f(u2, u3) - 0.5) * JITTER * footprint) * s;
     let center = curved_position(ground, field.altitude + height);
     let up = normalize(vec3f(ground.x, field.planet_radius, ground.y));
     let arc = normalize(vec4f(up.z, 0.0, -up.x, 1.0 + up.y));

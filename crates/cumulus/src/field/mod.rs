@@ -225,6 +225,20 @@ impl CloudField {
     }
 }
 
+/// The particles of one frame of `scene` (image aspect from `size`), generated on the GPU and
+/// read back, by id, with the parameters they were generated from and the visible count.
+pub fn generate_frame(ctx: &crate::gpu::GpuContext, scene: &cumulus_core::Scene, size: [u32; 2]) -> Result<(Vec<Particle>, u32, FieldParams)> {
+    let maps = CoverageMaps::new(&scene.clouds)?;
+    let field = CloudField::new(&ctx.device, &ctx.queue, &scene.clouds, &maps)?;
+    let params = FieldParams::new(scene, size[0] as f32 / size[1] as f32);
+    field.prepare(&ctx.queue, &params);
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    field.encode(&mut encoder, &mut Timer::disabled());
+    ctx.queue.submit([encoder.finish()]);
+    let (particles, visible) = field.read_particles(&ctx.device, &ctx.queue)?;
+    Ok((particles, visible, params))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
