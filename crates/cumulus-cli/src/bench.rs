@@ -43,6 +43,59 @@ struct Report {
     /// Median CPU wall time of a whole frame, recording to completion (all passes, precompute
     /// included; in wall-timer mode also one wait per pass).
     wall_ms_median: f64,
+    /// The cloud field: memory per particle and of the scene's field, and (with
+    /// `--field-sweep`) generation time against lattice size.
+    field: Option<FieldReport>,
+}
+
+#[derive(Serialize)]
+struct FieldReport {
+    bytes_per_particle: u64,
+    /// Particle slots of the scene's lattice (the particle buffer's capacity).
+    slots: u32,
+    /// Particles the scene's frame keeps after culling, and of them in view.
+    particles: u32,
+    visible: u32,
+    /// GPU memory of the field: particle buffer, counts, maps, noise.
+    bytes: u64,
+    sweep: Vec<FieldSweepRow>,
+}
+
+#[derive(Serialize)]
+struct FieldSweepRow {
+    rings: u32,
+    cells_per_ring: u32,
+    layers: u32,
+    slots: u32,
+    particles: u32,
+    /// Median ms of the generation pass (plus the tiny dispatch-arguments pass).
+    generate_ms_median: f64,
+}
+
+/// Lattices of the field sweep: (rings, cells per ring).
+const FIELD_SWEEP: &[(u32, u32)] = &[(2, 32), (3, 32), (4, 32), (4, 64), (5, 64), (4, 128), (5, 128), (6, 128)];
+
+/// Times `frames` generations of `scene`'s field (after 2 untimed ones); returns (median ms,
+/// particles kept, visible, bytes).
+fn time_field(ctx: &GpuContext, scene: &cumulus::model::Scene, size: [u32; 2], frames: u32, timer: &mut Timer) -> anyhow::Result<(f64, u32, u32, u64)> {
+    use cumulus::model::field::{CoverageMaps, FieldParams};
+    let maps = CoverageMaps::new(&scene.clouds)?;
+    let field = cumulus::field::CloudField::new(&ctx.device, &ctx.queue, &scene.clouds, &maps)?;
+    field.prepare(&ctx.queue, &FieldParams::new(scene, size[0] as f32 / size[1] as f32));
+    let mut ms = Vec::new();
+    for frame in 0..frames + 2 {
+        timer.begin_frame();
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        field.encode(&mut encoder, timer);
+        timer.resolve(&mut encoder);
+        ctx.queue.submit([encoder.finish()]);
+        let total: f64 = timer.read(&ctx.device)?.iter().map(|t| t.ms).sum();
+        if frame >= 2 {
+            ms.push(total);
+        }
+    }
+    let (particles, visible) = field.read_particles(&ctx.device, &ctx.queue)?;
+    Ok((median(&mut ms), particles.len() as u32, visible, field.bytes(&maps)))
 }
 
 /// Passes that run only when the atmosphere changes.
@@ -54,7 +107,7 @@ fn median(v: &mut [f64]) -> f64 {
     if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }
 
-pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: TimerChoice) -> anyhow::Result<()> {
+pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: TimerChoice, field_sweep: bool) -> anyhow::Result<()> {
     let (scene, size) = args.load()?;
     let ctx = GpuContext::new()?;
     let mut renderer = Renderer::new(&ctx.device);
@@ -105,6 +158,30 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: Timer
             per_frame: !PRECOMPUTE_PASSES.contains(&name),
         })
         .collect();
+    let field = if scene.clouds.enabled {
+        let (_, particles, visible, bytes) = time_field(&ctx, &scene, size, 1, &mut timer)?;
+        let mut sweep = Vec::new();
+        if field_sweep {
+            for &(rings, cells) in FIELD_SWEEP {
+                let mut s = scene.clone();
+                s.clouds.rings = rings;
+                s.clouds.cells_per_ring = cells;
+                let (ms, kept, _, _) = time_field(&ctx, &s, size, frames.min(20), &mut timer)?;
+                let slots = cumulus::model::field::generate::lattice_of(&s.clouds).slots();
+                sweep.push(FieldSweepRow { rings, cells_per_ring: cells, layers: s.clouds.layers, slots, particles: kept, generate_ms_median: ms });
+            }
+        }
+        Some(FieldReport {
+            bytes_per_particle: cumulus::field::PARTICLE_BYTES,
+            slots: cumulus::model::field::generate::lattice_of(&scene.clouds).slots(),
+            particles,
+            visible,
+            bytes,
+            sweep,
+        })
+    } else {
+        None
+    };
     let report = Report {
         adapter: ctx.info.name.clone(),
         backend: format!("{:?}", ctx.info.backend),
@@ -118,6 +195,7 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: Timer
         passes,
         total_ms_median: median(&mut totals),
         wall_ms_median: median(&mut walls),
+        field,
     };
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -142,4 +220,21 @@ fn print_table(r: &Report) {
     println!("{:<24} {:>10.3}", "total (per frame)", r.total_ms_median);
     println!("{:<24} {:>10.3}", "wall (whole frame)", r.wall_ms_median);
     println!("* rebuilt only when the atmosphere changes; timed every frame here, not in the total");
+    if let Some(f) = &r.field {
+        println!();
+        println!(
+            "cloud field: {} particles ({} in view) of {} slots, {} bytes per particle, {:.2} MiB on the GPU",
+            f.particles,
+            f.visible,
+            f.slots,
+            f.bytes_per_particle,
+            f.bytes as f64 / (1024.0 * 1024.0)
+        );
+        if !f.sweep.is_empty() {
+            println!("{:>6} {:>7} {:>7} {:>9} {:>10} {:>12}", "rings", "cells", "layers", "slots", "particles", "generate ms");
+            for row in &f.sweep {
+                println!("{:>6} {:>7} {:>7} {:>9} {:>10} {:>12.3}", row.rings, row.cells_per_ring, row.layers, row.slots, row.particles, row.generate_ms_median);
+            }
+        }
+    }
 }

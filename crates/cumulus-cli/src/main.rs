@@ -62,6 +62,9 @@ enum Command {
         /// How to time passes.
         #[arg(long, value_enum, default_value_t = bench::TimerChoice::Auto)]
         timer: bench::TimerChoice,
+        /// Also time cloud-field generation over a sweep of lattice sizes (rings x cells).
+        #[arg(long)]
+        field_sweep: bool,
     },
     /// Precompute the reference particle's LUTs (optical depth, single and multiple scattering).
     Precompute {
@@ -138,7 +141,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render { scene, output, exr } => render::run(&scene, &output, exr.as_deref()),
-        Command::Bench { scene, frames, warmup, json, timer } => bench::run(&scene, frames, warmup, json, timer),
+        Command::Bench { scene, frames, warmup, json, timer, field_sweep } => bench::run(&scene, frames, warmup, json, timer, field_sweep),
         Command::Precompute { scene, quality, out, preview, verify, json } => precompute::run(
             &scene,
             &precompute::Options { quality, out: out.as_deref(), preview: preview.as_deref(), verify, json },

@@ -3,6 +3,8 @@
 
 use crate::atmosphere::{Atmosphere, AtmosphereUniform, FrameUniform};
 use crate::compose::ComposePass;
+use crate::field::CloudField;
+use cumulus_core::field::{CoverageMaps, FieldParams};
 use crate::gpu::{GpuContext, Timer};
 use crate::sky::SkyPass;
 use crate::{Error, Result};
@@ -34,6 +36,30 @@ pub struct Renderer {
     built_for: Option<AtmosphereUniform>,
     atmosphere_uniform: AtmosphereUniform,
     frame_uniform: FrameUniform,
+    /// The cloud field and the cloud settings it was built for (rebuilt when they change).
+    field: Option<(CloudField, FieldKey)>,
+}
+
+/// The cloud settings that size the field's buffers or fill its maps.
+#[derive(Debug, Clone, PartialEq)]
+struct FieldKey {
+    rings: u32,
+    cells_per_ring: u32,
+    layers: u32,
+    seed: u32,
+    weather_map: Option<std::path::PathBuf>,
+}
+
+impl FieldKey {
+    fn of(clouds: &cumulus_core::scene::Clouds) -> Self {
+        Self {
+            rings: clouds.rings,
+            cells_per_ring: clouds.cells_per_ring,
+            layers: clouds.layers,
+            seed: clouds.seed,
+            weather_map: clouds.weather_map.clone(),
+        }
+    }
 }
 
 fn target(device: &wgpu::Device, label: &str, size: [u32; 2], format: wgpu::TextureFormat) -> wgpu::Texture {
@@ -64,6 +90,7 @@ impl Renderer {
             built_for: None,
             atmosphere_uniform: bytemuck::Zeroable::zeroed(),
             frame_uniform: bytemuck::Zeroable::zeroed(),
+            field: None,
         }
     }
 
@@ -90,6 +117,24 @@ impl Renderer {
         self.atmosphere_uniform = AtmosphereUniform::new(&scene.atmosphere, &scene.ground);
         self.frame_uniform = FrameUniform::new(scene, size);
         self.atmosphere.resources.upload(queue, &self.atmosphere_uniform, &self.frame_uniform);
+        self.prepare_field(device, queue, scene, size)
+    }
+
+    /// (Re)builds the cloud field when its settings changed, and uploads the frame's generation
+    /// parameters.
+    fn prepare_field(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<()> {
+        if !scene.clouds.enabled {
+            self.field = None;
+            return Ok(());
+        }
+        let key = FieldKey::of(&scene.clouds);
+        if self.field.as_ref().map(|(_, k)| k) != Some(&key) {
+            let maps = CoverageMaps::new(&scene.clouds)?;
+            self.field = Some((CloudField::new(device, queue, &scene.clouds, &maps)?, key));
+        }
+        if let Some((field, _)) = &self.field {
+            field.prepare(queue, &FieldParams::new(scene, size[0] as f32 / size[1] as f32));
+        }
         Ok(())
     }
 
@@ -98,7 +143,7 @@ impl Renderer {
         self.built_for = None;
     }
 
-    /// Records one frame: LUTs that changed, per-frame LUTs, sky, compose.
+    /// Records one frame: LUTs that changed, cloud particles, per-frame LUTs, sky, compose.
     ///
     /// # Panics
     /// If called before [`Renderer::prepare`].
@@ -108,6 +153,10 @@ impl Renderer {
         if self.built_for != Some(self.atmosphere_uniform) {
             self.atmosphere.encode_precompute(encoder, timer);
             self.built_for = Some(self.atmosphere_uniform);
+        }
+        // The frame's cloud particles, from the ring lattice around the camera.
+        if let Some((field, _)) = &self.field {
+            field.encode(encoder, timer);
         }
         // Sky view and aerial perspective follow the camera and the sun.
         self.atmosphere.encode_frame(encoder, timer);
@@ -126,6 +175,11 @@ impl Renderer {
     /// The tonemapped sRGB image of the last frame.
     pub fn ldr_texture(&self) -> Option<&wgpu::Texture> {
         self.targets.as_ref().map(|t| &t.ldr)
+    }
+
+    /// The cloud field of the last prepared frame (`None` when clouds are disabled).
+    pub fn field(&self) -> Option<&CloudField> {
+        self.field.as_ref().map(|(f, _)| f)
     }
 
     /// The atmosphere's resources (LUTs), for tests and debug views.

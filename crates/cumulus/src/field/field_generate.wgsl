@@ -1,6 +1,7 @@
-// Particle generation (method.md §4): one thread per lattice slot (x: cell of the ring, y: ring,
-// z: layer); kept particles are appended to the particle buffer. The twin of
-// cumulus-core field::generate, line by line: see there for the model.
+// Particle generation (method.md §4): one thread per lattice cell (x: cell of the ring, y: ring),
+// looping over the cell's layers, which share its cover; kept particles are appended to the
+// particle buffer. The twin of cumulus-core field::generate, line by line: see there for the
+// model.
 
 #import field_types
 
@@ -148,8 +149,7 @@ fn meets_swept_sphere(c: vec3f, r: f32) -> bool {
 fn main(@builtin(global_invocation_id) gid: vec3u) {
     let dim = field.inner + 2u * EXTENSION;
     let ring = gid.y;
-    let layer = gid.z;
-    if gid.x >= dim * dim || ring >= field.rings || layer >= field.layers {
+    if gid.x >= dim * dim || ring >= field.rings {
         return;
     }
     let i = gid.x % dim;
@@ -185,8 +185,40 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         centroid /= sum;
     }
     let area = clamp(sum / f32(n * n) / max(peak, 1e-3), MIN_AREA, 1.0);
+    // The cell's cover is shared by its layers.
+    for (var layer = 0u; layer < field.layers; layer++) {
+        emit(Cell(ring, i, j, layer, cell, centre, morph, peak, area, centroid, keep_all));
+    }
+}
+
+struct Cell {
+    ring: u32,
+    i: u32,
+    j: u32,
+    layer: u32,
+    cell: vec2i,
+    centre: vec2f,
+    morph: f32,
+    peak: f32,
+    area: f32,
+    centroid: vec2f,
+    keep_all: bool,
+}
+
+// The particle of one layer of a cell, appended unless too light or culled.
+fn emit(c: Cell) {
+    let ring = c.ring;
+    let layer = c.layer;
+    let cell = c.cell;
+    let centre = c.centre;
+    let morph = c.morph;
+    let centroid = c.centroid;
+    let keep_all = c.keep_all;
+    let i = c.i;
+    let j = c.j;
+    let s = step_of(ring);
     let layers = f32(field.layers);
-    let presence = saturate(peak * layers - f32(layer));
+    let presence = saturate(c.peak * layers - f32(layer));
     if presence <= 0.0 && !keep_all {
         return;
     }
@@ -201,7 +233,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let q = centre / SHAPE_PERIOD_M;
     let shape = noise_sample(vec3f(q.x, height / SHAPE_PERIOD_M, q.y) - field.shape_offset);
     let density = presence * mix(0.5, 1.0, shape);
-    let footprint = sqrt(area);
+    let footprint = sqrt(c.area);
     let size = mix(0.4, 1.0, saturate(presence / 0.5)) * mix(0.8, 1.2, shape);
     let horizontal = HORIZONTAL_SPREAD * s * mix(0.85, 1.15, u0) * size * footprint;
     let vertical = min(VERTICAL_SPREAD * layer_height * size, horizontal);

@@ -199,7 +199,7 @@ impl CloudField {
     pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
         encoder.clear_buffer(&self.counts, 0, None);
         let dim = self.lattice.dim();
-        self.generate.dispatch(encoder, timer, &[&self.generate_group], [(dim * dim).div_ceil(WORKGROUP), self.lattice.rings, self.lattice.layers]);
+        self.generate.dispatch(encoder, timer, &[&self.generate_group], [(dim * dim).div_ceil(WORKGROUP), self.lattice.rings, 1]);
         self.args_pass.dispatch(encoder, timer, &[&self.args_group], [1, 1, 1]);
     }
 
