@@ -19,6 +19,8 @@ pub struct Options<'a> {
     pub res: u32,
     pub top_view: Option<&'a Path>,
     pub top_view_size: u32,
+    /// Ground width of the top view, metres (default: the whole field).
+    pub top_view_extent: Option<f32>,
 }
 
 /// Largest voxel count of `--volume` (4 GiB of f32 would not be a sensible export).
@@ -139,9 +141,10 @@ pub fn run(args: &SceneArgs, opts: &Options<'_>) -> anyhow::Result<()> {
     }
     if let Some(path) = opts.top_view {
         let n = opts.top_view_size;
-        let pixels = top_view(&particles, &params, extinction, n);
+        let width = opts.top_view_extent.unwrap_or(2.0 * l.reach());
+        let pixels = top_view(&particles, &params, extinction, n, width);
         crate::output::write_png(path, [n, n], &pixels)?;
-        eprintln!("wrote {} (top view, {:.0} km across)", path.display(), 2.0 * l.reach() / 1000.0);
+        eprintln!("wrote {} (top view, {:.1} km across)", path.display(), width / 1000.0);
     }
     Ok(())
 }
@@ -161,13 +164,12 @@ fn record(p: &Particle) -> ParticleRecord {
     }
 }
 
-/// Looking straight down on the field around the camera: each pixel shows 1 − exp(−τ), τ the
+/// Looking straight down on a `width`-metre square of the field centred on the camera (north up): each pixel shows 1 − exp(−τ), τ the
 /// vertical optical depth through the particles taken as uniform ellipsoids (white cloud over a
 /// dark ground); particles in the camera's view are tinted warm, shadow-only ones cool.
-fn top_view(particles: &[Particle], params: &FieldParams, extinction: f32, n: u32) -> Vec<[u8; 4]> {
-    let reach = params.lattice.reach();
-    let origin = params.camera_ground - glam::Vec2::splat(reach);
-    let pixel = 2.0 * reach / n as f32;
+fn top_view(particles: &[Particle], params: &FieldParams, extinction: f32, n: u32, width: f32) -> Vec<[u8; 4]> {
+    let origin = params.camera_ground - glam::Vec2::splat(0.5 * width);
+    let pixel = width / n as f32;
     let mut depth = vec![[0.0f32; 2]; (n * n) as usize];
     for p in particles {
         let (c, a, b) = (Vec3::from(p.center), p.semi_axes[0], p.semi_axes[1]);

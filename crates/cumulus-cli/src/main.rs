@@ -109,6 +109,9 @@ enum Command {
         /// Pixels per side of the top view.
         #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(16..=8192))]
         top_view_size: u32,
+        /// Ground width of the top view, metres (default: the whole field).
+        #[arg(long, value_name = "METRES", value_parser = parse_extent)]
+        top_view_extent: Option<f32>,
     },
     /// Describe the GPU adapter the renderer picks: name, backend, driver, features, limits.
     Info,
@@ -123,6 +126,14 @@ fn parse_box(s: &str) -> Result<[f32; 6], String> {
         return Err(bad());
     }
     Ok(values)
+}
+
+/// Parses a ground width in metres: 10 to 10,000,000.
+fn parse_extent(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if (10.0..=1e7).contains(&v) => Ok(v),
+        _ => Err(format!("`{s}` is not a width: expected metres in 10..=10000000")),
+    }
 }
 
 /// Parses `WxH` (e.g. `320x180`).
@@ -146,9 +157,9 @@ fn main() -> ExitCode {
             &scene,
             &precompute::Options { quality, out: out.as_deref(), preview: preview.as_deref(), verify, json },
         ),
-        Command::Export { scene, particles, volume, bounds, res, top_view, top_view_size } => export::run(
+        Command::Export { scene, particles, volume, bounds, res, top_view, top_view_size, top_view_extent } => export::run(
             &scene,
-            &export::Options { particles: particles.as_deref(), volume: volume.as_deref(), bounds, res, top_view: top_view.as_deref(), top_view_size },
+            &export::Options { particles: particles.as_deref(), volume: volume.as_deref(), bounds, res, top_view: top_view.as_deref(), top_view_size, top_view_extent },
         ),
         Command::Info => info::run(),
     };

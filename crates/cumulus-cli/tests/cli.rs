@@ -195,3 +195,54 @@ fn precompute_verify_meets_the_energy_bar() {
     assert!(v["configurations"].as_u64().unwrap() >= 50);
     assert!(v["mc_mean_rel_stderr"].as_f64().unwrap() < 0.015, "Monte Carlo noise must be well under the error");
 }
+
+#[test]
+fn export_writes_particles_volume_and_top_view() {
+    if gpu_tests_skipped() {
+        return;
+    }
+    let dir = scratch("export");
+    let (json, vol, top) = (dir.join("p.json"), dir.join("d.vol"), dir.join("top.png"));
+    let small = ["--set", "clouds.rings=2", "--set", "clouds.cells_per_ring=16", "--set", "clouds.coverage=0.7"];
+    let mut args = vec!["export", "--particles", json.to_str().unwrap(), "--volume", vol.to_str().unwrap()];
+    args.extend(["--box=-3000,1400,-6000,3000,2600,0", "--res", "32", "--top-view", top.to_str().unwrap(), "--top-view-size", "64"]);
+    args.extend(small);
+    let o = cumulus(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let particles = v["particles"].as_array().unwrap();
+    assert!(!particles.is_empty());
+    for key in ["center", "semi_axes", "rotation", "density", "morph"] {
+        assert!(particles[0].get(key).is_some(), "particle has {key}");
+    }
+    assert_eq!(v["particles"][0]["rotation"].as_array().unwrap().len(), 4);
+    assert!(v["scene"]["clouds"]["rings"] == 2 && v["camera"]["position"].is_array() && v["sun"]["direction"].is_array());
+    let rings = v["rings"].as_array().unwrap();
+    let counted: u64 = rings.iter().map(|r| r["particles"].as_u64().unwrap()).sum();
+    assert_eq!(counted, particles.len() as u64);
+    let bytes = std::fs::read(&vol).unwrap();
+    assert_eq!(&bytes[..4], b"VOL\x03");
+    let res: Vec<i32> = (0..3).map(|k| i32::from_le_bytes(bytes[8 + 4 * k..12 + 4 * k].try_into().unwrap())).collect();
+    assert_eq!(res, [32, 6, 32]);
+    assert_eq!(bytes.len(), 48 + 4 * 32 * 6 * 32);
+    let values: Vec<f32> = bytes[48..].chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect();
+    assert!(values.iter().any(|&d| d > 0.0) && values.iter().all(|d| d.is_finite() && *d >= 0.0));
+    assert_eq!(image::open(&top).unwrap().width(), 64);
+}
+
+#[test]
+fn export_rejects_a_bad_box_and_writes_nothing() {
+    if gpu_tests_skipped() {
+        return;
+    }
+    let dir = scratch("export_bad");
+    let vol = dir.join("d.vol");
+    let o = cumulus(&["export", "--volume", vol.to_str().unwrap(), "--box=0,0,0,1,-1,1"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("each max must exceed its min"), "{}", stderr(&o));
+    let o = cumulus(&["export", "--volume", vol.to_str().unwrap(), "--box=1,2,3"]);
+    assert!(!o.status.success() && stderr(&o).contains("is not a box"), "{}", stderr(&o));
+    let o = cumulus(&["export", "--volume", vol.to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("--box"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+}
