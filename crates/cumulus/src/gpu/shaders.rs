@@ -134,6 +134,29 @@ impl ComputeShader {
         bind_groups: &[&wgpu::BindGroup],
         workgroups: [u32; 3],
     ) {
+        self.record(encoder, timer, bind_groups, |pass| pass.dispatch_workgroups(workgroups[0], workgroups[1], workgroups[2]));
+    }
+
+    /// Records one timed compute pass of this shader whose workgroup counts the GPU reads from
+    /// `args` at byte `offset` (three u32s, x y z, written by an earlier pass).
+    pub fn dispatch_indirect(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut super::Timer,
+        bind_groups: &[&wgpu::BindGroup],
+        args: &wgpu::Buffer,
+        offset: u64,
+    ) {
+        self.record(encoder, timer, bind_groups, |pass| pass.dispatch_workgroups_indirect(args, offset));
+    }
+
+    fn record(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut super::Timer,
+        bind_groups: &[&wgpu::BindGroup],
+        dispatch: impl FnOnce(&mut wgpu::ComputePass<'_>),
+    ) {
         {
             let timestamp_writes = timer.begin_pass(self.name, encoder);
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(self.name), timestamp_writes });
@@ -141,7 +164,7 @@ impl ComputeShader {
             for (i, group) in bind_groups.iter().enumerate() {
                 pass.set_bind_group(i as u32, Some(*group), &[]);
             }
-            pass.dispatch_workgroups(workgroups[0], workgroups[1], workgroups[2]);
+            dispatch(&mut pass);
         }
         timer.end_pass(encoder);
     }
