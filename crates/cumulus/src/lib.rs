@@ -6,6 +6,7 @@
 //! [`model`] (the `cumulus-core` crate, shared with the CPU ground truth).
 
 pub mod atmosphere;
+pub mod binning;
 pub mod compose;
 mod error;
 pub mod field;

@@ -14,6 +14,8 @@ const MODULES: &[(&str, &str)] = &[
     ("scattering", include_str!("../lut/scattering_common.wgsl")),
     ("scattering_lookup", include_str!("../lut/scattering_lookup.wgsl")),
     ("field_types", include_str!("../field/field_types.wgsl")),
+    ("sort_common", include_str!("../binning/sort_common.wgsl")),
+    ("sort_scan_common", include_str!("../binning/sort_scan_common.wgsl")),
 ];
 
 /// Entry-point shaders, one per pass, by pass name.
@@ -32,6 +34,12 @@ pub const PASSES: &[(&str, &str)] = &[
     ("scattering_surface", include_str!("../lut/scattering_surface.wgsl")),
     ("field_generate", include_str!("../field/field_generate.wgsl")),
     ("field_args", include_str!("../field/field_args.wgsl")),
+    ("sort_args", include_str!("../binning/sort_args.wgsl")),
+    ("sort_histogram", include_str!("../binning/sort_histogram.wgsl")),
+    ("sort_scan_blocks", include_str!("../binning/sort_scan_blocks.wgsl")),
+    ("sort_scan_partials", include_str!("../binning/sort_scan_partials.wgsl")),
+    ("sort_scatter", include_str!("../binning/sort_scatter.wgsl")),
+    ("sort_copy", include_str!("../binning/sort_copy.wgsl")),
 ];
 
 /// Words a pass may leave for its Rust side to choose, with the value used when it does not (and

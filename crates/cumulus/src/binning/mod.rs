@@ -1,0 +1,3 @@
+//! Binning: particle → tile keys, GPU sort, per-tile ranges (shared by light occlusion and the screen rasterizer).
+
+pub mod sort;
