@@ -208,7 +208,9 @@ fn wall_clock_timing_records_every_pass() {
 fn capacity_beyond_the_device_is_an_error() {
     let Some(ctx) = common::context() else { return };
     let most = cumulus::binning::sort::max_capacity(&ctx.device.limits());
-    assert!(RadixSort::new(&ctx.device, 0).is_ok());
+    // Capacity 0 sorts nothing, whatever the count.
+    let empty = RadixSort::new(&ctx.device, 0).expect("capacity 0");
+    sort_and_check(&ctx, &empty, &[7, 3, 5], 3, 0, 32, "capacity 0");
     match RadixSort::new(&ctx.device, u32::MAX) {
         Err(cumulus::Error::InvalidParam { name, allowed, .. }) => {
             assert_eq!(name, "sort capacity");

@@ -100,6 +100,11 @@ pub fn max_capacity(limits: &wgpu::Limits) -> u32 {
     by_binding.min(by_buffer).min(by_dispatch).min(by_scan).min(u64::from(u32::MAX)) as u32
 }
 
+/// The first `bytes` (non-zero) of `buffer`.
+fn first_bytes(buffer: &wgpu::Buffer, bytes: u64) -> wgpu::BindingResource<'_> {
+    wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer, offset: 0, size: NonZeroU64::new(bytes) })
+}
+
 fn entries<'a>(shader: &ComputeShader, all: &[(u32, wgpu::BindingResource<'a>)]) -> Vec<wgpu::BindGroupEntry<'a>> {
     all.iter()
         .filter(|(binding, _)| shader.group0_bindings().contains(binding))
@@ -207,7 +212,8 @@ impl RadixSort {
     /// (a STORAGE buffer holding a u32): no CPU readback, dispatch sizes come from indirect
     /// arguments written by a tiny pass. Only the low `key_bits` bits (1..=32) of each key are
     /// sorted on, 4 per pass; the keys keep all their bits. The result ends up in
-    /// `keys`/`values`; their elements past n are left as they were.
+    /// `keys`/`values`; their elements past n are left as they were. With capacity 0 nothing is
+    /// recorded.
     ///
     /// # Panics
     /// If `key_bits` is not in 1..=32, `count_offset` is not a multiple of 4, or `keys` or
@@ -228,9 +234,15 @@ impl RadixSort {
         assert!(count_offset.is_multiple_of(4) && count_offset + 4 <= count.size(), "radix sort count_offset = {count_offset} is not a u32 of the count buffer");
         let pairs = u64::from(self.capacity) * 4;
         assert!(keys.size() >= pairs && values.size() >= pairs, "radix sort buffers smaller than its capacity of {} pairs", self.capacity);
+        if self.capacity == 0 {
+            return;
+        }
+        // Only the sorted range is bound, so the caller's buffers may exceed the binding limit.
+        let pairs_of = |buffer| first_bytes(buffer, pairs);
 
         let bound_at = count_offset - count_offset % self.count_align;
-        let count_binding = wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: count, offset: bound_at, size: None });
+        let count_binding =
+            wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: count, offset: bound_at, size: NonZeroU64::new(count_offset + 4 - bound_at) });
         let count_slot = u64::from(DIGIT_SLOTS) + (count_offset - bound_at) / 4;
         let args_group = bind_group(
             device,
@@ -247,12 +259,12 @@ impl RadixSort {
             let resources = [
                 (0, self.slot(u64::from(pass * DIGIT_BITS + width - 1))),
                 (1, self.info.as_entire_binding()),
-                (2, keys_in.as_entire_binding()),
+                (2, pairs_of(keys_in)),
                 (3, self.hist.as_entire_binding()),
                 (4, self.partials.as_entire_binding()),
-                (5, values_in.as_entire_binding()),
-                (6, keys_out.as_entire_binding()),
-                (7, values_out.as_entire_binding()),
+                (5, pairs_of(values_in)),
+                (6, pairs_of(keys_out)),
+                (7, pairs_of(values_out)),
             ];
             let histogram_group = bind_group(device, &self.histogram, &resources);
             let scatter_group = bind_group(device, &self.scatter, &resources);
@@ -267,10 +279,10 @@ impl RadixSort {
                 &self.copy,
                 &[
                     (1, self.info.as_entire_binding()),
-                    (2, self.keys.as_entire_binding()),
-                    (5, self.values.as_entire_binding()),
-                    (6, keys.as_entire_binding()),
-                    (7, values.as_entire_binding()),
+                    (2, pairs_of(&self.keys)),
+                    (5, pairs_of(&self.values)),
+                    (6, pairs_of(keys)),
+                    (7, pairs_of(values)),
                 ],
             );
             self.copy.dispatch_indirect(encoder, timer, &[&copy_group], &self.args, 0);

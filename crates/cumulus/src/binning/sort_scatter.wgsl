@@ -16,15 +16,23 @@
 @group(0) @binding(6) var<storage, read_write> keys_out: array<u32>;
 @group(0) @binding(7) var<storage, read_write> values_out: array<u32>;
 
-// First the per-thread digit counts, 16 bits per digit (a block has 1024 < 2^16 keys): digits
-// 0..7 of thread t in words[t], 8..15 in words[SORT_WG + t]; the prefix sum adds them four
-// words at a time. Then the block's pairs in rank order: keys in the first 1024 u32s, values in
-// the next 1024. 8 KiB either way.
-var<workgroup> words: array<vec4<u32>, 512>;
+// First the per-thread digit counts, 16 bits per digit (a block has 1024 < 2^16 keys): word c
+// (digits 2c, 2c+1) of thread t at count_index(c, t), padded one word per 16 threads so the
+// serial row scans below hit distinct banks. Then the block's pairs in rank order: keys in
+// words 0..1023, values in 1024..2047.
+var<workgroup> words: array<u32, 2176>;
+// Per (word, row of 16 threads): the row's total, then the exclusive prefix of the rows.
+var<workgroup> rows: array<u32, 128>;
+// The block's digit counts, packed like the threads'.
+var<workgroup> totals: array<u32, 8>;
 // Keys of the block with a smaller digit, by digit.
 var<workgroup> digit_start: array<u32, 16>;
 // Output slot of rank 0 of each digit (wrapping: only digit_base[d] + rank is meaningful).
 var<workgroup> digit_base: array<u32, 16>;
+
+fn count_index(c: u32, t: u32) -> u32 {
+    return c * 272u + t + (t >> 4u);
+}
 
 // One in digit d's 16-bit field, within its half (digits 0..7 or 8..15).
 fn one_of(d: u32) -> vec4<u32> {
@@ -64,26 +72,47 @@ fn main(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wg: vec3
         }
     }
 
-    // Inclusive prefix sum of the packed counts over threads (fields never carry: <= 1024).
-    words[t] = lo;
-    words[SORT_WG + t] = hi;
-    workgroupBarrier();
-    for (var offset = 1u; offset < SORT_WG; offset <<= 1u) {
-        var a = words[t];
-        var b = words[SORT_WG + t];
-        if t >= offset {
-            a += words[t - offset];
-            b += words[SORT_WG + t - offset];
-        }
-        workgroupBarrier();
-        words[t] = a;
-        words[SORT_WG + t] = b;
-        workgroupBarrier();
+    // Exclusive prefix sum of the packed counts over threads (fields never carry: <= 1024), in
+    // three barriers: 128 threads scan the 16 threads of one row for one word each, 8 scan the
+    // rows' totals, and every thread adds its row's prefix.
+    for (var c = 0u; c < 4u; c++) {
+        words[count_index(c, t)] = lo[c];
+        words[count_index(c + 4u, t)] = hi[c];
     }
-    let before_lo = words[t] - lo;
-    let before_hi = words[SORT_WG + t] - hi;
-    let total_lo = words[SORT_WG - 1u];
-    let total_hi = words[2u * SORT_WG - 1u];
+    workgroupBarrier();
+    if t < 128u {
+        let c = t >> 4u;
+        let row = t & 15u;
+        let base = count_index(c, row * 16u);
+        var sum = 0u;
+        for (var k = 0u; k < 16u; k++) {
+            sum += words[base + k];
+            words[base + k] = sum;
+        }
+        rows[c * 16u + row] = sum;
+    }
+    workgroupBarrier();
+    if t < 8u {
+        var sum = 0u;
+        for (var row = 0u; row < 16u; row++) {
+            let x = rows[t * 16u + row];
+            rows[t * 16u + row] = sum;
+            sum += x;
+        }
+        totals[t] = sum;
+    }
+    workgroupBarrier();
+    let row = t >> 4u;
+    var before_lo = vec4(0u) - lo;
+    var before_hi = vec4(0u) - hi;
+    var total_lo: vec4<u32>;
+    var total_hi: vec4<u32>;
+    for (var c = 0u; c < 4u; c++) {
+        before_lo[c] += words[count_index(c, t)] + rows[c * 16u + row];
+        before_hi[c] += words[count_index(c + 4u, t)] + rows[(c + 4u) * 16u + row];
+        total_lo[c] = totals[c];
+        total_hi[c] = totals[c + 4u];
+    }
     if t < SORT_RADIX {
         var start = 0u;
         for (var e = 0u; e < t; e++) {
@@ -101,8 +130,8 @@ fn main(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wg: vec3
         if j < m {
             let d = (key[i] >> digit.shift) & digit.mask;
             let r = digit_start[d] + count_of(before_lo, before_hi, d) + rank[i];
-            words[r >> 2u][r & 3u] = key[i];
-            words[SORT_WG + (r >> 2u)][r & 3u] = values_in[first + j];
+            words[r] = key[i];
+            words[SORT_BLOCK + r] = values_in[first + j];
         }
     }
     workgroupBarrier();
@@ -110,10 +139,10 @@ fn main(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wg: vec3
     for (var i = 0u; i < SORT_ITEMS; i++) {
         let r = i * SORT_WG + t;
         if r < m {
-            let k = words[r >> 2u][r & 3u];
+            let k = words[r];
             let slot = digit_base[(k >> digit.shift) & digit.mask] + r;
             keys_out[slot] = k;
-            values_out[slot] = words[SORT_WG + (r >> 2u)][r & 3u];
+            values_out[slot] = words[SORT_BLOCK + r];
         }
     }
 }
