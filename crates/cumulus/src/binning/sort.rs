@@ -17,7 +17,7 @@
 //!
 //! Passes ping-pong between the caller's buffers and internal scratch; after an odd number of
 //! them `sort_copy` brings the first n pairs back. Only WebGPU core is used: no subgroups, no
-//! 64-bit atomics, 8 KiB of workgroup memory, no forward-progress assumptions between
+//! 64-bit atomics, under 10 KiB of workgroup memory, no forward-progress assumptions between
 //! workgroups (each step is its own pass).
 
 use crate::gpu::{ComputeShader, Timer};
