@@ -127,7 +127,7 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: Timer
         timer.begin_frame();
         let start = Instant::now();
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        renderer.render(&mut encoder, &mut timer);
+        renderer.render(&ctx.device, &mut encoder, &mut timer);
         ctx.queue.submit([encoder.finish()]);
         let timings = timer.read(&ctx.device)?;
         ctx.device.poll(wgpu::PollType::wait_indefinitely())?;

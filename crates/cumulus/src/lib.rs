@@ -11,7 +11,9 @@ pub mod compose;
 mod error;
 pub mod field;
 pub mod gpu;
+pub mod light;
 pub mod lut;
+pub mod raster;
 pub mod renderer;
 pub mod sky;
 

@@ -4,6 +4,7 @@
 use crate::atmosphere::{Atmosphere, AtmosphereUniform, FrameUniform};
 use crate::compose::ComposePass;
 use crate::field::CloudField;
+use crate::light::{LightOcclusion, LightSettings, NoShadows};
 use cumulus_core::field::{CoverageMaps, FieldParams};
 use crate::gpu::{GpuContext, Timer};
 use crate::sky::SkyPass;
@@ -36,9 +37,24 @@ pub struct Renderer {
     built_for: Option<AtmosphereUniform>,
     atmosphere_uniform: AtmosphereUniform,
     frame_uniform: FrameUniform,
-    /// The cloud field and the cloud settings it was built for (rebuilt when they change).
-    field: Option<(CloudField, FieldKey)>,
+    /// The cloud layer's GPU state (rebuilt when its settings change); `None` without clouds.
+    clouds: Option<Clouds>,
+    no_shadows: NoShadows,
+    /// Cloud-shadow inputs of the sky pass: the light view's, or `no_shadows`.
+    sky_shadows: wgpu::BindGroup,
 }
+
+/// The cloud layer on the GPU: its particles and their light occlusion.
+struct Clouds {
+    key: FieldKey,
+    field: CloudField,
+    light: LightOcclusion,
+    /// Mean density of the reference particle over its ball (occlusion's homogeneous stand-in).
+    mean_fill: f32,
+}
+
+/// Tile keys per particle slot the light bins start with; they grow if a frame needs more.
+const LIGHT_KEYS_PER_SLOT: u32 = 4;
 
 /// The cloud settings that size the field's buffers or fill its maps.
 #[derive(Debug, Clone, PartialEq)]
@@ -82,6 +98,8 @@ impl Renderer {
         let atmosphere = Atmosphere::new(device);
         let sky = SkyPass::new(device, &atmosphere.resources);
         let compose = ComposePass::new(device, &atmosphere.resources);
+        let no_shadows = NoShadows::new(device);
+        let sky_shadows = sky.bind_shadows(device, &no_shadows.inputs());
         Self {
             atmosphere,
             sky,
@@ -90,7 +108,9 @@ impl Renderer {
             built_for: None,
             atmosphere_uniform: bytemuck::Zeroable::zeroed(),
             frame_uniform: bytemuck::Zeroable::zeroed(),
-            field: None,
+            clouds: None,
+            no_shadows,
+            sky_shadows,
         }
     }
 
@@ -120,22 +140,54 @@ impl Renderer {
         self.prepare_field(device, queue, scene, size)
     }
 
-    /// (Re)builds the cloud field when its settings changed, and uploads the frame's generation
-    /// parameters.
+    /// (Re)builds the cloud layer when its settings changed, and uploads the frame's generation
+    /// and light-view parameters.
     fn prepare_field(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<()> {
         if !scene.clouds.enabled {
-            self.field = None;
+            if self.clouds.take().is_some() {
+                self.sky_shadows = self.sky.bind_shadows(device, &self.no_shadows.inputs());
+            }
             return Ok(());
         }
         let key = FieldKey::of(&scene.clouds);
-        if self.field.as_ref().map(|(_, k)| k) != Some(&key) {
+        if self.clouds.as_ref().map(|c| &c.key) != Some(&key) {
             let maps = CoverageMaps::new(&scene.clouds)?;
-            self.field = Some((CloudField::new(device, queue, &scene.clouds, &maps)?, key));
+            let field = CloudField::new(device, queue, &scene.clouds, &maps)?;
+            let capacity = field.lattice.slots().saturating_mul(LIGHT_KEYS_PER_SLOT).max(1 << 16);
+            self.build_light(device, queue, field, key, &scene.clouds, capacity)?;
         }
-        if let Some((field, _)) = &self.field {
-            field.prepare(queue, &FieldParams::new(scene, size[0] as f32 / size[1] as f32));
-        }
+        let clouds = self.clouds.as_ref().expect("built above");
+        let params = FieldParams::new(scene, size[0] as f32 / size[1] as f32);
+        clouds.field.prepare(queue, &params);
+        let sigma = scene.clouds.extinction_per_m * scene.clouds.density * clouds.mean_fill;
+        let max_radius = cumulus_core::field::generate::max_semi_axis(&clouds.field.lattice);
+        clouds.light.prepare(queue, params.toward_sun, sigma, max_radius);
         Ok(())
+    }
+
+    fn build_light(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, field: CloudField, key: FieldKey, clouds: &cumulus_core::scene::Clouds, capacity: u32) -> Result<()> {
+        let light = LightOcclusion::new(device, queue, &field, LightSettings::default(), capacity)?;
+        let noise = cumulus_core::noise::NoiseVolume::new(clouds.seed);
+        let mean_fill = cumulus_core::field::occlusion::mean_fill(clouds.density_model, &noise, 24);
+        self.sky_shadows = self.sky.bind_shadows(device, &light.shadow_inputs());
+        self.clouds = Some(Clouds { key, field, light, mean_fill });
+        Ok(())
+    }
+
+    /// After a frame: if the light view's tile lists overflowed their buffers (some keys were
+    /// dropped), grows them so the next frame fits, and returns true: the frame should be
+    /// rendered again. Reads back one counter, so interactive use calls it now and then.
+    pub fn grow_if_overflowed(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<bool> {
+        let Some(clouds) = &self.clouds else { return Ok(false) };
+        let needed = clouds.light.bins.needed(device, queue)?;
+        if needed <= clouds.light.bins.capacity {
+            return Ok(false);
+        }
+        let Clouds { key, field, .. } = self.clouds.take().expect("checked above");
+        let capacity = needed.saturating_add(needed / 4);
+        self.build_light(device, queue, field, key, &scene.clouds, capacity)?;
+        self.prepare_field(device, queue, scene, size)?;
+        Ok(true)
     }
 
     /// Forces the atmosphere-only LUTs to be rebuilt on the next frame (benchmarks time them).
@@ -147,21 +199,23 @@ impl Renderer {
     ///
     /// # Panics
     /// If called before [`Renderer::prepare`].
-    pub fn render(&mut self, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
+    pub fn render(&mut self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
         let targets = self.targets.as_ref().expect("Renderer::prepare before render");
         // Transmittance, multiple scattering and sky irradiance depend on the atmosphere alone.
         if self.built_for != Some(self.atmosphere_uniform) {
             self.atmosphere.encode_precompute(encoder, timer);
             self.built_for = Some(self.atmosphere_uniform);
         }
-        // The frame's cloud particles, from the ring lattice around the camera.
-        if let Some((field, _)) = &self.field {
-            field.encode(encoder, timer);
+        if let Some(clouds) = &self.clouds {
+            // The frame's cloud particles, from the ring lattice around the camera.
+            clouds.field.encode(encoder, timer);
+            // Their sun transmittance and the light-space transmittance map, by light-space tiles.
+            clouds.light.encode(device, encoder, timer, &clouds.field);
         }
         // Sky view and aerial perspective follow the camera and the sun.
         self.atmosphere.encode_frame(encoder, timer);
         // Sky, sun and ground radiance into the HDR target.
-        self.sky.encode(encoder, timer, &targets.sky_output, targets.size);
+        self.sky.encode(encoder, timer, &targets.sky_output, &self.sky_shadows, targets.size);
         // Exposure, tonemap, sRGB.
         self.compose.encode(encoder, timer, &targets.compose_io, targets.size);
         timer.resolve(encoder);
@@ -179,7 +233,12 @@ impl Renderer {
 
     /// The cloud field of the last prepared frame (`None` when clouds are disabled).
     pub fn field(&self) -> Option<&CloudField> {
-        self.field.as_ref().map(|(f, _)| f)
+        self.clouds.as_ref().map(|c| &c.field)
+    }
+
+    /// The light view of the last prepared frame (`None` when clouds are disabled).
+    pub fn light(&self) -> Option<&LightOcclusion> {
+        self.clouds.as_ref().map(|c| &c.light)
     }
 
     /// The atmosphere's resources (LUTs), for tests and debug views.
@@ -199,9 +258,14 @@ pub struct Image {
 pub fn render_image(ctx: &GpuContext, scene: &Scene, size: [u32; 2]) -> Result<Image> {
     let mut renderer = Renderer::new(&ctx.device);
     renderer.prepare(&ctx.device, &ctx.queue, scene, size)?;
-    let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.frame") });
-    renderer.render(&mut encoder, &mut Timer::disabled());
-    ctx.queue.submit([encoder.finish()]);
+    loop {
+        let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.frame") });
+        renderer.render(&ctx.device, &mut encoder, &mut Timer::disabled());
+        ctx.queue.submit([encoder.finish()]);
+        if !renderer.grow_if_overflowed(&ctx.device, &ctx.queue, scene, size)? {
+            break;
+        }
+    }
     let hdr = crate::gpu::read_texture_rgba32f(&ctx.device, &ctx.queue, renderer.hdr_texture().expect("prepared"))?;
     let ldr_bytes = crate::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, renderer.ldr_texture().expect("prepared"))?;
     Ok(Image { size, hdr, ldr: bytemuck::pod_collect_to_vec(&ldr_bytes) })

@@ -97,7 +97,7 @@ fn render_luts(ctx: &GpuContext, scenes: &[Scene]) -> Vec<Luts> {
             renderer.prepare(&ctx.device, &ctx.queue, scene, IMAGE_SIZE).expect("prepare");
             let mut encoder =
                 ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("test") });
-            renderer.render(&mut encoder, &mut Timer::disabled());
+            renderer.render(&ctx.device, &mut encoder, &mut Timer::disabled());
             ctx.queue.submit([encoder.finish()]);
             let a = renderer.atmosphere();
             let read = |texture: &wgpu::Texture| {

@@ -336,6 +336,13 @@ impl FieldParams {
     }
 }
 
+/// The largest semi-axis any particle of `lattice` can have: the outer ring's full-size
+/// horizontal axis at the largest random and noise scales (see [`FieldParams::particle`]).
+#[must_use]
+pub fn max_semi_axis(lattice: &Lattice) -> f32 {
+    HORIZONTAL_SPREAD * lattice.step(lattice.rings - 1) * 1.15 * 1.2
+}
+
 /// The lattice of a cloud layer.
 #[must_use]
 pub fn lattice_of(clouds: &Clouds) -> Lattice {

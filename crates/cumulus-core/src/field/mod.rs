@@ -7,6 +7,7 @@ pub mod coverage;
 pub mod density;
 pub mod generate;
 pub mod lattice;
+pub mod occlusion;
 
 pub use coverage::{CoverageMaps, Map2, WeatherMapError};
 pub use generate::{FieldParams, Frustum, Particle};

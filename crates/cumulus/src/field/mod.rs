@@ -162,7 +162,7 @@ impl CloudField {
         let uniform = buffer("cumulus.field.uniform", std::mem::size_of::<FieldUniform>() as u64, U::UNIFORM | U::COPY_DST);
         let particles = buffer("cumulus.field.particles", u64::from(lattice.slots()).max(1) * PARTICLE_BYTES, U::STORAGE | U::COPY_SRC | U::COPY_DST);
         let counts = buffer("cumulus.field.counts", 8, U::STORAGE | U::COPY_SRC | U::COPY_DST);
-        let dispatch_args = buffer("cumulus.field.dispatch_args", 16, U::STORAGE | U::INDIRECT | U::COPY_SRC);
+        let dispatch_args = buffer("cumulus.field.dispatch_args", 16, U::STORAGE | U::INDIRECT | U::COPY_SRC | U::COPY_DST);
         let detail = map_texture(device, queue, "cumulus.field.detail", &maps.detail)?;
         let weather = map_texture(device, queue, "cumulus.field.weather", &maps.weather)?;
         let noise = noise_texture(device, queue, &NoiseVolume::new(clouds.seed));
@@ -201,6 +201,23 @@ impl CloudField {
         let dim = self.lattice.dim();
         self.generate.dispatch(encoder, timer, &[&self.generate_group], [(dim * dim).div_ceil(WORKGROUP), self.lattice.rings, 1]);
         self.args_pass.dispatch(encoder, timer, &[&self.args_group], [1, 1, 1]);
+    }
+
+    /// Replaces the generated particles with `particles` (at most `lattice.slots()`), counts and
+    /// dispatch arguments included: for tests and the ground truth, which need the later passes
+    /// to run on a chosen particle set.
+    pub fn load(&self, queue: &wgpu::Queue, particles: &[Particle]) -> Result<()> {
+        let n = particles.len() as u32;
+        if n > self.lattice.slots() {
+            return Err(Error::InvalidParam { name: "particles".into(), value: n.to_string(), allowed: format!("at most {} for this lattice", self.lattice.slots()) });
+        }
+        let visible = particles.iter().filter(|p| p.flags & cumulus_core::field::generate::FLAG_VISIBLE != 0).count() as u32;
+        if n > 0 {
+            queue.write_buffer(&self.particles, 0, bytemuck::cast_slice(particles));
+        }
+        queue.write_buffer(&self.counts, 0, bytemuck::cast_slice(&[n, visible]));
+        queue.write_buffer(&self.dispatch_args, 0, bytemuck::cast_slice(&[n.div_ceil(WORKGROUP), 1, 1, n]));
+        Ok(())
     }
 
     /// Bytes of GPU memory the field allocates (buffers and textures).

@@ -16,6 +16,9 @@ const MODULES: &[(&str, &str)] = &[
     ("field_types", include_str!("../field/field_types.wgsl")),
     ("sort_common", include_str!("../binning/sort_common.wgsl")),
     ("sort_scan_common", include_str!("../binning/sort_scan_common.wgsl")),
+    ("light_common", include_str!("../light/light_common.wgsl")),
+    ("cloud_shadow", include_str!("../light/cloud_shadow.wgsl")),
+    ("raster_common", include_str!("../raster/raster_common.wgsl")),
 ];
 
 /// Entry-point shaders, one per pass, by pass name.
@@ -40,6 +43,14 @@ pub const PASSES: &[(&str, &str)] = &[
     ("sort_scan_partials", include_str!("../binning/sort_scan_partials.wgsl")),
     ("sort_scatter", include_str!("../binning/sort_scatter.wgsl")),
     ("sort_copy", include_str!("../binning/sort_copy.wgsl")),
+    ("bin_args", include_str!("../binning/bin_args.wgsl")),
+    ("bin_ranges", include_str!("../binning/bin_ranges.wgsl")),
+    ("light_bounds", include_str!("../light/light_bounds.wgsl")),
+    ("light_bin", include_str!("../light/light_bin.wgsl")),
+    ("light_occlusion", include_str!("../light/light_occlusion.wgsl")),
+    ("light_map", include_str!("../light/light_map.wgsl")),
+    ("camera_bin", include_str!("../raster/camera_bin.wgsl")),
+    ("raster", include_str!("../raster/raster.wgsl")),
 ];
 
 /// Words a pass may leave for its Rust side to choose, with the value used when it does not (and
@@ -132,6 +143,17 @@ impl ComputeShader {
     /// expects, so shared bind groups can be built for each pass without listing them by hand.
     pub fn group0_bindings(&self) -> &[u32] {
         &self.group0
+    }
+
+    /// A group-0 bind group from a table of (binding, resource) shared by several passes: only
+    /// the bindings this pass uses are taken.
+    pub fn bind_group0(&self, device: &wgpu::Device, resources: &[(u32, wgpu::BindingResource<'_>)]) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry<'_>> = resources
+            .iter()
+            .filter(|(binding, _)| self.group0.contains(binding))
+            .map(|(binding, resource)| wgpu::BindGroupEntry { binding: *binding, resource: resource.clone() })
+            .collect();
+        device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(self.name), layout: &self.pipeline.get_bind_group_layout(0), entries: &entries })
     }
 
     /// Records one timed compute pass of this shader.

@@ -20,7 +20,21 @@ impl SkyPass {
         output_bind_group(device, &self.shader, hdr)
     }
 
-    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, target: &wgpu::BindGroup, size: [u32; 2]) {
-        self.shader.dispatch(encoder, timer, &[&self.inputs, target], [size[0].div_ceil(8), size[1].div_ceil(8), 1]);
+    /// Cloud-shadow bind group: a light uniform, its bounds buffer and transmittance map (see
+    /// `light::ShadowInputs`).
+    pub fn bind_shadows(&self, device: &wgpu::Device, shadows: &crate::light::ShadowInputs<'_>) -> wgpu::BindGroup {
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("cumulus.sky.shadows"),
+            layout: &self.shader.pipeline.get_bind_group_layout(2),
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: shadows.uniform.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: shadows.bounds.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(shadows.map) },
+            ],
+        })
+    }
+
+    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, target: &wgpu::BindGroup, shadows: &wgpu::BindGroup, size: [u32; 2]) {
+        self.shader.dispatch(encoder, timer, &[&self.inputs, target, shadows], [size[0].div_ceil(8), size[1].div_ceil(8), 1]);
     }
 }

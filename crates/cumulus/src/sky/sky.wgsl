@@ -1,10 +1,16 @@
 // Sky pass: per pixel, the radiance that reaches the camera from the sky, the sun disk and the
-// ground, in absolute units (cd/m^2 per channel), written to the HDR target. Clouds, in later
-// passes, are composed over this.
+// ground (in cloud shadow), in absolute units (cd/m^2 per channel), written to the HDR target.
+// Clouds, in later passes, are composed over this.
 
 #import functions
+#import cloud_shadow
 
 @group(1) @binding(0) var hdr_out: texture_storage_2d<rgba32float, write>;
+
+// Cloud shadows (light/): the light view, its bounds and its transmittance map.
+@group(2) @binding(0) var<uniform> light: LightUniform;
+@group(2) @binding(1) var<storage, read> light_bounds: array<u32, 8>;
+@group(2) @binding(2) var shadow_map: texture_2d<f32>;
 
 // Sub-pixel samples per axis where the sun disk may cover part of a pixel.
 const SUN_SUBSAMPLES: u32 = 8u;
@@ -71,7 +77,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let pg = camera + dir * extent.length;
         let normal = normalize(pg);
         let cos_sun = dot(normal, sun);
-        let irradiance = sun_transmittance(pg, sun) * max(cos_sun, 0.0) + sky_irradiance(pg, sun);
+        // The world frame is in metres with the planet's centre at (0, -R, 0).
+        let world = (pg - vec3<f32>(0.0, atmosphere.bottom_radius, 0.0)) * 1000.0;
+        let shadow = cloud_shadow(light, decode_bounds(light_bounds), shadow_map, world);
+        let irradiance = sun_transmittance(pg, sun) * max(cos_sun, 0.0) * shadow + sky_irradiance(pg, sun);
         let ground = atmosphere.ground_albedo.xyz / PI * irradiance * e_sun;
         radiance += ground * transmittance_between(camera, pg);
     } else {

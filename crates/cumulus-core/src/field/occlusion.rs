@@ -1,0 +1,111 @@
+//! Light occlusion by the particle field, brute force on the CPU: the ground truth of the GPU's
+//! light-space tiling (`light/` in the renderer), which must agree with it.
+//!
+//! Each particle is taken as a homogeneous ellipsoid of extinction
+//! `extinction · density · morph · mean_fill`, where `mean_fill` is the reference particle's mean
+//! density over its unit ball: the same optical depth on average as the noisy particle, without
+//! its detail, which the scattering LUTs carry.
+
+use super::generate::Particle;
+use crate::noise::NoiseVolume;
+use crate::particle;
+use crate::scene::DensityModel;
+use glam::{Quat, Vec3};
+
+/// Transparency below which a walk toward the sun stops (the talk's 0.01).
+pub const MIN_TRANSMITTANCE: f32 = 0.01;
+/// Optical depth is scaled by this for multiply-scattered light: light that has scattered
+/// inside the cloud reaches a particle around its occluders as well as through them, so it is
+/// attenuated less (GP6 uses 0.25; the HPG sample 0.5 in its ratio of 0.025 to 0.05).
+pub const MS_OPTICAL_DEPTH_SCALE: f32 = 0.25;
+
+/// Entry and exit distances of the ray `origin + t·dir` (unit `dir`) through the particle's
+/// ellipsoid, or `None` if it misses.
+#[must_use]
+pub fn ray_ellipsoid(p: &Particle, origin: Vec3, dir: Vec3) -> Option<(f32, f32)> {
+    let inverse = Quat::from_array(p.rotation).inverse();
+    let axes = Vec3::from(p.semi_axes);
+    let o = inverse * (origin - Vec3::from(p.center)) / axes;
+    let d = inverse * dir / axes;
+    let a = d.dot(d);
+    let b = o.dot(d);
+    let c = o.dot(o) - 1.0;
+    let disc = b * b - a * c;
+    if disc <= 0.0 {
+        return None;
+    }
+    let root = disc.sqrt();
+    Some(((-b - root) / a, (-b + root) / a))
+}
+
+/// Mean density of the reference particle over its unit ball, by midpoint quadrature on an
+/// `n`³ grid (the value `mean_fill` above).
+#[must_use]
+pub fn mean_fill(model: DensityModel, noise: &NoiseVolume, n: u32) -> f32 {
+    let (mut sum, mut count) = (0.0f64, 0u32);
+    for k in 0..n {
+        for j in 0..n {
+            for i in 0..n {
+                let p = (Vec3::new(i as f32, j as f32, k as f32) + 0.5) / n as f32 * 2.0 - Vec3::ONE;
+                if p.length_squared() < 1.0 {
+                    sum += f64::from(particle::density(model, p, noise));
+                    count += 1;
+                }
+            }
+        }
+    }
+    (sum / f64::from(count.max(1))) as f32
+}
+
+/// Optical depth toward the sun from `origin` through every particle but `skip`, counting only
+/// the parts of chords on the sun's side (t > 0). `sigma` is extinction per unit density
+/// (`extinction · mean_fill`).
+#[must_use]
+pub fn optical_depth_toward_sun(particles: &[Particle], skip: Option<usize>, origin: Vec3, toward_sun: Vec3, sigma: f32) -> f32 {
+    particles
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| Some(*i) != skip)
+        .filter_map(|(_, p)| ray_ellipsoid(p, origin, toward_sun).map(|(t0, t1)| (t1 - t0.max(0.0)).max(0.0) * p.density * p.morph * sigma))
+        .sum()
+}
+
+/// Sun transmittance (single, multiple scattering) of particle `index` at its centre.
+#[must_use]
+pub fn particle_sun_transmittance(particles: &[Particle], index: usize, toward_sun: Vec3, sigma: f32) -> [f32; 2] {
+    let tau = optical_depth_toward_sun(particles, Some(index), Vec3::from(particles[index].center), toward_sun, sigma);
+    [(-tau).exp(), (-tau * MS_OPTICAL_DEPTH_SCALE).exp()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chord_through_a_sphere() {
+        let p = Particle {
+            center: [0.0, 10.0, 0.0],
+            density: 1.0,
+            semi_axes: [2.0, 1.0, 2.0],
+            morph: 1.0,
+            rotation: Quat::from_rotation_y(0.7).to_array(),
+            id: 0,
+            flags: 0,
+            sun_transmittance: [1.0; 2],
+        };
+        let (t0, t1) = ray_ellipsoid(&p, Vec3::ZERO, Vec3::Y).unwrap();
+        assert!((t0 - 9.0).abs() < 1e-5 && (t1 - 11.0).abs() < 1e-5);
+        assert!(ray_ellipsoid(&p, Vec3::new(2.5, 0.0, 0.0), Vec3::Y).is_none());
+        let tau = optical_depth_toward_sun(&[p], None, Vec3::new(0.0, 10.0, 0.0), Vec3::Y, 0.5);
+        assert!((tau - 0.5).abs() < 1e-5, "half the chord from the centre: {tau}");
+    }
+
+    #[test]
+    fn mean_fill_is_a_fraction() {
+        let noise = NoiseVolume::new(1);
+        for model in [DensityModel::FalloffNoise, DensityModel::Thresholded, DensityModel::Pyroclastic] {
+            let f = mean_fill(model, &noise, 24);
+            assert!(f > 0.1 && f < 0.9, "{model:?}: {f}");
+        }
+    }
+}

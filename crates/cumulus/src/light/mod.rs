@@ -1,0 +1,227 @@
+//! Light occlusion by light-space tiling (the talk's "Computing light occlusion"; method.md §5):
+//! an orthographic view along the sun, fitted on the GPU to the frame's particles; the particles
+//! binned into its tiles and sorted from the sun; each particle walks its tile's list to find its
+//! sun transmittance (single and multiple scattering), and each texel of a light-space map walks
+//! its tile to find the whole field's transmittance, which ground shadows and light shafts
+//! sample. The HPG sample needed geometry shaders, append buffers and pixel-shader ordering for
+//! the lists; here they are compute passes and a GPU sort. `cumulus_core::field::occlusion` is the
+//! brute-force CPU twin.
+
+use crate::binning::bins::TileBins;
+use crate::field::CloudField;
+use crate::gpu::{ComputeShader, Timer};
+use crate::Result;
+use bytemuck::{Pod, Zeroable};
+use cumulus_core::field::occlusion::MS_OPTICAL_DEPTH_SCALE;
+use glam::Vec3;
+
+/// Settings of the light view.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LightSettings {
+    /// Tiles per side of the light view.
+    pub tiles: u32,
+    /// Texels per side of the transmittance map.
+    pub map_size: u32,
+}
+
+impl Default for LightSettings {
+    fn default() -> Self {
+        Self { tiles: 256, map_size: 512 }
+    }
+}
+
+/// The light-view uniform (WGSL `LightUniform` in `light_common.wgsl`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct LightUniform {
+    pub right: [f32; 3],
+    pub tiles: u32,
+    pub up: [f32; 3],
+    pub depth_bits: u32,
+    pub toward_sun: [f32; 3],
+    pub max_radius: f32,
+    pub sigma: f32,
+    pub ms_scale: f32,
+    pub map_size: u32,
+    pub capacity: u32,
+}
+
+/// Light-space basis for a sun direction: right and up perpendicular to it.
+pub fn light_basis(toward_sun: Vec3) -> (Vec3, Vec3) {
+    let helper = if toward_sun.y.abs() < 0.99 { Vec3::Y } else { Vec3::Z };
+    let right = helper.cross(toward_sun).normalize();
+    let up = toward_sun.cross(right);
+    (right, up)
+}
+
+/// The light view's passes and buffers.
+pub struct LightOcclusion {
+    pub settings: LightSettings,
+    pub bins: TileBins,
+    pub uniform: wgpu::Buffer,
+    /// Light-space bounds of the frame's particles (ordered-integer encoding, see
+    /// `light_common.wgsl`).
+    pub bounds: wgpu::Buffer,
+    /// Transmittance toward the sun of the whole field, over the bounds' x-y rectangle (R32Float).
+    pub map: wgpu::Texture,
+    map_view: wgpu::TextureView,
+    bounds_pass: ComputeShader,
+    bin_pass: ComputeShader,
+    occlusion_pass: ComputeShader,
+    map_pass: ComputeShader,
+    groups: [wgpu::BindGroup; 4],
+}
+
+impl LightOcclusion {
+    /// The light view of `field`'s particles, with room for `capacity` tile keys.
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, field: &CloudField, settings: LightSettings, capacity: u32) -> Result<Self> {
+        let max_side = device.limits().max_texture_dimension_2d;
+        if settings.map_size == 0 || settings.map_size > max_side {
+            return Err(crate::Error::InvalidParam {
+                name: "light map size".into(),
+                value: settings.map_size.to_string(),
+                allowed: format!("1..={max_side} texels per side on this device"),
+            });
+        }
+        if !(1..=1024).contains(&settings.tiles) {
+            return Err(crate::Error::InvalidParam { name: "light tiles".into(), value: settings.tiles.to_string(), allowed: "1..=1024 per side".into() });
+        }
+        let bins = TileBins::new(device, queue, settings.tiles * settings.tiles, capacity)?;
+        use wgpu::BufferUsages as U;
+        let uniform = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cumulus.light.uniform"),
+            size: std::mem::size_of::<LightUniform>() as u64,
+            usage: U::UNIFORM | U::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let bounds = device.create_buffer(&wgpu::BufferDescriptor { label: Some("cumulus.light.bounds"), size: 32, usage: U::STORAGE | U::COPY_SRC | U::COPY_DST, mapped_at_creation: false });
+        let map = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("cumulus.light.map"),
+            size: wgpu::Extent3d { width: settings.map_size, height: settings.map_size, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::R32Float,
+            usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let map_view = map.create_view(&Default::default());
+        let bounds_pass = ComputeShader::new(device, "light_bounds");
+        let bin_pass = ComputeShader::new(device, "light_bin");
+        let occlusion_pass = ComputeShader::new(device, "light_occlusion");
+        let map_pass = ComputeShader::new(device, "light_map");
+        let resources = [
+            (0, uniform.as_entire_binding()),
+            (1, field.particles.as_entire_binding()),
+            (2, field.dispatch_args.as_entire_binding()),
+            (3, bins.keys.as_entire_binding()),
+            (4, bins.values.as_entire_binding()),
+            (5, bins.key_count.as_entire_binding()),
+            (6, bounds.as_entire_binding()),
+            (7, bins.ranges.as_entire_binding()),
+            (8, wgpu::BindingResource::TextureView(&map_view)),
+        ];
+        let groups = [&bounds_pass, &bin_pass, &occlusion_pass, &map_pass].map(|p| p.bind_group0(device, &resources));
+        Ok(Self { settings, bins, uniform, bounds, map, map_view, bounds_pass, bin_pass, occlusion_pass, map_pass, groups })
+    }
+
+    /// Uploads the frame's light view: the sun direction, the layer's extinction per unit
+    /// density (`extinction · mean_fill`) and the largest particle radius.
+    pub fn prepare(&self, queue: &wgpu::Queue, toward_sun: Vec3, sigma: f32, max_radius: f32) {
+        let (right, up) = light_basis(toward_sun);
+        let u = LightUniform {
+            right: right.to_array(),
+            tiles: self.settings.tiles,
+            up: up.to_array(),
+            depth_bits: self.bins.depth_bits,
+            toward_sun: toward_sun.to_array(),
+            max_radius,
+            sigma,
+            ms_scale: MS_OPTICAL_DEPTH_SCALE,
+            map_size: self.settings.map_size,
+            capacity: self.bins.capacity,
+        };
+        queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&u));
+    }
+
+    /// Records the frame's light occlusion after the field's generation: fit, bin, sort, ranges,
+    /// per-particle transmittance, map.
+    pub fn encode(&self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, field: &CloudField) {
+        encoder.clear_buffer(&self.bounds, 0, None);
+        self.bins.clear(encoder);
+        let [bounds, bin, occlusion, map] = &self.groups;
+        self.bounds_pass.dispatch_indirect(encoder, timer, &[bounds], &field.dispatch_args, 0);
+        self.bin_pass.dispatch_indirect(encoder, timer, &[bin], &field.dispatch_args, 0);
+        self.bins.encode_sort_and_ranges(device, encoder, timer);
+        self.occlusion_pass.dispatch_indirect(encoder, timer, &[occlusion], &field.dispatch_args, 0);
+        let n = self.settings.map_size.div_ceil(8);
+        self.map_pass.dispatch(encoder, timer, &[map], [n, n, 1]);
+    }
+
+    /// The light-space bounds of the last frame, read back: (min, max) of (x, y, depth).
+    pub fn read_bounds(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<(Vec3, Vec3)> {
+        let raw: Vec<u32> = bytemuck::pod_collect_to_vec(&crate::gpu::readback::read_buffer(device, queue, &self.bounds, 0, 32)?);
+        let unordered = |u: u32| f32::from_bits(if u & 0x8000_0000 != 0 { u & 0x7fff_ffff } else { !u });
+        let lo = -Vec3::new(unordered(raw[0]), unordered(raw[1]), unordered(raw[2]));
+        let hi = Vec3::new(unordered(raw[3]), unordered(raw[4]), unordered(raw[5]));
+        Ok((lo, hi))
+    }
+
+    /// What cloud shadows sample.
+    pub fn shadow_inputs(&self) -> ShadowInputs<'_> {
+        ShadowInputs { uniform: &self.uniform, bounds: &self.bounds, map: &self.map_view }
+    }
+
+    /// GPU bytes of the light view.
+    pub fn bytes(&self) -> u64 {
+        let map = 4 * u64::from(self.settings.map_size).pow(2);
+        self.bins.bytes() + self.uniform.size() + self.bounds.size() + map
+    }
+}
+
+/// What passes that draw cloud shadows bind (group of `cloud_shadow.wgsl` users).
+pub struct ShadowInputs<'a> {
+    pub uniform: &'a wgpu::Buffer,
+    pub bounds: &'a wgpu::Buffer,
+    pub map: &'a wgpu::TextureView,
+}
+
+/// Shadow inputs meaning "no clouds": a light uniform with map size 0, zero bounds, a 1 x 1 map.
+pub struct NoShadows {
+    uniform: wgpu::Buffer,
+    bounds: wgpu::Buffer,
+    map: wgpu::TextureView,
+}
+
+impl NoShadows {
+    pub fn new(device: &wgpu::Device) -> Self {
+        use wgpu::util::DeviceExt;
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("cumulus.no_shadows.uniform"),
+            contents: bytemuck::bytes_of(&LightUniform::zeroed()),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let bounds = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("cumulus.no_shadows.bounds"),
+            contents: &[0; 32],
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        let map = device
+            .create_texture(&wgpu::TextureDescriptor {
+                label: Some("cumulus.no_shadows.map"),
+                size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::R32Float,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            })
+            .create_view(&Default::default());
+        Self { uniform, bounds, map }
+    }
+
+    pub fn inputs(&self) -> ShadowInputs<'_> {
+        ShadowInputs { uniform: &self.uniform, bounds: &self.bounds, map: &self.map }
+    }
+}

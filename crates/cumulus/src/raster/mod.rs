@@ -1,0 +1,250 @@
+//! The screen tile rasterizer: the camera view's binning (exact perspective bounds of the
+//! ellipsoids into 16 × 16-pixel tiles, sorted nearest first on the GPU) and the per-tile
+//! compute pass that shades every particle per pixel from the precomputed LUTs and blends them
+//! as volumes (`raster.wgsl`). Output: cloud radiance and transmittance (RGBA32F) and a
+//! representative cloud depth (R32F) per pixel, which the sky pass composes.
+
+use crate::binning::bins::TileBins;
+use crate::field::CloudField;
+use crate::gpu::{ComputeShader, Timer};
+use crate::lut::ParticleLuts;
+use crate::Result;
+use bytemuck::{Pod, Zeroable};
+use cumulus_core::phase::PhaseFunction;
+use glam::Vec3;
+
+/// Pixels per tile side (WGSL `TILE_SIZE`).
+pub const TILE_SIZE: u32 = 16;
+/// Most open segments a pixel can keep (WGSL `MAX_PENDING`).
+pub const MAX_PENDING: u32 = 4;
+
+/// How overlapping particles are merged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Blending {
+    /// Volume-aware blending keeping up to this many open segments per pixel (1..=4).
+    Volume(u32),
+    /// Conventional alpha blending of the same shaded particles, nearest first.
+    Alpha,
+}
+
+/// WGSL `RasterUniform` (raster_common.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct RasterUniform {
+    pub eye: [f32; 3],
+    pub tile_size: u32,
+    pub right: [f32; 3],
+    pub tiles_x: u32,
+    pub up: [f32; 3],
+    pub tiles_y: u32,
+    pub forward: [f32; 3],
+    pub depth_bits: u32,
+    pub tan_half: [f32; 2],
+    pub size: [u32; 2],
+    pub far: f32,
+    pub capacity: u32,
+    pub extinction: f32,
+    pub pending: u32,
+}
+
+/// WGSL `RasterLuts` (raster.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct RasterLuts {
+    pub od_dim: [f32; 4],
+    pub phase: [f32; 4],
+    pub mean_fill: f32,
+    pub _pad: [f32; 3],
+    pub scattering_size: [u32; 4],
+    pub tau_min: f32,
+    pub _pad2: [f32; 3],
+}
+
+/// The camera view of one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraView {
+    pub eye: Vec3,
+    pub forward: Vec3,
+    pub right: Vec3,
+    pub up: Vec3,
+    /// Tangents of the half field of view, horizontal and vertical.
+    pub tan_half: [f32; 2],
+    /// Farthest cloud distance, metres (sets the depth keys' range).
+    pub far: f32,
+}
+
+/// Cloud targets at one image size.
+struct Targets {
+    size: [u32; 2],
+    cloud: wgpu::Texture,
+    depth: wgpu::Texture,
+    bins: TileBins,
+    bin_group: wgpu::BindGroup,
+    raster_group: wgpu::BindGroup,
+}
+
+pub struct Rasterizer {
+    uniform: wgpu::Buffer,
+    luts_uniform: wgpu::Buffer,
+    bin_pass: ComputeShader,
+    raster_pass: ComputeShader,
+    atmosphere_group: wgpu::BindGroup,
+    targets: Option<Targets>,
+    blending: Blending,
+}
+
+/// Tile keys per visible-particle slot the camera bins start with (they grow on overflow).
+const KEYS_PER_SLOT: u32 = 8;
+
+fn target(device: &wgpu::Device, label: &str, size: [u32; 2], format: wgpu::TextureFormat) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    })
+}
+
+impl Rasterizer {
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, atmosphere: &crate::atmosphere::AtmosphereResources, luts: &ParticleLuts, phase: &PhaseFunction, mean_fill: f32) -> Self {
+        let bin_pass = ComputeShader::new(device, "camera_bin");
+        let raster_pass = ComputeShader::new(device, "raster");
+        let atmosphere_group = atmosphere.bind_group0(device, &raster_pass);
+        use wgpu::util::DeviceExt;
+        let uniform = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cumulus.raster.uniform"),
+            size: std::mem::size_of::<RasterUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let od = luts.optical_depth.settings.resolution;
+        let s = &luts.scattering.settings;
+        let lut_values = RasterLuts {
+            od_dim: od.map(|n| n as f32),
+            phase: phase.gpu_params(),
+            mean_fill,
+            _pad: [0.0; 3],
+            scattering_size: [s.surface[0], s.surface[1], s.surface[2], s.levels],
+            tau_min: s.tau_min,
+            _pad2: [0.0; 3],
+        };
+        let luts_uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("cumulus.raster.luts"),
+            contents: bytemuck::bytes_of(&lut_values),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let _ = queue;
+        Self { uniform, luts_uniform, bin_pass, raster_pass, atmosphere_group, targets: None, blending: Blending::Volume(2) }
+    }
+
+    /// (Re)creates the targets and camera bins for `size`, binding `field`'s particles and
+    /// `luts`; `capacity` tile keys (0: the default for the field).
+    pub fn resize(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, size: [u32; 2], field: &CloudField, luts: &ParticleLuts, capacity: u32) -> Result<()> {
+        let tiles = [size[0].div_ceil(TILE_SIZE), size[1].div_ceil(TILE_SIZE)];
+        let capacity = if capacity == 0 { field.lattice.slots().saturating_mul(KEYS_PER_SLOT).max(1 << 16) } else { capacity };
+        let bins = TileBins::new(device, queue, tiles[0] * tiles[1], capacity)?;
+        let cloud = target(device, "cumulus.raster.cloud", size, wgpu::TextureFormat::Rgba32Float);
+        let depth = target(device, "cumulus.raster.depth", size, wgpu::TextureFormat::R32Float);
+        let (cloud_view, depth_view) = (cloud.create_view(&Default::default()), depth.create_view(&Default::default()));
+        let linear = |label, mode| {
+            device.create_sampler(&wgpu::SamplerDescriptor {
+                label: Some(label),
+                address_mode_u: mode,
+                address_mode_v: mode,
+                address_mode_w: mode,
+                mag_filter: wgpu::FilterMode::Linear,
+                min_filter: wgpu::FilterMode::Linear,
+                ..Default::default()
+            })
+        };
+        let scattering_sampler = linear("cumulus.raster.scattering_sampler", wgpu::AddressMode::ClampToEdge);
+        let resources = [
+            (0, self.uniform.as_entire_binding()),
+            (1, field.particles.as_entire_binding()),
+            (2, field.dispatch_args.as_entire_binding()),
+            (3, bins.keys.as_entire_binding()),
+            (4, bins.values.as_entire_binding()),
+            (5, bins.key_count.as_entire_binding()),
+            (7, bins.ranges.as_entire_binding()),
+            (8, wgpu::BindingResource::TextureView(&cloud_view)),
+            (9, wgpu::BindingResource::TextureView(&depth_view)),
+            (10, self.luts_uniform.as_entire_binding()),
+            (11, wgpu::BindingResource::TextureView(&luts.optical_depth.view)),
+            (12, wgpu::BindingResource::Sampler(&luts.optical_depth.sampler)),
+            (13, wgpu::BindingResource::TextureView(&luts.scattering.view)),
+            (14, wgpu::BindingResource::Sampler(&scattering_sampler)),
+        ];
+        let bin_group = self.bin_pass.bind_group0(device, &resources);
+        let entries: Vec<wgpu::BindGroupEntry<'_>> = resources
+            .iter()
+            .filter(|(b, _)| [0, 1, 4, 7, 8, 9, 10, 11, 12, 13, 14].contains(b))
+            .map(|(binding, resource)| wgpu::BindGroupEntry { binding: *binding, resource: resource.clone() })
+            .collect();
+        let raster_group = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("cumulus.raster"), layout: &self.raster_pass.pipeline.get_bind_group_layout(1), entries: &entries });
+        self.targets = Some(Targets { size, cloud, depth, bins, bin_group, raster_group });
+        Ok(())
+    }
+
+    pub fn set_blending(&mut self, blending: Blending) {
+        self.blending = blending;
+    }
+
+    /// Uploads the frame's camera view (after [`Rasterizer::resize`]).
+    pub fn prepare(&self, queue: &wgpu::Queue, view: &CameraView, extinction: f32) {
+        let t = self.targets.as_ref().expect("Rasterizer::resize before prepare");
+        let pending = match self.blending {
+            Blending::Volume(k) => k.clamp(1, MAX_PENDING),
+            Blending::Alpha => 0,
+        };
+        let u = RasterUniform {
+            eye: view.eye.to_array(),
+            tile_size: TILE_SIZE,
+            right: view.right.to_array(),
+            tiles_x: t.size[0].div_ceil(TILE_SIZE),
+            up: view.up.to_array(),
+            tiles_y: t.size[1].div_ceil(TILE_SIZE),
+            forward: view.forward.to_array(),
+            depth_bits: t.bins.depth_bits,
+            tan_half: view.tan_half,
+            size: t.size,
+            far: view.far,
+            capacity: t.bins.capacity,
+            extinction,
+            pending,
+        };
+        queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&u));
+    }
+
+    /// Records the camera binning, the sort and the tile pass (after the field and the light
+    /// occlusion of the frame).
+    pub fn encode(&self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, field: &CloudField) {
+        let t = self.targets.as_ref().expect("Rasterizer::resize before encode");
+        t.bins.clear(encoder);
+        self.bin_pass.dispatch_indirect(encoder, timer, &[&t.bin_group], &field.dispatch_args, 0);
+        t.bins.encode_sort_and_ranges(device, encoder, timer);
+        let tiles = [t.size[0].div_ceil(TILE_SIZE), t.size[1].div_ceil(TILE_SIZE), 1];
+        self.raster_pass.dispatch(encoder, timer, &[&self.atmosphere_group, &t.raster_group], tiles);
+    }
+
+    /// The cloud radiance + transmittance and depth targets.
+    pub fn outputs(&self) -> Option<(&wgpu::Texture, &wgpu::Texture)> {
+        self.targets.as_ref().map(|t| (&t.cloud, &t.depth))
+    }
+
+    /// The camera bins (for overflow checks).
+    pub fn bins(&self) -> Option<&TileBins> {
+        self.targets.as_ref().map(|t| &t.bins)
+    }
+
+    /// GPU bytes of the rasterizer's buffers and targets.
+    pub fn bytes(&self) -> u64 {
+        self.targets.as_ref().map_or(0, |t| {
+            let px = u64::from(t.size[0]) * u64::from(t.size[1]);
+            t.bins.bytes() + px * (16 + 4)
+        }) + self.uniform.size() + self.luts_uniform.size()
+    }
+}

@@ -1,0 +1,246 @@
+// The screen tile rasterizer (the talk's "Volume-aware blending", method.md §5), in compute:
+// one workgroup per 16 x 16-pixel tile walks the tile's particles nearest first, loading them
+// into workgroup memory in chunks; each pixel shades each particle it sees from the precomputed
+// LUTs and merges it as a volume. Each pixel keeps up to `pending` open segments, all starting
+// at its committed front f (particles arrive by nearest possible entry, so nothing later starts
+// before the newest entry): a new segment commits the nested segments exactly up to its entry
+// (piecewise-homogeneous integration: on each piece sigma is the sum and the source the
+// sigma-weighted mean), then joins them; beyond `pending` the two farthest-reaching merge with
+// their optical depth kept. pending = 0 is conventional alpha blending of the same particles.
+// A pixel ends once its transparency is below 0.01, a tile once all its pixels have.
+
+#import bindings
+#import functions
+#import raster_common
+#import particle
+#import phase
+#import scattering_lookup
+
+struct RasterLuts {
+    od_dim: vec4f,
+    phase: PhaseParams,
+    // The reference particle's mean density over its ball: the homogeneous stand-in for the
+    // scattering LUTs' optical radius.
+    mean_fill: f32,
+    _pad0: f32,
+    _pad1: f32,
+    _pad2: f32,
+    scattering: ScatteringLutInfo,
+}
+
+@group(1) @binding(0) var<uniform> raster: RasterUniform;
+@group(1) @binding(1) var<storage, read> particles: array<Particle>;
+@group(1) @binding(4) var<storage, read> values: array<u32>;
+@group(1) @binding(7) var<storage, read> ranges: array<vec2u>;
+@group(1) @binding(8) var cloud_out: texture_storage_2d<rgba32float, write>;
+@group(1) @binding(9) var depth_out: texture_storage_2d<r32float, write>;
+@group(1) @binding(10) var<uniform> luts: RasterLuts;
+@group(1) @binding(11) var od_lut: texture_3d<f32>;
+@group(1) @binding(12) var od_sampler: sampler;
+@group(1) @binding(13) var scattering_lut: texture_3d<f32>;
+@group(1) @binding(14) var scattering_sampler: sampler;
+
+const CHUNK: u32 = 128u;
+const MAX_PENDING: u32 = 4u;
+const MIN_T: f32 = 0.01;
+
+struct Shared {
+    p: Particle,
+    sun: vec3f,
+    ambient: vec3f,
+}
+
+var<workgroup> chunk: array<Shared, CHUNK>;
+var<workgroup> active_pixels: atomic<u32>;
+var<workgroup> remaining: u32;
+
+// Per-pixel blending state.
+struct Pixel {
+    colour: vec3f,
+    transmittance: f32,
+    front: f32,
+    count: u32,
+    // One spare slot for the segment being added.
+    exits: array<f32, MAX_PENDING + 1>,
+    sigma: array<f32, MAX_PENDING + 1>,
+    source: array<vec3f, MAX_PENDING + 1>,
+    depth_sum: f32,
+    weight_sum: f32,
+}
+
+// Integrates the homogeneous piece [a, b] of extinction s and source radiance l.
+fn integrate(px: ptr<function, Pixel>, a: f32, b: f32, s: f32, l: vec3f) {
+    let opacity = 1.0 - exp(-s * (b - a));
+    let w = (*px).transmittance * opacity;
+    (*px).colour += w * l;
+    (*px).depth_sum += w * 0.5 * (a + b);
+    (*px).weight_sum += w;
+    (*px).transmittance *= 1.0 - opacity;
+}
+
+// Commits the open segments (sorted by exit) from the front up to `e`, dropping those that end.
+fn commit_to(px: ptr<function, Pixel>, e: f32) {
+    var cur = (*px).front;
+    let n = (*px).count;
+    var kept = 0u;
+    for (var i = 0u; i < n; i++) {
+        let end = min((*px).exits[i], e);
+        if end > cur {
+            var s = 0.0;
+            var sl = vec3f(0.0);
+            for (var j = i; j < n; j++) {
+                s += (*px).sigma[j];
+                sl += (*px).sigma[j] * (*px).source[j];
+            }
+            integrate(px, cur, end, s, sl / max(s, 1e-30));
+            cur = end;
+        }
+    }
+    // Keep the segments that reach beyond e, in order.
+    for (var i = 0u; i < n; i++) {
+        if (*px).exits[i] > e {
+            (*px).exits[kept] = (*px).exits[i];
+            (*px).sigma[kept] = (*px).sigma[i];
+            (*px).source[kept] = (*px).source[i];
+            kept++;
+        }
+    }
+    (*px).count = kept;
+    (*px).front = max((*px).front, e);
+}
+
+// Adds the segment [entry, exit) of extinction s and source l.
+fn add_segment(px: ptr<function, Pixel>, entry: f32, exit: f32, s: f32, l: vec3f) {
+    if raster.pending == 0u {
+        integrate(px, entry, exit, s, l);
+        return;
+    }
+    var e = entry;
+    var sig = s;
+    if e < (*px).front {
+        // Arrived after a segment that starts later (the order by nearest possible entry is a
+        // bound, not exact): keep its optical depth over the part still open.
+        sig = s * (exit - e) / max(exit - (*px).front, 1e-6);
+        e = (*px).front;
+    }
+    commit_to(px, e);
+    // Insert by exit (one spare slot).
+    var i = (*px).count;
+    while i > 0u && (*px).exits[i - 1u] > exit {
+        (*px).exits[i] = (*px).exits[i - 1u];
+        (*px).sigma[i] = (*px).sigma[i - 1u];
+        (*px).source[i] = (*px).source[i - 1u];
+        i--;
+    }
+    (*px).exits[i] = exit;
+    (*px).sigma[i] = sig;
+    (*px).source[i] = l;
+    (*px).count++;
+    if (*px).count > min(raster.pending, MAX_PENDING) {
+        // Too many open: the two farthest-reaching become one, with their optical depth from
+        // the front and their optical-depth-weighted source.
+        let f = (*px).front;
+        let a = (*px).count - 2u;
+        let b = (*px).count - 1u;
+        let ta = (*px).sigma[a] * ((*px).exits[a] - f);
+        let tb = (*px).sigma[b] * ((*px).exits[b] - f);
+        (*px).sigma[a] = (ta + tb) / max((*px).exits[b] - f, 1e-6);
+        (*px).source[a] = (ta * (*px).source[a] + tb * (*px).source[b]) / max(ta + tb, 1e-30);
+        (*px).exits[a] = (*px).exits[b];
+        (*px).count--;
+    }
+}
+
+// Ray length to the ground (the scene's depth), metres; a huge value when the ray misses it.
+fn ground_distance(eye_km: vec3f, dir: vec3f) -> f32 {
+    let r = atmosphere.bottom_radius;
+    let b = dot(eye_km, dir);
+    let c = dot(eye_km, eye_km) - r * r;
+    let disc = b * b - c;
+    if disc < 0.0 || b > 0.0 {
+        return 1e9;
+    }
+    return (-b - sqrt(disc)) * 1000.0;
+}
+
+fn to_planet_km(world: vec3f) -> vec3f {
+    return world / 1000.0 + vec3f(0.0, atmosphere.bottom_radius, 0.0);
+}
+
+@compute @workgroup_size(16, 16)
+fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local: u32, @builtin(local_invocation_id) lid: vec3u) {
+    let tile = wg.x + raster.tiles_x * wg.y;
+    let pixel = wg.xy * TILE_SIZE + lid.xy;
+    let inside = all(pixel < raster.size);
+    let dir = camera_ray(raster, vec2f(pixel) + 0.5);
+    let scene_depth = ground_distance(frame.camera_position.xyz, dir);
+    let toward_sun = frame.sun_direction.xyz;
+    var px: Pixel;
+    px.transmittance = 1.0;
+    var done = !inside;
+    if local == 0u {
+        atomicStore(&active_pixels, 0u);
+    }
+    workgroupBarrier();
+    if !done {
+        atomicAdd(&active_pixels, 1u);
+    }
+    let range = ranges[tile];
+    for (var base = range.x; base < range.y; base += CHUNK) {
+        // Load a chunk, with the per-particle lighting every pixel shares.
+        workgroupBarrier();
+        if local < CHUNK && base + local < range.y {
+            let p = particles[values[base + local]];
+            let km = to_planet_km(p.center);
+            chunk[local] = Shared(p, sun_illuminance_at(km), sky_ambient_at(km));
+        }
+        workgroupBarrier();
+        if local == 0u {
+            remaining = atomicLoad(&active_pixels);
+        }
+        if workgroupUniformLoad(&remaining) == 0u {
+            break;
+        }
+        let n = min(CHUNK, range.y - base);
+        for (var k = 0u; k < n && !done; k++) {
+            let q = chunk[k].p;
+            let t = ray_ellipsoid(q, raster.eye, dir);
+            let t0 = max(t.x, 0.0);
+            let t1 = min(t.y, scene_depth);
+            if t1 <= t0 {
+                continue;
+            }
+            // The particle's unit-sphere frame: entry point, direction and chord length there.
+            let inverse = quat_conjugate(q.rotation);
+            let scaled = quat_rotate(inverse, dir) / q.semi_axes;
+            let local_dir = normalize(scaled);
+            let entry = quat_rotate(inverse, raster.eye + dir * t.x - q.center) / q.semi_axes;
+            let mean_density = optical_depth_lookup(od_lut, od_sampler, luts.od_dim, entry, local_dir, 0.0).x;
+            let density = raster.extinction * q.density * q.morph;
+            let tau = density * mean_density * (t1 - t0);
+            // Light leaving the particle toward the camera, from the LUTs at the particle's
+            // optical radius (homogeneous stand-in of the same mean optical depth).
+            let radius = pow(q.semi_axes.x * q.semi_axes.y * q.semi_axes.z, 1.0 / 3.0);
+            let tau_radius = density * luts.mean_fill * radius;
+            let light_local = normalize(quat_rotate(inverse, -toward_sun) / q.semi_axes);
+            let ss_ms = scattering_lookup(scattering_lut, scattering_sampler, luts.scattering, tau_radius, entry, local_dir, light_local);
+            let sun = chunk[k].sun;
+            let lit = sun * (phase(dot(dir, toward_sun), luts.phase) * ss_ms.x * q.sun_transmittance.x + ss_ms.y * q.sun_transmittance.y);
+            let opacity = max(1.0 - exp(-tau), 1e-6);
+            let source = lit / opacity + chunk[k].ambient / 3.14159265;
+            add_segment(&px, t0, t1, tau / (t1 - t0), source);
+            if px.transmittance < MIN_T {
+                done = true;
+                atomicSub(&active_pixels, 1u);
+            }
+        }
+    }
+    if raster.pending > 0u {
+        commit_to(&px, 3.0e38);
+    }
+    if inside {
+        textureStore(cloud_out, pixel, vec4f(px.colour, px.transmittance));
+        let depth = select(3.0e38, px.depth_sum / px.weight_sum, px.weight_sum > 1e-6);
+        textureStore(depth_out, pixel, vec4f(depth, 0.0, 0.0, 0.0));
+    }
+}

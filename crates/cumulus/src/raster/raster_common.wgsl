@@ -1,0 +1,32 @@
+// The tile rasterizer's shared declarations: the camera view and its screen tiles.
+
+#import light_common
+
+struct RasterUniform {
+    eye: vec3f,
+    tile_size: u32,
+    right: vec3f,
+    tiles_x: u32,
+    up: vec3f,
+    tiles_y: u32,
+    forward: vec3f,
+    depth_bits: u32,
+    tan_half: vec2f,
+    size: vec2u,
+    // Depth keys: log2(1 + d / DEPTH_SCALE_M) / log2(1 + far / DEPTH_SCALE_M).
+    far: f32,
+    capacity: u32,
+    // Extinction per unit particle density (clouds.extinction_per_m x clouds.density).
+    extinction: f32,
+    // Pending segments per pixel in volume mode (0: alpha blending).
+    pending: u32,
+}
+
+const TILE_SIZE: u32 = 16u;
+const DEPTH_SCALE_M: f32 = 10.0;
+
+// Unit view ray through pixel centre `pixel` (y down).
+fn camera_ray(r: RasterUniform, pixel: vec2f) -> vec3f {
+    let ndc = vec2f(2.0 * pixel.x / f32(r.size.x) - 1.0, 1.0 - 2.0 * pixel.y / f32(r.size.y));
+    return normalize(r.forward + ndc.x * r.tan_half.x * r.right + ndc.y * r.tan_half.y * r.up);
+}

@@ -1,0 +1,182 @@
+//! Light occlusion by light-space tiling against brute-force CPU ray casting through the same
+//! particles (every particle, no tiles): per-particle sun transmittance and the light-space map.
+
+mod common;
+
+use cumulus::field::CloudField;
+use cumulus::gpu::{GpuContext, Timer};
+use cumulus::light::{light_basis, LightOcclusion, LightSettings};
+use cumulus::model::field::occlusion::{optical_depth_toward_sun, particle_sun_transmittance, MIN_TRANSMITTANCE};
+use cumulus::model::field::{CoverageMaps, Particle};
+use cumulus::model::Scene;
+use glam::{Quat, Vec3};
+
+/// Extinction per unit density of the tests' particles.
+const SIGMA: f32 = 0.02;
+
+/// Deterministic uniform numbers (SplitMix64).
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f32 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+/// `n` random ellipsoids in a 4 km x 1 km x 4 km box at cloud altitude.
+fn random_field(n: usize, seed: u64) -> Vec<Particle> {
+    let mut rng = Rng(seed);
+    (0..n)
+        .map(|i| {
+            let c = Vec3::new(4000.0 * rng.next() - 2000.0, 1500.0 + 1000.0 * rng.next(), 4000.0 * rng.next() - 2000.0);
+            let a = 80.0 + 220.0 * rng.next();
+            Particle {
+                center: c.to_array(),
+                density: 0.3 + 0.7 * rng.next(),
+                semi_axes: [a, a * (0.5 + 0.5 * rng.next()), a * (0.7 + 0.3 * rng.next())],
+                morph: 0.5 + 0.5 * rng.next(),
+                rotation: Quat::from_rotation_y(6.28 * rng.next()).to_array(),
+                id: i as u32,
+                flags: 1,
+                sun_transmittance: [1.0; 2],
+            }
+        })
+        .collect()
+}
+
+/// A field with room for `particles`, loaded with them, and its light view, run once.
+fn run(ctx: &GpuContext, particles: &[Particle], toward_sun: Vec3, settings: LightSettings) -> (CloudField, LightOcclusion) {
+    let scene = Scene::parse("", "test", &["clouds.rings=1".into(), "clouds.cells_per_ring=32".into(), "clouds.layers=2".into()]).unwrap();
+    let maps = CoverageMaps::new(&scene.clouds).unwrap();
+    let field = CloudField::new(&ctx.device, &ctx.queue, &scene.clouds, &maps).unwrap();
+    field.load(&ctx.queue, particles).unwrap();
+    let light = LightOcclusion::new(&ctx.device, &ctx.queue, &field, settings, 1 << 16).unwrap();
+    let max_radius = particles.iter().map(Particle::radius).fold(0.0, f32::max);
+    light.prepare(&ctx.queue, toward_sun, SIGMA, max_radius);
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    light.encode(&ctx.device, &mut encoder, &mut Timer::disabled(), &field);
+    ctx.queue.submit([encoder.finish()]);
+    assert!(light.bins.needed(&ctx.device, &ctx.queue).unwrap() <= light.bins.capacity);
+    (field, light)
+}
+
+fn read_particles(ctx: &GpuContext, field: &CloudField) -> Vec<Particle> {
+    field.read_particles(&ctx.device, &ctx.queue).unwrap().0
+}
+
+#[test]
+fn particle_transmittance_matches_brute_force_ray_casting() {
+    let Some(ctx) = common::context() else { return };
+    let mut worst = 0.0f32;
+    let mut sum = 0.0f64;
+    let mut count = 0;
+    for (seed, sun) in [(1, Vec3::new(0.3, 0.8, 0.2)), (2, Vec3::new(-0.6, 0.35, 0.4)), (3, Vec3::Y)] {
+        let toward_sun = sun.normalize();
+        let particles = random_field(400, seed);
+        let (field, _) = run(&ctx, &particles, toward_sun, LightSettings { tiles: 64, map_size: 64 });
+        let gpu = read_particles(&ctx, &field);
+        for (i, p) in particles.iter().enumerate() {
+            let g = gpu.iter().find(|q| q.id == p.id).unwrap().sun_transmittance;
+            let c = particle_sun_transmittance(&particles, i, toward_sun, SIGMA);
+            if c[0] >= MIN_TRANSMITTANCE {
+                let e = (g[0] - c[0]).abs().max((g[1] - c[1]).abs());
+                worst = worst.max(e);
+                sum += f64::from(e);
+                count += 1;
+            } else {
+                // The walk stops once the transparency is below 0.01.
+                assert!(g[0] < MIN_TRANSMITTANCE + 1e-4 && g[1] <= 1.0, "particle {i}: GPU {g:?}, CPU {c:?}");
+            }
+        }
+    }
+    eprintln!("sun transmittance vs brute force: mean abs error {:.2e}, max {:.2e} over {count} particles", sum / f64::from(count), worst);
+    assert!(count > 500);
+    assert!(worst < 1e-3, "max abs error {worst}");
+}
+
+#[test]
+fn an_unoccluded_particle_sees_the_sun_and_one_behind_a_dense_row_does_not() {
+    let Some(ctx) = common::context() else { return };
+    let sphere = |c: Vec3, r: f32, density: f32, id: u32| Particle {
+        center: c.to_array(),
+        density,
+        semi_axes: [r; 3],
+        morph: 1.0,
+        rotation: Quat::IDENTITY.to_array(),
+        id,
+        flags: 1,
+        sun_transmittance: [0.0; 2],
+    };
+    // The sun straight up: a row of dense particles above particle 0, nothing above particle 1.
+    let mut particles = vec![sphere(Vec3::new(0.0, 1500.0, 0.0), 100.0, 1.0, 0), sphere(Vec3::new(3000.0, 1500.0, 0.0), 100.0, 1.0, 1)];
+    for k in 0..5 {
+        particles.push(sphere(Vec3::new(0.0, 1800.0 + 250.0 * k as f32, 0.0), 120.0, 1.0, 2 + k));
+    }
+    let (field, _) = run(&ctx, &particles, Vec3::Y, LightSettings { tiles: 32, map_size: 32 });
+    let gpu = read_particles(&ctx, &field);
+    let t = |id: u32| gpu.iter().find(|q| q.id == id).unwrap().sun_transmittance;
+    assert_eq!(t(1), [1.0, 1.0], "nothing between particle 1 and the sun");
+    assert_eq!(t(6), [1.0, 1.0], "the top of the row sees the sun");
+    // 5 chords of 240 m at 0.02 per metre: optical depth 24.
+    assert!(t(0)[0] < MIN_TRANSMITTANCE, "{:?}", t(0));
+    assert!(t(0)[1] < t(1)[1] && t(0)[1] > t(0)[0], "multiple scattering is attenuated less: {:?}", t(0));
+}
+
+#[test]
+fn the_map_matches_brute_force_ray_casting_at_random_texels() {
+    let Some(ctx) = common::context() else { return };
+    let toward_sun = Vec3::new(0.2, 0.9, -0.3).normalize();
+    let particles = random_field(300, 9);
+    let settings = LightSettings { tiles: 48, map_size: 96 };
+    let (_, light) = run(&ctx, &particles, toward_sun, settings);
+    let map: Vec<f32> = bytemuck::pod_collect_to_vec(&cumulus::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, &light.map).unwrap());
+    let (lo, hi) = light.read_bounds(&ctx.device, &ctx.queue).unwrap();
+    let (right, up) = light_basis(toward_sun);
+    let mut rng = Rng(5);
+    let (mut worst, mut shadowed) = (0.0f32, 0);
+    for _ in 0..300 {
+        let (x, y) = ((rng.next() * 96.0) as u32, (rng.next() * 96.0) as u32);
+        let uv = (glam::Vec2::new(x as f32, y as f32) + 0.5) / 96.0;
+        let xy = lo.truncate() + (hi.truncate() - lo.truncate()) * uv;
+        let origin = right * xy.x + up * xy.y + toward_sun * (hi.z + 1.0);
+        let tau = optical_depth_toward_sun(&particles, None, origin, -toward_sun, SIGMA);
+        let cpu = (-tau).exp();
+        let gpu = map[(x + 96 * y) as usize];
+        if cpu < 0.99 {
+            shadowed += 1;
+        }
+        if cpu >= MIN_TRANSMITTANCE {
+            worst = worst.max((gpu - cpu).abs());
+        } else {
+            assert!(gpu < MIN_TRANSMITTANCE + 1e-4);
+        }
+    }
+    eprintln!("transmittance map vs brute force: max abs error {worst:.2e}; {shadowed} of 300 texels shadowed");
+    assert!(shadowed > 30, "the field casts shadows: {shadowed}");
+    assert!(worst < 1e-3, "{worst}");
+}
+
+#[test]
+fn tile_ranges_hold_their_tiles_keys_sorted_from_the_sun() {
+    let Some(ctx) = common::context() else { return };
+    let particles = random_field(200, 4);
+    let (_, light) = run(&ctx, &particles, Vec3::new(0.1, 0.7, 0.5).normalize(), LightSettings { tiles: 16, map_size: 16 });
+    let bins = &light.bins;
+    let n = bins.needed(&ctx.device, &ctx.queue).unwrap();
+    let read = |b: &wgpu::Buffer, bytes: u64| -> Vec<u32> { bytemuck::pod_collect_to_vec(&cumulus::gpu::readback::read_buffer(&ctx.device, &ctx.queue, b, 0, bytes).unwrap()) };
+    let keys = read(&bins.keys, 4 * u64::from(n));
+    let ranges = read(&bins.ranges, 8 * u64::from(bins.tiles));
+    assert!(keys.windows(2).all(|w| w[0] <= w[1]), "keys sorted");
+    let mut covered = 0;
+    for t in 0..bins.tiles {
+        let (first, end) = (ranges[2 * t as usize], ranges[2 * t as usize + 1]);
+        for k in first..end {
+            assert_eq!(keys[k as usize] >> bins.depth_bits, t);
+        }
+        covered += end - first;
+    }
+    assert_eq!(covered, n, "every key is in its tile's range");
+}
