@@ -44,13 +44,27 @@ pub struct Renderer {
     sky_shadows: wgpu::BindGroup,
 }
 
-/// The cloud layer on the GPU: its particles and their light occlusion.
+/// The cloud layer on the GPU: its particles, their light occlusion and their rasterizer.
 struct Clouds {
     key: FieldKey,
     field: CloudField,
     light: LightOcclusion,
     /// Mean density of the reference particle over its ball (occlusion's homogeneous stand-in).
     mean_fill: f32,
+    /// The particle LUTs, the rasterizer reading them, and the image size it is set up for.
+    raster: Option<(crate::lut::LutSettings, crate::lut::ParticleLuts, crate::raster::Rasterizer, [u32; 2])>,
+}
+
+/// Where the particle LUTs are cached: `CUMULUS_CACHE_DIR`, else the user's cache folder
+/// (`XDG_CACHE_HOME` or `~/.cache`), else the temporary folder; one file per set of settings.
+pub fn lut_cache_path(settings: &crate::lut::LutSettings) -> std::path::PathBuf {
+    let dir = std::env::var_os("CUMULUS_CACHE_DIR")
+        .map(std::path::PathBuf::from)
+        .or_else(|| std::env::var_os("XDG_CACHE_HOME").map(|d| std::path::PathBuf::from(d).join("cumulus")))
+        .or_else(|| std::env::var_os("HOME").map(|h| std::path::PathBuf::from(h).join(".cache").join("cumulus")))
+        .unwrap_or_else(|| std::env::temp_dir().join("cumulus"));
+    let hash = crc32fast::hash(settings.params_text().as_bytes());
+    dir.join(format!("particle_luts-{hash:08x}.bin"))
 }
 
 /// Tile keys per particle slot the light bins start with; they grow if a frame needs more.
@@ -99,7 +113,7 @@ impl Renderer {
         let sky = SkyPass::new(device, &atmosphere.resources);
         let compose = ComposePass::new(device, &atmosphere.resources);
         let no_shadows = NoShadows::new(device);
-        let sky_shadows = sky.bind_shadows(device, &no_shadows.inputs());
+        let sky_shadows = sky.bind_clouds(device, &no_shadows.inputs(), (&no_shadows.no_cloud, &no_shadows.no_depth));
         Self {
             atmosphere,
             sky,
@@ -145,7 +159,7 @@ impl Renderer {
     fn prepare_field(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<()> {
         if !scene.clouds.enabled {
             if self.clouds.take().is_some() {
-                self.sky_shadows = self.sky.bind_shadows(device, &self.no_shadows.inputs());
+                self.sky_shadows = self.sky.bind_clouds(device, &self.no_shadows.inputs(), (&self.no_shadows.no_cloud, &self.no_shadows.no_depth));
             }
             return Ok(());
         }
@@ -156,12 +170,50 @@ impl Renderer {
             let capacity = field.lattice.slots().saturating_mul(LIGHT_KEYS_PER_SLOT).max(1 << 16);
             self.build_light(device, queue, field, key, &scene.clouds, capacity)?;
         }
+        self.prepare_raster(device, queue, scene, size)?;
         let clouds = self.clouds.as_ref().expect("built above");
         let params = FieldParams::new(scene, size[0] as f32 / size[1] as f32);
         clouds.field.prepare(queue, &params);
-        let sigma = scene.clouds.extinction_per_m * scene.clouds.density * clouds.mean_fill;
+        let extinction = scene.clouds.extinction_per_m * scene.clouds.density;
         let max_radius = cumulus_core::field::generate::max_semi_axis(&clouds.field.lattice);
-        clouds.light.prepare(queue, params.toward_sun, sigma, max_radius);
+        clouds.light.prepare(queue, params.toward_sun, extinction * clouds.mean_fill, max_radius);
+        if let Some((_, _, raster, _)) = &clouds.raster {
+            let cam = &scene.camera;
+            let forward = cam.forward();
+            let right = forward.cross(glam::Vec3::Y).normalize();
+            let tan_y = (cam.fov_y_deg.to_radians() * 0.5).tan();
+            let view = crate::raster::CameraView {
+                eye: cumulus_core::field::generate::curved_position(params.camera_ground, cam.position_m[1], params.planet_radius),
+                forward,
+                right,
+                up: right.cross(forward),
+                tan_half: [tan_y * size[0] as f32 / size[1] as f32, tan_y],
+                far: params.lattice.reach() * std::f32::consts::SQRT_2 + params.altitude + params.thickness,
+            };
+            raster.prepare(queue, &view, extinction);
+        }
+        Ok(())
+    }
+
+    /// Loads (or computes and caches) the particle LUTs the scene's clouds need and sets the
+    /// rasterizer up for them, the field and the image size.
+    fn prepare_raster(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<()> {
+        let settings = crate::lut::LutSettings::new(&scene.clouds, scene.clouds.lut_quality);
+        let clouds = self.clouds.as_mut().expect("built before");
+        if clouds.raster.as_ref().is_some_and(|(s, _, _, at)| *s == settings && *at == size) {
+            return Ok(());
+        }
+        let luts = match clouds.raster.take() {
+            Some((s, luts, _, _)) if s == settings => luts,
+            _ => crate::lut::ParticleLuts::load_or_compute(device, queue, &settings, &lut_cache_path(&settings), &mut Timer::disabled(), &mut |_, _| {})?.0,
+        };
+        let phase = cumulus_core::phase::PhaseFunction::from_clouds(&scene.clouds);
+        let mut raster = crate::raster::Rasterizer::new(device, queue, &self.atmosphere.resources, &luts, &phase, clouds.mean_fill);
+        raster.resize(device, queue, size, &clouds.field, &luts, 0)?;
+        let (cloud, depth) = raster.outputs().expect("resized");
+        let (cloud, depth) = (cloud.create_view(&Default::default()), depth.create_view(&Default::default()));
+        self.sky_shadows = self.sky.bind_clouds(device, &clouds.light.shadow_inputs(), (&cloud, &depth));
+        clouds.raster = Some((settings, luts, raster, size));
         Ok(())
     }
 
@@ -169,8 +221,8 @@ impl Renderer {
         let light = LightOcclusion::new(device, queue, &field, LightSettings::default(), capacity)?;
         let noise = cumulus_core::noise::NoiseVolume::new(clouds.seed);
         let mean_fill = cumulus_core::field::occlusion::mean_fill(clouds.density_model, &noise, 24);
-        self.sky_shadows = self.sky.bind_shadows(device, &light.shadow_inputs());
-        self.clouds = Some(Clouds { key, field, light, mean_fill });
+        self.sky_shadows = self.sky.bind_clouds(device, &light.shadow_inputs(), (&self.no_shadows.no_cloud, &self.no_shadows.no_depth));
+        self.clouds = Some(Clouds { key, field, light, mean_fill, raster: None });
         Ok(())
     }
 
@@ -211,6 +263,10 @@ impl Renderer {
             clouds.field.encode(encoder, timer);
             // Their sun transmittance and the light-space transmittance map, by light-space tiles.
             clouds.light.encode(device, encoder, timer, &clouds.field);
+            // Per pixel: the particles shaded from the LUTs and blended as volumes.
+            if let Some((_, _, raster, _)) = &clouds.raster {
+                raster.encode(device, encoder, timer, &clouds.field);
+            }
         }
         // Sky view and aerial perspective follow the camera and the sun.
         self.atmosphere.encode_frame(encoder, timer);

@@ -191,6 +191,9 @@ pub struct NoShadows {
     uniform: wgpu::Buffer,
     bounds: wgpu::Buffer,
     map: wgpu::TextureView,
+    /// 1 x 1 cloud radiance and depth targets: no clouds.
+    pub no_cloud: wgpu::TextureView,
+    pub no_depth: wgpu::TextureView,
 }
 
 impl NoShadows {
@@ -206,19 +209,24 @@ impl NoShadows {
             contents: &[0; 32],
             usage: wgpu::BufferUsages::STORAGE,
         });
-        let map = device
-            .create_texture(&wgpu::TextureDescriptor {
-                label: Some("cumulus.no_shadows.map"),
-                size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: wgpu::TextureFormat::R32Float,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            })
-            .create_view(&Default::default());
-        Self { uniform, bounds, map }
+        let one = |label, format| {
+            device
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                })
+                .create_view(&Default::default())
+        };
+        let map = one("cumulus.no_shadows.map", wgpu::TextureFormat::R32Float);
+        let no_cloud = one("cumulus.no_clouds.radiance", wgpu::TextureFormat::Rgba32Float);
+        let no_depth = one("cumulus.no_clouds.depth", wgpu::TextureFormat::R32Float);
+        Self { uniform, bounds, map, no_cloud, no_depth }
     }
 
     pub fn inputs(&self) -> ShadowInputs<'_> {

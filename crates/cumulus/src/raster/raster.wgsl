@@ -226,8 +226,11 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
             let ss_ms = scattering_lookup(scattering_lut, scattering_sampler, luts.scattering, tau_radius, entry, local_dir, light_local);
             let sun = chunk[k].sun;
             let lit = sun * (phase(dot(dir, toward_sun), luts.phase) * ss_ms.x * q.sun_transmittance.x + ss_ms.y * q.sun_transmittance.y);
-            let opacity = max(1.0 - exp(-tau), 1e-6);
-            let source = lit / opacity + chunk[k].ambient / 3.14159265;
+            // The LUTs give the homogeneous stand-in's radiance: per unit of its own opacity
+            // along this chord, that is the source radiance the noisy chord's opacity then
+            // scales (so thin, low-density rims do not glow).
+            let opacity_h = max(1.0 - exp(-density * luts.mean_fill * (t1 - t0)), 1e-6);
+            let source = lit / opacity_h + chunk[k].ambient / 3.14159265;
             add_segment(&px, t0, t1, tau / (t1 - t0), source);
             if px.transmittance < MIN_T {
                 done = true;

@@ -20,9 +20,10 @@ impl SkyPass {
         output_bind_group(device, &self.shader, hdr)
     }
 
-    /// Cloud-shadow bind group: a light uniform, its bounds buffer and transmittance map (see
-    /// `light::ShadowInputs`).
-    pub fn bind_shadows(&self, device: &wgpu::Device, shadows: &crate::light::ShadowInputs<'_>) -> wgpu::BindGroup {
+    /// Cloud bind group: a light uniform, its bounds buffer and transmittance map (see
+    /// `light::ShadowInputs`), and the clouds' radiance + transmittance and depth targets (any
+    /// size other than the image's: no clouds).
+    pub fn bind_clouds(&self, device: &wgpu::Device, shadows: &crate::light::ShadowInputs<'_>, clouds: (&wgpu::TextureView, &wgpu::TextureView)) -> wgpu::BindGroup {
         device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("cumulus.sky.shadows"),
             layout: &self.shader.pipeline.get_bind_group_layout(2),
@@ -30,6 +31,8 @@ impl SkyPass {
                 wgpu::BindGroupEntry { binding: 0, resource: shadows.uniform.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 1, resource: shadows.bounds.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(shadows.map) },
+                wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(clouds.0) },
+                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(clouds.1) },
             ],
         })
     }

@@ -11,6 +11,10 @@
 @group(2) @binding(0) var<uniform> light: LightUniform;
 @group(2) @binding(1) var<storage, read> light_bounds: array<u32, 8>;
 @group(2) @binding(2) var shadow_map: texture_2d<f32>;
+// Clouds (raster/): radiance and transmittance, and their representative depth in metres. Any
+// other size than the image's means no clouds.
+@group(2) @binding(3) var cloud_radiance: texture_2d<f32>;
+@group(2) @binding(4) var cloud_depth: texture_2d<f32>;
 
 // Sub-pixel samples per axis where the sun disk may cover part of a pixel.
 const SUN_SUBSAMPLES: u32 = 8u;
@@ -87,6 +91,16 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let disk = sun_disk_pixel(pixel, dir);
         if disk > 0.0 {
             radiance += disk * e_sun * transmittance_to_top(length(camera), dot(normalize(camera), dir));
+        }
+    }
+    // Clouds in front: L = L_behind T + T_air(d) C + (1 - T) inscatter(0, d), the sky's
+    // in-scatter in front of the cloud not being hidden by it.
+    if all(textureDimensions(cloud_radiance) == frame.size) {
+        let cloud = textureLoad(cloud_radiance, id.xy, 0);
+        if cloud.a < 1.0 {
+            let d_km = textureLoad(cloud_depth, id.xy, 0).r / 1000.0;
+            let ap = aerial_perspective(pixel / vec2<f32>(frame.size), dir, min(d_km, 1e4));
+            radiance = radiance * cloud.a + ap.transmittance * cloud.rgb + (1.0 - cloud.a) * ap.inscatter;
         }
     }
     textureStore(hdr_out, id.xy, vec4<f32>(radiance, 1.0));
