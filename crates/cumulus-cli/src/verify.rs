@@ -35,6 +35,29 @@ pub struct Verification {
     /// Mean relative standard error of the Monte-Carlo estimates themselves.
     pub mc_mean_rel_stderr: f64,
     pub configurations: u32,
+    /// Every configuration compared with Monte Carlo, in the order drawn.
+    pub samples: Vec<Sample>,
+}
+
+/// One (point, view, optical radius) configuration: the LUT's radiance and the Monte Carlo's,
+/// each split into single scattering and orders >= 2, per unit irradiance.
+#[derive(Serialize, Debug)]
+pub struct Sample {
+    pub tau: f64,
+    /// Cosine of the view direction to the inward normal at the point.
+    pub view_cosine: f64,
+    /// Cosine of the point's position to the light's direction of travel (-1: the lit pole).
+    pub light_cosine: f64,
+    /// Cosine of the scattering angle from the light to the camera (1: looking at the sun).
+    pub scattering_cosine: f64,
+    pub lut_single: f64,
+    pub lut_multiple: f64,
+    pub mc_single: f64,
+    pub mc_multiple: f64,
+    /// Relative standard error of the Monte-Carlo total.
+    pub mc_rel_stderr: f64,
+    /// |lut - mc| / mc of the totals.
+    pub rel_error: f64,
 }
 
 /// Stratified samples per level for the energy integral.
@@ -86,10 +109,11 @@ fn point_and_view(u: [f64; 4]) -> (DVec3, DVec3) {
     (p, v)
 }
 
-/// Radiance toward a camera looking at p along v, per unit irradiance, from the LUT.
-fn lut_radiance(lut: &ScatteringLut, tau: f64, p: DVec3, v: DVec3) -> f64 {
+/// Radiance toward a camera looking at p along v, per unit irradiance, from the LUT: (single
+/// scattering, orders >= 2).
+fn lut_radiance(lut: &ScatteringLut, tau: f64, p: DVec3, v: DVec3) -> [f64; 2] {
     let [single, multiple] = lut.lookup(tau, p, v, LIGHT);
-    lut.settings.phase.eval(-LIGHT.dot(v)) * single + multiple
+    [lut.settings.phase.eval(-LIGHT.dot(v)) * single, multiple]
 }
 
 /// Random texels of the optical-depth LUT checked against direct integration.
@@ -152,6 +176,7 @@ pub fn verify(lut: &ScatteringLut, od: &OpticalDepthSettings, od_texels: &[[f32;
 
     let mut errors = Vec::new();
     let mut mc_stderr = Vec::new();
+    let mut samples = Vec::new();
     while errors.len() < CONFIGURATIONS as usize {
         let u = [rng.next_f64(), rng.next_f64(), rng.next_f64(), rng.next_f64()];
         let (p, v) = point_and_view(u);
@@ -163,8 +188,22 @@ pub fn verify(lut: &ScatteringLut, od: &OpticalDepthSettings, od_texels: &[[f32;
         let mc = exit_radiance(tau, s.phase, p, v, LIGHT, MC_PATHS, seed);
         let truth = mc.single + mc.multiple;
         let stderr = (mc.single_stderr.powi(2) + mc.multiple_stderr.powi(2)).sqrt();
-        errors.push((lut_radiance(lut, tau, p, v) - truth).abs() / truth);
+        let [lut_single, lut_multiple] = lut_radiance(lut, tau, p, v);
+        let rel_error = (lut_single + lut_multiple - truth).abs() / truth;
+        errors.push(rel_error);
         mc_stderr.push(stderr / truth);
+        samples.push(Sample {
+            tau,
+            view_cosine: v.dot(-p),
+            light_cosine: p.dot(LIGHT),
+            scattering_cosine: -LIGHT.dot(v),
+            lut_single,
+            lut_multiple,
+            mc_single: mc.single,
+            mc_multiple: mc.multiple,
+            mc_rel_stderr: stderr / truth,
+            rel_error,
+        });
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     Ok(Verification {
@@ -176,5 +215,6 @@ pub fn verify(lut: &ScatteringLut, od: &OpticalDepthSettings, od_texels: &[[f32;
         ms_max_rel_error: errors.iter().copied().fold(0.0, f64::max),
         mc_mean_rel_stderr: mean(&mc_stderr),
         configurations: CONFIGURATIONS,
+        samples,
     })
 }
