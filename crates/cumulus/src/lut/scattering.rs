@@ -15,7 +15,11 @@
 //! The runtime table (see [`ScatteringLut`]) is a 3D texture `n_theta_s x n_phi x (n_theta_v *
 //! levels)`, `Rg16Float`: R = single scattering without the phase function (multiply by
 //! `phase(-light . view)`), G = all orders >= 2, per unit sun irradiance, read with manual
-//! filtering of the level axis.
+//! filtering of the level axis: the levels are a factor 2 apart in tau, and radiance is
+//! interpolated across four of them as a cubic in log radiance over log tau ([`mix_levels`]),
+//! which is exact for the power laws of thin particles. Linear interpolation of two levels was
+//! the largest error of the tables against Monte Carlo (radiance midway between levels 3.5-10%
+//! off, against 0.05-0.75%, and 1.9% on the shadowed side at tau 11, for the cubic).
 
 use crate::gpu::{ComputeShader, Timer};
 use crate::{Error, Result};
@@ -190,7 +194,8 @@ pub struct ScatteringLut {
     pub settings: ScatteringSettings,
     pub texture: wgpu::Texture,
     pub view: wgpu::TextureView,
-    /// The runtime table as uploaded: (single, multiple) per texel, x fastest.
+    /// The runtime table as uploaded, rounded to f16 as the texture holds it: (single,
+    /// multiple) per texel, x fastest.
     pub data: Vec<[f32; 2]>,
     pub levels: Vec<LevelReport>,
 }
@@ -633,8 +638,10 @@ pub fn compute(
 }
 
 impl ScatteringLut {
-    /// The runtime table from its texels (computed, or read from a cache file).
+    /// The runtime table from its texels (computed, or read from a cache file), which are kept
+    /// rounded to f16 so that [`ScatteringLut::lookup`] reads what the shaders read.
     pub fn from_data(device: &wgpu::Device, queue: &wgpu::Queue, settings: ScatteringSettings, data: Vec<[f32; 2]>, levels: Vec<LevelReport>) -> Self {
+        let data: Vec<[f32; 2]> = data.iter().map(|t| t.map(|v| half::f16::from_f32(v).to_f32())).collect();
         let [ss, sp, sv] = settings.surface;
         let size = [ss, sp, sv * settings.levels];
         let texture = device.create_texture(&wgpu::TextureDescriptor {
@@ -734,29 +741,123 @@ impl ScatteringLut {
     }
 }
 
-/// Multilinear interpolation of a surface table (`[f32; N]` texels, x fastest) at fractional
-/// node coordinates, over the 16 surrounding nodes: what the texture units do in the shaders.
+/// Interpolation of a surface table (`[f32; N]` texels, x fastest) at fractional node
+/// coordinates, as the shaders read it: trilinear within each level of the stencil around the
+/// optical radius (what the texture units do), then across the levels by [`mix_levels`].
 fn interpolate<const N: usize>(settings: &ScatteringSettings, data: &[[f32; N]], c: &SurfaceCoords) -> [f64; N] {
     let [ns, np, nv] = settings.surface;
-    let dims = [ns, np, nv, settings.levels];
-    let base: [u32; 4] = std::array::from_fn(|a| (c.nodes[a].floor() as u32).min(dims[a].saturating_sub(2)));
-    let frac: [f64; 4] = std::array::from_fn(|a| if dims[a] < 2 { 0.0 } else { c.nodes[a] - f64::from(base[a]) });
-    let mut out = [0.0; N];
-    for corner in 0..16u32 {
-        let mut w = 1.0;
-        let mut idx = [0u32; 4];
-        for a in 0..4 {
-            let bit = (corner >> a) & 1;
-            idx[a] = (base[a] + bit).min(dims[a] - 1);
-            w *= if bit == 1 { frac[a] } else { 1.0 - frac[a] };
-        }
-        if w == 0.0 {
-            continue;
-        }
-        let t = data[(((idx[2] + nv * idx[3]) * np + idx[1]) * ns + idx[0]) as usize];
-        for ch in 0..N {
-            out[ch] += w * f64::from(t[ch]);
+    let dims = [ns, np, nv];
+    let base: [u32; 3] = std::array::from_fn(|a| (c.nodes[a].floor() as u32).min(dims[a].saturating_sub(2)));
+    let frac: [f64; 3] = std::array::from_fn(|a| if dims[a] < 2 { 0.0 } else { c.nodes[a] - f64::from(base[a]) });
+    let (first, count) = level_stencil(c.nodes[3], settings.levels);
+    let mut levels = [[0.0; N]; 4];
+    for (l, out) in levels.iter_mut().take(count as usize).enumerate() {
+        let level = first + l as u32;
+        for corner in 0..8u32 {
+            let mut w = 1.0;
+            let mut idx = [0u32; 3];
+            for a in 0..3 {
+                let bit = (corner >> a) & 1;
+                idx[a] = (base[a] + bit).min(dims[a] - 1);
+                w *= if bit == 1 { frac[a] } else { 1.0 - frac[a] };
+            }
+            if w == 0.0 {
+                continue;
+            }
+            let t = data[(((idx[2] + nv * level) * np + idx[1]) * ns + idx[0]) as usize];
+            for ch in 0..N {
+                out[ch] += w * f64::from(t[ch]);
+            }
         }
     }
-    out
+    std::array::from_fn(|ch| {
+        let values: Vec<f64> = levels[..count as usize].iter().map(|v| v[ch]).collect();
+        mix_levels(&values, first, c.nodes[3])
+    })
+}
+
+/// Levels read to interpolate at fractional level `x` (in [0, levels - 1]): (first, count), the
+/// four around the interval of `x` (shifted inward at the ends), or all when there are fewer.
+pub fn level_stencil(x: f64, levels: u32) -> (u32, u32) {
+    let count = levels.min(4);
+    let k = (x.max(0.0).floor() as u32).min(levels.saturating_sub(2));
+    (k.saturating_sub(1).min(levels - count), count)
+}
+
+/// Interpolation across the levels (a factor 2 apart in optical radius) of `values`, the levels
+/// `first..` of [`level_stencil`], at fractional level `x`: the cubic through the four in log
+/// value over log tau, which is exact for power laws of tau (thin particles: single scattering
+/// grows like tau, orders >= 2 like tau^2, where linear interpolation is 6% and 25% too bright
+/// midway) and follows the bending of thick particles' curves. Where a value of the stencil is
+/// not positive (f16 underflow in deep shadow), geometric between the two neighbouring levels,
+/// or linear where one of those is not positive either. Twin of WGSL `scattering_mix_levels`.
+pub fn mix_levels(values: &[f64], first: u32, x: f64) -> f64 {
+    let n = values.len();
+    if n < 2 {
+        return values.first().copied().unwrap_or(0.0);
+    }
+    let t = x - f64::from(first);
+    let k = (t.max(0.0).floor() as usize).min(n - 2);
+    let (a, b, f) = (values[k], values[k + 1], t - k as f64);
+    if !(a > 0.0 && b > 0.0) {
+        return a + (b - a) * f;
+    }
+    if values.iter().any(|&v| v <= 0.0) {
+        return a.powf(1.0 - f) * b.powf(f);
+    }
+    let mut log = 0.0;
+    for (i, v) in values.iter().enumerate() {
+        let mut w = 1.0;
+        for j in 0..n {
+            if j != i {
+                w *= (t - j as f64) / (i as f64 - j as f64);
+            }
+        }
+        log += w * v.ln();
+    }
+    log.exp()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn level_stencil_holds_four_levels_around_the_interval() {
+        assert_eq!(level_stencil(0.0, 12), (0, 4));
+        assert_eq!(level_stencil(0.7, 12), (0, 4));
+        assert_eq!(level_stencil(1.5, 12), (0, 4));
+        assert_eq!(level_stencil(2.5, 12), (1, 4));
+        assert_eq!(level_stencil(10.2, 12), (8, 4));
+        assert_eq!(level_stencil(11.0, 12), (8, 4));
+        assert_eq!(level_stencil(1.0, 3), (0, 3));
+        assert_eq!(level_stencil(0.0, 1), (0, 1));
+    }
+
+    #[test]
+    fn mix_levels_is_exact_for_power_laws_and_at_the_levels() {
+        for power in [0.0, 1.0, 2.0, -0.7] {
+            // Level l has tau = 2^l.
+            let values: Vec<f64> = (3..7).map(|l| 2f64.powi(l).powf(power) * 0.3).collect();
+            for x in [3.0, 3.25, 4.5, 5.9, 6.0] {
+                let want = 2f64.powf(x).powf(power) * 0.3;
+                let got = mix_levels(&values, 3, x);
+                assert!((got - want).abs() < 1e-12 * want, "power {power} x {x}: {got} vs {want}");
+            }
+        }
+        let bent = [0.5, 0.9, 0.2, 0.01];
+        for (l, v) in bent.iter().enumerate() {
+            assert!((mix_levels(&bent, 0, l as f64) - v).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn mix_levels_falls_back_where_values_are_not_positive() {
+        // An outer level underflowed: geometric between the neighbours.
+        assert!((mix_levels(&[0.0, 1e-2, 1e-4, 1e-6], 0, 1.5) - 1e-3).abs() < 1e-15);
+        // A neighbour underflowed: linear.
+        assert!((mix_levels(&[1e-2, 1e-4, 0.0, 0.0], 0, 1.5) - 0.5e-4).abs() < 1e-15);
+        assert_eq!(mix_levels(&[0.25], 0, 0.0), 0.25);
+        assert!((mix_levels(&[1.0, 4.0], 0, 0.5) - 2.0).abs() < 1e-12);
+    }
 }

@@ -3,7 +3,8 @@
 // camera that looks at point p of its unit sphere along v, lit by light travelling along `light`,
 // per unit irradiance. Twin of `ScatteringSettings::surface_coords` and `ScatteringLut::lookup`.
 // The texture is n_theta_s x n_phi x (n_theta_v * levels), node-centred; the level axis is
-// filtered by hand (method.md §2, SAMPLE_4D_LUT). The LUT's texture and sampler are arguments, so
+// filtered by hand (method.md §2, SAMPLE_4D_LUT), here through four levels (cubic in log-log,
+// see `scattering_mix_levels`). The LUT's texture and sampler are arguments, so
 // a pass binds only what it reads.
 
 struct ScatteringLutInfo {
@@ -47,17 +48,51 @@ fn scattering_lut_coords(info: ScatteringLutInfo, tau: f32, p: vec3<f32>, v: vec
     return c;
 }
 
+// Interpolation across the levels, at fractional level t from `first`, of the values of levels
+// first..first+n (n <= 4, around t's interval): the cubic in log value over log tau; geometric
+// between the two neighbouring levels where a value of the stencil is not positive, linear where
+// one of those is not. Twin of `scattering::mix_levels`.
+fn scattering_mix_levels(values: array<vec2<f32>, 4>, n: u32, t: f32) -> vec2<f32> {
+    if n < 2u {
+        return values[0];
+    }
+    let k = min(u32(max(floor(t), 0.0)), n - 2u);
+    let a = values[k];
+    let b = values[k + 1u];
+    let f = t - f32(k);
+    var positive = vec2<bool>(true, true);
+    var log_sum = vec2<f32>(0.0);
+    for (var i = 0u; i < n; i++) {
+        var w = 1.0;
+        for (var j = 0u; j < n; j++) {
+            if j != i {
+                w *= (t - f32(j)) / (f32(i) - f32(j));
+            }
+        }
+        positive = positive & (values[i] > vec2<f32>(0.0));
+        log_sum += w * log(max(values[i], vec2<f32>(1e-30)));
+    }
+    let tiny = vec2<f32>(1e-30);
+    let geometric = exp(mix(log(max(a, tiny)), log(max(b, tiny)), f));
+    let neighbours = (a > vec2<f32>(0.0)) & (b > vec2<f32>(0.0));
+    return select(mix(a, b, f), select(geometric, exp(log_sum), positive), neighbours);
+}
+
 fn scattering_lookup(lut: texture_3d<f32>, lut_sampler: sampler, info: ScatteringLutInfo, tau: f32, p: vec3<f32>, v: vec3<f32>, light: vec3<f32>) -> vec2<f32> {
     let c = scattering_lut_coords(info, tau, p, v, light);
-    let size = vec3<f32>(vec3<u32>(info.size.x, info.size.y, info.size.z * info.size.w));
-    let level0 = min(floor(c.nodes.w), f32(info.size.w) - 2.0);
-    let f = select(c.nodes.w - level0, 0.0, info.size.w < 2u);
-    let level = max(level0, 0.0);
+    let levels = info.size.w;
+    let size = vec3<f32>(vec3<u32>(info.size.x, info.size.y, info.size.z * levels));
+    // The stencil of levels (`scattering::level_stencil`): four around the interval, shifted
+    // inward at the ends.
+    let n = min(levels, 4u);
+    let k = min(u32(floor(c.nodes.w)), max(levels, 2u) - 2u);
+    let first = min(max(k, 1u) - 1u, levels - n);
     let u = (c.nodes.x + 0.5) / size.x;
     let w = (c.nodes.y + 0.5) / size.y;
-    let z0 = (level * f32(info.size.z) + c.nodes.z + 0.5) / size.z;
-    let z1 = (min(level + 1.0, f32(info.size.w) - 1.0) * f32(info.size.z) + c.nodes.z + 0.5) / size.z;
-    let a = textureSampleLevel(lut, lut_sampler, vec3<f32>(u, w, z0), 0.0).rg;
-    let b = textureSampleLevel(lut, lut_sampler, vec3<f32>(u, w, z1), 0.0).rg;
-    return mix(a, b, f) * c.thin_scale;
+    var values: array<vec2<f32>, 4>;
+    for (var i = 0u; i < n; i++) {
+        let z = (f32((first + i) * info.size.z) + c.nodes.z + 0.5) / size.z;
+        values[i] = textureSampleLevel(lut, lut_sampler, vec3<f32>(u, w, z), 0.0).rg;
+    }
+    return scattering_mix_levels(values, n, c.nodes.w - f32(first)) * c.thin_scale;
 }
