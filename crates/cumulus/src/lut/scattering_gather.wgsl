@@ -84,10 +84,18 @@ fn main(@builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_index
         var sum = vec4<f32>(0.0);
         for (var j = 0u; j < n_theta; j++) {
             let row = (i_o * n_theta + j) * n_phi_full;
-            for (var k = 0u; k < n_phi_full; k++) {
-                let stored = select(k, n_phi_full - k, k >= n_phi);
-                let delta = (k_o + n_phi_full - k) % n_phi_full;
-                sum += kernel_weight(row + delta) * radiance[j * n_phi + stored];
+            let dirs = j * n_phi;
+            // Input azimuth k over the full circle, delta = (k_o - k) mod n_phi_full, without an
+            // integer division per term (which CPU implementations run lane by lane): k in
+            // [0, n_phi) is stored as is, k in [n_phi, n_phi_full) as its mirror n_phi_full - k.
+            var delta = k_o;
+            for (var k = 0u; k < n_phi; k++) {
+                sum += kernel_weight(row + delta) * radiance[dirs + k];
+                delta = select(delta - 1u, n_phi_full - 1u, delta == 0u);
+            }
+            for (var k = n_phi; k < n_phi_full; k++) {
+                sum += kernel_weight(row + delta) * radiance[dirs + n_phi_full - k];
+                delta = select(delta - 1u, n_phi_full - 1u, delta == 0u);
             }
         }
         let j_n = sum / light_norm;
