@@ -111,12 +111,12 @@ impl ScatteringSettings {
                 format!("n_phi * n_theta_v <= {MAX_POINT_DIRECTIONS} (directions staged per point)"),
             );
         }
-        let weights = self.volume[2] * self.volume[2] * 2 * (self.volume[1] - 1);
+        let weights = self.volume[2] * self.volume[2] * self.volume[1];
         if weights > MAX_KERNEL_WEIGHTS {
             return invalid(
                 "volume",
                 format!("{:?} ({weights} gather weights)", self.volume),
-                format!("n_theta_v^2 * 2 (n_phi - 1) <= {MAX_KERNEL_WEIGHTS}"),
+                format!("n_theta_v^2 * n_phi <= {MAX_KERNEL_WEIGHTS}"),
             );
         }
         let surface_depth = self.surface[2] * self.levels;
@@ -305,8 +305,8 @@ const MAX_POINT_DIRECTIONS: u32 = 512;
 /// Most kernel weights the gather pass's uniform buffer holds (64 KiB of f32).
 pub const MAX_KERNEL_WEIGHTS: u32 = 16_384;
 
-/// The gather weights W[theta_out][theta_in][delta_phi] of scattering_gather.wgsl on the volume
-/// grid: the phase function averaged over each input cell times the cell's solid angle, then
+/// The gather weights W[theta_out][theta_in][|delta_phi|] (offsets 0..=pi, n_phi of them) of
+/// scattering_gather.wgsl on the volume grid: the phase function averaged over each input cell times the cell's solid angle, then
 /// balanced (Sinkhorn) so that (a) every output direction's weights sum to 1 (a uniform radiance
 /// field stays uniform) and (b) sum over outputs of W * cell_out = cell_in (every input
 /// direction's energy is scattered out exactly once).
@@ -360,13 +360,20 @@ pub fn gather_kernel(phase: &PhaseFunction, settings: &ScatteringSettings) -> Ve
             col_scale[i] = bands[i] / (0..nt).map(|o| bands[o] * row_scale[o] * sums[o * nt + i]).sum::<f64>();
         }
     }
-    k.iter()
-        .enumerate()
-        .map(|(x, &w)| {
-            let (o, i) = (x / nf / nt, (x / nf) % nt);
-            (w * row_scale[o] * col_scale[i]) as f32
-        })
-        .collect()
+    // Stored for the offsets 0..=pi only: W(delta) = W(-delta) by mirror symmetry (the cell
+    // averages are symmetric; the mean of the two removes rounding).
+    let np = settings.volume[1] as usize;
+    let mut out = Vec::with_capacity(nt * nt * np);
+    for o in 0..nt {
+        for i in 0..nt {
+            let w = &k[(o * nt + i) * nf..(o * nt + i + 1) * nf];
+            for d in 0..np {
+                let mean = 0.5 * (w[d] + w[(nf - d) % nf]);
+                out.push((mean * row_scale[o] * col_scale[i]) as f32);
+            }
+        }
+    }
+    out
 }
 
 /// Texel format of the volume tables: f32 if the device filters it, else f16.

@@ -5,7 +5,7 @@
 // each input cell times its solid angle, balanced so that every output direction's weights sum
 // to one and every input direction's light is scattered out exactly once: the discrete scattering
 // operator conserves energy even for strongly forward-peaked phase functions on a coarse grid.
-// By azimuthal symmetry W depends on (theta_out, theta_in, phi_out - phi_in) only.
+// By azimuthal symmetry W depends on (theta_out, theta_in, |phi_out - phi_in|) only.
 // For n = 2 the input is the stored single scattering times the light's (normalised) phase.
 // Also accumulates J_acc = J_2 + ... + J_n for the final surface integration.
 
@@ -15,7 +15,7 @@
 @group(1) @binding(1) var accumulated: texture_3d<f32>;   // J_2 + ... + J_{n-1} (unused for n = 2)
 @group(1) @binding(2) var source_out: texture_storage_3d<VOLUME_FORMAT, write>;      // J_n
 @group(1) @binding(3) var accumulated_out: texture_storage_3d<VOLUME_FORMAT, write>; // J_2 + ... + J_n
-// W[theta_out][theta_in][delta_phi], four to a vec4 (uniform arrays have a 16-byte stride); a
+// W[theta_out][theta_in][|delta_phi|] (n_phi offsets, 0 to pi), four to a vec4 (uniform arrays have a 16-byte stride); a
 // uniform buffer because storage loads in loops are several times slower on Mesa's lavapipe.
 @group(1) @binding(4) var<uniform> kernel: array<vec4<f32>, MAX_KERNEL_VEC4>;
 
@@ -82,21 +82,22 @@ fn main(@builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_index
         let i_o = o / n_phi;
         let k_o = o % n_phi;
         var sum = vec4<f32>(0.0);
+        // By the mirror symmetry of the kernel, W(delta) = W(-delta): the inputs at azimuth
+        // offsets +delta and -delta from k_o share a weight. Their stored (mirrored) azimuths are
+        // |k_o - delta| and min(k_o + delta, n_phi_full - k_o - delta); offsets 0 and pi occur once.
+        let last = n_phi - 1u;
+        let opposite = n_phi_full - k_o - last;
         for (var j = 0u; j < n_theta; j++) {
-            let row = (i_o * n_theta + j) * n_phi_full;
+            let row = (i_o * n_theta + j) * n_phi;
             let dirs = j * n_phi;
-            // Input azimuth k over the full circle, delta = (k_o - k) mod n_phi_full, without an
-            // integer division per term (which CPU implementations run lane by lane): k in
-            // [0, n_phi) is stored as is, k in [n_phi, n_phi_full) as its mirror n_phi_full - k.
-            var delta = k_o;
-            for (var k = 0u; k < n_phi; k++) {
-                sum += kernel_weight(row + delta) * radiance[dirs + k];
-                delta = select(delta - 1u, n_phi_full - 1u, delta == 0u);
+            var pair = kernel_weight(row) * radiance[dirs + k_o];
+            pair += kernel_weight(row + last) * radiance[dirs + min(k_o + last, opposite)];
+            for (var d = 1u; d < last; d++) {
+                let minus = select(d - k_o, k_o - d, k_o >= d);
+                let plus = min(k_o + d, n_phi_full - k_o - d);
+                pair += kernel_weight(row + d) * (radiance[dirs + minus] + radiance[dirs + plus]);
             }
-            for (var k = n_phi; k < n_phi_full; k++) {
-                sum += kernel_weight(row + delta) * radiance[dirs + n_phi_full - k];
-                delta = select(delta - 1u, n_phi_full - 1u, delta == 0u);
-            }
+            sum += pair;
         }
         let j_n = sum / light_norm;
         let texel = vec3<u32>(i_s, k_o, i_o + n_theta * i_r);
