@@ -35,7 +35,7 @@ fn render_writes_png_and_exr_and_nothing_else() {
     let dir = scratch("render");
     let png = dir.join("sky.png");
     let exr = dir.join("sky.exr");
-    let o = cumulus(&["render", "--size", "64x36", "-o", png.to_str().unwrap(), "--exr", exr.to_str().unwrap()]);
+    let o = cumulus(&["render", "--size", "64x36", "--set", "clouds.lut_quality=low", "-o", png.to_str().unwrap(), "--exr", exr.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let img = image::open(&png).expect("PNG decodes").to_rgba8();
     assert_eq!(img.dimensions(), (64, 36));
@@ -61,7 +61,7 @@ fn sunset_preset_renders() {
     }
     let dir = scratch("sunset");
     let png = dir.join("sunset.png");
-    let o = cumulus(&["render", "scenes/sunset.toml", "--size", "64x36", "-o", png.to_str().unwrap()]);
+    let o = cumulus(&["render", "scenes/sunset.toml", "--size", "64x36", "--set", "clouds.lut_quality=low", "-o", png.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(png.exists());
 }
@@ -124,7 +124,7 @@ fn bench_json_has_the_documented_keys() {
     if gpu_tests_skipped() {
         return;
     }
-    let o = cumulus(&["bench", "--size", "32x18", "--frames", "3", "--warmup", "1", "--json"]);
+    let o = cumulus(&["bench", "--size", "32x18", "--frames", "3", "--warmup", "1", "--json", "--set", "clouds.lut_quality=low"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("bench --json prints JSON");
     for key in ["adapter", "backend", "size", "frames", "passes", "total_ms_median"] {

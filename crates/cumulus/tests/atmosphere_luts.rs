@@ -33,7 +33,8 @@ const IMAGE_SIZE: [u32; 2] = [160, 90];
 /// `sun_elevation_deg`.
 fn scene(sun_elevation_deg: f32) -> Scene {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/default.toml");
-    let overrides = [format!("sun.elevation_deg={sun_elevation_deg}")];
+    // The atmosphere alone: no clouds.
+    let overrides = [format!("sun.elevation_deg={sun_elevation_deg}"), "clouds.enabled=false".to_owned()];
     Scene::load(std::path::Path::new(path), &overrides).expect("default scene loads")
 }
 

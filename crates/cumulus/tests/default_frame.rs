@@ -10,9 +10,10 @@ use common::context;
 
 const SIZE: [u32; 2] = [160, 90];
 
+/// The default scene's sky, sun and ground: clouds off, so the atmosphere is what is checked.
 fn default_scene(overrides: &[&str]) -> Scene {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/default.toml");
-    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let overrides: Vec<String> = std::iter::once("clouds.enabled=false").chain(overrides.iter().copied()).map(|s| s.to_string()).collect();
     Scene::load(std::path::Path::new(path), &overrides).expect("default scene loads")
 }
 
@@ -124,4 +125,24 @@ fn ground_lies_below_the_horizon() {
         let row = row_mean(&img, y);
         assert!(row.z > row.x, "row {y} above the horizon should be blue sky: {row}");
     }
+}
+
+#[test]
+fn default_scene_with_clouds_is_finite_and_has_clouds() {
+    let Some(ctx) = context() else { return };
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/default.toml");
+    let cloudy = Scene::load(std::path::Path::new(path), &["clouds.lut_quality=low".to_owned()]).expect("default scene loads");
+    let clear = default_scene(&[]);
+    let with = cumulus::render_image(&ctx, &cloudy, SIZE).unwrap();
+    let without = cumulus::render_image(&ctx, &clear, SIZE).unwrap();
+    assert!(with.hdr.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)), "no NaN, Inf or negative radiance");
+    // Clouds change a good part of the sky above the horizon.
+    let changed = (0..SIZE[1] / 3)
+        .flat_map(|y| (0..SIZE[0]).map(move |x| (x, y)))
+        .filter(|&(x, y)| {
+            let (a, b) = (Vec3::from_slice(&pixel(&with, x, y)[..3]), Vec3::from_slice(&pixel(&without, x, y)[..3]));
+            (a - b).length() > 0.05 * b.length()
+        })
+        .count();
+    assert!(changed > (SIZE[0] * SIZE[1] / 3) as usize / 5, "{changed} sky pixels changed by clouds");
 }
