@@ -49,17 +49,22 @@ fn random_field(n: usize, seed: u64) -> Vec<Particle> {
 
 /// A field with room for `particles`, loaded with them, and its light view, run once.
 fn run(ctx: &GpuContext, particles: &[Particle], toward_sun: Vec3, settings: LightSettings) -> (CloudField, LightOcclusion) {
+    let (field, light) = run_with_capacity(ctx, particles, toward_sun, settings, 1 << 16);
+    assert!(light.bins.needed(&ctx.device, &ctx.queue).unwrap() <= light.bins.capacity);
+    (field, light)
+}
+
+fn run_with_capacity(ctx: &GpuContext, particles: &[Particle], toward_sun: Vec3, settings: LightSettings, capacity: u32) -> (CloudField, LightOcclusion) {
     let scene = Scene::parse("", "test", &["clouds.rings=1".into(), "clouds.cells_per_ring=32".into(), "clouds.layers=2".into()]).unwrap();
     let maps = CoverageMaps::new(&scene.clouds).unwrap();
     let field = CloudField::new(&ctx.device, &ctx.queue, &scene.clouds, &maps).unwrap();
     field.load(&ctx.queue, particles).unwrap();
-    let light = LightOcclusion::new(&ctx.device, &ctx.queue, &field, settings, 1 << 16).unwrap();
+    let light = LightOcclusion::new(&ctx.device, &ctx.queue, &field, settings, capacity).unwrap();
     let max_radius = particles.iter().map(Particle::radius).fold(0.0, f32::max);
     light.prepare(&ctx.queue, toward_sun, SIGMA, max_radius);
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
     light.encode(&ctx.device, &mut encoder, &mut Timer::disabled(), &field);
     ctx.queue.submit([encoder.finish()]);
-    assert!(light.bins.needed(&ctx.device, &ctx.queue).unwrap() <= light.bins.capacity);
     (field, light)
 }
 
@@ -179,4 +184,16 @@ fn tile_ranges_hold_their_tiles_keys_sorted_from_the_sun() {
         covered += end - first;
     }
     assert_eq!(covered, n, "every key is in its tile's range");
+}
+
+#[test]
+fn an_overflowing_tile_list_is_reported_not_lost_silently() {
+    let Some(ctx) = common::context() else { return };
+    let particles = random_field(300, 6);
+    let (_, light) = run_with_capacity(&ctx, &particles, Vec3::Y, LightSettings { tiles: 64, map_size: 16 }, 64);
+    let needed = light.bins.needed(&ctx.device, &ctx.queue).unwrap();
+    assert!(needed > 300 && needed > light.bins.capacity, "the count keeps what was needed: {needed}");
+    // With that capacity, every key fits.
+    let (_, grown) = run_with_capacity(&ctx, &particles, Vec3::Y, LightSettings { tiles: 64, map_size: 16 }, needed);
+    assert_eq!(grown.bins.needed(&ctx.device, &ctx.queue).unwrap(), needed);
 }
