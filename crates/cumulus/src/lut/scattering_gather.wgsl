@@ -15,8 +15,9 @@
 @group(1) @binding(1) var accumulated: texture_3d<f32>;   // J_2 + ... + J_{n-1} (unused for n = 2)
 @group(1) @binding(2) var source_out: texture_storage_3d<VOLUME_FORMAT, write>;      // J_n
 @group(1) @binding(3) var accumulated_out: texture_storage_3d<VOLUME_FORMAT, write>; // J_2 + ... + J_n
-// W[theta_out][theta_in][|delta_phi|] (n_phi offsets, 0 to pi), four to a vec4 (uniform arrays have a 16-byte stride); a
-// uniform buffer because storage loads in loops are several times slower on Mesa's lavapipe.
+// W[theta_out][theta_in][|delta_phi|] (n_phi offsets, 0 to pi), four to a vec4 (uniform arrays
+// have a 16-byte stride); a uniform buffer because storage loads in loops are several times slower
+// on Mesa's lavapipe.
 @group(1) @binding(4) var<uniform> kernel: array<vec4<f32>, MAX_KERNEL_VEC4>;
 
 const MAX_KERNEL_VEC4: u32 = 4096u; // 64 KiB, the default uniform-binding limit
@@ -85,6 +86,7 @@ fn main(@builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_index
         // By the mirror symmetry of the kernel, W(delta) = W(-delta): the inputs at azimuth
         // offsets +delta and -delta from k_o share a weight. Their stored (mirrored) azimuths are
         // |k_o - delta| and min(k_o + delta, n_phi_full - k_o - delta); offsets 0 and pi occur once.
+        // (No integer modulo per term: CPU implementations run integer division lane by lane.)
         let last = n_phi - 1u;
         let opposite = n_phi_full - k_o - last;
         for (var j = 0u; j < n_theta; j++) {
