@@ -176,12 +176,11 @@ fn precompute_reports_stages_levels_and_previews() {
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2 * levels.len() + 4);
 }
 
-/// `--verify` at default quality with the default (cloud-droplet) phase function. The energy bar
-/// (within 2% at every level, through the runtime lookup) holds; the radiance bar against Monte
-/// Carlo (mean relative error <= 3%) does not yet: measured 4.3% on lavapipe (Monte-Carlo noise
-/// 1.1%), so this guards against regressions at 6% until the transport is refined.
+/// `--verify` at default quality with the default (cloud-droplet) phase function meets both bars:
+/// energy within 2% at every level (through the runtime lookup) and a mean relative radiance
+/// error against Monte Carlo of at most 3% (measured 1.8% on lavapipe, Monte-Carlo noise 1.1%).
 #[test]
-fn precompute_verify_meets_the_energy_bar() {
+fn precompute_verify_meets_the_energy_and_radiance_bars() {
     if gpu_tests_skipped() {
         return;
     }
@@ -191,7 +190,12 @@ fn precompute_verify_meets_the_energy_bar() {
     let energy = v["energy_ratio"].as_f64().unwrap();
     assert!((0.98..=1.02).contains(&energy), "energy ratio {energy}");
     let error = v["ms_mean_rel_error"].as_f64().unwrap();
-    assert!(error < 0.06, "mean relative error against Monte Carlo {error}");
+    assert!(error <= 0.03, "mean relative error against Monte Carlo {error}");
+    let samples = v["samples"].as_array().unwrap();
+    assert_eq!(samples.len() as u64, v["configurations"].as_u64().unwrap());
+    for field in ["tau", "view_cosine", "light_cosine", "lut_single", "lut_multiple", "mc_single", "mc_multiple", "rel_error"] {
+        assert!(samples[0][field].is_number(), "sample lacks {field}");
+    }
     assert!(v["configurations"].as_u64().unwrap() >= 50);
     assert!(v["mc_mean_rel_stderr"].as_f64().unwrap() < 0.015, "Monte Carlo noise must be well under the error");
 }
