@@ -61,7 +61,9 @@ impl ScatteringSettings {
     /// Resolution presets. Measured against Monte Carlo with the cloud phase function (HG-Draine,
     /// 20 um) on the 2-core software GPU: accuracy is bought mostly with theta_s resolution (the
     /// shadowed side of thick particles) and view-direction resolution (the forward-peaked
-    /// remainder of the phase function); at default quality, mean radiance error 4.3% for 59 s.
+    /// remainder of the phase function), once the level axis is interpolated as a cubic in
+    /// log-log (see the module doc); at default quality, mean radiance error 1.8% (max 8.4%,
+    /// Monte-Carlo noise 1.1%) for about 47 s.
     pub fn for_quality(quality: LutQuality, phase: PhaseFunction) -> Self {
         let (volume, surface, max_orders) = match quality {
             LutQuality::Low => ([12, 7, 12, 10], [16, 9, 8], 32),
