@@ -307,7 +307,7 @@ const MAX_POINT_DIRECTIONS: u32 = 512;
 /// Most kernel weights the gather pass's uniform buffer holds (64 KiB of f32).
 pub const MAX_KERNEL_WEIGHTS: u32 = 16_384;
 
-/// The gather weights W[theta_out][theta_in][|delta_phi|] (offsets 0..=pi, n_phi of them) of
+/// The gather weights `W[theta_out][theta_in][|delta_phi|]` (offsets 0..=pi, n_phi of them) of
 /// scattering_gather.wgsl on the volume grid: the phase function averaged over each input cell times the cell's solid angle, then
 /// balanced (Sinkhorn) so that (a) every output direction's weights sum to 1 (a uniform radiance
 /// field stays uniform) and (b) sum over outputs of W * cell_out = cell_in (every input
