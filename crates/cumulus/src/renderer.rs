@@ -42,6 +42,8 @@ pub struct Renderer {
     no_shadows: NoShadows,
     /// Cloud-shadow inputs of the sky pass: the light view's, or `no_shadows`.
     sky_shadows: wgpu::BindGroup,
+    /// The frame renders a given particle set instead of generating the field.
+    fixed_particles: bool,
 }
 
 /// The cloud layer on the GPU: its particles, their light occlusion and their rasterizer.
@@ -125,6 +127,7 @@ impl Renderer {
             clouds: None,
             no_shadows,
             sky_shadows,
+            fixed_particles: false,
         }
     }
 
@@ -151,7 +154,26 @@ impl Renderer {
         self.atmosphere_uniform = AtmosphereUniform::new(&scene.atmosphere, &scene.ground);
         self.frame_uniform = FrameUniform::new(scene, size);
         self.atmosphere.resources.upload(queue, &self.atmosphere_uniform, &self.frame_uniform);
+        self.fixed_particles = false;
         self.prepare_field(device, queue, scene, size)
+    }
+
+    /// [`Renderer::prepare`], but the frame renders `particles` (world metres; at most the
+    /// scene lattice's slot count) instead of generating the cloud field: for tests and for
+    /// comparing with ground truth on a chosen particle set.
+    pub fn prepare_with_particles(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2], particles: &[cumulus_core::field::Particle]) -> Result<()> {
+        self.prepare(device, queue, scene, size)?;
+        let Some(clouds) = &self.clouds else {
+            return Err(Error::InvalidParam { name: "clouds.enabled".into(), value: "false".into(), allowed: "true to render particles".into() });
+        };
+        clouds.field.load(queue, particles)?;
+        self.fixed_particles = true;
+        Ok(())
+    }
+
+    /// The clouds' radiance + transmittance and depth targets of the last frame.
+    pub fn cloud_targets(&self) -> Option<(&wgpu::Texture, &wgpu::Texture)> {
+        self.clouds.as_ref().and_then(|c| c.raster.as_ref()).and_then(|(_, _, r, _)| r.outputs())
     }
 
     /// (Re)builds the cloud layer when its settings changed, and uploads the frame's generation
@@ -259,8 +281,11 @@ impl Renderer {
             self.built_for = Some(self.atmosphere_uniform);
         }
         if let Some(clouds) = &self.clouds {
-            // The frame's cloud particles, from the ring lattice around the camera.
-            clouds.field.encode(encoder, timer);
+            // The frame's cloud particles, from the ring lattice around the camera (unless a
+            // fixed set was given).
+            if !self.fixed_particles {
+                clouds.field.encode(encoder, timer);
+            }
             // Their sun transmittance and the light-space transmittance map, by light-space tiles.
             clouds.light.encode(device, encoder, timer, &clouds.field);
             // Per pixel: the particles shaded from the LUTs and blended as volumes.

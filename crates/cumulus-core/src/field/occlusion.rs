@@ -70,10 +70,25 @@ pub fn optical_depth_toward_sun(particles: &[Particle], skip: Option<usize>, ori
         .sum()
 }
 
-/// Sun transmittance (single, multiple scattering) of particle `index` at its centre.
+/// Where a particle's sunlight enters it: the point of its ellipsoid farthest toward the sun,
+/// pulled in by [`SUN_POINT_DEPTH`]. The scattering LUTs light an isolated particle through its
+/// whole sunlit side; what other particles take away is the light that reaches that side, so
+/// occlusion is measured there rather than at the centre, which in a cloud of overlapping
+/// particles lies deep inside its neighbours even at the sunlit top.
+#[must_use]
+pub fn sun_point(p: &Particle, toward_sun: Vec3) -> Vec3 {
+    let local = Quat::from_array(p.rotation).inverse() * toward_sun;
+    let reach = (Vec3::from(p.semi_axes) * local).length();
+    Vec3::from(p.center) + toward_sun * reach * SUN_POINT_DEPTH
+}
+
+/// Fraction of the way from the centre to the sunward surface where occlusion is measured.
+pub const SUN_POINT_DEPTH: f32 = 0.8;
+
+/// Sun transmittance (single, multiple scattering) of particle `index` at its [`sun_point`].
 #[must_use]
 pub fn particle_sun_transmittance(particles: &[Particle], index: usize, toward_sun: Vec3, sigma: f32) -> [f32; 2] {
-    let tau = optical_depth_toward_sun(particles, Some(index), Vec3::from(particles[index].center), toward_sun, sigma);
+    let tau = optical_depth_toward_sun(particles, Some(index), sun_point(&particles[index], toward_sun), toward_sun, sigma);
     [(-tau).exp(), (-tau * MS_OPTICAL_DEPTH_SCALE).exp()]
 }
 

@@ -1,8 +1,11 @@
 // Per-particle sun transmittance (the talk's "Computing light occlusion"): walk the particle's
 // light-space tile list from the sun down to the particle, adding each occluder's optical depth
-// along the ray from the particle's centre toward the sun (chord x density x morph x sigma),
-// and stop once the transparency falls below 0.01. The orthographic view makes the ray one
-// point in light space, so the one tile under the centre lists every occluder of that ray.
+// along the ray toward the sun from where sunlight enters the particle (its sunward surface,
+// pulled in a little; the talk uses the centre) as chord x density x morph x sigma, and stop
+// once the transparency falls below 0.01. The orthographic view makes the ray one point in
+// light space, so the one tile under that point lists every occluder of that ray.
+
+const SUN_POINT_DEPTH: f32 = 0.8;
 
 #import light_common
 
@@ -20,8 +23,11 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         return;
     }
     let bounds = decode_bounds(bounds_raw);
-    let centre = particles[i].center;
-    let c = light_space(light, centre);
+    // Measured where sunlight enters the particle (field::occlusion::sun_point).
+    let me = particles[i];
+    let local = quat_rotate(quat_conjugate(me.rotation), light.toward_sun);
+    let origin = me.center + light.toward_sun * length(me.semi_axes * local) * SUN_POINT_DEPTH;
+    let c = light_space(light, origin);
     let tile = light_tile(light, bounds, c.xy);
     let range = ranges[u32(tile.x) + light.tiles * u32(tile.y)];
     // Depth keys are quantised: allow for two steps of it.
@@ -33,11 +39,11 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
             continue;
         }
         let q = particles[j];
-        // Sorted from the sun: past this depth no occluder reaches the sun side of the centre.
+        // Sorted from the sun: past this depth no occluder reaches the sun side of the origin.
         if dot(q.center, light.toward_sun) < cutoff {
             break;
         }
-        let t = ray_ellipsoid(q, centre, light.toward_sun);
+        let t = ray_ellipsoid(q, origin, light.toward_sun);
         tau += max(t.y - max(t.x, 0.0), 0.0) * q.density * q.morph * light.sigma;
         if exp(-tau) < MIN_TRANSMITTANCE {
             break;

@@ -63,7 +63,8 @@ impl ScatteringSettings {
     /// shadowed side of thick particles) and view-direction resolution (the forward-peaked
     /// remainder of the phase function), once the level axis is interpolated as a cubic in
     /// log-log (see the module doc); at default quality, mean radiance error 1.8% (max 8.4%,
-    /// Monte-Carlo noise 1.1%) for about 47 s.
+    /// Monte-Carlo noise 1.1%); the gather runs in 0.6 of its former time under the same load
+    /// (the whole set took 59 s before on an idle machine; see `cumulus precompute --json`).
     pub fn for_quality(quality: LutQuality, phase: PhaseFunction) -> Self {
         let (volume, surface, max_orders) = match quality {
             LutQuality::Low => ([12, 7, 12, 10], [16, 9, 8], 32),

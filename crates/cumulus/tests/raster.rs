@@ -1,0 +1,52 @@
+//! The tile rasterizer on hand-made particle sets.
+
+mod common;
+
+use cumulus::gpu::{GpuContext, Timer};
+use cumulus::model::field::Particle;
+use cumulus::model::Scene;
+use cumulus::Renderer;
+use glam::{Quat, Vec3};
+
+const SIZE: [u32; 2] = [96, 64];
+
+fn scene(extra: &[&str]) -> Scene {
+    let mut sets: Vec<String> = ["clouds.lut_quality=low", "clouds.rings=1", "clouds.cells_per_ring=16", "camera.position_m=[0, 300, 0]", "camera.pitch_deg=10"]
+        .iter()
+        .map(|s| (*s).to_owned())
+        .collect();
+    sets.extend(extra.iter().map(|s| (*s).to_owned()));
+    Scene::parse("", "test", &sets).unwrap()
+}
+
+fn sphere(c: Vec3, r: f32, density: f32) -> Particle {
+    Particle { center: c.to_array(), density, semi_axes: [r; 3], morph: 1.0, rotation: Quat::IDENTITY.to_array(), id: 0, flags: 1, sun_transmittance: [1.0; 2] }
+}
+
+/// Cloud radiance + transmittance per pixel.
+fn render(ctx: &GpuContext, scene: &Scene, particles: &[Particle]) -> Vec<[f32; 4]> {
+    let mut r = Renderer::new(&ctx.device);
+    r.prepare_with_particles(&ctx.device, &ctx.queue, scene, SIZE, particles).unwrap();
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    r.render(&ctx.device, &mut encoder, &mut Timer::disabled());
+    ctx.queue.submit([encoder.finish()]);
+    let (cloud, _) = r.cloud_targets().unwrap();
+    cumulus::gpu::read_texture_rgba32f(&ctx.device, &ctx.queue, cloud).unwrap()
+}
+
+#[test]
+fn one_particle_in_view_is_opaque_at_its_centre_and_lit() {
+    let Some(ctx) = common::context() else { return };
+    let s = scene(&[]);
+    // 3 km ahead, on the view axis.
+    let forward = s.camera.forward();
+    let eye = Vec3::new(0.0, 300.0, 0.0);
+    let p = sphere(eye + forward * 3000.0, 300.0, 1.0);
+    let img = render(&ctx, &s, &[p]);
+    let centre = img[(SIZE[1] / 2 * SIZE[0] + SIZE[0] / 2) as usize];
+    let corner = img[0];
+    eprintln!("centre {centre:?}, corner {corner:?}");
+    assert_eq!(corner, [0.0, 0.0, 0.0, 1.0], "nothing at the corner");
+    assert!(centre[3] < 0.05, "a 600 m sphere of extinction 0.07/m is opaque: T = {}", centre[3]);
+    assert!(centre[..3].iter().all(|c| c.is_finite() && *c > 0.0));
+}
