@@ -19,6 +19,7 @@ const MODULES: &[(&str, &str)] = &[
     ("light_common", include_str!("../light/light_common.wgsl")),
     ("cloud_shadow", include_str!("../light/cloud_shadow.wgsl")),
     ("raster_common", include_str!("../raster/raster_common.wgsl")),
+    ("raster_blend", include_str!("../raster/raster_blend.wgsl")),
 ];
 
 /// Entry-point shaders, one per pass, by pass name.
@@ -75,6 +76,15 @@ pub fn source_with(name: &str, defines: &[(&str, &str)]) -> String {
         src = src.replace(word, value);
     }
     src
+}
+
+/// Resolves the `#import` lines of `src` (WGSL written outside the pass table, e.g. a test's
+/// harness around a shared module).
+pub fn assemble(src: &str) -> String {
+    let mut out = String::new();
+    let mut included = Vec::new();
+    append(src, &mut out, &mut included);
+    out
 }
 
 fn flatten(name: &str) -> String {

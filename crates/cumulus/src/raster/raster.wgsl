@@ -15,6 +15,7 @@
 #import particle
 #import phase
 #import scattering_lookup
+#import raster_blend
 
 struct RasterLuts {
     od_dim: vec4f,
@@ -41,7 +42,6 @@ struct RasterLuts {
 @group(1) @binding(14) var scattering_sampler: sampler;
 
 const CHUNK: u32 = 128u;
-const MAX_PENDING: u32 = 4u;
 const MIN_T: f32 = 0.01;
 
 struct Shared {
@@ -53,103 +53,6 @@ struct Shared {
 var<workgroup> chunk: array<Shared, CHUNK>;
 var<workgroup> active_pixels: atomic<u32>;
 var<workgroup> remaining: u32;
-
-// Per-pixel blending state.
-struct Pixel {
-    colour: vec3f,
-    transmittance: f32,
-    front: f32,
-    count: u32,
-    // One spare slot for the segment being added.
-    exits: array<f32, MAX_PENDING + 1>,
-    sigma: array<f32, MAX_PENDING + 1>,
-    source: array<vec3f, MAX_PENDING + 1>,
-    depth_sum: f32,
-    weight_sum: f32,
-}
-
-// Integrates the homogeneous piece [a, b] of extinction s and source radiance l.
-fn integrate(px: ptr<function, Pixel>, a: f32, b: f32, s: f32, l: vec3f) {
-    let opacity = 1.0 - exp(-s * (b - a));
-    let w = (*px).transmittance * opacity;
-    (*px).colour += w * l;
-    (*px).depth_sum += w * 0.5 * (a + b);
-    (*px).weight_sum += w;
-    (*px).transmittance *= 1.0 - opacity;
-}
-
-// Commits the open segments (sorted by exit) from the front up to `e`, dropping those that end.
-fn commit_to(px: ptr<function, Pixel>, e: f32) {
-    var cur = (*px).front;
-    let n = (*px).count;
-    var kept = 0u;
-    for (var i = 0u; i < n; i++) {
-        let end = min((*px).exits[i], e);
-        if end > cur {
-            var s = 0.0;
-            var sl = vec3f(0.0);
-            for (var j = i; j < n; j++) {
-                s += (*px).sigma[j];
-                sl += (*px).sigma[j] * (*px).source[j];
-            }
-            integrate(px, cur, end, s, sl / max(s, 1e-30));
-            cur = end;
-        }
-    }
-    // Keep the segments that reach beyond e, in order.
-    for (var i = 0u; i < n; i++) {
-        if (*px).exits[i] > e {
-            (*px).exits[kept] = (*px).exits[i];
-            (*px).sigma[kept] = (*px).sigma[i];
-            (*px).source[kept] = (*px).source[i];
-            kept++;
-        }
-    }
-    (*px).count = kept;
-    (*px).front = max((*px).front, e);
-}
-
-// Adds the segment [entry, exit) of extinction s and source l.
-fn add_segment(px: ptr<function, Pixel>, entry: f32, exit: f32, s: f32, l: vec3f) {
-    if raster.pending == 0u {
-        integrate(px, entry, exit, s, l);
-        return;
-    }
-    var e = entry;
-    var sig = s;
-    if e < (*px).front {
-        // Arrived after a segment that starts later (the order by nearest possible entry is a
-        // bound, not exact): keep its optical depth over the part still open.
-        sig = s * (exit - e) / max(exit - (*px).front, 1e-6);
-        e = (*px).front;
-    }
-    commit_to(px, e);
-    // Insert by exit (one spare slot).
-    var i = (*px).count;
-    while i > 0u && (*px).exits[i - 1u] > exit {
-        (*px).exits[i] = (*px).exits[i - 1u];
-        (*px).sigma[i] = (*px).sigma[i - 1u];
-        (*px).source[i] = (*px).source[i - 1u];
-        i--;
-    }
-    (*px).exits[i] = exit;
-    (*px).sigma[i] = sig;
-    (*px).source[i] = l;
-    (*px).count++;
-    if (*px).count > min(raster.pending, MAX_PENDING) {
-        // Too many open: the two farthest-reaching become one, with their optical depth from
-        // the front and their optical-depth-weighted source.
-        let f = (*px).front;
-        let a = (*px).count - 2u;
-        let b = (*px).count - 1u;
-        let ta = (*px).sigma[a] * ((*px).exits[a] - f);
-        let tb = (*px).sigma[b] * ((*px).exits[b] - f);
-        (*px).sigma[a] = (ta + tb) / max((*px).exits[b] - f, 1e-6);
-        (*px).source[a] = (ta * (*px).source[a] + tb * (*px).source[b]) / max(ta + tb, 1e-30);
-        (*px).exits[a] = (*px).exits[b];
-        (*px).count--;
-    }
-}
 
 // Ray length to the ground (the scene's depth), metres; a huge value when the ray misses it.
 fn ground_distance(eye_km: vec3f, dir: vec3f) -> f32 {
@@ -175,8 +78,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
     let dir = camera_ray(raster, vec2f(pixel) + 0.5);
     let scene_depth = ground_distance(frame.camera_position.xyz, dir);
     let toward_sun = frame.sun_direction.xyz;
-    var px: Pixel;
-    px.transmittance = 1.0;
+    var px = empty_pixel();
     var done = !inside;
     if local == 0u {
         atomicStore(&active_pixels, 0u);
@@ -231,16 +133,14 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
             // scales (so thin, low-density rims do not glow).
             let opacity_h = max(1.0 - exp(-density * luts.mean_fill * (t1 - t0)), 1e-6);
             let source = lit / opacity_h + chunk[k].ambient / 3.14159265;
-            add_segment(&px, t0, t1, tau / (t1 - t0), source);
+            add_segment(&px, raster.pending, t0, t1, tau / (t1 - t0), source);
             if px.transmittance < MIN_T {
                 done = true;
                 atomicSub(&active_pixels, 1u);
             }
         }
     }
-    if raster.pending > 0u {
-        commit_to(&px, 3.0e38);
-    }
+    finish(&px, raster.pending);
     if inside {
         textureStore(cloud_out, pixel, vec4f(px.colour, px.transmittance));
         let depth = select(3.0e38, px.depth_sum / px.weight_sum, px.weight_sum > 1e-6);
