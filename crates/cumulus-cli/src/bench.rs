@@ -21,7 +21,7 @@ pub enum TimerChoice {
 
 #[derive(Serialize)]
 struct PassStats {
-    name: &'static str,
+    name: String,
     ms_median: f64,
     ms_min: f64,
     ms_max: f64,
@@ -118,7 +118,7 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: Timer
         TimerChoice::Auto if ctx.info.device_type == wgpu::DeviceType::Cpu => Timer::wall(&ctx.device, &ctx.queue),
         TimerChoice::Auto => Timer::timestamps(&ctx.device, &ctx.queue, MAX_PASSES),
     };
-    let mut per_pass: Vec<(&'static str, Vec<f64>)> = Vec::new();
+    let mut per_pass: Vec<(String, Vec<f64>)> = Vec::new();
     let mut totals = Vec::new();
     let mut walls = Vec::new();
     for frame in 0..warmup + frames {
@@ -137,13 +137,22 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: Timer
         }
         walls.push(wall);
         let mut total = 0.0;
+        // A pass that runs more than once a frame (each digit of a sort; the light's and the
+        // camera's bins) is listed once, with its frame total.
+        let mut frame_passes: Vec<(String, f64)> = Vec::new();
         for t in timings {
             if !PRECOMPUTE_PASSES.contains(&t.name) {
                 total += t.ms;
             }
-            match per_pass.iter_mut().find(|(n, _)| *n == t.name) {
-                Some((_, v)) => v.push(t.ms),
-                None => per_pass.push((t.name, vec![t.ms])),
+            match frame_passes.iter_mut().find(|(n, _)| n == t.name) {
+                Some((_, ms)) => *ms += t.ms,
+                None => frame_passes.push((t.name.to_owned(), t.ms)),
+            }
+        }
+        for (name, ms) in frame_passes {
+            match per_pass.iter_mut().find(|(n, _)| *n == name) {
+                Some((_, v)) => v.push(ms),
+                None => per_pass.push((name, vec![ms])),
             }
         }
         totals.push(total);
@@ -151,11 +160,11 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: Timer
     let passes: Vec<PassStats> = per_pass
         .into_iter()
         .map(|(name, mut v)| PassStats {
+            per_frame: !PRECOMPUTE_PASSES.contains(&name.as_str()),
             name,
             ms_median: median(&mut v),
             ms_min: v.first().copied().unwrap_or(0.0),
             ms_max: v.last().copied().unwrap_or(0.0),
-            per_frame: !PRECOMPUTE_PASSES.contains(&name),
         })
         .collect();
     let field = if scene.clouds.enabled {

@@ -31,6 +31,16 @@ pub struct SceneArgs {
     /// Image size, overriding camera.size.
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub size: Option<[u32; 2]>,
+    /// Cloud blending, overriding render.mode: `volume` (volume-aware) or `alpha`.
+    #[arg(long, value_enum)]
+    pub mode: Option<ModeArg>,
+}
+
+/// `--mode` values.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum ModeArg {
+    Volume,
+    Alpha,
 }
 
 #[derive(Subcommand)]
@@ -188,6 +198,13 @@ impl SceneArgs {
                 }
             }
         };
+        let mut scene = scene;
+        if let Some(mode) = self.mode {
+            scene.render.mode = match mode {
+                ModeArg::Volume => cumulus::model::scene::BlendMode::Volume,
+                ModeArg::Alpha => cumulus::model::scene::BlendMode::Alpha,
+            };
+        }
         let size = self.size.unwrap_or(scene.camera.size);
         Ok((scene, size))
     }

@@ -188,11 +188,30 @@ pub struct Render {
     pub exposure_ev100: f32,
     /// Tone-mapping curve from exposed radiance to display values.
     pub tonemapper: Tonemapper,
+    /// How overlapping cloud particles are merged: `volume` (volume-aware blending) or `alpha`
+    /// (conventional alpha blending of the same shaded particles).
+    pub mode: BlendMode,
+    /// Open segments each pixel keeps in `volume` mode, in 1..=4: overlaps of up to this many
+    /// particles are integrated exactly.
+    pub blend_segments: u32,
+}
+
+/// How overlapping cloud particles are merged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BlendMode {
+    /// Volume-aware blending: overlapping particles merged as volumes.
+    #[default]
+    Volume,
+    /// Conventional alpha blending, nearest first.
+    Alpha,
 }
 
 impl Default for Render {
     fn default() -> Self {
         Self {
+            mode: BlendMode::Volume,
+            blend_segments: 2,
             exposure_ev100: 14.0,
             tonemapper: Tonemapper::Agx,
         }
@@ -707,7 +726,8 @@ impl Render {
             "render.exposure_ev100",
             self.exposure_ev100,
             Allowed::closed(-10.0, 30.0, "EV100"),
-        )
+        )?;
+        check_count("render.blend_segments", self.blend_segments, 1, 4, 1)
     }
 }
 

@@ -199,6 +199,13 @@ impl Renderer {
         let extinction = scene.clouds.extinction_per_m * scene.clouds.density;
         let max_radius = cumulus_core::field::generate::max_semi_axis(&clouds.field.lattice);
         clouds.light.prepare(queue, params.toward_sun, extinction * clouds.mean_fill, max_radius);
+        if let Some((_, _, raster, _)) = &mut self.clouds.as_mut().expect("built above").raster {
+            raster.set_blending(match scene.render.mode {
+                cumulus_core::scene::BlendMode::Volume => crate::raster::Blending::Volume(scene.render.blend_segments),
+                cumulus_core::scene::BlendMode::Alpha => crate::raster::Blending::Alpha,
+            });
+        }
+        let clouds = self.clouds.as_ref().expect("built above");
         if let Some((_, _, raster, _)) = &clouds.raster {
             let cam = &scene.camera;
             let forward = cam.forward();

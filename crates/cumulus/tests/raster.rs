@@ -50,3 +50,39 @@ fn one_particle_in_view_is_opaque_at_its_centre_and_lit() {
     assert!(centre[3] < 0.05, "a 600 m sphere of extinction 0.07/m is opaque: T = {}", centre[3]);
     assert!(centre[..3].iter().all(|c| c.is_finite() && *c > 0.0));
 }
+
+#[test]
+fn one_isolated_particle_is_the_same_in_volume_and_alpha_modes() {
+    let Some(ctx) = common::context() else { return };
+    let eye = Vec3::new(0.0, 300.0, 0.0);
+    let s = scene(&[]);
+    let p = sphere(eye + s.camera.forward() * 2500.0 + Vec3::new(150.0, 80.0, 0.0), 350.0, 0.7);
+    let volume = render(&ctx, &scene(&["render.mode=\"volume\""]), &[p]);
+    let alpha = render(&ctx, &scene(&["render.mode=\"alpha\""]), &[p]);
+    let covered = volume.iter().filter(|v| v[3] < 1.0).count();
+    assert!(covered > 100, "the particle covers {covered} pixels");
+    for (v, a) in volume.iter().zip(&alpha) {
+        for k in 0..4 {
+            assert!((v[k] - a[k]).abs() <= 1e-4 * (1.0 + v[k].abs()), "volume {v:?} vs alpha {a:?}");
+        }
+    }
+}
+
+#[test]
+fn a_camera_inside_a_cloud_sees_no_holes_nan_or_inf() {
+    let Some(ctx) = common::context() else { return };
+    // The eye inside a big particle, with more around it: every pixel looks through cloud.
+    let eye = Vec3::new(0.0, 300.0, 0.0);
+    let mut particles = vec![sphere(eye + Vec3::new(20.0, 10.0, -30.0), 400.0, 1.0)];
+    for k in 0..8 {
+        let a = k as f32 * std::f32::consts::TAU / 8.0;
+        particles.push(sphere(eye + Vec3::new(500.0 * a.cos(), 100.0, 500.0 * a.sin()), 250.0, 0.8));
+    }
+    for mode in ["\"volume\"", "\"alpha\""] {
+        let img = render(&ctx, &scene(&[&format!("render.mode={mode}")]), &particles);
+        for px in &img {
+            assert!(px.iter().all(|c| c.is_finite() && *c >= 0.0), "{mode}: {px:?}");
+            assert!(px[3] < 0.5, "{mode}: a hole: transmittance {}", px[3]);
+        }
+    }
+}
