@@ -255,11 +255,26 @@ impl Renderer {
         Ok(())
     }
 
-    /// After a frame: if the light view's tile lists overflowed their buffers (some keys were
-    /// dropped), grows them so the next frame fits, and returns true: the frame should be
-    /// rendered again. Reads back one counter, so interactive use calls it now and then.
+    /// After a frame: if the light view's or the camera's tile lists overflowed their buffers
+    /// (some keys were dropped), grows them so the next frame fits, and returns true: the frame
+    /// should be rendered again. Reads back one counter, so interactive use calls it now and then.
     pub fn grow_if_overflowed(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<bool> {
-        let Some(clouds) = &self.clouds else { return Ok(false) };
+        let Some(clouds) = &mut self.clouds else { return Ok(false) };
+        // The camera's bins first: they only need the rasterizer rebuilt.
+        if let Some((_, luts, raster, at)) = &mut clouds.raster
+            && let Some(bins) = raster.bins()
+        {
+            let needed = bins.needed(device, queue)?;
+            if needed > bins.capacity {
+                raster.resize(device, queue, *at, &clouds.field, luts, needed.saturating_add(needed / 4))?;
+                let (cloud, depth) = raster.outputs().expect("resized");
+                let (cloud, depth) = (cloud.create_view(&Default::default()), depth.create_view(&Default::default()));
+                self.sky_shadows = self.sky.bind_clouds(device, &clouds.light.shadow_inputs(), (&cloud, &depth));
+                self.prepare_field(device, queue, scene, size)?;
+                return Ok(true);
+            }
+        }
+        let clouds = self.clouds.as_ref().expect("checked above");
         let needed = clouds.light.bins.needed(device, queue)?;
         if needed <= clouds.light.bins.capacity {
             return Ok(false);

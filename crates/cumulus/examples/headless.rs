@@ -1,0 +1,27 @@
+//! Embedding the renderer in a plain wgpu program, headlessly: open a device, let the
+//! `Renderer` record a frame into its encoder, read the tonemapped image back and write a PNG.
+//!
+//! `cargo run --release -p cumulus --example headless -- [out.png]`
+
+use cumulus::gpu::{GpuContext, Timer};
+use cumulus::model::Scene;
+use cumulus::Renderer;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let out = std::env::args().nth(1).unwrap_or_else(|| "headless.png".into());
+    let ctx = GpuContext::new()?;
+    // Any scene: the defaults, a little smaller, with quick LUTs.
+    let scene = Scene::parse("", "example", &["camera.size=[480,270]".into(), "clouds.lut_quality=\"low\"".into()])?;
+    let size = scene.camera.size;
+    let mut renderer = Renderer::new(&ctx.device);
+    renderer.prepare(&ctx.device, &ctx.queue, &scene, size)?;
+    // The application owns the encoder and the submission.
+    let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("app frame") });
+    renderer.render(&ctx.device, &mut encoder, &mut Timer::disabled());
+    ctx.queue.submit([encoder.finish()]);
+    let ldr = renderer.ldr_texture().expect("prepared");
+    let pixels = cumulus::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, ldr)?;
+    image::save_buffer(&out, &pixels, size[0], size[1], image::ExtendedColorType::Rgba8)?;
+    println!("wrote {out} ({}x{}) on {}", size[0], size[1], ctx.info.name);
+    Ok(())
+}
