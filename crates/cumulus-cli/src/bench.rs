@@ -46,6 +46,20 @@ struct Report {
     /// The cloud field: memory per particle and of the scene's field, and (with
     /// `--field-sweep`) generation time against lattice size.
     field: Option<FieldReport>,
+    /// GPU memory the renderer allocates for this scene at 1920x1080: every buffer and texture.
+    memory_1080p: Memory,
+}
+
+#[derive(Serialize)]
+struct Memory {
+    parts: Vec<MemoryPart>,
+    total_bytes: u64,
+}
+
+#[derive(Serialize)]
+struct MemoryPart {
+    name: &'static str,
+    bytes: u64,
 }
 
 #[derive(Serialize)]
@@ -95,7 +109,7 @@ fn time_field(ctx: &GpuContext, scene: &cumulus::model::Scene, size: [u32; 2], f
         }
     }
     let (particles, visible) = field.read_particles(&ctx.device, &ctx.queue)?;
-    Ok((median(&mut ms), particles.len() as u32, visible, field.bytes(&maps)))
+    Ok((median(&mut ms), particles.len() as u32, visible, field.bytes_allocated()))
 }
 
 /// Passes that run only when the atmosphere changes.
@@ -191,6 +205,13 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: Timer
     } else {
         None
     };
+    let memory_1080p = {
+        let mut r = Renderer::new(&ctx.device);
+        r.prepare(&ctx.device, &ctx.queue, &scene, [1920, 1080])?;
+        let parts: Vec<MemoryPart> = r.gpu_bytes().into_iter().map(|(name, bytes)| MemoryPart { name, bytes }).collect();
+        let total_bytes = parts.iter().map(|p| p.bytes).sum();
+        Memory { parts, total_bytes }
+    };
     let report = Report {
         adapter: ctx.info.name.clone(),
         backend: format!("{:?}", ctx.info.backend),
@@ -205,6 +226,7 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: Timer
         total_ms_median: median(&mut totals),
         wall_ms_median: median(&mut walls),
         field,
+        memory_1080p,
     };
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -229,6 +251,12 @@ fn print_table(r: &Report) {
     println!("{:<24} {:>10.3}", "total (per frame)", r.total_ms_median);
     println!("{:<24} {:>10.3}", "wall (whole frame)", r.wall_ms_median);
     println!("* rebuilt only when the atmosphere changes; timed every frame here, not in the total");
+    let mib = |b: u64| b as f64 / (1024.0 * 1024.0);
+    println!();
+    println!("GPU memory at 1920x1080: {:.2} MiB", mib(r.memory_1080p.total_bytes));
+    for p in &r.memory_1080p.parts {
+        println!("  {:<22} {:>8.2} MiB", p.name, mib(p.bytes));
+    }
     if let Some(f) = &r.field {
         println!();
         println!(

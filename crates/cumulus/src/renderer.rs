@@ -334,6 +334,24 @@ impl Renderer {
         self.targets.as_ref().map(|t| &t.ldr)
     }
 
+    /// GPU memory the renderer holds, bytes, by part: every buffer and texture it allocated
+    /// (image targets, atmosphere, cloud field, light view, particle LUTs, rasterizer).
+    pub fn gpu_bytes(&self) -> Vec<(&'static str, u64)> {
+        let mut parts = vec![("atmosphere", self.atmosphere.resources.bytes())];
+        if let Some(t) = &self.targets {
+            parts.push(("image targets", crate::gpu::texture_bytes(&t.hdr) + crate::gpu::texture_bytes(&t.ldr)));
+        }
+        if let Some(c) = &self.clouds {
+            parts.push(("cloud field", c.field.bytes_allocated()));
+            parts.push(("light view", c.light.bytes()));
+            if let Some((_, luts, raster, _)) = &c.raster {
+                parts.push(("particle LUTs", luts.bytes()));
+                parts.push(("rasterizer", raster.bytes()));
+            }
+        }
+        parts
+    }
+
     /// The cloud field of the last prepared frame (`None` when clouds are disabled).
     pub fn field(&self) -> Option<&CloudField> {
         self.clouds.as_ref().map(|c| &c.field)

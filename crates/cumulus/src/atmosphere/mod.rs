@@ -77,6 +77,12 @@ pub struct AtmosphereResources {
 }
 
 impl AtmosphereResources {
+    /// GPU bytes of the LUTs and uniforms.
+    pub fn bytes(&self) -> u64 {
+        let luts = [&self.transmittance, &self.multiscattering, &self.irradiance, &self.sky_view, &self.aerial_perspective];
+        luts.iter().map(|l| crate::gpu::texture_bytes(&l.texture)).sum::<u64>() + self.atmosphere_buffer.size() + self.frame_buffer.size()
+    }
+
     fn new(device: &wgpu::Device) -> Self {
         let uniform = |label, size| {
             device.create_buffer(&wgpu::BufferDescriptor {

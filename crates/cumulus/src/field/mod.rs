@@ -83,6 +83,8 @@ pub struct CloudField {
     generate_group: wgpu::BindGroup,
     args_group: wgpu::BindGroup,
     user_weather: bool,
+    /// Bytes of the two cover maps on the GPU.
+    map_bytes: u64,
 }
 
 fn map_texture(device: &wgpu::Device, queue: &wgpu::Queue, label: &str, map: &Map2) -> Result<wgpu::TextureView> {
@@ -186,7 +188,8 @@ impl CloudField {
                 wgpu::BindGroupEntry { binding: 1, resource: dispatch_args.as_entire_binding() },
             ],
         });
-        Ok(Self { lattice, generate, args_pass, uniform, particles, counts, dispatch_args, generate_group, args_group, user_weather: maps.user_weather })
+        let map_bytes = [&maps.detail, &maps.weather].iter().map(|m| 4 * u64::from(m.size[0]) * u64::from(m.size[1])).sum();
+        Ok(Self { lattice, generate, args_pass, uniform, particles, counts, dispatch_args, generate_group, args_group, user_weather: maps.user_weather, map_bytes })
     }
 
     /// Uploads the frame's generation parameters (their lattice must be this field's).
@@ -221,10 +224,9 @@ impl CloudField {
     }
 
     /// Bytes of GPU memory the field allocates (buffers and textures).
-    pub fn bytes(&self, maps: &CoverageMaps) -> u64 {
+    pub fn bytes_allocated(&self) -> u64 {
         let noise = u64::from(cumulus_core::noise::NOISE_SIZE).pow(3);
-        let map = |m: &Map2| 4 * u64::from(m.size[0]) * u64::from(m.size[1]);
-        self.particles.size() + self.uniform.size() + self.counts.size() + self.dispatch_args.size() + noise + map(&maps.detail) + map(&maps.weather)
+        self.particles.size() + self.uniform.size() + self.counts.size() + self.dispatch_args.size() + noise + self.map_bytes
     }
 
     /// Reads the last generation's particles back, by id (for tests and `cumulus export`; the
