@@ -31,7 +31,8 @@ pub struct SceneArgs {
     /// Image size, overriding camera.size.
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub size: Option<[u32; 2]>,
-    /// Cloud blending, overriding render.mode: `volume` (volume-aware) or `alpha`.
+    /// Cloud rendering, overriding render.mode: `volume` (volume-aware blending), `alpha` or
+    /// `raymarch` (the brute-force baseline).
     #[arg(long, value_enum)]
     pub mode: Option<ModeArg>,
 }
@@ -41,6 +42,7 @@ pub struct SceneArgs {
 pub enum ModeArg {
     Volume,
     Alpha,
+    Raymarch,
 }
 
 #[derive(Subcommand)]
@@ -203,6 +205,7 @@ impl SceneArgs {
             scene.render.mode = match mode {
                 ModeArg::Volume => cumulus::model::scene::BlendMode::Volume,
                 ModeArg::Alpha => cumulus::model::scene::BlendMode::Alpha,
+                ModeArg::Raymarch => cumulus::model::scene::BlendMode::Raymarch,
             };
         }
         let size = self.size.unwrap_or(scene.camera.size);

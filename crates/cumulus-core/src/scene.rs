@@ -194,6 +194,10 @@ pub struct Render {
     /// Open segments each pixel keeps in `volume` mode, in 1..=4: overlaps of up to this many
     /// particles are integrated exactly.
     pub blend_segments: u32,
+    /// Steps along each view ray in `raymarch` mode, in 1..=4096.
+    pub raymarch_steps: u32,
+    /// Steps toward the sun at each view step in `raymarch` mode, in 1..=1024.
+    pub shadow_steps: u32,
 }
 
 /// How overlapping cloud particles are merged.
@@ -205,6 +209,9 @@ pub enum BlendMode {
     Volume,
     /// Conventional alpha blending, nearest first.
     Alpha,
+    /// A brute-force ray march through the same density field (single scattering and sky
+    /// light): the baseline.
+    Raymarch,
 }
 
 impl Default for Render {
@@ -212,6 +219,8 @@ impl Default for Render {
         Self {
             mode: BlendMode::Volume,
             blend_segments: 2,
+            raymarch_steps: 128,
+            shadow_steps: 16,
             exposure_ev100: 14.0,
             tonemapper: Tonemapper::Agx,
         }
@@ -727,7 +736,9 @@ impl Render {
             self.exposure_ev100,
             Allowed::closed(-10.0, 30.0, "EV100"),
         )?;
-        check_count("render.blend_segments", self.blend_segments, 1, 4, 1)
+        check_count("render.blend_segments", self.blend_segments, 1, 4, 1)?;
+        check_count("render.raymarch_steps", self.raymarch_steps, 1, 4096, 1)?;
+        check_count("render.shadow_steps", self.shadow_steps, 1, 1024, 1)
     }
 }
 

@@ -203,6 +203,10 @@ impl Renderer {
             raster.set_blending(match scene.render.mode {
                 cumulus_core::scene::BlendMode::Volume => crate::raster::Blending::Volume(scene.render.blend_segments),
                 cumulus_core::scene::BlendMode::Alpha => crate::raster::Blending::Alpha,
+                cumulus_core::scene::BlendMode::Raymarch => crate::raster::Blending::Raymarch {
+                    view_steps: scene.render.raymarch_steps,
+                    shadow_steps: scene.render.shadow_steps,
+                },
             });
         }
         let clouds = self.clouds.as_ref().expect("built above");
@@ -238,7 +242,7 @@ impl Renderer {
         };
         let phase = cumulus_core::phase::PhaseFunction::from_clouds(&scene.clouds);
         let mut raster = crate::raster::Rasterizer::new(device, queue, &self.atmosphere.resources, &luts, &phase, clouds.mean_fill);
-        raster.resize(device, queue, size, &clouds.field, &luts, 0)?;
+        raster.resize(device, queue, size, &clouds.field, &clouds.light, &luts, 0)?;
         let (cloud, depth) = raster.outputs().expect("resized");
         let (cloud, depth) = (cloud.create_view(&Default::default()), depth.create_view(&Default::default()));
         self.sky_shadows = self.sky.bind_clouds(device, &clouds.light.shadow_inputs(), (&cloud, &depth));
@@ -266,7 +270,7 @@ impl Renderer {
         {
             let needed = bins.needed(device, queue)?;
             if needed > bins.capacity {
-                raster.resize(device, queue, *at, &clouds.field, luts, needed.saturating_add(needed / 4))?;
+                raster.resize(device, queue, *at, &clouds.field, &clouds.light, luts, needed.saturating_add(needed / 4))?;
                 let (cloud, depth) = raster.outputs().expect("resized");
                 let (cloud, depth) = (cloud.create_view(&Default::default()), depth.create_view(&Default::default()));
                 self.sky_shadows = self.sky.bind_clouds(device, &clouds.light.shadow_inputs(), (&cloud, &depth));

@@ -86,3 +86,30 @@ fn a_camera_inside_a_cloud_sees_no_holes_nan_or_inf() {
         }
     }
 }
+
+#[test]
+fn the_ray_march_converges_to_the_lut_transmittance_of_a_particle() {
+    let Some(ctx) = common::context() else { return };
+    let eye = Vec3::new(0.0, 300.0, 0.0);
+    let s = scene(&[]);
+    let p = sphere(eye + s.camera.forward() * 2500.0, 350.0, 0.3);
+    let volume = render(&ctx, &scene(&["render.mode=\"volume\""]), &[p]);
+    let error = |steps: u32| {
+        let marched = render(&ctx, &scene(&["render.mode=\"raymarch\"", &format!("render.raymarch_steps={steps}"), "render.shadow_steps=2"]), &[p]);
+        let (mut sum, mut n) = (0.0f64, 0);
+        for (v, m) in volume.iter().zip(&marched) {
+            if v[3] < 0.999 || m[3] < 0.999 {
+                sum += f64::from((v[3] - m[3]).abs());
+                n += 1;
+            }
+        }
+        (sum / f64::from(n.max(1)), n)
+    };
+    let (coarse, n) = error(4);
+    let (fine, _) = error(256);
+    eprintln!("mean |T_volume - T_raymarch| over {n} pixels: {coarse:.4} at 4 steps, {fine:.4} at 256");
+    assert!(n > 100);
+    // The LUT's chord-mean density against midpoint integration of the same noisy particle.
+    assert!(fine < 0.01, "{fine}");
+    assert!(fine < coarse);
+}

@@ -52,6 +52,7 @@ pub const PASSES: &[(&str, &str)] = &[
     ("light_map", include_str!("../light/light_map.wgsl")),
     ("camera_bin", include_str!("../raster/camera_bin.wgsl")),
     ("raster", include_str!("../raster/raster.wgsl")),
+    ("raymarch", include_str!("../raster/raymarch.wgsl")),
 ];
 
 /// Words a pass may leave for its Rust side to choose, with the value used when it does not (and

@@ -25,6 +25,20 @@ pub enum Blending {
     Volume(u32),
     /// Conventional alpha blending of the same shaded particles, nearest first.
     Alpha,
+    /// The brute-force baseline: a ray march through the summed density field with a shadow
+    /// march at every step (`raymarch.wgsl`).
+    Raymarch { view_steps: u32, shadow_steps: u32 },
+}
+
+/// WGSL `RaymarchParams` (raymarch.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct RaymarchParams {
+    pub view_steps: u32,
+    pub shadow_steps: u32,
+    pub density_model: u32,
+    pub _pad: u32,
+    pub phase: [f32; 4],
 }
 
 /// WGSL `RasterUniform` (raster_common.wgsl).
@@ -81,6 +95,7 @@ struct Targets {
     bins: TileBins,
     bin_group: wgpu::BindGroup,
     raster_group: wgpu::BindGroup,
+    raymarch_group: wgpu::BindGroup,
 }
 
 pub struct Rasterizer {
@@ -88,7 +103,12 @@ pub struct Rasterizer {
     luts_uniform: wgpu::Buffer,
     bin_pass: ComputeShader,
     raster_pass: ComputeShader,
+    raymarch_pass: ComputeShader,
+    raymarch_params: wgpu::Buffer,
+    density_model: u32,
+    phase: [f32; 4],
     atmosphere_group: wgpu::BindGroup,
+    raymarch_atmosphere_group: wgpu::BindGroup,
     targets: Option<Targets>,
     blending: Blending,
 }
@@ -113,7 +133,15 @@ impl Rasterizer {
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, atmosphere: &crate::atmosphere::AtmosphereResources, luts: &ParticleLuts, phase: &PhaseFunction, mean_fill: f32) -> Self {
         let bin_pass = ComputeShader::new(device, "camera_bin");
         let raster_pass = ComputeShader::new(device, "raster");
+        let raymarch_pass = ComputeShader::new(device, "raymarch");
+        let raymarch_params = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cumulus.raster.raymarch"),
+            size: std::mem::size_of::<RaymarchParams>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         let atmosphere_group = atmosphere.bind_group0(device, &raster_pass);
+        let raymarch_atmosphere_group = atmosphere.bind_group0(device, &raymarch_pass);
         use wgpu::util::DeviceExt;
         let uniform = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("cumulus.raster.uniform"),
@@ -138,12 +166,25 @@ impl Rasterizer {
             usage: wgpu::BufferUsages::UNIFORM,
         });
         let _ = queue;
-        Self { uniform, luts_uniform, bin_pass, raster_pass, atmosphere_group, targets: None, blending: Blending::Volume(2) }
+        Self {
+            uniform,
+            luts_uniform,
+            bin_pass,
+            raster_pass,
+            raymarch_pass,
+            raymarch_params,
+            density_model: cumulus_core::particle::density_model_index(luts.optical_depth.settings.density_model),
+            phase: phase.gpu_params(),
+            atmosphere_group,
+            raymarch_atmosphere_group,
+            targets: None,
+            blending: Blending::Volume(2),
+        }
     }
 
     /// (Re)creates the targets and camera bins for `size`, binding `field`'s particles and
     /// `luts`; `capacity` tile keys (0: the default for the field).
-    pub fn resize(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, size: [u32; 2], field: &CloudField, luts: &ParticleLuts, capacity: u32) -> Result<()> {
+    pub fn resize(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, size: [u32; 2], field: &CloudField, light: &crate::light::LightOcclusion, luts: &ParticleLuts, capacity: u32) -> Result<()> {
         let tiles = [size[0].div_ceil(TILE_SIZE), size[1].div_ceil(TILE_SIZE)];
         let capacity = if capacity == 0 { field.lattice.slots().saturating_mul(KEYS_PER_SLOT).max(1 << 16) } else { capacity };
         let bins = TileBins::new(device, queue, tiles[0] * tiles[1], capacity)?;
@@ -177,15 +218,27 @@ impl Rasterizer {
             (12, wgpu::BindingResource::Sampler(&luts.optical_depth.sampler)),
             (13, wgpu::BindingResource::TextureView(&luts.scattering.view)),
             (14, wgpu::BindingResource::Sampler(&scattering_sampler)),
+            (15, light.uniform.as_entire_binding()),
+            (16, light.bounds.as_entire_binding()),
+            (17, light.bins.values.as_entire_binding()),
+            (18, light.bins.ranges.as_entire_binding()),
+            (19, wgpu::BindingResource::TextureView(&luts.optical_depth.noise_view)),
+            (20, wgpu::BindingResource::Sampler(&luts.optical_depth.noise_sampler)),
+            (21, self.raymarch_params.as_entire_binding()),
         ];
         let bin_group = self.bin_pass.bind_group0(device, &resources);
-        let entries: Vec<wgpu::BindGroupEntry<'_>> = resources
-            .iter()
-            .filter(|(b, _)| [0, 1, 4, 7, 8, 9, 10, 11, 12, 13, 14].contains(b))
-            .map(|(binding, resource)| wgpu::BindGroupEntry { binding: *binding, resource: resource.clone() })
-            .collect();
-        let raster_group = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("cumulus.raster"), layout: &self.raster_pass.pipeline.get_bind_group_layout(1), entries: &entries });
-        self.targets = Some(Targets { size, cloud, depth, bins, bin_group, raster_group });
+        // Group 1 of the tile passes (group 0 is the atmosphere's).
+        let group1 = |pass: &ComputeShader, used: &[u32]| {
+            let entries: Vec<wgpu::BindGroupEntry<'_>> = resources
+                .iter()
+                .filter(|(b, _)| used.contains(b))
+                .map(|(binding, resource)| wgpu::BindGroupEntry { binding: *binding, resource: resource.clone() })
+                .collect();
+            device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(pass.name), layout: &pass.pipeline.get_bind_group_layout(1), entries: &entries })
+        };
+        let raster_group = group1(&self.raster_pass, &[0, 1, 4, 7, 8, 9, 10, 11, 12, 13, 14]);
+        let raymarch_group = group1(&self.raymarch_pass, &[0, 1, 4, 7, 8, 9, 15, 16, 17, 18, 19, 20, 21]);
+        self.targets = Some(Targets { size, cloud, depth, bins, bin_group, raster_group, raymarch_group });
         Ok(())
     }
 
@@ -198,8 +251,12 @@ impl Rasterizer {
         let t = self.targets.as_ref().expect("Rasterizer::resize before prepare");
         let pending = match self.blending {
             Blending::Volume(k) => k.clamp(1, MAX_PENDING),
-            Blending::Alpha => 0,
+            Blending::Alpha | Blending::Raymarch { .. } => 0,
         };
+        if let Blending::Raymarch { view_steps, shadow_steps } = self.blending {
+            let p = RaymarchParams { view_steps, shadow_steps, density_model: self.density_model, _pad: 0, phase: self.phase };
+            queue.write_buffer(&self.raymarch_params, 0, bytemuck::bytes_of(&p));
+        }
         let u = RasterUniform {
             eye: view.eye.to_array(),
             tile_size: TILE_SIZE,
@@ -227,7 +284,10 @@ impl Rasterizer {
         self.bin_pass.dispatch_indirect(encoder, timer, &[&t.bin_group], &field.dispatch_args, 0);
         t.bins.encode_sort_and_ranges(device, encoder, timer);
         let tiles = [t.size[0].div_ceil(TILE_SIZE), t.size[1].div_ceil(TILE_SIZE), 1];
-        self.raster_pass.dispatch(encoder, timer, &[&self.atmosphere_group, &t.raster_group], tiles);
+        match self.blending {
+            Blending::Raymarch { .. } => self.raymarch_pass.dispatch(encoder, timer, &[&self.raymarch_atmosphere_group, &t.raymarch_group], tiles),
+            _ => self.raster_pass.dispatch(encoder, timer, &[&self.atmosphere_group, &t.raster_group], tiles),
+        }
     }
 
     /// The cloud radiance + transmittance and depth targets.

@@ -1,0 +1,138 @@
+// The brute-force baseline (render.mode = "raymarch"): per pixel, a ray march through the same
+// summed density field the particles stand for (each particle's reference density, noise
+// included, times its density, morph and the layer's extinction), with a shadow march toward
+// the sun at every step, lit by the same sun and sky light, with the same phase function. It
+// computes single scattering plus sky ambient only: what precomputation must beat in speed, and
+// in multiple scattering. The view ray's particles come from the camera tile's list; a shadow
+// ray's from its light-space tile (the orthographic light view makes it one tile).
+
+#import bindings
+#import functions
+#import raster_common
+#import particle
+#import phase
+
+struct RaymarchParams {
+    view_steps: u32,
+    shadow_steps: u32,
+    density_model: u32,
+    _pad: u32,
+    phase: PhaseParams,
+}
+
+@group(1) @binding(0) var<uniform> raster: RasterUniform;
+@group(1) @binding(1) var<storage, read> particles: array<Particle>;
+@group(1) @binding(4) var<storage, read> values: array<u32>;
+@group(1) @binding(7) var<storage, read> ranges: array<vec2u>;
+@group(1) @binding(8) var cloud_out: texture_storage_2d<rgba32float, write>;
+@group(1) @binding(9) var depth_out: texture_storage_2d<r32float, write>;
+@group(1) @binding(15) var<uniform> light: LightUniform;
+@group(1) @binding(16) var<storage, read> light_bounds: array<u32, 8>;
+@group(1) @binding(17) var<storage, read> light_values: array<u32>;
+@group(1) @binding(18) var<storage, read> light_ranges: array<vec2u>;
+@group(1) @binding(19) var noise: texture_3d<f32>;
+@group(1) @binding(20) var noise_sampler: sampler;
+@group(1) @binding(21) var<uniform> params: RaymarchParams;
+
+// Extinction of particle q at world point x (0 outside it).
+fn particle_extinction(q: Particle, x: vec3f) -> f32 {
+    let local = quat_rotate(quat_conjugate(q.rotation), x - q.center) / q.semi_axes;
+    if dot(local, local) >= 1.0 {
+        return 0.0;
+    }
+    return raster.extinction * q.density * q.morph * particle_density(noise, noise_sampler, params.density_model, local);
+}
+
+// Optical depth from x toward the sun, by the shadow march over x's light-space tile.
+fn sun_optical_depth(x: vec3f, bounds: LightBounds) -> f32 {
+    let xy = vec2f(dot(x, light.right), dot(x, light.up));
+    let tile = light_tile(light, bounds, xy);
+    let range = light_ranges[u32(tile.x) + light.tiles * u32(tile.y)];
+    // Farthest any occluder reaches toward the sun from x.
+    var t_max = 0.0;
+    for (var k = range.x; k < range.y; k++) {
+        let t = ray_ellipsoid(particles[light_values[k]], x, light.toward_sun);
+        t_max = max(t_max, t.y);
+    }
+    if t_max <= 0.0 {
+        return 0.0;
+    }
+    let dt = t_max / f32(params.shadow_steps);
+    var tau = 0.0;
+    for (var s = 0u; s < params.shadow_steps; s++) {
+        let p = x + light.toward_sun * (f32(s) + 0.5) * dt;
+        for (var k = range.x; k < range.y; k++) {
+            tau += particle_extinction(particles[light_values[k]], p) * dt;
+        }
+        if tau > 10.0 {
+            break;
+        }
+    }
+    return tau;
+}
+
+fn ground_distance(eye_km: vec3f, dir: vec3f) -> f32 {
+    let r = atmosphere.bottom_radius;
+    let b = dot(eye_km, dir);
+    let c = dot(eye_km, eye_km) - r * r;
+    let disc = b * b - c;
+    if disc < 0.0 || b > 0.0 {
+        return 1e9;
+    }
+    return (-b - sqrt(disc)) * 1000.0;
+}
+
+@compute @workgroup_size(16, 16)
+fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_id) lid: vec3u) {
+    let pixel = wg.xy * TILE_SIZE + lid.xy;
+    if any(pixel >= raster.size) {
+        return;
+    }
+    let range = ranges[wg.x + raster.tiles_x * wg.y];
+    let dir = camera_ray(raster, vec2f(pixel) + 0.5);
+    let scene_depth = ground_distance(frame.camera_position.xyz, dir);
+    // The view ray's extent through the tile's particles.
+    var t0 = 3.0e38;
+    var t1 = 0.0;
+    for (var k = range.x; k < range.y; k++) {
+        let t = ray_ellipsoid(particles[values[k]], raster.eye, dir);
+        if t.y > max(t.x, 0.0) {
+            t0 = min(t0, max(t.x, 0.0));
+            t1 = max(t1, t.y);
+        }
+    }
+    t1 = min(t1, scene_depth);
+    var colour = vec3f(0.0);
+    var transmittance = 1.0;
+    var depth_sum = 0.0;
+    var weight_sum = 0.0;
+    if t1 > t0 {
+        let bounds = decode_bounds(light_bounds);
+        let dt = (t1 - t0) / f32(params.view_steps);
+        let toward_sun = frame.sun_direction.xyz;
+        let phase_value = phase(dot(dir, toward_sun), params.phase);
+        for (var s = 0u; s < params.view_steps && transmittance > 1e-4; s++) {
+            let t = t0 + (f32(s) + 0.5) * dt;
+            let x = raster.eye + dir * t;
+            var sigma = 0.0;
+            for (var k = range.x; k < range.y; k++) {
+                sigma += particle_extinction(particles[values[k]], x);
+            }
+            if sigma <= 0.0 {
+                continue;
+            }
+            let km = x / 1000.0 + vec3f(0.0, atmosphere.bottom_radius, 0.0);
+            let sun = sun_illuminance_at(km) * exp(-sun_optical_depth(x, bounds));
+            // Single scattering (albedo 1) plus the sky's light as a diffuse source.
+            let source = sun * phase_value + sky_ambient_at(km) / 3.14159265;
+            let opacity = 1.0 - exp(-sigma * dt);
+            let w = transmittance * opacity;
+            colour += w * source;
+            depth_sum += w * t;
+            weight_sum += w;
+            transmittance *= 1.0 - opacity;
+        }
+    }
+    textureStore(cloud_out, pixel, vec4f(colour, transmittance));
+    textureStore(depth_out, pixel, vec4f(select(3.0e38, depth_sum / weight_sum, weight_sum > 1e-6), 0.0, 0.0, 0.0));
+}
