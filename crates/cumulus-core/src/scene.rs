@@ -198,6 +198,9 @@ pub struct Render {
     pub raymarch_steps: u32,
     /// Steps toward the sun at each view step in `raymarch` mode, in 1..=1024.
     pub shadow_steps: u32,
+    /// Clouds are rendered at 1/this of the image's resolution per side and upsampled with
+    /// their depth: 1, 2 or 4.
+    pub cloud_scale: u32,
 }
 
 /// How overlapping cloud particles are merged.
@@ -221,6 +224,7 @@ impl Default for Render {
             blend_segments: 2,
             raymarch_steps: 128,
             shadow_steps: 16,
+            cloud_scale: 2,
             exposure_ev100: 14.0,
             tonemapper: Tonemapper::Agx,
         }
@@ -738,7 +742,11 @@ impl Render {
         )?;
         check_count("render.blend_segments", self.blend_segments, 1, 4, 1)?;
         check_count("render.raymarch_steps", self.raymarch_steps, 1, 4096, 1)?;
-        check_count("render.shadow_steps", self.shadow_steps, 1, 1024, 1)
+        check_count("render.shadow_steps", self.shadow_steps, 1, 1024, 1)?;
+        if ![1, 2, 4].contains(&self.cloud_scale) {
+            return Err(Issue { path: "render.cloud_scale", value: self.cloud_scale.to_string(), allowed: "1, 2 or 4".to_owned(), limited_by: None });
+        }
+        Ok(())
     }
 }
 

@@ -220,6 +220,7 @@ impl Renderer {
                 forward,
                 right,
                 up: right.cross(forward),
+                // The image's field of view, whatever the clouds' resolution.
                 tan_half: [tan_y * size[0] as f32 / size[1] as f32, tan_y],
                 far: params.lattice.reach() * std::f32::consts::SQRT_2 + params.altitude + params.thickness,
             };
@@ -232,6 +233,9 @@ impl Renderer {
     /// rasterizer up for them, the field and the image size.
     fn prepare_raster(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<()> {
         let settings = crate::lut::LutSettings::new(&scene.clouds, scene.clouds.lut_quality);
+        // The clouds' own resolution.
+        let scale = scene.render.cloud_scale;
+        let size = [size[0].div_ceil(scale), size[1].div_ceil(scale)];
         let clouds = self.clouds.as_mut().expect("built before");
         if clouds.raster.as_ref().is_some_and(|(s, _, _, at)| *s == settings && *at == size) {
             return Ok(());

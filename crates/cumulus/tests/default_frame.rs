@@ -146,3 +146,25 @@ fn default_scene_with_clouds_is_finite_and_has_clouds() {
         .count();
     assert!(changed > (SIZE[0] * SIZE[1] / 3) as usize / 5, "{changed} sky pixels changed by clouds");
 }
+
+#[test]
+fn half_resolution_clouds_upsample_close_to_full_resolution() {
+    let Some(ctx) = context() else { return };
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/default.toml");
+    let at = |scale: u32| {
+        let s = Scene::load(std::path::Path::new(path), &["clouds.lut_quality=low".to_owned(), format!("render.cloud_scale={scale}")]).unwrap();
+        cumulus::render_image(&ctx, &s, SIZE).unwrap()
+    };
+    let (full, half) = (at(1), at(2));
+    let (mut diff, mut total) = (0.0f64, 0.0f64);
+    for (a, b) in full.hdr.iter().zip(&half.hdr) {
+        assert!(b.iter().all(|c| c.is_finite()));
+        for k in 0..3 {
+            diff += f64::from((a[k] - b[k]).abs());
+            total += f64::from(a[k]);
+        }
+    }
+    let relative = diff / total;
+    eprintln!("half-resolution clouds: mean relative difference {relative:.4}");
+    assert!(relative < 0.05, "{relative}");
+}

@@ -11,7 +11,7 @@ use glam::{Quat, Vec3};
 const SIZE: [u32; 2] = [96, 64];
 
 fn scene(extra: &[&str]) -> Scene {
-    let mut sets: Vec<String> = ["clouds.lut_quality=low", "clouds.rings=1", "clouds.cells_per_ring=16", "camera.position_m=[0, 300, 0]", "camera.pitch_deg=10"]
+    let mut sets: Vec<String> = ["clouds.lut_quality=low", "render.cloud_scale=1", "clouds.rings=1", "clouds.cells_per_ring=16", "camera.position_m=[0, 300, 0]", "camera.pitch_deg=10"]
         .iter()
         .map(|s| (*s).to_owned())
         .collect();

@@ -11,8 +11,8 @@
 @group(2) @binding(0) var<uniform> light: LightUniform;
 @group(2) @binding(1) var<storage, read> light_bounds: array<u32, 8>;
 @group(2) @binding(2) var shadow_map: texture_2d<f32>;
-// Clouds (raster/): radiance and transmittance, and their representative depth in metres. Any
-// other size than the image's means no clouds.
+// Clouds (raster/): radiance and transmittance, and their representative depth in metres, at
+// the image's size or a fraction of it; 1 x 1 means no clouds.
 @group(2) @binding(3) var cloud_radiance: texture_2d<f32>;
 @group(2) @binding(4) var cloud_depth: texture_2d<f32>;
 
@@ -60,6 +60,54 @@ fn sun_disk_pixel(pixel: vec2<f32>, center_dir: vec3<f32>) -> f32 {
     return sum / f32(SUN_SUBSAMPLES * SUN_SUBSAMPLES);
 }
 
+struct CloudSample {
+    radiance: vec4<f32>,
+    depth_m: f32,
+}
+
+// The clouds at full-resolution pixel centre `pixel`. The cloud targets may be smaller than the
+// image (render.cloud_scale): then a depth-aware bilinear upsample of the 2 x 2 texels around
+// it, each weighted by its bilinear weight and dropped where its cloud lies behind this pixel's
+// ground (or is the 1 x 1 "no clouds" target).
+fn clouds_at(pixel: vec2<f32>, scene_depth_m: f32) -> CloudSample {
+    let dims = textureDimensions(cloud_radiance);
+    var none: CloudSample;
+    none.radiance = vec4<f32>(0.0, 0.0, 0.0, 1.0);
+    none.depth_m = 3.0e38;
+    if all(dims == vec2<u32>(1u)) && any(frame.size != vec2<u32>(1u)) {
+        return none;
+    }
+    let q = pixel * vec2<f32>(dims) / vec2<f32>(frame.size) - 0.5;
+    let base = floor(q);
+    let f = q - base;
+    var sum = vec4<f32>(0.0);
+    var weight = 0.0;
+    var depth = 3.0e38;
+    for (var j = 0; j < 2; j++) {
+        for (var i = 0; i < 2; i++) {
+            let texel = clamp(vec2<i32>(base) + vec2<i32>(i, j), vec2<i32>(0), vec2<i32>(dims) - 1);
+            let w = select(1.0 - f.x, f.x, i == 1) * select(1.0 - f.y, f.y, j == 1);
+            let c = textureLoad(cloud_radiance, texel, 0);
+            let d = textureLoad(cloud_depth, texel, 0).r;
+            if c.a < 1.0 && d > scene_depth_m {
+                continue;
+            }
+            sum += w * c;
+            weight += w;
+            if c.a < 1.0 {
+                depth = min(depth, d);
+            }
+        }
+    }
+    if weight < 0.01 {
+        return none;
+    }
+    var s: CloudSample;
+    s.radiance = sum / weight;
+    s.depth_m = depth;
+    return s;
+}
+
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if any(id.xy >= frame.size) {
@@ -95,13 +143,11 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     // Clouds in front: L = L_behind T + T_air(d) C + (1 - T) inscatter(0, d), the sky's
     // in-scatter in front of the cloud not being hidden by it.
-    if all(textureDimensions(cloud_radiance) == frame.size) {
-        let cloud = textureLoad(cloud_radiance, id.xy, 0);
-        if cloud.a < 1.0 {
-            let d_km = textureLoad(cloud_depth, id.xy, 0).r / 1000.0;
-            let ap = aerial_perspective(pixel / vec2<f32>(frame.size), dir, min(d_km, 1e4));
-            radiance = radiance * cloud.a + ap.transmittance * cloud.rgb + (1.0 - cloud.a) * ap.inscatter;
-        }
+    let scene_depth_m = select(3.0e38, extent.length * 1000.0, extent.hits_ground);
+    let cloud = clouds_at(pixel, scene_depth_m);
+    if cloud.radiance.a < 1.0 {
+        let ap = aerial_perspective(pixel / vec2<f32>(frame.size), dir, min(cloud.depth_m / 1000.0, 1e4));
+        radiance = radiance * cloud.radiance.a + ap.transmittance * cloud.radiance.rgb + (1.0 - cloud.radiance.a) * ap.inscatter;
     }
     textureStore(hdr_out, id.xy, vec4<f32>(radiance, 1.0));
 }
