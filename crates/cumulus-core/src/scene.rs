@@ -201,6 +201,20 @@ pub struct Render {
     /// Clouds are rendered at 1/this of the image's resolution per side and upsampled with
     /// their depth: 1, 2 or 4.
     pub cloud_scale: u32,
+    /// Light occlusion between particles and cloud shadows: `tiling` (light-space tiles) or
+    /// `none` (every particle fully sunlit, no cloud shadows; for comparison).
+    pub occlusion: OcclusionMode,
+}
+
+/// How particles occlude the sun.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OcclusionMode {
+    /// Light-space tiling: per-particle sun transmittance and the light-space map.
+    #[default]
+    Tiling,
+    /// No occlusion: every particle sees the sun, the ground has no cloud shadows.
+    None,
 }
 
 /// How overlapping cloud particles are merged.
@@ -225,6 +239,7 @@ impl Default for Render {
             raymarch_steps: 128,
             shadow_steps: 16,
             cloud_scale: 2,
+            occlusion: OcclusionMode::Tiling,
             exposure_ev100: 14.0,
             tonemapper: Tonemapper::Agx,
         }

@@ -44,6 +44,8 @@ pub struct Renderer {
     sky_shadows: wgpu::BindGroup,
     /// The frame renders a given particle set instead of generating the field.
     fixed_particles: bool,
+    /// Light occlusion runs (render.occlusion = "tiling").
+    occlusion: bool,
 }
 
 /// The cloud layer on the GPU: its particles, their light occlusion and their rasterizer.
@@ -128,6 +130,7 @@ impl Renderer {
             no_shadows,
             sky_shadows,
             fixed_particles: false,
+            occlusion: true,
         }
     }
 
@@ -198,7 +201,9 @@ impl Renderer {
         clouds.field.prepare(queue, &params);
         let extinction = scene.clouds.extinction_per_m * scene.clouds.density;
         let max_radius = cumulus_core::field::generate::max_semi_axis(&clouds.field.lattice);
-        clouds.light.prepare(queue, params.toward_sun, extinction * clouds.mean_fill, max_radius);
+        self.occlusion = scene.render.occlusion == cumulus_core::scene::OcclusionMode::Tiling;
+        let clouds = self.clouds.as_ref().expect("built above");
+        clouds.light.prepare(queue, params.toward_sun, extinction * clouds.mean_fill, max_radius, self.occlusion);
         if let Some((_, _, raster, _)) = &mut self.clouds.as_mut().expect("built above").raster {
             raster.set_blending(match scene.render.mode {
                 cumulus_core::scene::BlendMode::Volume => crate::raster::Blending::Volume(scene.render.blend_segments),
@@ -317,7 +322,9 @@ impl Renderer {
                 clouds.field.encode(encoder, timer);
             }
             // Their sun transmittance and the light-space transmittance map, by light-space tiles.
-            clouds.light.encode(device, encoder, timer, &clouds.field);
+            if self.occlusion {
+                clouds.light.encode(device, encoder, timer, &clouds.field);
+            }
             // Per pixel: the particles shaded from the LUTs and blended as volumes.
             if let Some((_, _, raster, _)) = &clouds.raster {
                 raster.encode(device, encoder, timer, &clouds.field);

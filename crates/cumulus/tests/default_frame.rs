@@ -168,3 +168,19 @@ fn half_resolution_clouds_upsample_close_to_full_resolution() {
     eprintln!("half-resolution clouds: mean relative difference {relative:.4}");
     assert!(relative < 0.05, "{relative}");
 }
+
+#[test]
+fn occlusion_none_removes_the_cloud_shadows() {
+    let Some(ctx) = context() else { return };
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/default.toml");
+    // From above, looking down at the ground under the clouds.
+    let at = |occlusion: &str| {
+        let sets = ["clouds.lut_quality=low".to_owned(), "camera.position_m=[0, 6000, 0]".to_owned(), "camera.pitch_deg=-60".to_owned(), format!("render.occlusion=\"{occlusion}\"")];
+        let s = Scene::load(std::path::Path::new(path), &sets).unwrap();
+        let img = cumulus::render_image(&ctx, &s, SIZE).unwrap();
+        img.hdr.iter().map(|p| f64::from(p[0] + p[1] + p[2])).sum::<f64>() / img.hdr.len() as f64
+    };
+    let (tiling, none) = (at("tiling"), at("none"));
+    eprintln!("mean radiance from above: tiling {tiling:.1}, none {none:.1}");
+    assert!(none > 1.1 * tiling, "without occlusion the ground and clouds are brighter: {none} vs {tiling}");
+}

@@ -61,7 +61,7 @@ fn run_with_capacity(ctx: &GpuContext, particles: &[Particle], toward_sun: Vec3,
     field.load(&ctx.queue, particles).unwrap();
     let light = LightOcclusion::new(&ctx.device, &ctx.queue, &field, settings, capacity).unwrap();
     let max_radius = particles.iter().map(Particle::radius).fold(0.0, f32::max);
-    light.prepare(&ctx.queue, toward_sun, SIGMA, max_radius);
+    light.prepare(&ctx.queue, toward_sun, SIGMA, max_radius, true);
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
     light.encode(&ctx.device, &mut encoder, &mut Timer::disabled(), &field);
     ctx.queue.submit([encoder.finish()]);

@@ -126,8 +126,9 @@ impl LightOcclusion {
     }
 
     /// Uploads the frame's light view: the sun direction, the layer's extinction per unit
-    /// density (`extinction · mean_fill`) and the largest particle radius.
-    pub fn prepare(&self, queue: &wgpu::Queue, toward_sun: Vec3, sigma: f32, max_radius: f32) {
+    /// density (`extinction · mean_fill`) and the largest particle radius. Without `occlusion`
+    /// the map reads as "no shadows" (and the caller skips [`LightOcclusion::encode`]).
+    pub fn prepare(&self, queue: &wgpu::Queue, toward_sun: Vec3, sigma: f32, max_radius: f32, occlusion: bool) {
         let (right, up) = light_basis(toward_sun);
         let u = LightUniform {
             right: right.to_array(),
@@ -138,7 +139,7 @@ impl LightOcclusion {
             max_radius,
             sigma,
             ms_scale: MS_OPTICAL_DEPTH_SCALE,
-            map_size: self.settings.map_size,
+            map_size: if occlusion { self.settings.map_size } else { 0 },
             capacity: self.bins.capacity,
         };
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&u));
