@@ -48,6 +48,8 @@ struct Report {
     field: Option<FieldReport>,
     /// GPU memory the renderer allocates for this scene at 1920x1080: every buffer and texture.
     memory_1080p: Memory,
+    /// With `--raster-sweep`: the tile pass against image size, cover and mode.
+    raster_sweep: Vec<RasterSweepRow>,
 }
 
 #[derive(Serialize)]
@@ -86,6 +88,46 @@ struct FieldSweepRow {
     generate_ms_median: f64,
 }
 
+#[derive(Serialize)]
+struct RasterSweepRow {
+    mode: &'static str,
+    size: [u32; 2],
+    coverage: f32,
+    /// Particles in view.
+    visible: u32,
+    /// Median ms of the tile pass (raster or raymarch) and of the whole frame's passes.
+    raster_ms_median: f64,
+    frame_ms_median: f64,
+}
+
+/// The raster sweep: image sizes x cover (particle count) x blending mode.
+const RASTER_SWEEP_SIZES: &[[u32; 2]] = &[[320, 180], [640, 360]];
+const RASTER_SWEEP_COVERAGE: &[f32] = &[0.3, 0.5, 0.7];
+
+/// Times `frames` frames of `scene` at `size` (after one untimed); returns the medians of the
+/// tile pass and of the frame, and the visible particle count.
+fn time_raster(ctx: &GpuContext, scene: &cumulus::model::Scene, size: [u32; 2], frames: u32, timer: &mut Timer) -> anyhow::Result<(f64, f64, u32)> {
+    let mut renderer = Renderer::new(&ctx.device);
+    renderer.prepare(&ctx.device, &ctx.queue, scene, size)?;
+    let (mut raster, mut frame) = (Vec::new(), Vec::new());
+    for i in 0..=frames {
+        timer.begin_frame();
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        renderer.render(&ctx.device, &mut encoder, timer);
+        ctx.queue.submit([encoder.finish()]);
+        let timings = timer.read(&ctx.device)?;
+        if i > 0 {
+            raster.push(timings.iter().filter(|t| t.name == "raster" || t.name == "raymarch").map(|t| t.ms).sum());
+            frame.push(timings.iter().filter(|t| !PRECOMPUTE_PASSES.contains(&t.name)).map(|t| t.ms).sum());
+        }
+    }
+    let visible = match renderer.field() {
+        Some(f) => f.read_particles(&ctx.device, &ctx.queue)?.1,
+        None => 0,
+    };
+    Ok((median(&mut raster), median(&mut frame), visible))
+}
+
 /// Lattices of the field sweep: (rings, cells per ring).
 const FIELD_SWEEP: &[(u32, u32)] = &[(2, 32), (3, 32), (4, 32), (4, 64), (5, 64), (4, 128), (5, 128), (6, 128)];
 
@@ -121,7 +163,7 @@ fn median(v: &mut [f64]) -> f64 {
     if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }
 
-pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: TimerChoice, field_sweep: bool) -> anyhow::Result<()> {
+pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: TimerChoice, field_sweep: bool, raster_sweep: bool) -> anyhow::Result<()> {
     let (scene, size) = args.load()?;
     let ctx = GpuContext::new()?;
     let mut renderer = Renderer::new(&ctx.device);
@@ -212,6 +254,21 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: Timer
         let total_bytes = parts.iter().map(|p| p.bytes).sum();
         Memory { parts, total_bytes }
     };
+    let mut raster_rows = Vec::new();
+    if raster_sweep && scene.clouds.enabled {
+        use cumulus::model::scene::BlendMode;
+        for &size in RASTER_SWEEP_SIZES {
+            for &coverage in RASTER_SWEEP_COVERAGE {
+                for (mode, name) in [(BlendMode::Volume, "volume"), (BlendMode::Alpha, "alpha")] {
+                    let mut s = scene.clone();
+                    s.clouds.coverage = coverage;
+                    s.render.mode = mode;
+                    let (raster_ms_median, frame_ms_median, visible) = time_raster(&ctx, &s, size, frames.min(5), &mut timer)?;
+                    raster_rows.push(RasterSweepRow { mode: name, size, coverage, visible, raster_ms_median, frame_ms_median });
+                }
+            }
+        }
+    }
     let report = Report {
         adapter: ctx.info.name.clone(),
         backend: format!("{:?}", ctx.info.backend),
@@ -227,6 +284,7 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: Timer
         wall_ms_median: median(&mut walls),
         field,
         memory_1080p,
+        raster_sweep: raster_rows,
     };
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -256,6 +314,21 @@ fn print_table(r: &Report) {
     println!("GPU memory at 1920x1080: {:.2} MiB", mib(r.memory_1080p.total_bytes));
     for p in &r.memory_1080p.parts {
         println!("  {:<22} {:>8.2} MiB", p.name, mib(p.bytes));
+    }
+    if !r.raster_sweep.is_empty() {
+        println!();
+        println!("{:>8} {:>9} {:>8} {:>8} {:>10} {:>10}", "mode", "size", "cover", "visible", "raster ms", "frame ms");
+        for row in &r.raster_sweep {
+            println!(
+                "{:>8} {:>9} {:>8.2} {:>8} {:>10.2} {:>10.2}",
+                row.mode,
+                format!("{}x{}", row.size[0], row.size[1]),
+                row.coverage,
+                row.visible,
+                row.raster_ms_median,
+                row.frame_ms_median
+            );
+        }
     }
     if let Some(f) = &r.field {
         println!();

@@ -77,6 +77,9 @@ enum Command {
         /// Also time cloud-field generation over a sweep of lattice sizes (rings x cells).
         #[arg(long)]
         field_sweep: bool,
+        /// Also time the tile rasterizer over image sizes, cover (particle count) and modes.
+        #[arg(long)]
+        raster_sweep: bool,
     },
     /// Precompute the reference particle's LUTs (optical depth, single and multiple scattering).
     Precompute {
@@ -164,7 +167,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render { scene, output, exr } => render::run(&scene, &output, exr.as_deref()),
-        Command::Bench { scene, frames, warmup, json, timer, field_sweep } => bench::run(&scene, frames, warmup, json, timer, field_sweep),
+        Command::Bench { scene, frames, warmup, json, timer, field_sweep, raster_sweep } => bench::run(&scene, frames, warmup, json, timer, field_sweep, raster_sweep),
         Command::Precompute { scene, quality, out, preview, verify, json } => precompute::run(
             &scene,
             &precompute::Options { quality, out: out.as_deref(), preview: preview.as_deref(), verify, json },

@@ -16,8 +16,9 @@ pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 /// Display-referred output, sRGB-encoded by the compose pass.
 pub const LDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
-/// The most passes a frame records (precompute included), for the timer's query set.
-pub const MAX_PASSES: u32 = 16;
+/// The most passes a frame records (precompute and every digit pass of the two sorts included),
+/// for the timer's query set (two timestamps each; WebGPU allows 4096 queries).
+pub const MAX_PASSES: u32 = 256;
 
 /// Size-dependent targets and their bind groups.
 struct Targets {
