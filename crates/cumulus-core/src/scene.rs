@@ -204,6 +204,8 @@ pub struct Render {
     /// Light occlusion between particles and cloud shadows: `tiling` (light-space tiles) or
     /// `none` (every particle fully sunlit, no cloud shadows; for comparison).
     pub occlusion: OcclusionMode,
+    /// Light shafts: cloud shadows in the air below the clouds.
+    pub light_shafts: bool,
 }
 
 /// How particles occlude the sun.
@@ -240,6 +242,7 @@ impl Default for Render {
             shadow_steps: 16,
             cloud_scale: 2,
             occlusion: OcclusionMode::Tiling,
+            light_shafts: true,
             exposure_ev100: 14.0,
             tonemapper: Tonemapper::Agx,
         }

@@ -47,6 +47,8 @@ pub struct Renderer {
     fixed_particles: bool,
     /// Light occlusion runs (render.occlusion = "tiling").
     occlusion: bool,
+    /// The sky pass's light-shaft settings (WGSL `Shafts` in sky.wgsl).
+    shafts: wgpu::Buffer,
 }
 
 /// The cloud layer on the GPU: its particles, their light occlusion and their rasterizer.
@@ -71,6 +73,9 @@ pub fn lut_cache_path(settings: &crate::lut::LutSettings) -> std::path::PathBuf 
     let hash = crc32fast::hash(settings.params_text().as_bytes());
     dir.join(format!("particle_luts-{hash:08x}.bin"))
 }
+
+/// Steps of the light-shaft march per pixel.
+const SHAFT_STEPS: u32 = 24;
 
 /// Tile keys per particle slot the light bins start with; they grow if a frame needs more.
 const LIGHT_KEYS_PER_SLOT: u32 = 4;
@@ -118,7 +123,13 @@ impl Renderer {
         let sky = SkyPass::new(device, &atmosphere.resources);
         let compose = ComposePass::new(device, &atmosphere.resources);
         let no_shadows = NoShadows::new(device);
-        let sky_shadows = sky.bind_clouds(device, &no_shadows.inputs(), (&no_shadows.no_cloud, &no_shadows.no_depth));
+        let shafts = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cumulus.sky.shafts"),
+            size: 16,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let sky_shadows = sky.bind_clouds(device, &no_shadows.inputs(), (&no_shadows.no_cloud, &no_shadows.no_depth), &shafts);
         Self {
             atmosphere,
             sky,
@@ -132,6 +143,7 @@ impl Renderer {
             sky_shadows,
             fixed_particles: false,
             occlusion: true,
+            shafts,
         }
     }
 
@@ -159,6 +171,8 @@ impl Renderer {
         self.frame_uniform = FrameUniform::new(scene, size);
         self.atmosphere.resources.upload(queue, &self.atmosphere_uniform, &self.frame_uniform);
         self.fixed_particles = false;
+        let shafts = [scene.clouds.altitude_m.to_bits(), u32::from(scene.render.light_shafts), SHAFT_STEPS, 0];
+        queue.write_buffer(&self.shafts, 0, bytemuck::cast_slice(&shafts));
         self.prepare_field(device, queue, scene, size)
     }
 
@@ -185,7 +199,7 @@ impl Renderer {
     fn prepare_field(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<()> {
         if !scene.clouds.enabled {
             if self.clouds.take().is_some() {
-                self.sky_shadows = self.sky.bind_clouds(device, &self.no_shadows.inputs(), (&self.no_shadows.no_cloud, &self.no_shadows.no_depth));
+                self.sky_shadows = self.sky.bind_clouds(device, &self.no_shadows.inputs(), (&self.no_shadows.no_cloud, &self.no_shadows.no_depth), &self.shafts);
             }
             return Ok(());
         }
@@ -255,7 +269,7 @@ impl Renderer {
         raster.resize(device, queue, size, &clouds.field, &clouds.light, &luts, 0)?;
         let (cloud, depth) = raster.outputs().expect("resized");
         let (cloud, depth) = (cloud.create_view(&Default::default()), depth.create_view(&Default::default()));
-        self.sky_shadows = self.sky.bind_clouds(device, &clouds.light.shadow_inputs(), (&cloud, &depth));
+        self.sky_shadows = self.sky.bind_clouds(device, &clouds.light.shadow_inputs(), (&cloud, &depth), &self.shafts);
         clouds.raster = Some((settings, luts, raster, size));
         Ok(())
     }
@@ -264,7 +278,7 @@ impl Renderer {
         let light = LightOcclusion::new(device, queue, &field, LightSettings::default(), capacity)?;
         let noise = cumulus_core::noise::NoiseVolume::new(clouds.seed);
         let mean_fill = cumulus_core::field::occlusion::mean_fill(clouds.density_model, &noise, 24);
-        self.sky_shadows = self.sky.bind_clouds(device, &light.shadow_inputs(), (&self.no_shadows.no_cloud, &self.no_shadows.no_depth));
+        self.sky_shadows = self.sky.bind_clouds(device, &light.shadow_inputs(), (&self.no_shadows.no_cloud, &self.no_shadows.no_depth), &self.shafts);
         self.clouds = Some(Clouds { key, field, light, mean_fill, raster: None });
         Ok(())
     }
@@ -283,7 +297,7 @@ impl Renderer {
                 raster.resize(device, queue, *at, &clouds.field, &clouds.light, luts, needed.saturating_add(needed / 4))?;
                 let (cloud, depth) = raster.outputs().expect("resized");
                 let (cloud, depth) = (cloud.create_view(&Default::default()), depth.create_view(&Default::default()));
-                self.sky_shadows = self.sky.bind_clouds(device, &clouds.light.shadow_inputs(), (&cloud, &depth));
+                self.sky_shadows = self.sky.bind_clouds(device, &clouds.light.shadow_inputs(), (&cloud, &depth), &self.shafts);
                 self.prepare_field(device, queue, scene, size)?;
                 return Ok(true);
             }

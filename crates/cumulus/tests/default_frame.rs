@@ -184,3 +184,22 @@ fn occlusion_none_removes_the_cloud_shadows() {
     eprintln!("mean radiance from above: tiling {tiling:.1}, none {none:.1}");
     assert!(none > 1.1 * tiling, "without occlusion the ground and clouds are brighter: {none} vs {tiling}");
 }
+
+#[test]
+fn light_shafts_darken_the_air_in_cloud_shadow_only() {
+    let Some(ctx) = context() else { return };
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/default.toml");
+    let mean = |sets: &[&str]| {
+        let mut all = vec!["clouds.lut_quality=low".to_owned(), "sun.elevation_deg=12".to_owned(), "sun.azimuth_deg=20".to_owned()];
+        all.extend(sets.iter().map(|s| (*s).to_owned()));
+        let img = cumulus::render_image(&ctx, &Scene::load(std::path::Path::new(path), &all).unwrap(), SIZE).unwrap();
+        assert!(img.hdr.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)));
+        img.hdr.iter().map(|p| f64::from(p[0] + p[1] + p[2])).sum::<f64>() / img.hdr.len() as f64
+    };
+    let (on, off) = (mean(&[]), mean(&["render.light_shafts=false"]));
+    eprintln!("mean radiance with shafts {on:.1}, without {off:.1}");
+    assert!(on < off, "shadowed air scatters less: {on} vs {off}");
+    // Without occlusion there are no shadows, so shafts change nothing.
+    let (on, off) = (mean(&["render.occlusion=\"none\""]), mean(&["render.occlusion=\"none\"", "render.light_shafts=false"]));
+    assert!((on - off).abs() <= 1e-6 * off, "{on} vs {off}");
+}

@@ -23,7 +23,7 @@ impl SkyPass {
     /// Cloud bind group: a light uniform, its bounds buffer and transmittance map (see
     /// `light::ShadowInputs`), and the clouds' radiance + transmittance and depth targets (any
     /// size other than the image's: no clouds).
-    pub fn bind_clouds(&self, device: &wgpu::Device, shadows: &crate::light::ShadowInputs<'_>, clouds: (&wgpu::TextureView, &wgpu::TextureView)) -> wgpu::BindGroup {
+    pub fn bind_clouds(&self, device: &wgpu::Device, shadows: &crate::light::ShadowInputs<'_>, clouds: (&wgpu::TextureView, &wgpu::TextureView), shafts: &wgpu::Buffer) -> wgpu::BindGroup {
         device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("cumulus.sky.shadows"),
             layout: &self.shader.pipeline.get_bind_group_layout(2),
@@ -33,6 +33,7 @@ impl SkyPass {
                 wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(shadows.map) },
                 wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(clouds.0) },
                 wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(clouds.1) },
+                wgpu::BindGroupEntry { binding: 5, resource: shafts.as_entire_binding() },
             ],
         })
     }

@@ -15,6 +15,52 @@
 // the image's size or a fraction of it; 1 x 1 means no clouds.
 @group(2) @binding(3) var cloud_radiance: texture_2d<f32>;
 @group(2) @binding(4) var cloud_depth: texture_2d<f32>;
+// Light shafts: the clouds' base altitude (m) and whether shafts are drawn.
+struct Shafts {
+    cloud_base_m: f32,
+    enabled: u32,
+    steps: u32,
+    _pad: u32,
+}
+@group(2) @binding(5) var<uniform> shafts: Shafts;
+
+// Light shafts: the single-scattered sunlight that the clouds' shadows take out of the air
+// between the camera and `t_end_km` along `dir`, below the cloud base (where the light-space
+// map holds the whole field's transmittance toward the sun). Subtracted from the in-scatter
+// the sky-view and aerial-perspective LUTs give, which assumes no clouds.
+fn shadowed_inscatter(camera: vec3<f32>, dir: vec3<f32>, t_end_km: f32) -> vec3<f32> {
+    if shafts.enabled == 0u || light.map_size == 0u || t_end_km <= 0.0 {
+        return vec3<f32>(0.0);
+    }
+    let bounds = decode_bounds(light_bounds);
+    let sun = frame.sun_direction.xyz;
+    let cos_theta = dot(dir, sun);
+    let phase_r = rayleigh_phase(cos_theta);
+    let phase_m = mie_phase(cos_theta, atmosphere.mie_g);
+    let dt = t_end_km / f32(shafts.steps);
+    var transmittance = vec3<f32>(1.0);
+    var removed = vec3<f32>(0.0);
+    for (var k = 0u; k < shafts.steps; k++) {
+        let p = camera + dir * ((f32(k) + 0.5) * dt);
+        let r = length(p);
+        let h_km = r - atmosphere.bottom_radius;
+        let m = medium_at(h_km);
+        if h_km * 1000.0 < shafts.cloud_base_m {
+            let world = (p - vec3<f32>(0.0, atmosphere.bottom_radius, 0.0)) * 1000.0;
+            let shadow = 1.0 - cloud_shadow(light, bounds, shadow_map, world);
+            if shadow > 0.0 {
+                let sun_t = transmittance_to_top(r, dot(p, sun) / r) * planet_shadow(p, sun);
+                let single = (m.rayleigh_scattering * phase_r + m.mie_scattering * phase_m) * sun_t;
+                removed += transmittance * single * shadow * segment_weight(m.extinction, dt);
+            }
+        }
+        transmittance *= exp(-m.extinction * dt);
+    }
+    return removed * frame.sun_illuminance.xyz;
+}
+
+// Farthest light shafts are marched, km.
+const SHAFT_MAX_KM: f32 = 60.0;
 
 // Sub-pixel samples per axis where the sun disk may cover part of a pixel.
 const SUN_SUBSAMPLES: u32 = 8u;
@@ -149,5 +195,9 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let ap = aerial_perspective(pixel / vec2<f32>(frame.size), dir, min(cloud.depth_m / 1000.0, 1e4));
         radiance = radiance * cloud.radiance.a + ap.transmittance * cloud.radiance.rgb + (1.0 - cloud.radiance.a) * ap.inscatter;
     }
+    // Shafts: in-scatter in front of the ground and the clouds (whichever is nearer) loses what
+    // the cloud shadows take out of it.
+    let shaft_end_km = min(min(scene_depth_m, cloud.depth_m) / 1000.0, SHAFT_MAX_KM);
+    radiance = max(radiance - shadowed_inscatter(camera, dir, shaft_end_km), vec3<f32>(0.0));
     textureStore(hdr_out, id.xy, vec4<f32>(radiance, 1.0));
 }
