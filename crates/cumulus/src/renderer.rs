@@ -265,7 +265,7 @@ impl Renderer {
             _ => crate::lut::ParticleLuts::load_or_compute(device, queue, &settings, &lut_cache_path(&settings), &mut Timer::disabled(), &mut |_, _| {})?.0,
         };
         let phase = cumulus_core::phase::PhaseFunction::from_clouds(&scene.clouds);
-        let mut raster = crate::raster::Rasterizer::new(device, queue, &self.atmosphere.resources, &luts, &phase, clouds.mean_fill);
+        let mut raster = crate::raster::Rasterizer::new(device, &self.atmosphere.resources, &luts, &phase, clouds.mean_fill);
         raster.resize(device, queue, size, &clouds.field, &clouds.light, &luts, 0)?;
         let (cloud, depth) = raster.outputs().expect("resized");
         let (cloud, depth) = (cloud.create_view(&Default::default()), depth.create_view(&Default::default()));

@@ -130,7 +130,7 @@ fn target(device: &wgpu::Device, label: &str, size: [u32; 2], format: wgpu::Text
 }
 
 impl Rasterizer {
-    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, atmosphere: &crate::atmosphere::AtmosphereResources, luts: &ParticleLuts, phase: &PhaseFunction, mean_fill: f32) -> Self {
+    pub fn new(device: &wgpu::Device, atmosphere: &crate::atmosphere::AtmosphereResources, luts: &ParticleLuts, phase: &PhaseFunction, mean_fill: f32) -> Self {
         let bin_pass = ComputeShader::new(device, "camera_bin");
         let raster_pass = ComputeShader::new(device, "raster");
         let raymarch_pass = ComputeShader::new(device, "raymarch");
@@ -165,7 +165,6 @@ impl Rasterizer {
             contents: bytemuck::bytes_of(&lut_values),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let _ = queue;
         Self {
             uniform,
             luts_uniform,
