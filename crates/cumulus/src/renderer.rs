@@ -62,6 +62,35 @@ struct Clouds {
     raster: Option<(crate::lut::LutSettings, crate::lut::ParticleLuts, crate::raster::Rasterizer, [u32; 2])>,
 }
 
+/// How the rasterizer merges particles for `render`'s mode.
+fn blending(render: &cumulus_core::scene::Render) -> crate::raster::Blending {
+    use crate::raster::Blending;
+    use cumulus_core::scene::BlendMode;
+    match render.mode {
+        BlendMode::Volume => Blending::Volume(render.blend_segments),
+        BlendMode::Alpha => Blending::Alpha,
+        BlendMode::Raymarch => Blending::Raymarch { view_steps: render.raymarch_steps, shadow_steps: render.shadow_steps },
+    }
+}
+
+/// The camera as the rasterizer sees it: the eye on the curved world (as the field and the
+/// atmosphere place it), the image's field of view whatever the clouds' resolution, and the
+/// farthest cloud distance.
+fn camera_view(scene: &Scene, params: &FieldParams, size: [u32; 2]) -> crate::raster::CameraView {
+    let cam = &scene.camera;
+    let forward = cam.forward();
+    let right = forward.cross(glam::Vec3::Y).normalize();
+    let tan_y = (cam.fov_y_deg.to_radians() * 0.5).tan();
+    crate::raster::CameraView {
+        eye: cumulus_core::field::generate::curved_position(params.camera_ground, cam.position_m[1], params.planet_radius),
+        forward,
+        right,
+        up: right.cross(forward),
+        tan_half: [tan_y * size[0] as f32 / size[1] as f32, tan_y],
+        far: params.lattice.reach() * std::f32::consts::SQRT_2 + params.altitude + params.thickness,
+    }
+}
+
 /// Where the particle LUTs are cached: `CUMULUS_CACHE_DIR`, else the user's cache folder
 /// (`XDG_CACHE_HOME` or `~/.cache`), else the temporary folder; one file per set of settings.
 pub fn lut_cache_path(settings: &crate::lut::LutSettings) -> std::path::PathBuf {
@@ -211,40 +240,16 @@ impl Renderer {
             self.build_light(device, queue, field, key, &scene.clouds, capacity)?;
         }
         self.prepare_raster(device, queue, scene, size)?;
-        let clouds = self.clouds.as_ref().expect("built above");
-        let params = FieldParams::new(scene, size[0] as f32 / size[1] as f32);
-        clouds.field.prepare(queue, &params);
-        let extinction = scene.clouds.extinction_per_m * scene.clouds.density;
-        let max_radius = cumulus_core::field::generate::max_semi_axis(&clouds.field.lattice);
         self.occlusion = scene.render.occlusion == cumulus_core::scene::OcclusionMode::Tiling;
-        let clouds = self.clouds.as_ref().expect("built above");
+        let params = FieldParams::new(scene, size[0] as f32 / size[1] as f32);
+        let extinction = scene.clouds.extinction_per_m * scene.clouds.density;
+        let clouds = self.clouds.as_mut().expect("built above");
+        clouds.field.prepare(queue, &params);
+        let max_radius = cumulus_core::field::generate::max_semi_axis(&clouds.field.lattice);
         clouds.light.prepare(queue, params.toward_sun, extinction * clouds.mean_fill, max_radius, self.occlusion);
-        if let Some((_, _, raster, _)) = &mut self.clouds.as_mut().expect("built above").raster {
-            raster.set_blending(match scene.render.mode {
-                cumulus_core::scene::BlendMode::Volume => crate::raster::Blending::Volume(scene.render.blend_segments),
-                cumulus_core::scene::BlendMode::Alpha => crate::raster::Blending::Alpha,
-                cumulus_core::scene::BlendMode::Raymarch => crate::raster::Blending::Raymarch {
-                    view_steps: scene.render.raymarch_steps,
-                    shadow_steps: scene.render.shadow_steps,
-                },
-            });
-        }
-        let clouds = self.clouds.as_ref().expect("built above");
-        if let Some((_, _, raster, _)) = &clouds.raster {
-            let cam = &scene.camera;
-            let forward = cam.forward();
-            let right = forward.cross(glam::Vec3::Y).normalize();
-            let tan_y = (cam.fov_y_deg.to_radians() * 0.5).tan();
-            let view = crate::raster::CameraView {
-                eye: cumulus_core::field::generate::curved_position(params.camera_ground, cam.position_m[1], params.planet_radius),
-                forward,
-                right,
-                up: right.cross(forward),
-                // The image's field of view, whatever the clouds' resolution.
-                tan_half: [tan_y * size[0] as f32 / size[1] as f32, tan_y],
-                far: params.lattice.reach() * std::f32::consts::SQRT_2 + params.altitude + params.thickness,
-            };
-            raster.prepare(queue, &view, extinction);
+        if let Some((_, _, raster, _)) = &mut clouds.raster {
+            raster.set_blending(blending(&scene.render));
+            raster.prepare(queue, &camera_view(scene, &params, size), extinction);
         }
         Ok(())
     }
