@@ -32,6 +32,9 @@ pub struct TileBins {
     ranges_group: wgpu::BindGroup,
 }
 
+/// Most key bits given to depth.
+pub const DEPTH_BITS: u32 = 16;
+
 /// Bits needed to index `n` values.
 pub fn bits_for(n: u32) -> u32 {
     32 - n.saturating_sub(1).leading_zeros()
@@ -39,10 +42,11 @@ pub fn bits_for(n: u32) -> u32 {
 
 impl TileBins {
     /// Bins for `tiles` tiles and up to `capacity` keys; depth gets the key bits the tile index
-    /// leaves, at most 24.
+    /// leaves, at most [`DEPTH_BITS`]: the sort runs one pass per 4 key bits, and 65,536 depth
+    /// levels order particles finely enough (a level is 1.5 m over a 100 km light view).
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, tiles: u32, capacity: u32) -> Result<Self> {
         let tile_bits = bits_for(tiles).max(1);
-        let depth_bits = (32 - tile_bits).min(24);
+        let depth_bits = (32 - tile_bits).min(DEPTH_BITS);
         let sort = RadixSort::new(device, capacity)?;
         use wgpu::BufferUsages as U;
         let buffer = |label, size: u64, usage| device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage, mapped_at_creation: false });
