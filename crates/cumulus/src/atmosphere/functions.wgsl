@@ -62,6 +62,23 @@ fn sky_irradiance(p: vec3<f32>, sun: vec3<f32>) -> vec3<f32> {
     return textureSampleLevel(irradiance_lut, lut_sampler, irradiance_uv(clamp_radius(r), dot(p, sun) / r), 0.0).rgb;
 }
 
+// The clouds' world frame (metres, the planet's centre at (0, -R, 0)) and the atmosphere's
+// (km, planet-centred), both ways.
+fn planet_km_from_world(world_m: vec3<f32>) -> vec3<f32> {
+    return world_m / 1000.0 + vec3<f32>(0.0, atmosphere.bottom_radius, 0.0);
+}
+
+fn world_from_planet_km(p_km: vec3<f32>) -> vec3<f32> {
+    return (p_km - vec3<f32>(0.0, atmosphere.bottom_radius, 0.0)) * 1000.0;
+}
+
+// Distance to the ground along a ray from `origin` (km, planet-centred), metres; `miss` when
+// the ray does not reach it.
+fn ground_distance_m(origin: vec3<f32>, dir: vec3<f32>, miss: f32) -> f32 {
+    let extent = ray_extent_from(origin, dir);
+    return select(miss, extent.length * 1000.0, extent.hits_ground);
+}
+
 // Sun radiance arriving at p: illuminance at the top times the transmittance to p (lux, per channel).
 fn sun_illuminance_at(p: vec3<f32>) -> vec3<f32> {
     return frame.sun_illuminance.xyz * sun_transmittance(p, frame.sun_direction.xyz);

@@ -54,29 +54,13 @@ var<workgroup> chunk: array<Shared, CHUNK>;
 var<workgroup> active_pixels: atomic<u32>;
 var<workgroup> remaining: u32;
 
-// Ray length to the ground (the scene's depth), metres; a huge value when the ray misses it.
-fn ground_distance(eye_km: vec3f, dir: vec3f) -> f32 {
-    let r = atmosphere.bottom_radius;
-    let b = dot(eye_km, dir);
-    let c = dot(eye_km, eye_km) - r * r;
-    let disc = b * b - c;
-    if disc < 0.0 || b > 0.0 {
-        return 1e9;
-    }
-    return (-b - sqrt(disc)) * 1000.0;
-}
-
-fn to_planet_km(world: vec3f) -> vec3f {
-    return world / 1000.0 + vec3f(0.0, atmosphere.bottom_radius, 0.0);
-}
-
 @compute @workgroup_size(16, 16)
 fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local: u32, @builtin(local_invocation_id) lid: vec3u) {
     let tile = wg.x + raster.tiles_x * wg.y;
     let pixel = wg.xy * TILE_SIZE + lid.xy;
     let inside = all(pixel < raster.size);
     let dir = camera_ray(raster, vec2f(pixel) + 0.5);
-    let scene_depth = ground_distance(frame.camera_position.xyz, dir);
+    let scene_depth = ground_distance_m(frame.camera_position.xyz, dir, 1e9);
     let toward_sun = frame.sun_direction.xyz;
     var px = empty_pixel();
     var done = !inside;
@@ -93,7 +77,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
         workgroupBarrier();
         if local < CHUNK && base + local < range.y {
             let p = particles[values[base + local]];
-            let km = to_planet_km(p.center);
+            let km = planet_km_from_world(p.center);
             chunk[local] = Shared(p, sun_illuminance_at(km), sky_ambient_at(km));
         }
         workgroupBarrier();

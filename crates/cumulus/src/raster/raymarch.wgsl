@@ -71,17 +71,6 @@ fn sun_optical_depth(x: vec3f, bounds: LightBounds) -> f32 {
     return tau;
 }
 
-fn ground_distance(eye_km: vec3f, dir: vec3f) -> f32 {
-    let r = atmosphere.bottom_radius;
-    let b = dot(eye_km, dir);
-    let c = dot(eye_km, eye_km) - r * r;
-    let disc = b * b - c;
-    if disc < 0.0 || b > 0.0 {
-        return 1e9;
-    }
-    return (-b - sqrt(disc)) * 1000.0;
-}
-
 @compute @workgroup_size(16, 16)
 fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_id) lid: vec3u) {
     let pixel = wg.xy * TILE_SIZE + lid.xy;
@@ -90,7 +79,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_id) lid: vec
     }
     let range = ranges[wg.x + raster.tiles_x * wg.y];
     let dir = camera_ray(raster, vec2f(pixel) + 0.5);
-    let scene_depth = ground_distance(frame.camera_position.xyz, dir);
+    let scene_depth = ground_distance_m(frame.camera_position.xyz, dir, 1e9);
     // The view ray's extent through the tile's particles.
     var t0 = 3.0e38;
     var t1 = 0.0;
@@ -121,7 +110,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_id) lid: vec
             if sigma <= 0.0 {
                 continue;
             }
-            let km = x / 1000.0 + vec3f(0.0, atmosphere.bottom_radius, 0.0);
+            let km = planet_km_from_world(x);
             let sun = sun_illuminance_at(km) * exp(-sun_optical_depth(x, bounds));
             // Single scattering (albedo 1) plus the sky's light as a diffuse source.
             let source = sun * phase_value + sky_ambient_at(km) / 3.14159265;

@@ -46,7 +46,7 @@ fn shadowed_inscatter(camera: vec3<f32>, dir: vec3<f32>, t_end_km: f32) -> vec3<
         let h_km = r - atmosphere.bottom_radius;
         let m = medium_at(h_km);
         if h_km * 1000.0 < shafts.cloud_base_m {
-            let world = (p - vec3<f32>(0.0, atmosphere.bottom_radius, 0.0)) * 1000.0;
+            let world = world_from_planet_km(p);
             let shadow = 1.0 - cloud_shadow(light, bounds, shadow_map, world);
             if shadow > 0.0 {
                 let sun_t = transmittance_to_top(r, dot(p, sun) / r) * planet_shadow(p, sun);
@@ -175,8 +175,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let pg = camera + dir * extent.length;
         let normal = normalize(pg);
         let cos_sun = dot(normal, sun);
-        // The world frame is in metres with the planet's centre at (0, -R, 0).
-        let world = (pg - vec3<f32>(0.0, atmosphere.bottom_radius, 0.0)) * 1000.0;
+        let world = world_from_planet_km(pg);
         let shadow = cloud_shadow(light, decode_bounds(light_bounds), shadow_map, world);
         let irradiance = sun_transmittance(pg, sun) * max(cos_sun, 0.0) * shadow + sky_irradiance(pg, sun);
         let ground = atmosphere.ground_albedo.xyz / PI * irradiance * e_sun;
@@ -189,7 +188,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     // Clouds in front: L = L_behind T + T_air(d) C + (1 - T) inscatter(0, d), the sky's
     // in-scatter in front of the cloud not being hidden by it.
-    let scene_depth_m = select(3.0e38, extent.length * 1000.0, extent.hits_ground);
+    let scene_depth_m = ground_distance_m(camera, dir, 3.0e38);
     let cloud = clouds_at(pixel, scene_depth_m);
     if cloud.radiance.a < 1.0 {
         let ap = aerial_perspective(pixel / vec2<f32>(frame.size), dir, min(cloud.depth_m / 1000.0, 1e4));
