@@ -131,21 +131,6 @@ impl FieldKey {
     }
 }
 
-fn target(device: &wgpu::Device, label: &str, size: [u32; 2], format: wgpu::TextureFormat) -> wgpu::Texture {
-    device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format,
-        usage: wgpu::TextureUsages::STORAGE_BINDING
-            | wgpu::TextureUsages::TEXTURE_BINDING
-            | wgpu::TextureUsages::COPY_SRC,
-        view_formats: &[],
-    })
-}
-
 impl Renderer {
     pub fn new(device: &wgpu::Device) -> Self {
         let atmosphere = Atmosphere::new(device);
@@ -188,8 +173,8 @@ impl Renderer {
             });
         }
         if self.targets.as_ref().map(|t| t.size) != Some(size) {
-            let hdr = target(device, "cumulus.hdr", size, HDR_FORMAT);
-            let ldr = target(device, "cumulus.ldr", size, LDR_FORMAT);
+            let hdr = crate::gpu::storage_texture_2d(device, "cumulus.hdr", size, HDR_FORMAT);
+            let ldr = crate::gpu::storage_texture_2d(device, "cumulus.ldr", size, LDR_FORMAT);
             let hdr_view = hdr.create_view(&Default::default());
             let ldr_view = ldr.create_view(&Default::default());
             let sky_output = self.sky.bind_target(device, &hdr_view);

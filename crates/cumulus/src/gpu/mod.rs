@@ -17,3 +17,18 @@ pub fn texture_bytes(texture: &wgpu::Texture) -> u64 {
     let texel = u64::from(texture.format().block_copy_size(None).unwrap_or(4));
     texel * u64::from(size.width) * u64::from(size.height) * u64::from(size.depth_or_array_layers)
 }
+
+/// A 2D render target written by compute passes and read by later ones (and by readback):
+/// one mip, storage + texture binding + copy source.
+pub fn storage_texture_2d(device: &wgpu::Device, label: &str, size: [u32; 2], format: wgpu::TextureFormat) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    })
+}

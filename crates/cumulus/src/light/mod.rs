@@ -95,16 +95,7 @@ impl LightOcclusion {
             mapped_at_creation: false,
         });
         let bounds = device.create_buffer(&wgpu::BufferDescriptor { label: Some("cumulus.light.bounds"), size: 32, usage: U::STORAGE | U::COPY_SRC | U::COPY_DST, mapped_at_creation: false });
-        let map = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("cumulus.light.map"),
-            size: wgpu::Extent3d { width: settings.map_size, height: settings.map_size, depth_or_array_layers: 1 },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::R32Float,
-            usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let map = crate::gpu::storage_texture_2d(device, "cumulus.light.map", [settings.map_size; 2], wgpu::TextureFormat::R32Float);
         let map_view = map.create_view(&Default::default());
         let bounds_pass = ComputeShader::new(device, "light_bounds");
         let bin_pass = ComputeShader::new(device, "light_bin");

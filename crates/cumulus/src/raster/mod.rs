@@ -116,19 +116,6 @@ pub struct Rasterizer {
 /// Tile keys per visible-particle slot the camera bins start with (they grow on overflow).
 const KEYS_PER_SLOT: u32 = 8;
 
-fn target(device: &wgpu::Device, label: &str, size: [u32; 2], format: wgpu::TextureFormat) -> wgpu::Texture {
-    device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format,
-        usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
-        view_formats: &[],
-    })
-}
-
 impl Rasterizer {
     pub fn new(device: &wgpu::Device, atmosphere: &crate::atmosphere::AtmosphereResources, luts: &ParticleLuts, phase: &PhaseFunction, mean_fill: f32) -> Self {
         let bin_pass = ComputeShader::new(device, "camera_bin");
@@ -187,8 +174,8 @@ impl Rasterizer {
         let tiles = [size[0].div_ceil(TILE_SIZE), size[1].div_ceil(TILE_SIZE)];
         let capacity = if capacity == 0 { field.lattice.slots().saturating_mul(KEYS_PER_SLOT).max(1 << 16) } else { capacity };
         let bins = TileBins::new(device, queue, tiles[0] * tiles[1], capacity)?;
-        let cloud = target(device, "cumulus.raster.cloud", size, wgpu::TextureFormat::Rgba32Float);
-        let depth = target(device, "cumulus.raster.depth", size, wgpu::TextureFormat::R32Float);
+        let cloud = crate::gpu::storage_texture_2d(device, "cumulus.raster.cloud", size, wgpu::TextureFormat::Rgba32Float);
+        let depth = crate::gpu::storage_texture_2d(device, "cumulus.raster.depth", size, wgpu::TextureFormat::R32Float);
         let (cloud_view, depth_view) = (cloud.create_view(&Default::default()), depth.create_view(&Default::default()));
         let linear = |label, mode| {
             device.create_sampler(&wgpu::SamplerDescriptor {
