@@ -166,8 +166,7 @@ impl LightOcclusion {
 
     /// GPU bytes of the light view.
     pub fn bytes(&self) -> u64 {
-        let map = 4 * u64::from(self.settings.map_size).pow(2);
-        self.bins.bytes() + self.uniform.size() + self.bounds.size() + map
+        self.bins.bytes() + self.uniform.size() + self.bounds.size() + crate::gpu::texture_bytes(&self.map)
     }
 }
 

@@ -288,9 +288,7 @@ impl Rasterizer {
 
     /// GPU bytes of the rasterizer's buffers and targets.
     pub fn bytes(&self) -> u64 {
-        self.targets.as_ref().map_or(0, |t| {
-            let px = u64::from(t.size[0]) * u64::from(t.size[1]);
-            t.bins.bytes() + px * (16 + 4)
-        }) + self.uniform.size() + self.luts_uniform.size()
+        let targets = self.targets.as_ref().map_or(0, |t| t.bins.bytes() + crate::gpu::texture_bytes(&t.cloud) + crate::gpu::texture_bytes(&t.depth));
+        targets + self.uniform.size() + self.luts_uniform.size() + self.raymarch_params.size()
     }
 }
