@@ -41,8 +41,8 @@ pub struct Renderer {
     /// The cloud layer's GPU state (rebuilt when its settings change); `None` without clouds.
     clouds: Option<Clouds>,
     no_shadows: NoShadows,
-    /// Cloud-shadow inputs of the sky pass: the light view's, or `no_shadows`.
-    sky_shadows: wgpu::BindGroup,
+    /// Cloud inputs of the sky pass (shadows, cloud targets, shafts); see `bind_sky_clouds`.
+    sky_clouds: wgpu::BindGroup,
     /// The frame renders a given particle set instead of generating the field.
     fixed_particles: bool,
     /// Light occlusion runs (render.occlusion = "tiling").
@@ -143,7 +143,7 @@ impl Renderer {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let sky_shadows = sky.bind_clouds(device, &no_shadows.inputs(), (&no_shadows.no_cloud, &no_shadows.no_depth), &shafts);
+        let sky_clouds = sky.bind_clouds(device, &no_shadows.inputs(), (&no_shadows.no_cloud, &no_shadows.no_depth), &shafts);
         Self {
             atmosphere,
             sky,
@@ -154,7 +154,7 @@ impl Renderer {
             frame_uniform: bytemuck::Zeroable::zeroed(),
             clouds: None,
             no_shadows,
-            sky_shadows,
+            sky_clouds,
             fixed_particles: false,
             occlusion: true,
             shafts,
@@ -213,7 +213,7 @@ impl Renderer {
     fn prepare_field(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<()> {
         if !scene.clouds.enabled {
             if self.clouds.take().is_some() {
-                self.sky_shadows = self.sky.bind_clouds(device, &self.no_shadows.inputs(), (&self.no_shadows.no_cloud, &self.no_shadows.no_depth), &self.shafts);
+                self.bind_sky_clouds(device);
             }
             return Ok(());
         }
@@ -257,10 +257,8 @@ impl Renderer {
         let phase = cumulus_core::phase::PhaseFunction::from_clouds(&scene.clouds);
         let mut raster = crate::raster::Rasterizer::new(device, &self.atmosphere.resources, &luts, &phase, clouds.mean_fill);
         raster.resize(device, queue, size, &clouds.field, &clouds.light, &luts, 0)?;
-        let (cloud, depth) = raster.outputs().expect("resized");
-        let (cloud, depth) = (cloud.create_view(&Default::default()), depth.create_view(&Default::default()));
-        self.sky_shadows = self.sky.bind_clouds(device, &clouds.light.shadow_inputs(), (&cloud, &depth), &self.shafts);
         clouds.raster = Some((settings, luts, raster, size));
+        self.bind_sky_clouds(device);
         Ok(())
     }
 
@@ -268,9 +266,22 @@ impl Renderer {
         let light = LightOcclusion::new(device, queue, &field, LightSettings::default(), capacity)?;
         let noise = cumulus_core::noise::NoiseVolume::new(clouds.seed);
         let mean_fill = cumulus_core::field::occlusion::mean_fill(clouds.density_model, &noise, 24);
-        self.sky_shadows = self.sky.bind_clouds(device, &light.shadow_inputs(), (&self.no_shadows.no_cloud, &self.no_shadows.no_depth), &self.shafts);
         self.clouds = Some(Clouds { key, field, light, mean_fill, raster: None });
+        self.bind_sky_clouds(device);
         Ok(())
+    }
+
+    /// Rebinds the sky pass's cloud inputs to what the renderer holds now: the light view's
+    /// shadows and the rasterizer's targets, or the "no clouds" stand-ins for what is missing.
+    fn bind_sky_clouds(&mut self, device: &wgpu::Device) {
+        let none = (&self.no_shadows.no_cloud, &self.no_shadows.no_depth);
+        self.sky_clouds = match &self.clouds {
+            None => self.sky.bind_clouds(device, &self.no_shadows.inputs(), none, &self.shafts),
+            Some(c) => {
+                let targets = c.raster.as_ref().and_then(|(_, _, r, _)| r.output_views()).unwrap_or(none);
+                self.sky.bind_clouds(device, &c.light.shadow_inputs(), targets, &self.shafts)
+            }
+        };
     }
 
     /// After a frame: if the light view's or the camera's tile lists overflowed their buffers
@@ -285,9 +296,7 @@ impl Renderer {
             let needed = bins.needed(device, queue)?;
             if needed > bins.capacity {
                 raster.resize(device, queue, *at, &clouds.field, &clouds.light, luts, needed.saturating_add(needed / 4))?;
-                let (cloud, depth) = raster.outputs().expect("resized");
-                let (cloud, depth) = (cloud.create_view(&Default::default()), depth.create_view(&Default::default()));
-                self.sky_shadows = self.sky.bind_clouds(device, &clouds.light.shadow_inputs(), (&cloud, &depth), &self.shafts);
+                self.bind_sky_clouds(device);
                 self.prepare_field(device, queue, scene, size)?;
                 return Ok(true);
             }
@@ -338,7 +347,7 @@ impl Renderer {
         // Sky view and aerial perspective follow the camera and the sun.
         self.atmosphere.encode_frame(encoder, timer);
         // Sky, sun and ground radiance into the HDR target.
-        self.sky.encode(encoder, timer, &targets.sky_output, &self.sky_shadows, targets.size);
+        self.sky.encode(encoder, timer, &targets.sky_output, &self.sky_clouds, targets.size);
         // Exposure, tonemap, sRGB.
         self.compose.encode(encoder, timer, &targets.compose_io, targets.size);
         timer.resolve(encoder);

@@ -92,6 +92,8 @@ struct Targets {
     size: [u32; 2],
     cloud: wgpu::Texture,
     depth: wgpu::Texture,
+    cloud_view: wgpu::TextureView,
+    depth_view: wgpu::TextureView,
     bins: TileBins,
     bin_group: wgpu::BindGroup,
     raster_group: wgpu::BindGroup,
@@ -224,7 +226,7 @@ impl Rasterizer {
         };
         let raster_group = group1(&self.raster_pass, &[0, 1, 4, 7, 8, 9, 10, 11, 12, 13, 14]);
         let raymarch_group = group1(&self.raymarch_pass, &[0, 1, 4, 7, 8, 9, 15, 16, 17, 18, 19, 20, 21]);
-        self.targets = Some(Targets { size, cloud, depth, bins, bin_group, raster_group, raymarch_group });
+        self.targets = Some(Targets { size, cloud, depth, cloud_view, depth_view, bins, bin_group, raster_group, raymarch_group });
         Ok(())
     }
 
@@ -279,6 +281,11 @@ impl Rasterizer {
     /// The cloud radiance + transmittance and depth targets.
     pub fn outputs(&self) -> Option<(&wgpu::Texture, &wgpu::Texture)> {
         self.targets.as_ref().map(|t| (&t.cloud, &t.depth))
+    }
+
+    /// Views of the same targets, for the passes that read them.
+    pub fn output_views(&self) -> Option<(&wgpu::TextureView, &wgpu::TextureView)> {
+        self.targets.as_ref().map(|t| (&t.cloud_view, &t.depth_view))
     }
 
     /// The camera bins (for overflow checks).
