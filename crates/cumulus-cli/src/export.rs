@@ -103,7 +103,7 @@ pub fn run(args: &SceneArgs, opts: &Options<'_>) -> anyhow::Result<()> {
             frame: "metres; x east, y up, z south; planet centre at (0, -planet_radius_m, 0)",
             scene: &scene,
             camera: CameraRecord {
-                position: cumulus::model::field::generate::curved_position(params.camera_ground, cam.position_m[1], params.planet_radius).to_array(),
+                position: params.eye.to_array(),
                 forward: cam.forward().to_array(),
                 fov_y_deg: cam.fov_y_deg,
                 size,

@@ -85,6 +85,21 @@ impl Camera {
             None => direction(self.yaw_deg, self.pitch_deg),
         }
     }
+
+    /// The unit view basis (forward, right, up). World up is +y, which the validated pitch
+    /// (never straight up or down) keeps well defined.
+    #[must_use]
+    pub fn basis(&self) -> (Vec3, Vec3, Vec3) {
+        let forward = self.forward();
+        let right = forward.cross(Vec3::Y).normalize();
+        (forward, right, right.cross(forward))
+    }
+
+    /// Tangent of half the vertical field of view.
+    #[must_use]
+    pub fn tan_half_fov_y(&self) -> f32 {
+        (self.fov_y_deg.to_radians() * 0.5).tan()
+    }
 }
 
 /// The sun, a distant white light.

@@ -73,22 +73,12 @@ fn blending(render: &cumulus_core::scene::Render) -> crate::raster::Blending {
     }
 }
 
-/// The camera as the rasterizer sees it: the eye on the curved world (as the field and the
-/// atmosphere place it), the image's field of view whatever the clouds' resolution, and the
-/// farthest cloud distance.
+/// The camera as the rasterizer sees it: the field's eye and reach, the image's field of view
+/// whatever the clouds' resolution.
 fn camera_view(scene: &Scene, params: &FieldParams, size: [u32; 2]) -> crate::raster::CameraView {
-    let cam = &scene.camera;
-    let forward = cam.forward();
-    let right = forward.cross(glam::Vec3::Y).normalize();
-    let tan_y = (cam.fov_y_deg.to_radians() * 0.5).tan();
-    crate::raster::CameraView {
-        eye: cumulus_core::field::generate::curved_position(params.camera_ground, cam.position_m[1], params.planet_radius),
-        forward,
-        right,
-        up: right.cross(forward),
-        tan_half: [tan_y * size[0] as f32 / size[1] as f32, tan_y],
-        far: params.lattice.reach() * std::f32::consts::SQRT_2 + params.altitude + params.thickness,
-    }
+    let (forward, right, up) = scene.camera.basis();
+    let tan_y = scene.camera.tan_half_fov_y();
+    crate::raster::CameraView { eye: params.eye, forward, right, up, tan_half: [tan_y * size[0] as f32 / size[1] as f32, tan_y], far: params.far }
 }
 
 /// Where the particle LUTs are cached: `CUMULUS_CACHE_DIR`, else the user's cache folder

@@ -29,10 +29,8 @@ fn row_mean(img: &cumulus::Image, y: u32) -> Vec3 {
 
 /// Where direction `dir` lands on the image of `scene`'s camera (pixel coordinates), if in front.
 fn project(scene: &Scene, dir: Vec3) -> Option<(f32, f32)> {
-    let forward = scene.camera.forward();
-    let right = forward.cross(Vec3::Y).normalize();
-    let up = right.cross(forward);
-    let tan_half = (scene.camera.fov_y_deg.to_radians() * 0.5).tan();
+    let (forward, right, up) = scene.camera.basis();
+    let tan_half = scene.camera.tan_half_fov_y();
     let aspect = SIZE[0] as f32 / SIZE[1] as f32;
     let z = dir.dot(forward);
     if z <= 0.0 {

@@ -140,6 +140,9 @@ pub struct FieldParams {
     pub weather_offset: Vec2,
     /// Shape-noise texture-space offset: the wind's drift (x, z) and the evolution phase (y).
     pub shape_offset: Vec3,
+    /// The camera on the curved world, metres, and the farthest distance a particle can be.
+    pub eye: Vec3,
+    pub far: f32,
     pub frustum: Frustum,
     pub toward_sun: Vec3,
     /// How far toward the sun a particle may be from what it shadows, metres.
@@ -194,11 +197,8 @@ impl FieldParams {
         let planet_radius = scene.atmosphere.planet_radius_m;
         let camera_ground = Vec2::new(cam.position_m[0], cam.position_m[2]);
         let eye = curved_position(camera_ground, cam.position_m[1], planet_radius);
-        let forward = cam.forward();
-        // As the atmosphere's frame uniform: world up is +y.
-        let right = forward.cross(Vec3::Y).normalize();
-        let up = right.cross(forward);
-        let tan_y = (cam.fov_y_deg.to_radians() * 0.5).tan();
+        let (forward, right, up) = cam.basis();
+        let tan_y = cam.tan_half_fov_y();
         let reach = lattice.reach();
         let far = reach * std::f32::consts::SQRT_2 + clouds.altitude_m + clouds.thickness_m;
         let frustum = Frustum::perspective(eye, forward, right, up, Vec2::new(tan_y * aspect, tan_y), far);
@@ -226,6 +226,8 @@ impl FieldParams {
             detail_offset: drift(f64::from(DETAIL_PERIOD_M)),
             weather_offset: drift(f64::from(if clouds.weather_map.is_some() { clouds.weather_map_extent_m } else { WEATHER_PERIOD_M })),
             shape_offset: Vec3::new(shape.x, phase, shape.y),
+            eye,
+            far,
             frustum,
             toward_sun,
             shadow_reach,

@@ -103,11 +103,8 @@ impl FrameUniform {
     /// Camera, sun and output settings of `scene` for an image of `size` pixels.
     pub fn new(scene: &Scene, size: [u32; 2]) -> Self {
         let cam = &scene.camera;
-        let forward = cam.forward();
-        // World up is +y; the scene file forbids looking straight up or down.
-        let right = forward.cross(Vec3::Y).normalize();
-        let up = right.cross(forward);
-        let tan_half = (cam.fov_y_deg.to_radians() * 0.5).tan();
+        let (forward, right, up) = cam.basis();
+        let tan_half = cam.tan_half_fov_y();
         let aspect = size[0] as f32 / size[1] as f32;
         let e = scene.sun.illuminance_lux;
         Self {
