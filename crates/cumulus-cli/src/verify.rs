@@ -17,6 +17,7 @@ use cumulus::model::particle::{chord_mean_density, optical_depth_ray};
 use glam::Vec4;
 use cumulus_reference::sphere::exit_radiance;
 use glam::DVec3;
+use cumulus::model::rng::SplitMix64;
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -76,23 +77,6 @@ const MIN_VIEW_COSINE: f64 = 0.2;
 
 const LIGHT: DVec3 = DVec3::Z;
 
-/// SplitMix64 (Steele, Lea and Flood 2014): the verification's sample positions, reproducible.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 /// A point on the unit sphere and a cosine-distributed view direction into it.
 fn point_and_view(u: [f64; 4]) -> (DVec3, DVec3) {
     let cos_s = 2.0 * u[0] - 1.0;
@@ -123,12 +107,12 @@ const OD_REFERENCE_SAMPLES: u32 = 1024;
 
 /// Stored chord-mean densities against `chord_mean_density` at the texels' own rays: (mean, max)
 /// absolute error.
-fn optical_depth_errors(settings: &OpticalDepthSettings, texels: &[[f32; 4]], rng: &mut SplitMix) -> (f64, f64) {
+fn optical_depth_errors(settings: &OpticalDepthSettings, texels: &[[f32; 4]], rng: &mut SplitMix64) -> (f64, f64) {
     let noise = NoiseVolume::new(settings.seed);
     let [ns, np, nd, nq] = settings.resolution;
     let (mut sum, mut max) = (0.0f64, 0.0f64);
     for _ in 0..OD_TEXELS {
-        let pick = |n: u32, rng: &mut SplitMix| (rng.next_u64() % u64::from(n)) as u32;
+        let pick = |n: u32, rng: &mut SplitMix64| (rng.next_u64() % u64::from(n)) as u32;
         let (i, j, k, l) = (pick(ns, rng), pick(np, rng), pick(nd, rng), pick(nq, rng));
         let centre = |i: u32, n: u32| (i as f32 + 0.5) / n as f32;
         let coords = Vec4::new(centre(i, ns), centre(j, np), centre(k, nd), centre(l, nq));
@@ -144,8 +128,8 @@ fn optical_depth_errors(settings: &OpticalDepthSettings, texels: &[[f32; 4]], rn
 
 pub fn verify(lut: &ScatteringLut, od: &OpticalDepthSettings, od_texels: &[[f32; 4]]) -> anyhow::Result<Verification> {
     let s = &lut.settings;
-    let mut rng = SplitMix(0x5eed);
-    let (od_mean_abs_error, od_max_abs_error) = optical_depth_errors(od, od_texels, &mut SplitMix(0x0d));
+    let mut rng = SplitMix64(0x5eed);
+    let (od_mean_abs_error, od_max_abs_error) = optical_depth_errors(od, od_texels, &mut SplitMix64(0x0d));
     let (smooth, truncated) = s.phase.delta_truncated();
     // Energy through the runtime lookup: single scattering by sampling the phase function
     // (scattering::single_scattering_flux), orders >= 2 by stratified cosine-weighted sampling,

@@ -7,6 +7,7 @@ pub mod field;
 pub mod noise;
 pub mod particle;
 pub mod phase;
+pub mod rng;
 pub mod scene;
 
 pub use scene::{Scene, SceneError};

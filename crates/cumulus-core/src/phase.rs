@@ -297,19 +297,7 @@ fn sample_draine(u: f64, g: f64, alpha: f64) -> f64 {
 mod tests {
     use super::*;
 
-    /// SplitMix64 (Steele, Lea and Flood 2014): a tiny deterministic generator for the tests.
-    struct SplitMix64(u64);
-
-    impl SplitMix64 {
-        fn next_f64(&mut self) -> f64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^= z >> 31;
-            (z >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-        }
-    }
+    use crate::rng::SplitMix64;
 
     /// Panel edges in θ for quadrature of forward-peaked functions: 0, then geometric from
     /// `1e-7` rad to π with ratio 1.02 (every panel is 2% of its distance from the peak, so the

@@ -48,10 +48,7 @@ impl Pcg32 {
 /// SplitMix64's output function (Steele, Lea and Flood 2014, "Fast Splittable Pseudorandom Number
 /// Generators"): a bijective 64-bit mixer, used to derive seeds.
 fn splitmix64(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    cumulus_core::rng::SplitMix64(x).next_u64()
 }
 
 #[cfg(test)]

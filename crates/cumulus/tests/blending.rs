@@ -4,6 +4,7 @@
 mod common;
 
 use cumulus::gpu::GpuContext;
+use cumulus::model::rng::SplitMix64;
 use wgpu::util::DeviceExt;
 
 const HARNESS: &str = r#"
@@ -41,29 +42,18 @@ struct Seg {
     source: [f32; 4],
 }
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f32 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
-    }
-}
-
 /// Random stacks sorted by entry: 1 to 6 segments of 20 to 300 m, optical depths up to about 3.
 fn stacks(n: usize, seed: u64) -> Vec<Vec<Seg>> {
-    let mut rng = Rng(seed);
+    let mut rng = SplitMix64(seed);
     (0..n)
         .map(|_| {
-            let count = 1 + (rng.next() * 6.0) as usize;
-            let mut entry = 100.0 * rng.next();
+            let count = 1 + (rng.next_f32() * 6.0) as usize;
+            let mut entry = 100.0 * rng.next_f32();
             let mut v: Vec<Seg> = (0..count)
                 .map(|_| {
-                    entry += 150.0 * rng.next() * rng.next();
-                    let length = 20.0 + 280.0 * rng.next();
-                    Seg { entry, exit: entry + length, sigma: 0.01 * rng.next(), pad: 0.0, source: [rng.next(), rng.next(), rng.next(), 0.0] }
+                    entry += 150.0 * rng.next_f32() * rng.next_f32();
+                    let length = 20.0 + 280.0 * rng.next_f32();
+                    Seg { entry, exit: entry + length, sigma: 0.01 * rng.next_f32(), pad: 0.0, source: [rng.next_f32(), rng.next_f32(), rng.next_f32(), 0.0] }
                 })
                 .collect();
             v.sort_by(|a, b| a.entry.total_cmp(&b.entry));
@@ -199,13 +189,13 @@ fn alpha_mode_is_plain_alpha_blending_and_agrees_for_disjoint_segments() {
 fn equal_depth_particles_blend_the_same_in_any_order() {
     let Some(ctx) = common::context() else { return };
     // Stacks whose segments all start together, submitted forward and reversed.
-    let mut rng = Rng(3);
+    let mut rng = SplitMix64(3);
     let forward: Vec<Vec<Seg>> = (0..1000)
         .map(|_| {
-            let n = 1 + (rng.next() * 2.0) as usize;
-            let entry = 50.0 + 100.0 * rng.next();
+            let n = 1 + (rng.next_f32() * 2.0) as usize;
+            let entry = 50.0 + 100.0 * rng.next_f32();
             (0..n)
-                .map(|_| Seg { entry, exit: entry + 20.0 + 300.0 * rng.next(), sigma: 0.01 * rng.next(), pad: 0.0, source: [rng.next(), rng.next(), rng.next(), 0.0] })
+                .map(|_| Seg { entry, exit: entry + 20.0 + 300.0 * rng.next_f32(), sigma: 0.01 * rng.next_f32(), pad: 0.0, source: [rng.next_f32(), rng.next_f32(), rng.next_f32(), 0.0] })
                 .collect()
         })
         .collect();

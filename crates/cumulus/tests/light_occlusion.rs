@@ -9,36 +9,25 @@ use cumulus::light::{light_basis, LightOcclusion, LightSettings};
 use cumulus::model::field::occlusion::{optical_depth_toward_sun, particle_sun_transmittance, MIN_TRANSMITTANCE};
 use cumulus::model::field::{CoverageMaps, Particle};
 use cumulus::model::Scene;
+use cumulus::model::rng::SplitMix64;
 use glam::{Quat, Vec3};
 
 /// Extinction per unit density of the tests' particles.
 const SIGMA: f32 = 0.02;
 
-/// Deterministic uniform numbers (SplitMix64).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f32 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
-    }
-}
-
 /// `n` random ellipsoids in a 4 km x 1 km x 4 km box at cloud altitude.
 fn random_field(n: usize, seed: u64) -> Vec<Particle> {
-    let mut rng = Rng(seed);
+    let mut rng = SplitMix64(seed);
     (0..n)
         .map(|i| {
-            let c = Vec3::new(4000.0 * rng.next() - 2000.0, 1500.0 + 1000.0 * rng.next(), 4000.0 * rng.next() - 2000.0);
-            let a = 80.0 + 220.0 * rng.next();
+            let c = Vec3::new(4000.0 * rng.next_f32() - 2000.0, 1500.0 + 1000.0 * rng.next_f32(), 4000.0 * rng.next_f32() - 2000.0);
+            let a = 80.0 + 220.0 * rng.next_f32();
             Particle {
                 center: c.to_array(),
-                density: 0.3 + 0.7 * rng.next(),
-                semi_axes: [a, a * (0.5 + 0.5 * rng.next()), a * (0.7 + 0.3 * rng.next())],
-                morph: 0.5 + 0.5 * rng.next(),
-                rotation: Quat::from_rotation_y(6.28 * rng.next()).to_array(),
+                density: 0.3 + 0.7 * rng.next_f32(),
+                semi_axes: [a, a * (0.5 + 0.5 * rng.next_f32()), a * (0.7 + 0.3 * rng.next_f32())],
+                morph: 0.5 + 0.5 * rng.next_f32(),
+                rotation: Quat::from_rotation_y(6.28 * rng.next_f32()).to_array(),
                 id: i as u32,
                 flags: 1,
                 sun_transmittance: [1.0; 2],
@@ -140,10 +129,10 @@ fn the_map_matches_brute_force_ray_casting_at_random_texels() {
     let map: Vec<f32> = bytemuck::pod_collect_to_vec(&cumulus::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, &light.map).unwrap());
     let (lo, hi) = light.read_bounds(&ctx.device, &ctx.queue).unwrap();
     let (right, up) = light_basis(toward_sun);
-    let mut rng = Rng(5);
+    let mut rng = SplitMix64(5);
     let (mut worst, mut shadowed) = (0.0f32, 0);
     for _ in 0..300 {
-        let (x, y) = ((rng.next() * 96.0) as u32, (rng.next() * 96.0) as u32);
+        let (x, y) = ((rng.next_f32() * 96.0) as u32, (rng.next_f32() * 96.0) as u32);
         let uv = (glam::Vec2::new(x as f32, y as f32) + 0.5) / 96.0;
         let xy = lo.truncate() + (hi.truncate() - lo.truncate()) * uv;
         let origin = right * xy.x + up * xy.y + toward_sun * (hi.z + 1.0);

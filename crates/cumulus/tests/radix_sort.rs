@@ -7,23 +7,12 @@ mod common;
 use cumulus::binning::sort::RadixSort;
 use cumulus::gpu::readback::read_buffer;
 use cumulus::gpu::{GpuContext, Timer};
+use cumulus::model::rng::SplitMix64;
 use wgpu::util::DeviceExt;
 
-/// Deterministic pseudo-random u32s (SplitMix64).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u32 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        (z ^ (z >> 31)) as u32
-    }
-
-    fn keys(&mut self, n: usize, range: Option<u32>) -> Vec<u32> {
-        (0..n).map(|_| { let x = self.next(); range.map_or(x, |r| x % r) }).collect()
-    }
+/// `n` random keys: all 32 bits, or below `range`.
+fn random_keys(rng: &mut SplitMix64, n: usize, range: Option<u32>) -> Vec<u32> {
+    (0..n).map(|_| { let x = rng.next_u64() as u32; range.map_or(x, |r| x % r) }).collect()
 }
 
 /// A sort input on the GPU: `keys` and `values` buffers of `len` elements and a count buffer.
@@ -100,9 +89,9 @@ fn sort_and_check(ctx: &GpuContext, sort: &RadixSort, keys: &[u32], count: u32, 
 fn random_keys_of_many_sizes() {
     let Some(ctx) = common::context() else { return };
     let sort = RadixSort::new(&ctx.device, 100_000).expect("sort");
-    let mut rng = Rng(1);
+    let mut rng = SplitMix64(1);
     for n in [0u32, 1, 2, 255, 256, 257, 1023, 1024, 1025, 4097, 10_000, 100_000] {
-        let keys = rng.keys(n as usize, None);
+        let keys = random_keys(&mut rng, n as usize, None);
         sort_and_check(&ctx, &sort, &keys, n, 0, 32, &format!("{n} random 32-bit keys"));
     }
 }
@@ -111,9 +100,9 @@ fn random_keys_of_many_sizes() {
 fn many_duplicates_stay_in_input_order() {
     let Some(ctx) = common::context() else { return };
     let sort = RadixSort::new(&ctx.device, 100_000).expect("sort");
-    let mut rng = Rng(2);
+    let mut rng = SplitMix64(2);
     for (n, range) in [(3000u32, 1u32), (5000, 2), (100_000, 7), (20_000, 300)] {
-        let keys = rng.keys(n as usize, Some(range));
+        let keys = random_keys(&mut rng, n as usize, Some(range));
         sort_and_check(&ctx, &sort, &keys, n, 0, 32, &format!("{n} keys in 0..{range}"));
     }
     // Already sorted and reversed, with runs of equal keys.
@@ -130,10 +119,10 @@ fn many_duplicates_stay_in_input_order() {
 fn only_the_low_key_bits_order() {
     let Some(ctx) = common::context() else { return };
     let sort = RadixSort::new(&ctx.device, 30_000).expect("sort");
-    let mut rng = Rng(3);
+    let mut rng = SplitMix64(3);
     // 1, 3 and 5 passes (odd: the result comes back from scratch), 2, 6 and 8 (even).
     for key_bits in [1u32, 3, 4, 5, 8, 11, 12, 17, 24, 31, 32] {
-        let keys = rng.keys(30_000, None);
+        let keys = random_keys(&mut rng, 30_000, None);
         sort_and_check(&ctx, &sort, &keys, 25_000, 0, key_bits, &format!("{key_bits}-bit keys"));
     }
 }
@@ -142,10 +131,10 @@ fn only_the_low_key_bits_order() {
 fn a_count_above_the_capacity_sorts_the_capacity() {
     let Some(ctx) = common::context() else { return };
     let sort = RadixSort::new(&ctx.device, 3000).expect("sort");
-    let mut rng = Rng(4);
+    let mut rng = SplitMix64(4);
     // Buffers of exactly the capacity, and larger ones whose pairs past it stay.
     for len in [3000usize, 5000] {
-        let keys = rng.keys(len, None);
+        let keys = random_keys(&mut rng, len, None);
         sort_and_check(&ctx, &sort, &keys, 1_000_000, 0, 32, &format!("count 10^6 > capacity, {len} pairs"));
         sort_and_check(&ctx, &sort, &keys, u32::MAX, 0, 20, &format!("count u32::MAX > capacity, {len} pairs"));
     }
@@ -155,9 +144,9 @@ fn a_count_above_the_capacity_sorts_the_capacity() {
 fn count_at_any_u32_offset() {
     let Some(ctx) = common::context() else { return };
     let sort = RadixSort::new(&ctx.device, 5000).expect("sort");
-    let mut rng = Rng(5);
+    let mut rng = SplitMix64(5);
     for offset in [4u64, 12, 252, 256, 300, 1020] {
-        let keys = rng.keys(5000, Some(1000));
+        let keys = random_keys(&mut rng, 5000, Some(1000));
         sort_and_check(&ctx, &sort, &keys, 4321, offset, 12, &format!("count at byte {offset}"));
     }
 }
@@ -166,12 +155,12 @@ fn count_at_any_u32_offset() {
 fn several_sorts_in_one_submission() {
     let Some(ctx) = common::context() else { return };
     let sort = RadixSort::new(&ctx.device, 20_000).expect("sort");
-    let mut rng = Rng(6);
+    let mut rng = SplitMix64(6);
     let cases = [(20_000u32, 32u32), (777, 9), (15_000, 16), (0, 32), (20_000, 3)];
     let data: Vec<(Vec<u32>, Input)> = cases
         .iter()
         .map(|&(count, _)| {
-            let keys = rng.keys(20_000, None);
+            let keys = random_keys(&mut rng, 20_000, None);
             let input = upload(&ctx, &keys, count, 8);
             (keys, input)
         })
@@ -190,7 +179,7 @@ fn several_sorts_in_one_submission() {
 fn wall_clock_timing_records_every_pass() {
     let Some(ctx) = common::context() else { return };
     let sort = RadixSort::new(&ctx.device, 2000).expect("sort");
-    let keys = Rng(7).keys(2000, None);
+    let keys = random_keys(&mut SplitMix64(7), 2000, None);
     let input = upload(&ctx, &keys, 2000, 0);
     let mut timer = Timer::wall(&ctx.device, &ctx.queue);
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
