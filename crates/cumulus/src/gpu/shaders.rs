@@ -118,11 +118,14 @@ fn append(src: &str, out: &mut String, included: &mut Vec<&'static str>) {
     }
 }
 
-/// A compute pass's pipeline and the group-0 bindings its entry point actually uses.
+/// Bind groups a pass may use (WebGPU's default `max_bind_groups`).
+const MAX_GROUPS: usize = 4;
+
+/// A compute pass's pipeline and the bindings of each group its entry point actually uses.
 pub struct ComputeShader {
     pub name: &'static str,
     pub pipeline: wgpu::ComputePipeline,
-    group0: Vec<u32>,
+    used: [Vec<u32>; MAX_GROUPS],
 }
 
 impl ComputeShader {
@@ -134,7 +137,7 @@ impl ComputeShader {
     /// Builds pass `name` with `defines` substituted (see [`DEFAULT_DEFINES`]).
     pub fn with_defines(device: &wgpu::Device, name: &'static str, defines: &[(&str, &str)]) -> Self {
         let src = source_with(name, defines);
-        let group0 = used_bindings(&src, 0);
+        let used = used_bindings(&src);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(name),
             source: wgpu::ShaderSource::Wgsl(src.into()),
@@ -147,24 +150,30 @@ impl ComputeShader {
             compilation_options: Default::default(),
             cache: None,
         });
-        Self { name, pipeline, group0 }
+        Self { name, pipeline, used }
     }
 
     /// Binding indices of group 0 that the entry point reads: the entries its derived layout
     /// expects, so shared bind groups can be built for each pass without listing them by hand.
     pub fn group0_bindings(&self) -> &[u32] {
-        &self.group0
+        &self.used[0]
     }
 
     /// A group-0 bind group from a table of (binding, resource) shared by several passes: only
     /// the bindings this pass uses are taken.
     pub fn bind_group0(&self, device: &wgpu::Device, resources: &[(u32, wgpu::BindingResource<'_>)]) -> wgpu::BindGroup {
+        self.bind_group(device, 0, resources)
+    }
+
+    /// [`ComputeShader::bind_group0`] for any `group`.
+    pub fn bind_group(&self, device: &wgpu::Device, group: u32, resources: &[(u32, wgpu::BindingResource<'_>)]) -> wgpu::BindGroup {
+        let used = &self.used[group as usize];
         let entries: Vec<wgpu::BindGroupEntry<'_>> = resources
             .iter()
-            .filter(|(binding, _)| self.group0.contains(binding))
+            .filter(|(binding, _)| used.contains(binding))
             .map(|(binding, resource)| wgpu::BindGroupEntry { binding: *binding, resource: resource.clone() })
             .collect();
-        device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(self.name), layout: &self.pipeline.get_bind_group_layout(0), entries: &entries })
+        device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(self.name), layout: &self.pipeline.get_bind_group_layout(group), entries: &entries })
     }
 
     /// Records one timed compute pass of this shader.
@@ -246,22 +255,22 @@ macro_rules! assert_wgsl_layout {
 #[cfg(test)]
 pub(crate) use assert_wgsl_layout;
 
-/// Reflects the flattened WGSL with naga: bindings of `group` used by the first entry point.
-fn used_bindings(src: &str, group: u32) -> Vec<u32> {
+/// Reflects the flattened WGSL with naga: the bindings of each group used by the first entry
+/// point.
+fn used_bindings(src: &str) -> [Vec<u32>; MAX_GROUPS] {
     let module = naga::front::wgsl::parse_str(src).expect("pass WGSL parses (checked by unit test)");
     let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
         .validate(&module)
         .expect("pass WGSL validates (checked by unit test)");
     let entry = info.get_entry_point(0);
-    let mut used: Vec<u32> = module
-        .global_variables
-        .iter()
-        .filter(|(handle, _)| !entry[*handle].is_empty())
-        .filter_map(|(_, var)| var.binding.as_ref())
-        .filter(|b| b.group == group)
-        .map(|b| b.binding)
-        .collect();
-    used.sort_unstable();
+    let mut used: [Vec<u32>; MAX_GROUPS] = Default::default();
+    let bindings = module.global_variables.iter().filter(|(handle, _)| !entry[*handle].is_empty()).filter_map(|(_, var)| var.binding.as_ref());
+    for b in bindings {
+        used[b.group as usize].push(b.binding);
+    }
+    for group in &mut used {
+        group.sort_unstable();
+    }
     used
 }
 

@@ -216,16 +216,8 @@ impl Rasterizer {
         ];
         let bin_group = self.bin_pass.bind_group0(device, &resources);
         // Group 1 of the tile passes (group 0 is the atmosphere's).
-        let group1 = |pass: &ComputeShader, used: &[u32]| {
-            let entries: Vec<wgpu::BindGroupEntry<'_>> = resources
-                .iter()
-                .filter(|(b, _)| used.contains(b))
-                .map(|(binding, resource)| wgpu::BindGroupEntry { binding: *binding, resource: resource.clone() })
-                .collect();
-            device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(pass.name), layout: &pass.pipeline.get_bind_group_layout(1), entries: &entries })
-        };
-        let raster_group = group1(&self.raster_pass, &[0, 1, 4, 7, 8, 9, 10, 11, 12, 13, 14]);
-        let raymarch_group = group1(&self.raymarch_pass, &[0, 1, 4, 7, 8, 9, 15, 16, 17, 18, 19, 20, 21]);
+        let raster_group = self.raster_pass.bind_group(device, 1, &resources);
+        let raymarch_group = self.raymarch_pass.bind_group(device, 1, &resources);
         self.targets = Some(Targets { size, cloud, depth, cloud_view, depth_view, bins, bin_group, raster_group, raymarch_group });
         Ok(())
     }
