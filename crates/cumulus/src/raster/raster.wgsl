@@ -44,10 +44,15 @@ struct RasterLuts {
 const CHUNK: u32 = 128u;
 const MIN_T: f32 = 0.01;
 
+// A loaded particle with what every pixel needs of it and is the same for all of them.
 struct Shared {
     p: Particle,
     sun: vec3f,
     ambient: vec3f,
+    // Direction of the sunlight in the particle's unit-sphere frame.
+    light_local: vec3f,
+    // Optical radius of its homogeneous stand-in (the scattering LUTs' thickness axis).
+    tau_radius: f32,
 }
 
 var<workgroup> chunk: array<Shared, CHUNK>;
@@ -62,6 +67,8 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
     let dir = camera_ray(raster, vec2f(pixel) + 0.5);
     let scene_depth = ground_distance_m(frame.camera_position.xyz, dir, 1e9);
     let toward_sun = frame.sun_direction.xyz;
+    // The scattering angle depends on the pixel alone.
+    let phase_value = phase(dot(dir, toward_sun), luts.phase);
     var px = empty_pixel();
     var done = !inside;
     if local == 0u {
@@ -78,7 +85,10 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
         if local < CHUNK && base + local < range.y {
             let p = particles[values[base + local]];
             let km = planet_km_from_world(p.center);
-            chunk[local] = Shared(p, sun_illuminance_at(km), sky_ambient_at(km));
+            let light_local = normalize(quat_rotate(quat_conjugate(p.rotation), -toward_sun) / p.semi_axes);
+            let radius = pow(p.semi_axes.x * p.semi_axes.y * p.semi_axes.z, 1.0 / 3.0);
+            let tau_radius = raster.extinction * p.density * p.morph * luts.mean_fill * radius;
+            chunk[local] = Shared(p, sun_illuminance_at(km), sky_ambient_at(km), light_local, tau_radius);
         }
         workgroupBarrier();
         if local == 0u {
@@ -106,12 +116,8 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
             let tau = density * mean_density * (t1 - t0);
             // Light leaving the particle toward the camera, from the LUTs at the particle's
             // optical radius (homogeneous stand-in of the same mean optical depth).
-            let radius = pow(q.semi_axes.x * q.semi_axes.y * q.semi_axes.z, 1.0 / 3.0);
-            let tau_radius = density * luts.mean_fill * radius;
-            let light_local = normalize(quat_rotate(inverse, -toward_sun) / q.semi_axes);
-            let ss_ms = scattering_lookup(scattering_lut, scattering_sampler, luts.scattering, tau_radius, entry, local_dir, light_local);
-            let sun = chunk[k].sun;
-            let lit = sun * (phase(dot(dir, toward_sun), luts.phase) * ss_ms.x * q.sun_transmittance.x + ss_ms.y * q.sun_transmittance.y);
+            let ss_ms = scattering_lookup(scattering_lut, scattering_sampler, luts.scattering, chunk[k].tau_radius, entry, local_dir, chunk[k].light_local);
+            let lit = chunk[k].sun * (phase_value * ss_ms.x * q.sun_transmittance.x + ss_ms.y * q.sun_transmittance.y);
             // The LUTs give the homogeneous stand-in's radiance: per unit of its own opacity
             // along this chord, that is the source radiance the noisy chord's opacity then
             // scales (so thin, low-density rims do not glow).
