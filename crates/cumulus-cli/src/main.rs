@@ -1,11 +1,14 @@
 //! `cumulus`: render, benchmark and inspect Cumulus scenes from the command line.
 
 mod bench;
+mod compare;
+mod display;
 mod export;
 mod info;
 mod output;
 mod precompute;
 mod preview;
+mod reference;
 mod render;
 mod verify;
 
@@ -128,6 +131,43 @@ enum Command {
         #[arg(long, value_name = "METRES", value_parser = parse_extent)]
         top_view_extent: Option<f32>,
     },
+    /// Path-trace the ground truth of the same frame `render` draws (CPU, all scattering
+    /// orders): OpenEXR with linear radiance and the clouds' opacity (A), plus a JSON sidecar.
+    Reference {
+        #[command(flatten)]
+        scene: SceneArgs,
+        /// Samples per pixel.
+        #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
+        spp: u32,
+        /// Random seed (the image is deterministic for a seed).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output OpenEXR.
+        #[arg(short, long, default_value = "ref.exr")]
+        output: PathBuf,
+        /// Also write a tonemapped PNG.
+        #[arg(long, value_name = "FILE")]
+        png: Option<PathBuf>,
+        /// Samples per pixel per progressive pass; the EXR is rewritten after each (default spp/8).
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+        pass_spp: Option<u32>,
+    },
+    /// Compare a linear-radiance EXR with a reference EXR: relMSE, MAPE, RMSE, mean HDR-FLIP.
+    Compare {
+        /// The image under test.
+        test: PathBuf,
+        /// The reference.
+        reference: PathBuf,
+        /// Pixels compared: all, or the clouds (needs an opacity channel, as references have).
+        #[arg(long, value_enum, default_value_t = compare::Mask::All)]
+        mask: compare::Mask,
+        /// Write the FLIP error map as a PNG heat map (magma).
+        #[arg(long, value_name = "FILE")]
+        heatmap: Option<PathBuf>,
+        /// Print {relmse, mape, rmse, flip_mean, pixels} as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Describe the GPU adapter the renderer picks: name, backend, driver, features, limits.
     Info,
 }
@@ -176,6 +216,11 @@ fn main() -> ExitCode {
             &scene,
             &export::Options { particles: particles.as_deref(), volume: volume.as_deref(), bounds, res, top_view: top_view.as_deref(), top_view_size, top_view_extent },
         ),
+        Command::Reference { scene, spp, seed, output, png, pass_spp } => reference::run(
+            &scene,
+            &reference::Options { spp, seed, output: &output, png: png.as_deref(), pass_spp, quiet: false },
+        ),
+        Command::Compare { test, reference, mask, heatmap, json } => compare::run(&test, &reference, mask, heatmap.as_deref(), json),
         Command::Info => info::run(),
     };
     match result {

@@ -8,14 +8,14 @@ const PCG_MULTIPLIER: u64 = 6_364_136_223_846_793_005;
 
 /// PCG32: 64-bit LCG state, 32-bit permuted output, one of 2^63 streams.
 #[derive(Debug, Clone)]
-pub(crate) struct Pcg32 {
+pub struct Pcg32 {
     state: u64,
     increment: u64,
 }
 
 impl Pcg32 {
     /// `pcg32_srandom_r(seed, stream)` of the PCG reference code.
-    pub(crate) fn new(seed: u64, stream: u64) -> Self {
+    pub fn new(seed: u64, stream: u64) -> Self {
         let mut rng = Self { state: 0, increment: (stream << 1) | 1 };
         rng.next_u32();
         rng.state = rng.state.wrapping_add(seed);
@@ -25,13 +25,13 @@ impl Pcg32 {
 
     /// The generator for batch `batch` of a run seeded with `seed`: state and stream both
     /// derived by SplitMix64, so neighbouring batches share neither.
-    pub(crate) fn for_batch(seed: u64, batch: u64) -> Self {
+    pub fn for_batch(seed: u64, batch: u64) -> Self {
         let key = splitmix64(seed ^ splitmix64(batch));
         Self::new(key, splitmix64(key))
     }
 
     /// The next 32 uniform bits (`pcg32_random_r`).
-    pub(crate) fn next_u32(&mut self) -> u32 {
+    pub fn next_u32(&mut self) -> u32 {
         let old = self.state;
         self.state = old.wrapping_mul(PCG_MULTIPLIER).wrapping_add(self.increment);
         let xorshifted = (((old >> 18) ^ old) >> 27) as u32;
@@ -39,7 +39,7 @@ impl Pcg32 {
     }
 
     /// A uniform number in `[0, 1)` with 53 random bits (two outputs).
-    pub(crate) fn next_f64(&mut self) -> f64 {
+    pub fn next_f64(&mut self) -> f64 {
         let bits = ((u64::from(self.next_u32()) << 32) | u64::from(self.next_u32())) >> 11;
         bits as f64 * (1.0 / (1u64 << 53) as f64)
     }

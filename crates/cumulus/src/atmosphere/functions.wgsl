@@ -26,29 +26,29 @@ fn sun_transmittance(p: vec3<f32>, sun: vec3<f32>) -> vec3<f32> {
 }
 
 // Transmittance between two points inside the atmosphere, from the LUT by the ratio of the
-// transmittances to the top along the same line (Bruneton 2017, GetTransmittance). The line is
-// taken in the direction that points away from the planet so neither lookup meets the ground.
+// transmittances to the top along the same line (Bruneton 2017, GetTransmittance). The LUT holds
+// only rays that miss the ground, so when the ray from p0 toward p1 would meet the ground (it
+// descends toward it, e.g. camera to ground), the ratio is taken along the reverse direction,
+// from p1 back through p0, which climbs.
 fn transmittance_between(p0: vec3<f32>, p1: vec3<f32>) -> vec3<f32> {
     let d = p1 - p0;
     let len = length(d);
     if len < 1e-6 {
         return vec3<f32>(1.0);
     }
-    var a = p0;
-    var b = p1;
-    var dir = d / len;
-    // March from the lower end upward: from the lower point the direction toward the other is
-    // the one of the two that climbs, so its ray to the top never meets the ground.
-    if dot(b, dir) < dot(a, dir) {
-        a = p1;
-        b = p0;
-        dir = -dir;
+    let dir = d / len;
+    let r0 = length(p0);
+    let r1 = length(p1);
+    let mu0 = dot(p0, dir) / r0;
+    let mu1 = dot(p1, dir) / r1;
+    if ray_extent(r0, mu0).hits_ground {
+        let t1 = transmittance_to_top(r1, -mu1);
+        let t0 = transmittance_to_top(r0, -mu0);
+        return min(t1 / max(t0, vec3<f32>(1e-30)), vec3<f32>(1.0));
     }
-    let ra = length(a);
-    let rb = length(b);
-    let ta = transmittance_to_top(ra, dot(a, dir) / ra);
-    let tb = transmittance_to_top(rb, dot(b, dir) / rb);
-    return min(ta / max(tb, vec3<f32>(1e-30)), vec3<f32>(1.0));
+    let t0 = transmittance_to_top(r0, mu0);
+    let t1 = transmittance_to_top(r1, mu1);
+    return min(t0 / max(t1, vec3<f32>(1e-30)), vec3<f32>(1.0));
 }
 
 // Multiple-scattering transfer Psi_ms at radius r for a sun of zenith cosine mu_s (Hillaire eq. 10).

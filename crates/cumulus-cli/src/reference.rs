@@ -1,0 +1,101 @@
+//! `cumulus reference`: the path-traced ground truth of a scene's frame, as OpenEXR (linear
+//! radiance in R, G, B; the clouds' opacity in A) with a JSON sidecar recording how it was made.
+
+use crate::SceneArgs;
+use anyhow::Context;
+use cumulus_reference::tracer::{Image, Render};
+use std::path::Path;
+use std::time::Instant;
+
+/// How one reference is made.
+pub struct Options<'a> {
+    pub spp: u32,
+    pub seed: u64,
+    pub output: &'a Path,
+    pub png: Option<&'a Path>,
+    /// Samples per pixel per progressive pass (the EXR is rewritten after each).
+    pub pass_spp: Option<u32>,
+    pub quiet: bool,
+}
+
+/// What the sidecar records.
+#[derive(serde::Serialize)]
+struct Provenance<'a> {
+    scene: String,
+    overrides: &'a [String],
+    size: [u32; 2],
+    spp: u32,
+    seed: u64,
+    particles: usize,
+    seconds: f64,
+    threads: usize,
+}
+
+/// Renders the reference of `scene` at `size`; returns the image and the seconds it took.
+pub fn render(scene: &cumulus::model::Scene, size: [u32; 2], opts: &Options, on_pass: &mut dyn FnMut(&Image) -> anyhow::Result<()>) -> anyhow::Result<(Image, f64, usize)> {
+    let start = Instant::now();
+    let frame = cumulus_reference::frame::from_scene(scene, size).context("building the frame's cloud field failed")?;
+    let particles = frame.medium.len();
+    let mut render = Render::new(&frame, opts.seed);
+    let pass = opts.pass_spp.unwrap_or((opts.spp / 8).max(1)).clamp(1, opts.spp);
+    let bar = if opts.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(u64::from(opts.spp) * u64::from(size[1])) };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("reference [{bar:40}] {percent:>3}% {elapsed} (eta {eta}) {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    let mut done = 0;
+    while done < opts.spp {
+        let n = pass.min(opts.spp - done);
+        let rows = bar.clone();
+        render.add_samples(n, &move |r| rows.inc(u64::from(r) * u64::from(n)));
+        done += n;
+        bar.set_message(format!("{done}/{} spp", opts.spp));
+        on_pass(&render.image())?;
+    }
+    bar.finish_and_clear();
+    Ok((render.image(), start.elapsed().as_secs_f64(), particles))
+}
+
+pub fn run(args: &SceneArgs, opts: &Options) -> anyhow::Result<()> {
+    if opts.spp == 0 {
+        anyhow::bail!("--spp 0: a reference needs at least one sample per pixel (allowed: 1..=1000000)");
+    }
+    let (scene, size) = args.load()?;
+    let write = |image: &Image| crate::output::write_exr_rgba(opts.output, image.size, &image.radiance, &image.cloud_opacity);
+    let (image, seconds, particles) = render(&scene, size, opts, &mut |image| write(image))?;
+    write(&image)?;
+    let provenance = Provenance {
+        scene: args.scene.as_ref().map_or_else(|| "scenes/default.toml".to_string(), |p| p.display().to_string()),
+        overrides: &args.overrides,
+        size,
+        spp: opts.spp,
+        seed: opts.seed,
+        particles,
+        seconds,
+        threads: rayon::current_num_threads(),
+    };
+    let sidecar = sidecar_path(opts.output);
+    crate::output::write_bytes(&sidecar, serde_json::to_string_pretty(&provenance)?.as_bytes())?;
+    if let Some(png) = opts.png {
+        let pixels = crate::display::tonemap(&image.radiance, &scene);
+        crate::output::write_png(png, size, &pixels)?;
+    }
+    eprintln!(
+        "wrote {} ({}x{}, {} spp, seed {}, {particles} particles, {seconds:.1} s) and {}",
+        opts.output.display(),
+        size[0],
+        size[1],
+        opts.spp,
+        opts.seed,
+        sidecar.display()
+    );
+    Ok(())
+}
+
+/// `ref.exr` → `ref.exr.json`.
+pub fn sidecar_path(exr: &Path) -> std::path::PathBuf {
+    let mut name = exr.as_os_str().to_owned();
+    name.push(".json");
+    name.into()
+}

@@ -1,0 +1,261 @@
+//! What lights and surrounds the clouds in the path tracer: the sun (a directional light dimmed
+//! by the air), the sky's radiance, a Lambertian ground sphere, and the air between the camera
+//! and what it sees (aerial perspective). With the scene's atmosphere these come from the CPU
+//! atmosphere model (`cumulus_core::atmosphere`, Hillaire 2020), which the renderer's LUTs twin.
+//!
+//! The air is a participating medium only along the camera ray and in the sun's path; between
+//! scattering events inside and below the cloud layer it is taken as clear (a few km of air,
+//! against the clouds' extinction of 1/14 m).
+
+use cumulus_core::atmosphere::AtmosphereModel;
+use cumulus_core::Scene;
+use glam::{DVec3, Vec3};
+use std::f64::consts::PI;
+
+/// Segments of the air integrals (the renderer's aerial-perspective march uses as many).
+const AIR_STEPS: u32 = 32;
+/// Segments of the sky's integrals along whole rays (quadratically spaced; `sky_radiance` takes
+/// 1024, eight times slower, for the sky that only lights the clouds and fills the background).
+const SKY_STEPS: u32 = 128;
+/// Distances per camera ray at which the aerial perspective is tabulated.
+const AIR_CHECKPOINTS: usize = 32;
+/// Farthest the aerial perspective is tabulated, km (beyond, the last value holds).
+const AIR_MAX_KM: f64 = 300.0;
+/// Sky table resolution: zenith angles (0..π) × azimuths.
+const SKY_TABLE_SIZE: [usize; 2] = [48, 96];
+
+/// The sky's radiance (cd/m² per channel) seen from inside the cloud layer.
+pub enum Sky {
+    Black,
+    /// The same radiance from every direction (the "furnace" test's light).
+    Uniform(DVec3),
+    /// The atmosphere's in-scattered radiance, tabulated over directions at a few altitudes.
+    Atmosphere(SkyTable),
+}
+
+/// Sky radiance over directions (world frame, y up) at a few altitudes above the camera's
+/// ground point, interpolated linearly between them.
+pub struct SkyTable {
+    altitudes_m: Vec<f64>,
+    /// Per altitude: zenith-major grid of radiance.
+    grids: Vec<Vec<DVec3>>,
+}
+
+impl SkyTable {
+    fn new(model: &AtmosphereModel, toward_sun: DVec3, illuminance: f64, altitudes_m: Vec<f64>) -> Self {
+        use rayon::prelude::*;
+        let [nz, na] = SKY_TABLE_SIZE;
+        let bottom = model.params().bottom_radius;
+        let grids = altitudes_m
+            .iter()
+            .map(|&h| {
+                let origin = DVec3::new(0.0, bottom + h / 1000.0, 0.0);
+                (0..nz * na)
+                    .into_par_iter()
+                    .map(|k| {
+                        let dir = grid_direction(k / na, k % na);
+                        model.integrate_scattered_luminance(origin, dir, toward_sun, SKY_STEPS, f64::INFINITY).luminance * illuminance
+                    })
+                    .collect()
+            })
+            .collect();
+        Self { altitudes_m, grids }
+    }
+
+    fn grid_sample(&self, grid: &[DVec3], dir: DVec3) -> DVec3 {
+        let [nz, na] = SKY_TABLE_SIZE;
+        let zenith = dir.y.clamp(-1.0, 1.0).acos() / PI * nz as f64 - 0.5;
+        let azimuth = dir.z.atan2(dir.x).rem_euclid(2.0 * PI) / (2.0 * PI) * na as f64 - 0.5;
+        let (z0, fz) = (zenith.floor(), zenith - zenith.floor());
+        let (a0, fa) = (azimuth.floor(), azimuth - azimuth.floor());
+        let at = |z: f64, a: f64| {
+            let zi = (z as i64).clamp(0, nz as i64 - 1) as usize;
+            let ai = (a as i64).rem_euclid(na as i64) as usize;
+            grid[zi * na + ai]
+        };
+        let row = |z: f64| at(z, a0).lerp(at(z, a0 + 1.0), fa);
+        row(z0).lerp(row(z0 + 1.0), fz)
+    }
+
+    fn sample(&self, altitude_m: f64, dir: DVec3) -> DVec3 {
+        let h = &self.altitudes_m;
+        let k = h.iter().position(|&a| a > altitude_m).unwrap_or(h.len());
+        if k == 0 {
+            return self.grid_sample(&self.grids[0], dir);
+        }
+        if k == h.len() {
+            return self.grid_sample(&self.grids[k - 1], dir);
+        }
+        let w = (altitude_m - h[k - 1]) / (h[k] - h[k - 1]);
+        self.grid_sample(&self.grids[k - 1], dir).lerp(self.grid_sample(&self.grids[k], dir), w)
+    }
+}
+
+/// The direction at the centre of sky-table cell (zenith row, azimuth column).
+fn grid_direction(row: usize, column: usize) -> DVec3 {
+    let [nz, na] = SKY_TABLE_SIZE;
+    let zenith = (row as f64 + 0.5) / nz as f64 * PI;
+    let azimuth = (column as f64 + 0.5) / na as f64 * 2.0 * PI;
+    DVec3::new(zenith.sin() * azimuth.cos(), zenith.cos(), zenith.sin() * azimuth.sin())
+}
+
+/// Aerial perspective along one camera ray: in-scattered radiance and transmittance of the air
+/// from the camera to distance t, tabulated and interpolated linearly in t.
+pub struct AirPath {
+    t_m: Vec<f64>,
+    inscatter: Vec<DVec3>,
+    transmittance: Vec<DVec3>,
+}
+
+impl AirPath {
+    /// No air: nothing added, nothing lost.
+    #[must_use]
+    pub fn clear() -> Self {
+        Self { t_m: vec![0.0], inscatter: vec![DVec3::ZERO], transmittance: vec![DVec3::ONE] }
+    }
+
+    /// `radiance` arriving from distance `t_m` as seen through the air: T(t)·L + S(t).
+    #[must_use]
+    pub fn apply(&self, t_m: f64, radiance: DVec3) -> DVec3 {
+        let k = self.t_m.partition_point(|&t| t <= t_m);
+        let (s, tr) = if k == 0 {
+            (self.inscatter[0], self.transmittance[0])
+        } else if k == self.t_m.len() {
+            (self.inscatter[k - 1], self.transmittance[k - 1])
+        } else {
+            let w = (t_m - self.t_m[k - 1]) / (self.t_m[k] - self.t_m[k - 1]);
+            (self.inscatter[k - 1].lerp(self.inscatter[k], w), self.transmittance[k - 1].lerp(self.transmittance[k], w))
+        };
+        tr * radiance + s
+    }
+}
+
+/// The air of the scene: the atmosphere model and how world metres map onto it.
+pub struct Air {
+    model: AtmosphereModel,
+}
+
+impl Air {
+    fn km(&self, x: Vec3) -> DVec3 {
+        DVec3::new(f64::from(x.x), f64::from(x.y), f64::from(x.z)) / 1000.0 + DVec3::new(0.0, self.model.params().bottom_radius, 0.0)
+    }
+}
+
+/// Everything outside the clouds.
+pub struct Environment {
+    /// Unit vector toward the sun.
+    pub toward_sun: Vec3,
+    /// Sun illuminance at the top of the atmosphere (lux per channel), on a surface facing it.
+    pub sun_illuminance: DVec3,
+    pub sky: Sky,
+    /// Lambertian albedo of the ground sphere; `None`: no ground.
+    pub ground_albedo: Option<DVec3>,
+    /// Radius of the ground sphere, m, centred at (0, −R, 0) so that the world origin is on it.
+    pub planet_radius_m: f64,
+    pub air: Option<Air>,
+}
+
+impl Environment {
+    /// The scene's sun, sky, ground and air. The sky is tabulated at the ground, the cloud base
+    /// and the cloud top, and interpolated between them.
+    #[must_use]
+    pub fn from_scene(scene: &Scene) -> Self {
+        let model = AtmosphereModel::new(&scene.atmosphere, &scene.ground);
+        let toward_sun = scene.sun.direction();
+        let e = f64::from(scene.sun.illuminance_lux);
+        let c = &scene.clouds;
+        let altitudes = vec![0.0, f64::from(c.altitude_m), f64::from(c.altitude_m + c.thickness_m)];
+        let sky = Sky::Atmosphere(SkyTable::new(&model, toward_sun.as_dvec3(), e, altitudes));
+        Self {
+            toward_sun,
+            sun_illuminance: DVec3::splat(e),
+            sky,
+            ground_albedo: Some(DVec3::from_array(scene.ground.albedo.map(f64::from))),
+            planet_radius_m: f64::from(scene.atmosphere.planet_radius_m),
+            air: Some(Air { model }),
+        }
+    }
+
+    /// Sunlight arriving at `x` (lux per channel) before the clouds: the air's transmittance
+    /// and the planet's shadow.
+    #[must_use]
+    pub fn sun_at(&self, x: Vec3) -> DVec3 {
+        match &self.air {
+            Some(air) => self.sun_illuminance * air.model.sun_transmittance(air.km(x), self.toward_sun.as_dvec3()),
+            None => self.sun_illuminance,
+        }
+    }
+
+    /// Sky radiance arriving at altitude `altitude_m` from direction `dir` (not the sun).
+    #[must_use]
+    pub fn sky(&self, altitude_m: f64, dir: Vec3) -> DVec3 {
+        match &self.sky {
+            Sky::Black => DVec3::ZERO,
+            Sky::Uniform(l) => *l,
+            Sky::Atmosphere(table) => table.sample(altitude_m, dir.as_dvec3()),
+        }
+    }
+
+    /// Distance from `origin` along unit `dir` to the ground sphere, if the ray reaches it.
+    #[must_use]
+    pub fn ground_distance(&self, origin: Vec3, dir: Vec3) -> Option<f64> {
+        self.ground_albedo?;
+        let o = origin.as_dvec3() + DVec3::new(0.0, self.planet_radius_m, 0.0);
+        let d = dir.as_dvec3();
+        let b = o.dot(d);
+        // |o|² − R², computed as (|o| − R)(|o| + R) to keep the height's precision.
+        let c = (o.length() - self.planet_radius_m) * (o.length() + self.planet_radius_m);
+        let disc = b * b - c;
+        if disc < 0.0 || b > 0.0 && c > 0.0 {
+            return None;
+        }
+        let root = disc.sqrt();
+        let t = if c > 0.0 { c / (-b + root) } else { -b + root };
+        (t > 0.0).then_some(t)
+    }
+
+    /// The ground's outward normal at world point `x` on it.
+    #[must_use]
+    pub fn ground_normal(&self, x: Vec3) -> Vec3 {
+        (x.as_dvec3() + DVec3::new(0.0, self.planet_radius_m, 0.0)).normalize().as_vec3()
+    }
+
+    /// Altitude of `x` above the ground sphere, m.
+    #[must_use]
+    pub fn altitude(&self, x: Vec3) -> f64 {
+        (x.as_dvec3() + DVec3::new(0.0, self.planet_radius_m, 0.0)).length() - self.planet_radius_m
+    }
+
+    /// The air along a camera ray from `eye` in direction `dir`; clear without air.
+    #[must_use]
+    pub fn air_path(&self, eye: Vec3, dir: Vec3) -> AirPath {
+        let Some(air) = &self.air else { return AirPath::clear() };
+        let origin = air.km(eye);
+        let d = dir.as_dvec3();
+        let sun = self.toward_sun.as_dvec3();
+        let n = AIR_CHECKPOINTS;
+        let mut path = AirPath { t_m: Vec::with_capacity(n + 1), inscatter: Vec::with_capacity(n + 1), transmittance: Vec::with_capacity(n + 1) };
+        for k in 0..=n {
+            // Quadratic spacing: the clouds are mostly near.
+            let t_km = AIR_MAX_KM * (k as f64 / n as f64).powi(2);
+            let s = air.model.integrate_scattered_luminance(origin, d, sun, AIR_STEPS, t_km.max(1e-6));
+            path.t_m.push(t_km * 1000.0);
+            path.inscatter.push(s.luminance * self.sun_illuminance);
+            path.transmittance.push(s.transmittance);
+        }
+        path
+    }
+
+    /// What a camera ray that meets neither clouds nor ground sees: the sky through the whole
+    /// atmosphere (the sun disk left out).
+    #[must_use]
+    pub fn sky_from_camera(&self, eye: Vec3, dir: Vec3) -> DVec3 {
+        match &self.air {
+            Some(air) => {
+                let s = air.model.integrate_scattered_luminance(air.km(eye), dir.as_dvec3(), self.toward_sun.as_dvec3(), SKY_STEPS, f64::INFINITY);
+                s.luminance * self.sun_illuminance
+            }
+            None => self.sky(self.altitude(eye), dir),
+        }
+    }
+}

@@ -1,0 +1,44 @@
+//! The frame of a scene as the path tracer sees it: the cloud field the renderer generates
+//! (the same CPU twin of `field_generate.wgsl`, so the same particles), the scene's sun, sky,
+//! ground and air, and the renderer's camera.
+
+use crate::environment::Environment;
+use crate::medium::{Medium, Shape};
+use crate::tracer::{Camera, Frame};
+use cumulus_core::field::{CoverageMaps, FieldParams, Frustum, WeatherMapError};
+use cumulus_core::noise::NoiseVolume;
+use cumulus_core::phase::PhaseFunction;
+use cumulus_core::Scene;
+
+/// The camera of `scene` at image size `size` (the renderer's: the field's curved-Earth eye,
+/// the scene's orientation and field of view).
+#[must_use]
+pub fn camera(scene: &Scene, size: [u32; 2]) -> Camera {
+    let params = FieldParams::new(scene, size[0] as f32 / size[1] as f32);
+    let (forward, right, up) = scene.camera.basis();
+    let tan_y = scene.camera.tan_half_fov_y();
+    Camera { eye: params.eye, forward, right, up, tan_half: [tan_y * size[0] as f32 / size[1] as f32, tan_y], size }
+}
+
+/// The frame of `scene` at `size`. The field keeps every particle of the lattice, not only
+/// those the renderer's culling keeps for the view: light scattered by clouds outside the view
+/// reaches what is in it.
+pub fn from_scene(scene: &Scene, size: [u32; 2]) -> Result<Frame, WeatherMapError> {
+    let clouds = &scene.clouds;
+    let noise = NoiseVolume::new(clouds.seed);
+    let particles = if clouds.enabled {
+        let maps = CoverageMaps::new(clouds)?;
+        let mut params = FieldParams::new(scene, size[0] as f32 / size[1] as f32);
+        params.frustum = Frustum::everything();
+        params.generate(&maps, &noise)
+    } else {
+        Vec::new()
+    };
+    let sigma = clouds.extinction_per_m * clouds.density;
+    Ok(Frame {
+        medium: Medium::new(&particles, Shape::Model(clouds.density_model), noise, sigma),
+        environment: Environment::from_scene(scene),
+        phase: PhaseFunction::from_clouds(clouds),
+        camera: camera(scene, size),
+    })
+}

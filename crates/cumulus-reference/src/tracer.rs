@@ -1,0 +1,246 @@
+//! The path tracer: unbiased Monte-Carlo transport of sunlight and skylight through the cloud
+//! medium, with all scattering orders.
+//!
+//! Per camera sample: delta tracking finds the first real collision; every collision
+//! scatters (the droplets' albedo is 1) with the clouds' phase function; at each scattering
+//! vertex and each ground hit the sun is sampled directly (next-event estimation, its
+//! transmittance by ratio tracking through the clouds); a path that leaves the clouds picks up
+//! the sky's radiance, one that hits the ground reflects diffusely (cosine-sampled). Paths end
+//! only by leaving or by Russian roulette on their throughput (which only the ground lowers):
+//! no cut on the number of bounces, so thick clouds are not darkened. The camera ray's first
+//! event is then seen through the air (aerial perspective to its distance).
+
+use crate::environment::{AirPath, Environment};
+use crate::medium::{Collision, Medium};
+use crate::rng::Pcg32;
+use cumulus_core::phase::PhaseFunction;
+use glam::{DVec3, Vec3};
+use rayon::prelude::*;
+use std::f64::consts::PI;
+
+/// Bounces before Russian roulette may end a path.
+const ROULETTE_AFTER: u32 = 3;
+/// Offset off the ground along its normal for the next ray, m.
+const GROUND_OFFSET_M: f32 = 0.05;
+/// Farthest any ray is followed, m (beyond the field and any ground in view).
+const FAR_M: f32 = 2.0e6;
+
+/// A pinhole camera: the renderer's (`raster_common.wgsl` `camera_ray`).
+#[derive(Debug, Clone, Copy)]
+pub struct Camera {
+    pub eye: Vec3,
+    pub forward: Vec3,
+    pub right: Vec3,
+    pub up: Vec3,
+    /// tan of the half field of view, horizontally and vertically.
+    pub tan_half: [f32; 2],
+    pub size: [u32; 2],
+}
+
+impl Camera {
+    /// The ray through image point `pixel` (pixel units, top-left origin).
+    #[must_use]
+    pub fn ray(&self, pixel: [f32; 2]) -> Vec3 {
+        let ndc = [2.0 * pixel[0] / self.size[0] as f32 - 1.0, 1.0 - 2.0 * pixel[1] / self.size[1] as f32];
+        (self.forward + ndc[0] * self.tan_half[0] * self.right + ndc[1] * self.tan_half[1] * self.up).normalize()
+    }
+}
+
+/// Everything a frame is made of.
+pub struct Frame {
+    pub medium: Medium,
+    pub environment: Environment,
+    pub phase: PhaseFunction,
+    pub camera: Camera,
+}
+
+/// One path's result.
+#[derive(Debug, Clone, Copy)]
+pub struct PathSample {
+    /// Radiance arriving at the path's origin (cd/m² per channel), before any aerial perspective.
+    pub radiance: DVec3,
+    /// Distance to the first event (cloud scattering or ground), m; `None` if the ray escaped.
+    pub first_event_m: Option<f64>,
+    /// The first event was a scattering in the clouds.
+    pub cloud: bool,
+}
+
+/// The finished (or partial) image.
+#[derive(Debug, Clone)]
+pub struct Image {
+    pub size: [u32; 2],
+    /// Linear radiance (cd/m² per channel), row-major, top row first.
+    pub radiance: Vec<[f32; 3]>,
+    /// The fraction of a pixel's samples whose first event was in the clouds: an estimate of the
+    /// clouds' opacity along the pixel (the cloud mask of `cumulus compare`).
+    pub cloud_opacity: Vec<f32>,
+    /// Samples per pixel accumulated.
+    pub spp: u32,
+}
+
+/// A direction about `axis` at angle cosine `cos_theta` and azimuth `phi`.
+fn around(axis: Vec3, cos_theta: f64, phi: f64) -> Vec3 {
+    let a = axis.as_dvec3();
+    // Orthonormal basis (Duff et al. 2017, "Building an Orthonormal Basis, Revisited").
+    let sign = 1.0f64.copysign(a.z);
+    let p = -1.0 / (sign + a.z);
+    let q = a.x * a.y * p;
+    let b1 = DVec3::new(1.0 + sign * a.x * a.x * p, sign * q, -sign * a.x);
+    let b2 = DVec3::new(q, sign + a.y * a.y * p, -a.y);
+    let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+    (b1 * (sin_theta * phi.cos()) + b2 * (sin_theta * phi.sin()) + a * cos_theta).normalize().as_vec3()
+}
+
+impl Frame {
+    /// Unbiased estimate of the clouds' transmittance from `x` toward the sun.
+    fn sun_transmittance(&self, x: Vec3, rng: &mut Pcg32) -> f64 {
+        if self.environment.sun_illuminance == DVec3::ZERO {
+            return 0.0;
+        }
+        self.medium.segments(x, self.environment.toward_sun, FAR_M).ratio_track(&mut || rng.next_f64())
+    }
+
+    /// One path from `origin` along unit `dir`.
+    pub fn trace(&self, origin: Vec3, dir: Vec3, rng: &mut Pcg32) -> PathSample {
+        let env = &self.environment;
+        let sun = env.toward_sun;
+        let (mut o, mut d) = (origin, dir);
+        let mut throughput = DVec3::ONE;
+        let mut radiance = DVec3::ZERO;
+        let mut first_event_m = None;
+        let mut cloud = false;
+        for bounce in 0u32.. {
+            let ground = env.ground_distance(o, d);
+            let t_max = ground.map_or(FAR_M, |t| t as f32);
+            let collision = self.medium.segments(o, d, t_max).delta_track(&mut || rng.next_f64());
+            match (collision, ground) {
+                (Collision::At(t), _) => {
+                    let x = o + d * t;
+                    if bounce == 0 {
+                        first_event_m = Some(f64::from(t));
+                        cloud = true;
+                    }
+                    // Next-event estimation of the sun: phase × transmittance × sunlight.
+                    let phase = self.phase.eval(f64::from(d.dot(sun)));
+                    let lit = env.sun_at(x) * (phase * self.sun_transmittance(x, rng));
+                    radiance += throughput * lit;
+                    let cos_theta = self.phase.sample(rng.next_f64(), rng.next_f64());
+                    d = around(d, cos_theta, 2.0 * PI * rng.next_f64());
+                    o = x;
+                }
+                (Collision::None, Some(t)) => {
+                    let albedo = env.ground_albedo.expect("a ground distance implies a ground");
+                    let x = (o.as_dvec3() + d.as_dvec3() * t).as_vec3();
+                    if bounce == 0 {
+                        first_event_m = Some(t);
+                    }
+                    let n = env.ground_normal(x);
+                    let cos_sun = f64::from(n.dot(sun));
+                    let lifted = x + n * GROUND_OFFSET_M;
+                    if cos_sun > 0.0 {
+                        let lit = env.sun_at(x) * (cos_sun / PI * self.sun_transmittance(lifted, rng));
+                        radiance += throughput * albedo * lit;
+                    }
+                    throughput *= albedo;
+                    // Cosine-weighted hemisphere: the Lambertian BRDF's cos/π cancels its pdf.
+                    let cos_theta = rng.next_f64().sqrt();
+                    d = around(n, cos_theta, 2.0 * PI * rng.next_f64());
+                    o = lifted;
+                }
+                (Collision::None, None) => {
+                    if bounce > 0 {
+                        radiance += throughput * env.sky(env.altitude(o), d);
+                    }
+                    break;
+                }
+            }
+            if bounce >= ROULETTE_AFTER {
+                let survive = throughput.max_element().min(1.0);
+                if survive <= 0.0 || rng.next_f64() >= survive {
+                    break;
+                }
+                throughput /= survive;
+            }
+        }
+        PathSample { radiance, first_event_m, cloud }
+    }
+}
+
+/// Per-pixel data computed once: the camera ray through the pixel centre, its air and the sky it
+/// sees when it escapes.
+struct PixelAir {
+    air: AirPath,
+    sky: DVec3,
+}
+
+/// The progressive renderer of a frame: accumulates passes of samples per pixel.
+pub struct Render<'a> {
+    frame: &'a Frame,
+    seed: u64,
+    pixels: Vec<PixelAir>,
+    sum: Vec<DVec3>,
+    cloud_hits: Vec<u32>,
+    spp: u32,
+}
+
+impl<'a> Render<'a> {
+    /// Sets up the frame's per-pixel air (a second or two at small sizes).
+    #[must_use]
+    pub fn new(frame: &'a Frame, seed: u64) -> Self {
+        let cam = &frame.camera;
+        let [w, h] = cam.size;
+        let pixels = (0..w * h)
+            .into_par_iter()
+            .map(|k| {
+                let dir = cam.ray([(k % w) as f32 + 0.5, (k / w) as f32 + 0.5]);
+                PixelAir { air: frame.environment.air_path(cam.eye, dir), sky: frame.environment.sky_from_camera(cam.eye, dir) }
+            })
+            .collect();
+        let n = (w * h) as usize;
+        Self { frame, seed, pixels, sum: vec![DVec3::ZERO; n], cloud_hits: vec![0; n], spp: 0 }
+    }
+
+    /// Adds `spp` samples to every pixel; `progress(rows_done)` is called as rows finish.
+    /// Deterministic for the seed and the sequence of pass sizes, whatever the thread count.
+    pub fn add_samples(&mut self, spp: u32, progress: &(dyn Fn(u32) + Sync)) {
+        let cam = self.frame.camera;
+        let w = cam.size[0] as usize;
+        let first = self.spp;
+        let (seed, frame, pixels) = (self.seed, self.frame, &self.pixels);
+        self.sum
+            .par_chunks_mut(w)
+            .zip(self.cloud_hits.par_chunks_mut(w))
+            .enumerate()
+            .for_each(|(y, (sums, hits))| {
+                for x in 0..w {
+                    let k = y * w + x;
+                    let pixel = &pixels[k];
+                    for s in first..first + spp {
+                        let mut rng = Pcg32::for_batch(seed, (u64::from(s) << 32) | k as u64);
+                        let jitter = [rng.next_f64() as f32, rng.next_f64() as f32];
+                        let dir = cam.ray([x as f32 + jitter[0], y as f32 + jitter[1]]);
+                        let sample = frame.trace(cam.eye, dir, &mut rng);
+                        sums[x] += match sample.first_event_m {
+                            Some(t) => pixel.air.apply(t, sample.radiance),
+                            None => pixel.sky,
+                        };
+                        hits[x] += u32::from(sample.cloud);
+                    }
+                }
+                progress(1);
+            });
+        self.spp += spp;
+    }
+
+    /// The mean of the samples so far.
+    #[must_use]
+    pub fn image(&self) -> Image {
+        let n = f64::from(self.spp.max(1));
+        Image {
+            size: self.frame.camera.size,
+            radiance: self.sum.iter().map(|s| (*s / n).as_vec3().to_array()).collect(),
+            cloud_opacity: self.cloud_hits.iter().map(|&c| (f64::from(c) / n) as f32).collect(),
+            spp: self.spp,
+        }
+    }
+}
