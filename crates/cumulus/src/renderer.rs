@@ -10,6 +10,7 @@ use crate::gpu::{GpuContext, Timer};
 use crate::sky::SkyPass;
 use crate::{Error, Result};
 use cumulus_core::Scene;
+use cumulus_core::scene::BlendMode;
 
 /// Linear HDR radiance target: f32, because the sun disk (about 1e9 cd/m^2) exceeds f16.
 pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
@@ -63,13 +64,17 @@ struct Clouds {
 }
 
 /// How the rasterizer merges particles for `render`'s mode.
-fn blending(render: &cumulus_core::scene::Render) -> crate::raster::Blending {
+fn blending(render: &cumulus_core::scene::Render, clouds: &cumulus_core::scene::Clouds) -> crate::raster::Blending {
     use crate::raster::Blending;
     use cumulus_core::scene::BlendMode;
     match render.mode {
         BlendMode::Volume => Blending::Volume(render.blend_segments),
         BlendMode::Alpha => Blending::Alpha,
-        BlendMode::Raymarch => Blending::Raymarch { view_steps: render.raymarch_steps, shadow_steps: render.shadow_steps },
+        BlendMode::Raymarch => Blending::Raymarch {
+            view_steps: render.raymarch_steps,
+            shadow_steps: render.shadow_steps,
+            shell_m: cumulus_core::field::generate::layer_shell(clouds),
+        },
     }
 }
 
@@ -190,6 +195,26 @@ impl Renderer {
         };
         clouds.field.load(queue, particles)?;
         self.fixed_particles = true;
+        // The ray march covers the altitudes of the given particles, wherever they are.
+        if let BlendMode::Raymarch = scene.render.mode
+            && let Some((_, _, raster, _)) = &mut self.clouds.as_mut().expect("checked above").raster
+        {
+            let radius = f64::from(scene.atmosphere.planet_radius_m);
+            let altitude = |p: &cumulus_core::field::Particle| {
+                let c = glam::Vec3::from(p.center).as_dvec3() + glam::DVec3::new(0.0, radius, 0.0);
+                (c.length() - radius) as f32
+            };
+            let low = particles.iter().map(|p| altitude(p) - p.radius()).fold(f32::INFINITY, f32::min);
+            let high = particles.iter().map(|p| altitude(p) + p.radius()).fold(f32::NEG_INFINITY, f32::max);
+            if low <= high {
+                raster.set_blending(crate::raster::Blending::Raymarch {
+                    view_steps: scene.render.raymarch_steps,
+                    shadow_steps: scene.render.shadow_steps,
+                    shell_m: [low, high],
+                });
+                raster.prepare(queue, &camera_view(scene, &FieldParams::new(scene, size[0] as f32 / size[1] as f32), size), scene.clouds.extinction_per_m * scene.clouds.density);
+            }
+        }
         Ok(())
     }
 
@@ -223,7 +248,7 @@ impl Renderer {
         let max_radius = cumulus_core::field::generate::max_semi_axis(&clouds.field.lattice);
         clouds.light.prepare(queue, params.toward_sun, extinction * clouds.mean_fill, max_radius, self.occlusion);
         if let Some((_, _, raster, _)) = &mut clouds.raster {
-            raster.set_blending(blending(&scene.render));
+            raster.set_blending(blending(&scene.render, &scene.clouds));
             raster.prepare(queue, &camera_view(scene, &params, size), extinction);
         }
         Ok(())

@@ -338,6 +338,18 @@ impl FieldParams {
     }
 }
 
+/// Altitudes (m) between which every particle of `clouds` lies: the layer's centres (each
+/// layer's middle ± an eighth of its height, see [`FieldParams::particle`]) widened by the
+/// largest vertical semi-axis. The ray-march baseline marches this shell.
+#[must_use]
+pub fn layer_shell(clouds: &Clouds) -> [f32; 2] {
+    let layer_height = clouds.thickness_m / clouds.layers as f32;
+    let vertical = VERTICAL_SPREAD * layer_height * 1.2;
+    let lowest = 0.5 * layer_height - 0.125 * layer_height;
+    let highest = clouds.thickness_m - lowest;
+    [clouds.altitude_m + lowest - vertical, clouds.altitude_m + highest + vertical]
+}
+
 /// The largest semi-axis any particle of `lattice` can have: the outer ring's full-size
 /// horizontal axis at the largest random and noise scales (see [`FieldParams::particle`]).
 #[must_use]

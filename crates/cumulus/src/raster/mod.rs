@@ -19,7 +19,7 @@ pub const TILE_SIZE: u32 = 16;
 pub const MAX_PENDING: u32 = 4;
 
 /// How overlapping particles are merged.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Blending {
     /// Volume-aware blending keeping up to this many open segments per pixel (1..=4).
     Volume(u32),
@@ -27,7 +27,7 @@ pub enum Blending {
     Alpha,
     /// The brute-force baseline: a ray march through the summed density field with a shadow
     /// march at every step (`raymarch.wgsl`).
-    Raymarch { view_steps: u32, shadow_steps: u32 },
+    Raymarch { view_steps: u32, shadow_steps: u32, shell_m: [f32; 2] },
 }
 
 /// WGSL `RaymarchParams` (raymarch.wgsl).
@@ -39,6 +39,9 @@ pub struct RaymarchParams {
     pub density_model: u32,
     pub _pad: u32,
     pub phase: [f32; 4],
+    /// Altitudes (m) of the shell the particles lie in: the march covers the ray's part in it.
+    pub shell_m: [f32; 2],
+    pub _pad2: [u32; 2],
 }
 
 /// WGSL `RasterUniform` (raster_common.wgsl).
@@ -233,8 +236,8 @@ impl Rasterizer {
             Blending::Volume(k) => k.clamp(1, MAX_PENDING),
             Blending::Alpha | Blending::Raymarch { .. } => 0,
         };
-        if let Blending::Raymarch { view_steps, shadow_steps } = self.blending {
-            let p = RaymarchParams { view_steps, shadow_steps, density_model: self.density_model, _pad: 0, phase: self.phase };
+        if let Blending::Raymarch { view_steps, shadow_steps, shell_m } = self.blending {
+            let p = RaymarchParams { view_steps, shadow_steps, density_model: self.density_model, _pad: 0, phase: self.phase, shell_m, _pad2: [0; 2] };
             queue.write_buffer(&self.raymarch_params, 0, bytemuck::bytes_of(&p));
         }
         let u = RasterUniform {

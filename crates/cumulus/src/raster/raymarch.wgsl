@@ -18,6 +18,9 @@ struct RaymarchParams {
     density_model: u32,
     _pad: u32,
     phase: PhaseParams,
+    // Altitudes (m) of the shell every particle lies in.
+    shell_m: vec2f,
+    _pad2: vec2u,
 }
 
 @group(1) @binding(0) var<uniform> raster: RasterUniform;
@@ -71,6 +74,24 @@ fn sun_optical_depth(x: vec3f, bounds: LightBounds) -> f32 {
     return tau;
 }
 
+// Where the ray from `eye` (world m) along `dir` is inside the ball of altitude `h` (m) over
+// the planet: [near, far], empty when near > far. The stable roots of t² + 2bt + c: c is formed
+// as a product of the height difference so that it keeps its precision at the planet's radius.
+fn ball_interval(eye: vec3f, dir: vec3f, h: f32) -> vec2f {
+    let radius = atmosphere.bottom_radius * 1000.0 + h;
+    let o = eye + vec3f(0.0, atmosphere.bottom_radius * 1000.0, 0.0);
+    let r = length(o);
+    let b = dot(o, dir);
+    let c = (r - radius) * (r + radius);
+    let disc = b * b - c;
+    if disc <= 0.0 {
+        return vec2f(1.0, -1.0);
+    }
+    let q = -(b + select(-1.0, 1.0, b >= 0.0) * sqrt(disc));
+    let roots = vec2f(q, c / q);
+    return vec2f(min(roots.x, roots.y), max(roots.x, roots.y));
+}
+
 @compute @workgroup_size(16, 16)
 fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_id) lid: vec3u) {
     let pixel = wg.xy * TILE_SIZE + lid.xy;
@@ -95,31 +116,52 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_id) lid: vec
     var transmittance = 1.0;
     var depth_sum = 0.0;
     var weight_sum = 0.0;
-    if t1 > t0 {
+    // The march covers the ray's part inside the particles' shell (at most two intervals: the
+    // outer ball less the inner one), within the tile's particles, at one step length.
+    let outer = ball_interval(raster.eye, dir, params.shell_m.y);
+    let inner = ball_interval(raster.eye, dir, params.shell_m.x);
+    var spans = array<vec2f, 2>(vec2f(outer.x, outer.y), vec2f(1.0, -1.0));
+    if inner.x <= inner.y {
+        spans = array<vec2f, 2>(vec2f(outer.x, min(outer.y, inner.x)), vec2f(max(outer.x, inner.y), outer.y));
+    }
+    var total = 0.0;
+    for (var i = 0; i < 2; i++) {
+        spans[i] = vec2f(max(spans[i].x, max(t0, 0.0)), min(spans[i].y, t1));
+        total += max(spans[i].y - spans[i].x, 0.0);
+    }
+    if total > 0.0 {
         let bounds = decode_bounds(light_bounds);
-        let dt = (t1 - t0) / f32(params.view_steps);
+        let step = total / f32(params.view_steps);
         let toward_sun = frame.sun_direction.xyz;
         let phase_value = phase(dot(dir, toward_sun), params.phase);
-        for (var s = 0u; s < params.view_steps && transmittance > 1e-4; s++) {
-            let t = t0 + (f32(s) + 0.5) * dt;
-            let x = raster.eye + dir * t;
-            var sigma = 0.0;
-            for (var k = range.x; k < range.y; k++) {
-                sigma += particle_extinction(particles[values[k]], x);
-            }
-            if sigma <= 0.0 {
+        for (var i = 0; i < 2; i++) {
+            let span = spans[i];
+            if span.y <= span.x {
                 continue;
             }
-            let km = planet_km_from_world(x);
-            let sun = sun_illuminance_at(km) * exp(-sun_optical_depth(x, bounds));
-            // Single scattering (albedo 1) plus the sky's light as a diffuse source.
-            let source = sun * phase_value + sky_ambient_at(km) / 3.14159265;
-            let opacity = 1.0 - exp(-sigma * dt);
-            let w = transmittance * opacity;
-            colour += w * source;
-            depth_sum += w * t;
-            weight_sum += w;
-            transmittance *= 1.0 - opacity;
+            let n = max(u32(ceil((span.y - span.x) / step)), 1u);
+            let dt = (span.y - span.x) / f32(n);
+            for (var s = 0u; s < n && transmittance > 1e-4; s++) {
+                let t = span.x + (f32(s) + 0.5) * dt;
+                let x = raster.eye + dir * t;
+                var sigma = 0.0;
+                for (var k = range.x; k < range.y; k++) {
+                    sigma += particle_extinction(particles[values[k]], x);
+                }
+                if sigma <= 0.0 {
+                    continue;
+                }
+                let km = planet_km_from_world(x);
+                let sun = sun_illuminance_at(km) * exp(-sun_optical_depth(x, bounds));
+                // Single scattering (albedo 1) plus the sky's light as a diffuse source.
+                let source = sun * phase_value + sky_ambient_at(km) / 3.14159265;
+                let opacity = 1.0 - exp(-sigma * dt);
+                let w = transmittance * opacity;
+                colour += w * source;
+                depth_sum += w * t;
+                weight_sum += w;
+                transmittance *= 1.0 - opacity;
+            }
         }
     }
     textureStore(cloud_out, pixel, vec4f(colour, transmittance));
