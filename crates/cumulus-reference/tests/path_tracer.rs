@@ -1,0 +1,196 @@
+//! The frame path tracer against analytic answers: transmittance through a homogeneous sphere,
+//! single scattering of an optically thin one, energy conservation of a non-absorbing one, the
+//! error's fall with the sample count, and determinism.
+
+use cumulus_core::field::Particle;
+use cumulus_core::noise::NoiseVolume;
+use cumulus_core::phase::PhaseFunction;
+use cumulus_reference::environment::{Environment, Sky};
+use cumulus_reference::medium::{Medium, Shape};
+use cumulus_reference::tracer::{Camera, Frame, Render};
+use cumulus_reference::Pcg32;
+use glam::{DVec3, Quat, Vec3};
+use std::f64::consts::PI;
+
+const RADIUS: f32 = 100.0;
+
+fn sphere(density: f32) -> Particle {
+    Particle {
+        center: [0.0; 3],
+        density,
+        semi_axes: [RADIUS; 3],
+        morph: 1.0,
+        rotation: Quat::IDENTITY.to_array(),
+        id: 0,
+        flags: 1,
+        sun_transmittance: [1.0; 2],
+    }
+}
+
+/// One homogeneous sphere of extinction `sigma` in a black world lit by a unit sun from
+/// `toward_sun`, seen by a camera on the −z axis.
+fn frame(sigma: f32, toward_sun: Vec3, sky: Sky, phase: PhaseFunction) -> Frame {
+    Frame {
+        medium: Medium::new(&[sphere(1.0)], Shape::Homogeneous, NoiseVolume::new(1), sigma),
+        environment: Environment {
+            toward_sun: toward_sun.normalize(),
+            sun_illuminance: DVec3::ONE,
+            sky,
+            ground_albedo: None,
+            planet_radius_m: 6.36e6,
+            air: None,
+        },
+        phase,
+        camera: Camera { eye: Vec3::new(0.0, 0.0, -400.0), forward: Vec3::Z, right: Vec3::X, up: Vec3::Y, tan_half: [0.3, 0.3], size: [16, 16] },
+    }
+}
+
+#[test]
+fn the_unscattered_fraction_is_the_homogeneous_sphere_transmittance() {
+    let sigma = 0.01;
+    let f = frame(sigma, Vec3::Y, Sky::Black, PhaseFunction::henyey_greenstein(0.5));
+    let mut rng = Pcg32::new(1, 2);
+    for b in [0.0f32, 40.0, 80.0] {
+        let n = 40_000;
+        let escaped = (0..n).filter(|_| f.trace(Vec3::new(b, 0.0, -400.0), Vec3::Z, &mut rng).first_event_m.is_none()).count();
+        let chord = 2.0 * f64::from(RADIUS * RADIUS - b * b).sqrt();
+        let expected = (-f64::from(sigma) * chord).exp();
+        let measured = escaped as f64 / f64::from(n);
+        // Binomial standard error below 0.0025; 4 of them.
+        assert!((measured - expected).abs() < 0.01, "offset {b}: {measured} vs exp(-σ·chord) = {expected}");
+    }
+}
+
+/// Single scattering along the chord through the centre, by quadrature: σ p(θ) exp(−σ s_in)
+/// exp(−σ s_sun) with the analytic in and sun path lengths in the sphere.
+fn single_scattering(sigma: f64, toward_sun: Vec3, phase: &PhaseFunction) -> f64 {
+    let r = f64::from(RADIUS);
+    let s = toward_sun.normalize().as_dvec3();
+    let cos_theta = DVec3::Z.dot(s);
+    let steps = 20_000;
+    let dt = 2.0 * r / f64::from(steps);
+    let mut sum = 0.0;
+    for k in 0..steps {
+        let z = -r + (f64::from(k) + 0.5) * dt;
+        let x = DVec3::new(0.0, 0.0, z);
+        // Distance from x to the sphere's surface toward the sun.
+        let b = x.dot(s);
+        let to_sun = -b + (b * b - (x.length_squared() - r * r)).sqrt();
+        sum += sigma * phase.eval(cos_theta) * (-sigma * (z + r)).exp() * (-sigma * to_sun).exp() * dt;
+    }
+    sum
+}
+
+#[test]
+fn an_optically_thin_sphere_gives_its_single_scattering() {
+    // τ across the sphere 0.02: multiple scattering adds about 1 % of the single scattering.
+    let sigma = 1e-4;
+    let toward_sun = Vec3::new(0.0, 1.0, -1.0);
+    let phase = PhaseFunction::henyey_greenstein(0.6);
+    let f = frame(sigma, toward_sun, Sky::Black, phase);
+    let mut rng = Pcg32::new(3, 4);
+    let n = 600_000;
+    let sum: f64 = (0..n).map(|_| f.trace(Vec3::new(0.0, 0.0, -400.0), Vec3::Z, &mut rng).radiance.x).sum();
+    let measured = sum / f64::from(n);
+    let expected = single_scattering(f64::from(sigma), toward_sun, &phase);
+    let rel = measured / expected - 1.0;
+    eprintln!("single scattering: traced {measured:.4e}, quadrature {expected:.4e} ({:+.2} %)", 100.0 * rel);
+    // Standard error about 1.3 %; multiple scattering adds a bias of about +1 %.
+    assert!(rel.abs() < 0.05, "{rel}");
+}
+
+#[test]
+fn a_non_absorbing_sphere_scatters_all_the_light_it_does_not_transmit() {
+    // Outgoing scattered flux, by radiance sampled over every direction and the sphere's
+    // projected disk, equals the incident flux less the directly transmitted part.
+    let sigma = 0.02; // τ = 2 along the radius
+    let toward_sun = Vec3::new(0.3, 1.0, 0.2);
+    let f = frame(sigma, toward_sun, Sky::Black, PhaseFunction::henyey_greenstein(0.7));
+    let mut rng = Pcg32::new(5, 6);
+    let r = f64::from(RADIUS) * 1.001;
+    let n = 200_000;
+    let mut sum = 0.0;
+    for _ in 0..n {
+        // A uniform direction ω and a uniform point of the disk of radius r across it.
+        let z = 1.0 - 2.0 * rng.next_f64();
+        let phi = 2.0 * PI * rng.next_f64();
+        let w = DVec3::new((1.0 - z * z).sqrt() * phi.cos(), (1.0 - z * z).sqrt() * phi.sin(), z);
+        let a = if w.x.abs() < 0.9 { DVec3::X } else { DVec3::Y };
+        let (u, v) = (w.cross(a).normalize(), w.cross(w.cross(a)).normalize());
+        let (rho, psi) = (r * rng.next_f64().sqrt(), 2.0 * PI * rng.next_f64());
+        let origin = (u * rho * psi.cos() + v * rho * psi.sin() + w * 3.0 * r).as_vec3();
+        sum += f.trace(origin, (-w).as_vec3(), &mut rng).radiance.x;
+    }
+    let flux_out = sum / f64::from(n) * 4.0 * PI * PI * r * r;
+    let tau = f64::from(sigma * RADIUS);
+    // Mean of exp(−2σ√(R² − b²)) over the disk: (1 − e^{−2τ}(1 + 2τ)) / (2τ²).
+    let transmitted = (1.0 - (-2.0 * tau).exp() * (1.0 + 2.0 * tau)) / (2.0 * tau * tau);
+    let flux_in = PI * f64::from(RADIUS).powi(2);
+    let expected = flux_in * (1.0 - transmitted);
+    let rel = flux_out / expected - 1.0;
+    eprintln!("scattered flux {flux_out:.1} vs {expected:.1} ({:+.2} %)", 100.0 * rel);
+    assert!(rel.abs() < 0.03, "{rel}");
+}
+
+#[test]
+fn a_uniform_sky_around_a_non_absorbing_cloud_is_seen_unchanged() {
+    // The "furnace": albedo 1 in uniform light, every path escapes into the same radiance.
+    let f = frame(0.05, Vec3::Y, Sky::Uniform(DVec3::splat(2.0)), PhaseFunction::hg_draine(20.0));
+    let mut f = f;
+    f.environment.sun_illuminance = DVec3::ZERO;
+    let mut rng = Pcg32::new(7, 8);
+    for _ in 0..2000 {
+        let s = f.trace(Vec3::new(10.0, 20.0, -400.0), Vec3::Z, &mut rng);
+        if s.cloud {
+            assert!((s.radiance - DVec3::splat(2.0)).abs().max_element() < 1e-9, "{:?}", s.radiance);
+        }
+    }
+}
+
+fn rms_difference(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
+    let sum: f64 = a.iter().zip(b).map(|(x, y)| (0..3).map(|c| (f64::from(x[c]) - f64::from(y[c])).powi(2)).sum::<f64>()).sum();
+    (sum / (3 * a.len()) as f64).sqrt()
+}
+
+#[test]
+fn the_error_falls_as_one_over_the_square_root_of_the_samples() {
+    let f = frame(0.02, Vec3::new(0.4, 1.0, -0.3), Sky::Uniform(DVec3::splat(0.05)), PhaseFunction::henyey_greenstein(0.6));
+    let image = |spp: u32, seed: u64| {
+        let mut r = Render::new(&f, seed);
+        r.add_samples(spp, &|_| {});
+        r.image().radiance
+    };
+    let truth = image(2048, 99);
+    let errors: Vec<f64> = [8, 32, 128].iter().map(|&spp| rms_difference(&image(spp, 1), &truth)).collect();
+    eprintln!("RMS error at 8, 32, 128 spp: {errors:?}");
+    for pair in errors.windows(2) {
+        let ratio = pair[0] / pair[1];
+        // 4x the samples: half the error (the reference's own noise lowers the ratio a little).
+        assert!((1.6..2.6).contains(&ratio), "error ratio {ratio} for 4x the samples");
+    }
+}
+
+#[test]
+fn an_image_is_deterministic_for_its_seed_whatever_the_threads_and_passes() {
+    let f = frame(0.02, Vec3::new(0.4, 1.0, -0.3), Sky::Uniform(DVec3::splat(0.05)), PhaseFunction::henyey_greenstein(0.6));
+    let one_pass = {
+        let mut r = Render::new(&f, 5);
+        r.add_samples(4, &|_| {});
+        r.image()
+    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let two_passes = pool.install(|| {
+        let mut r = Render::new(&f, 5);
+        r.add_samples(1, &|_| {});
+        r.add_samples(3, &|_| {});
+        r.image()
+    });
+    assert_eq!(one_pass.radiance, two_passes.radiance);
+    assert_eq!(one_pass.cloud_opacity, two_passes.cloud_opacity);
+    let other_seed = {
+        let mut r = Render::new(&f, 6);
+        r.add_samples(4, &|_| {});
+        r.image()
+    };
+    assert_ne!(one_pass.radiance, other_seed.radiance);
+}
