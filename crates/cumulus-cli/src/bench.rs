@@ -106,7 +106,7 @@ const RASTER_SWEEP_COVERAGE: &[f32] = &[0.3, 0.5, 0.7];
 
 /// Times `frames` frames of `scene` at `size` (after one untimed); returns the medians of the
 /// tile pass and of the frame, and the visible particle count.
-fn time_raster(ctx: &GpuContext, scene: &cumulus::model::Scene, size: [u32; 2], frames: u32, timer: &mut Timer) -> anyhow::Result<(f64, f64, u32)> {
+pub(crate) fn time_raster(ctx: &GpuContext, scene: &cumulus::model::Scene, size: [u32; 2], frames: u32, timer: &mut Timer) -> anyhow::Result<(f64, f64, u32)> {
     let mut renderer = Renderer::new(&ctx.device);
     renderer.prepare(&ctx.device, &ctx.queue, scene, size)?;
     let (mut raster, mut frame) = (Vec::new(), Vec::new());

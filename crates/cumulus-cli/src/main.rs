@@ -10,6 +10,7 @@ mod precompute;
 mod preview;
 mod reference;
 mod render;
+mod report;
 mod verify;
 
 use clap::{Parser, Subcommand};
@@ -168,6 +169,35 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// The quality-and-speed report: every preset's reference and its volume, alpha and
+    /// ray-march frames, compared and timed; writes DIR/report.md, report.json and
+    /// contact_sheet.png.
+    Report {
+        /// Output directory.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Image size of every frame.
+        #[arg(long, value_name = "WxH", value_parser = parse_size, default_value = "96x54")]
+        size: [u32; 2],
+        /// Samples per pixel of the references.
+        #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+        spp: u32,
+        /// Seed of the references.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Ray-march step counts, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "8,32,128", value_parser = clap::value_parser!(u32).range(1..=4096))]
+        steps: Vec<u32>,
+        /// Presets (scenes/NAME.toml), comma-separated.
+        #[arg(long, value_delimiter = ',', default_values_t = report::PRESETS.iter().map(|s| s.to_string()).collect::<Vec<_>>())]
+        presets: Vec<String>,
+        /// Frames timed per mode (after one untimed).
+        #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=1000))]
+        frames: u32,
+        /// Override a scene key in every preset (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
+    },
     /// Describe the GPU adapter the renderer picks: name, backend, driver, features, limits.
     Info,
 }
@@ -221,6 +251,9 @@ fn main() -> ExitCode {
             &reference::Options { spp, seed, output: &output, png: png.as_deref(), pass_spp, quiet: false },
         ),
         Command::Compare { test, reference, mask, heatmap, json } => compare::run(&test, &reference, mask, heatmap.as_deref(), json),
+        Command::Report { out, size, spp, seed, steps, presets, frames, overrides } => {
+            report::run(&report::Options { out: &out, size, spp, seed, steps: &steps, presets: &presets, frames, overrides: &overrides })
+        }
         Command::Info => info::run(),
     };
     match result {

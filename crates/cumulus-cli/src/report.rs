@@ -1,0 +1,216 @@
+//! `cumulus report --out DIR`: the quality-and-speed report. For each preset at a small size:
+//! the path-traced reference, the renderer's `volume`, `alpha` and `raymarch` (at several step
+//! counts) frames, their error against the reference over the clouds, their GPU times, and a
+//! contact sheet of the images and FLIP heat maps; written as `DIR/report.md`,
+//! `DIR/report.json` and `DIR/contact_sheet.png`.
+
+use crate::compare::{compare_images, Mask};
+use crate::output::ExrImage;
+use anyhow::Context;
+use cumulus::gpu::{GpuContext, Timer};
+use cumulus::model::scene::BlendMode;
+use cumulus::model::Scene;
+use cumulus_reference::metrics::{heatmap, Metrics};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The presets the report covers, in `scenes/`.
+pub const PRESETS: &[&str] = &["default", "sunset", "overcast", "flythrough"];
+
+pub struct Options<'a> {
+    pub out: &'a Path,
+    pub size: [u32; 2],
+    pub spp: u32,
+    pub seed: u64,
+    pub steps: &'a [u32],
+    pub presets: &'a [String],
+    pub frames: u32,
+    pub overrides: &'a [String],
+}
+
+#[derive(Serialize)]
+struct ModeRow {
+    mode: String,
+    metrics: Metrics,
+    raster_ms: f64,
+    frame_ms: f64,
+}
+
+#[derive(Serialize)]
+struct PresetReport {
+    preset: String,
+    reference_spp: u32,
+    reference_seconds: f64,
+    particles: usize,
+    modes: Vec<ModeRow>,
+    /// Frame time of the ray march interpolated to the volume mode's relMSE, over the volume
+    /// mode's frame time; `None` if no step count tested reached that error.
+    speedup_at_matched_error: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct Report {
+    adapter: String,
+    size: [u32; 2],
+    spp: u32,
+    presets: Vec<PresetReport>,
+}
+
+fn mode_scene(base: &Scene, mode: BlendMode, steps: u32) -> Scene {
+    let mut s = base.clone();
+    s.render.mode = mode;
+    if mode == BlendMode::Raymarch {
+        s.render.raymarch_steps = steps;
+    }
+    s
+}
+
+fn mode_name(mode: BlendMode, steps: u32) -> String {
+    match mode {
+        BlendMode::Volume => "volume".into(),
+        BlendMode::Alpha => "alpha".into(),
+        BlendMode::Raymarch => format!("raymarch-{steps}"),
+    }
+}
+
+/// The ray march's frame time where its relMSE equals `target`, interpolated in log–log between
+/// the two step counts that bracket it.
+fn time_at_error(rows: &[(f64, f64)], target: f64) -> Option<f64> {
+    // rows: (relmse, frame_ms) by increasing steps.
+    if let Some(first) = rows.first()
+        && first.0 <= target
+    {
+        return Some(first.1);
+    }
+    rows.windows(2).find(|w| w[0].0 > target && w[1].0 <= target).map(|w| {
+        let (e0, t0) = (w[0].0.ln(), w[0].1.ln());
+        let (e1, t1) = (w[1].0.ln(), w[1].1.ln());
+        let f = if e1 == e0 { 1.0 } else { (target.ln() - e0) / (e1 - e0) };
+        (t0 + f * (t1 - t0)).exp()
+    })
+}
+
+pub fn run(opts: &Options) -> anyhow::Result<()> {
+    std::fs::create_dir_all(opts.out).with_context(|| format!("cannot create {}", opts.out.display()))?;
+    let ctx = GpuContext::new()?;
+    let mut report = Report { adapter: ctx.info.name.clone(), size: opts.size, spp: opts.spp, presets: Vec::new() };
+    let mut sheet_rows: Vec<Vec<Vec<[u8; 4]>>> = Vec::new();
+    for preset in opts.presets {
+        let path = PathBuf::from("scenes").join(format!("{preset}.toml"));
+        let scene = Scene::load(&path, opts.overrides).with_context(|| format!("preset {preset}: cannot load {}", path.display()))?;
+        eprintln!("{preset}: reference, {} spp at {}x{}", opts.spp, opts.size[0], opts.size[1]);
+        let ref_opts = crate::reference::Options { spp: opts.spp, seed: opts.seed, output: Path::new(""), png: None, pass_spp: None, quiet: false };
+        let (reference, seconds, particles) = crate::reference::render(&scene, opts.size, &ref_opts, &mut |_| Ok(()))?;
+        let dir = opts.out.join(preset);
+        std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        crate::output::write_exr_rgba(&dir.join("reference.exr"), opts.size, &reference.radiance, &reference.cloud_opacity)?;
+        let reference = ExrImage { size: opts.size, rgb: reference.radiance, alpha: Some(reference.cloud_opacity) };
+        let mut images = vec![crate::display::tonemap(&reference.rgb, &scene)];
+        let mut heats = vec![vec![[0, 0, 0, 255]; (opts.size[0] * opts.size[1]) as usize]];
+        let mut modes = Vec::new();
+        let mut runs: Vec<(BlendMode, u32)> = vec![(BlendMode::Volume, 0), (BlendMode::Alpha, 0)];
+        runs.extend(opts.steps.iter().map(|&s| (BlendMode::Raymarch, s)));
+        for (mode, steps) in runs {
+            let s = mode_scene(&scene, mode, steps);
+            let name = mode_name(mode, steps);
+            let image = cumulus::render_image(&ctx, &s, opts.size).with_context(|| format!("{preset}: rendering {name} failed"))?;
+            let rgb: Vec<[f32; 3]> = image.hdr.iter().map(|p| [p[0], p[1], p[2]]).collect();
+            let test = ExrImage { size: opts.size, rgb, alpha: None };
+            crate::output::write_exr(&dir.join(format!("{name}.exr")), opts.size, &image.hdr)?;
+            let names = [Path::new(&name), Path::new("reference")];
+            let (metrics, flip) = compare_images(&test, &reference, Mask::Clouds, names)?;
+            let mut timer = Timer::wall(&ctx.device, &ctx.queue);
+            let (raster_ms, frame_ms, _) = crate::bench::time_raster(&ctx, &s, opts.size, opts.frames, &mut timer)?;
+            eprintln!("  {name:>13}: relMSE {:.4}, FLIP {:.4}, frame {frame_ms:.1} ms", metrics.relmse, metrics.flip_mean);
+            images.push(crate::display::tonemap(&test.rgb, &scene));
+            heats.push(heatmap(&flip, opts.size));
+            modes.push(ModeRow { mode: name, metrics, raster_ms, frame_ms });
+        }
+        let volume = &modes[0];
+        let marches: Vec<(f64, f64)> = modes.iter().filter(|m| m.mode.starts_with("raymarch")).map(|m| (m.metrics.relmse, m.frame_ms)).collect();
+        let speedup = time_at_error(&marches, volume.metrics.relmse).map(|t| t / volume.frame_ms);
+        sheet_rows.push(images);
+        sheet_rows.push(heats);
+        report.presets.push(PresetReport {
+            preset: preset.clone(),
+            reference_spp: opts.spp,
+            reference_seconds: seconds,
+            particles,
+            modes,
+            speedup_at_matched_error: speedup,
+        });
+    }
+    let sheet = contact_sheet(&sheet_rows, opts.size);
+    crate::output::write_png(&opts.out.join("contact_sheet.png"), sheet.0, &sheet.1)?;
+    crate::output::write_bytes(&opts.out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    crate::output::write_bytes(&opts.out.join("report.md"), markdown(&report, opts).as_bytes())?;
+    eprintln!("wrote {}", opts.out.join("report.md").display());
+    Ok(())
+}
+
+/// Tiles of `size`, 2 px apart, row by row.
+fn contact_sheet(rows: &[Vec<Vec<[u8; 4]>>], size: [u32; 2]) -> ([u32; 2], Vec<[u8; 4]>) {
+    let gap = 2;
+    let columns = rows.iter().map(Vec::len).max().unwrap_or(1) as u32;
+    let (w, h) = (columns * (size[0] + gap) - gap, rows.len() as u32 * (size[1] + gap) - gap);
+    let mut out = vec![[255, 255, 255, 255]; (w * h) as usize];
+    for (r, row) in rows.iter().enumerate() {
+        for (c, tile) in row.iter().enumerate() {
+            let (x0, y0) = (c as u32 * (size[0] + gap), r as u32 * (size[1] + gap));
+            for y in 0..size[1] {
+                for x in 0..size[0] {
+                    out[((y0 + y) * w + x0 + x) as usize] = tile[(y * size[0] + x) as usize];
+                }
+            }
+        }
+    }
+    ([w, h], out)
+}
+
+fn markdown(r: &Report, opts: &Options) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "# Cumulus quality report\n");
+    let _ = writeln!(
+        md,
+        "Adapter: {}. Size {}x{}. Reference: the CPU path tracer, {} spp, seed {}. Errors over the clouds \
+         (pixels whose reference cloud opacity exceeds 0.1), linear radiance; ms: wall clock per pass on this adapter.\n",
+        r.adapter, r.size[0], r.size[1], r.spp, opts.seed
+    );
+    let _ = writeln!(md, "| preset | mode | relMSE | MAPE | FLIP | tile pass ms | frame ms |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    for p in &r.presets {
+        for m in &p.modes {
+            let e = &m.metrics;
+            let _ = writeln!(md, "| {} | {} | {:.4} | {:.3} | {:.3} | {:.1} | {:.1} |", p.preset, m.mode, e.relmse, e.mape, e.flip_mean, m.raster_ms, m.frame_ms);
+        }
+    }
+    let _ = writeln!(md, "\n| preset | particles | reference s | ray march / volume frame time at volume's relMSE |");
+    let _ = writeln!(md, "|---|---|---|---|");
+    for p in &r.presets {
+        let speed = p.speedup_at_matched_error.map_or_else(|| "not reached by the step counts tested".to_string(), |s| format!("{s:.1}x"));
+        let _ = writeln!(md, "| {} | {} | {:.0} | {} |", p.preset, p.particles, p.reference_seconds, speed);
+    }
+    let _ = writeln!(
+        md,
+        "\n![contact sheet](contact_sheet.png)\n\nContact sheet: per preset, a row of images (reference, volume, alpha, then \
+         the ray march at {:?} steps) and below it their HDR-FLIP heat maps (magma; the reference's is black).",
+        opts.steps
+    );
+    md
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_at_error_interpolates_between_the_bracketing_step_counts() {
+        let rows = [(0.4, 10.0), (0.1, 40.0), (0.05, 160.0)];
+        assert_eq!(time_at_error(&rows, 0.5), Some(10.0));
+        assert!((time_at_error(&rows, 0.1).unwrap() - 40.0).abs() < 1e-9);
+        let mid = time_at_error(&rows, 0.2).unwrap();
+        assert!(mid > 10.0 && mid < 40.0);
+        assert_eq!(time_at_error(&rows, 0.01), None);
+    }
+}
