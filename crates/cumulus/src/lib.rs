@@ -8,6 +8,7 @@
 pub mod atmosphere;
 pub mod binning;
 pub mod compose;
+pub mod embed;
 mod error;
 pub mod field;
 pub mod gpu;
@@ -19,4 +20,5 @@ pub mod sky;
 
 pub use cumulus_core as model;
 pub use error::{Error, Result};
+pub use embed::{CallerDepth, DepthProjection, FrameTarget};
 pub use renderer::{render_image, Image, Renderer};

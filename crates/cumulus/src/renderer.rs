@@ -2,7 +2,8 @@
 //! [`Renderer::render`].
 
 use crate::atmosphere::{Atmosphere, AtmosphereUniform, FrameUniform};
-use crate::compose::ComposePass;
+use crate::compose::EmbedPass;
+use crate::embed::{CallerDepthUniform, DepthProjection, FrameTarget};
 use crate::field::CloudField;
 use crate::light::{LightOcclusion, LightSettings, NoShadows};
 use cumulus_core::field::{CoverageMaps, FieldParams};
@@ -11,29 +12,74 @@ use crate::sky::SkyPass;
 use crate::{Error, Result};
 use cumulus_core::Scene;
 
-/// Linear HDR radiance target: f32, because the sun disk (about 1e9 cd/m^2) exceeds f16.
+/// Linear HDR radiance target (kept only with [`Renderer::set_hdr_output`]): f32, because the
+/// sun disk (about 1e9 cd/m^2) exceeds f16.
 pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
-/// Display-referred output, sRGB-encoded by the compose pass.
+/// Display-referred output, sRGB-encoded by the sky pass.
 pub const LDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+/// Exposed linear radiance, for callers' `Rgba16Float` targets (allocated when first needed).
+pub const LINEAR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 
 /// The most passes a frame records (precompute and every digit pass of the two sorts included),
 /// for the timer's query set (two timestamps each; WebGPU allows 4096 queries).
 pub const MAX_PASSES: u32 = 256;
 
-/// Size-dependent targets and their bind groups.
+/// Size-dependent targets and the sky pass's output bind group for `render`.
 struct Targets {
     size: [u32; 2],
-    hdr: wgpu::Texture,
-    ldr: wgpu::Texture,
+    ldr: (wgpu::Texture, wgpu::TextureView),
+    hdr: Option<(wgpu::Texture, wgpu::TextureView)>,
+    linear: Option<(wgpu::Texture, wgpu::TextureView)>,
     sky_output: wgpu::BindGroup,
-    compose_io: wgpu::BindGroup,
+}
+
+/// 1 x 1 stand-ins for the outputs and inputs a frame does not use: the sky pass writes an
+/// output only when it has the image's size, and reads the caller's depth only when the
+/// caller-depth uniform enables it.
+struct StandIns {
+    ldr: wgpu::TextureView,
+    hdr: wgpu::TextureView,
+    linear: wgpu::TextureView,
+    depth: wgpu::TextureView,
+    /// `CallerDepthUniform::NONE`.
+    no_caller: wgpu::Buffer,
+    bytes: u64,
+}
+
+impl StandIns {
+    fn new(device: &wgpu::Device) -> Self {
+        use wgpu::util::DeviceExt;
+        let view = |format| crate::gpu::storage_texture_2d(device, "cumulus.stand_in", [1, 1], format).create_view(&Default::default());
+        let depth = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("cumulus.stand_in.depth"),
+            size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Depth32Float,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let no_caller = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("cumulus.caller_depth.none"),
+            contents: bytemuck::bytes_of(&CallerDepthUniform::NONE),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let bytes = 4 + 16 + 8 + 4 + no_caller.size();
+        Self { ldr: view(LDR_FORMAT), hdr: view(HDR_FORMAT), linear: view(LINEAR_FORMAT), depth: depth.create_view(&Default::default()), no_caller, bytes }
+    }
 }
 
 pub struct Renderer {
     atmosphere: Atmosphere,
     sky: SkyPass,
-    compose: ComposePass,
+    embed: EmbedPass,
     targets: Option<Targets>,
+    /// Keep each frame's absolute radiance in an f32 target (`hdr_texture`).
+    hdr_output: bool,
+    stand_ins: StandIns,
+    /// The caller-depth uniform of the last `render_to` with a depth buffer, and its projection.
+    caller_uniform: Option<(DepthProjection, wgpu::Buffer)>,
     /// The atmosphere the precomputed LUTs were built for; `None` until the first build.
     built_for: Option<AtmosphereUniform>,
     atmosphere_uniform: AtmosphereUniform,
@@ -125,7 +171,6 @@ impl Renderer {
     pub fn new(device: &wgpu::Device) -> Self {
         let atmosphere = Atmosphere::new(device);
         let sky = SkyPass::new(device, &atmosphere.resources);
-        let compose = ComposePass::new(device, &atmosphere.resources);
         let no_shadows = NoShadows::new(device);
         let shafts = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("cumulus.sky.shafts"),
@@ -137,8 +182,11 @@ impl Renderer {
         Self {
             atmosphere,
             sky,
-            compose,
+            embed: EmbedPass::new(),
             targets: None,
+            hdr_output: false,
+            stand_ins: StandIns::new(device),
+            caller_uniform: None,
             built_for: None,
             atmosphere_uniform: bytemuck::Zeroable::zeroed(),
             frame_uniform: bytemuck::Zeroable::zeroed(),
@@ -162,14 +210,18 @@ impl Renderer {
                 allowed: format!("1..={max} pixels per side on this device"),
             });
         }
-        if self.targets.as_ref().map(|t| t.size) != Some(size) {
-            let hdr = crate::gpu::storage_texture_2d(device, "cumulus.hdr", size, HDR_FORMAT);
-            let ldr = crate::gpu::storage_texture_2d(device, "cumulus.ldr", size, LDR_FORMAT);
-            let hdr_view = hdr.create_view(&Default::default());
-            let ldr_view = ldr.create_view(&Default::default());
-            let sky_output = self.sky.bind_target(device, &hdr_view);
-            let compose_io = self.compose.bind_targets(device, &hdr_view, &ldr_view);
-            self.targets = Some(Targets { size, hdr, ldr, sky_output, compose_io });
+        if self.targets.as_ref().map(|t| (t.size, t.hdr.is_some())) != Some((size, self.hdr_output)) {
+            let target = |label, format| {
+                let t = crate::gpu::storage_texture_2d(device, label, size, format);
+                let v = t.create_view(&Default::default());
+                (t, v)
+            };
+            let ldr = target("cumulus.ldr", LDR_FORMAT);
+            let hdr = self.hdr_output.then(|| target("cumulus.hdr", HDR_FORMAT));
+            let s = &self.stand_ins;
+            let outputs = [&ldr.1, hdr.as_ref().map_or(&s.hdr, |h| &h.1), &s.linear];
+            let sky_output = self.sky.bind_outputs(device, outputs, &s.no_caller, &s.depth);
+            self.targets = Some(Targets { size, ldr, hdr, linear: None, sky_output });
         }
         self.atmosphere_uniform = AtmosphereUniform::new(&scene.atmosphere, &scene.ground);
         self.frame_uniform = FrameUniform::new(scene, size);
@@ -308,12 +360,86 @@ impl Renderer {
         self.built_for = None;
     }
 
-    /// Records one frame: LUTs that changed, cloud particles, per-frame LUTs, sky, compose.
+    /// Whether each frame also keeps its absolute linear radiance (cd/m^2) in an f32 target,
+    /// [`Renderer::hdr_texture`], for export and measurement (16 bytes a pixel: off by default).
+    /// Takes effect at the next [`Renderer::prepare`].
+    pub fn set_hdr_output(&mut self, keep: bool) {
+        self.hdr_output = keep;
+    }
+
+    /// Records one frame into the renderer's own targets ([`Renderer::ldr_texture`], and
+    /// [`Renderer::hdr_texture`] with [`Renderer::set_hdr_output`]): LUTs that changed, cloud
+    /// particles, per-frame LUTs, then sky and clouds exposed and tonemapped.
     ///
     /// # Panics
     /// If called before [`Renderer::prepare`].
     pub fn render(&mut self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
         let targets = self.targets.as_ref().expect("Renderer::prepare before render");
+        let (sky_output, size) = (targets.sky_output.clone(), targets.size);
+        let (no_caller, no_depth) = (self.stand_ins.no_caller.clone(), self.stand_ins.depth.clone());
+        self.encode_frame(device, encoder, timer, (&no_caller, &no_depth), &sky_output, size);
+        timer.resolve(encoder);
+    }
+
+    /// Records one frame into the caller's colour target, honouring the caller's depth buffer:
+    /// the caller's geometry (drawn with the scene's camera, see [`crate::embed::view_projection`])
+    /// hides sky, ground and the clouds behind it, and its colour stays there with the clouds in
+    /// front of it blended over it. The rasterizer stops integrating each pixel's clouds at the
+    /// caller's depth, so a cloud the geometry cuts through keeps exactly its part in front
+    /// (at `render.cloud_scale` > 1, up to the farthest geometry under each cloud pixel; each
+    /// image pixel then drops cloud texels whose depth lies behind its own geometry). See
+    /// [`FrameTarget`] for the formats and what they hold.
+    ///
+    /// Errors: a target whose size is not the prepared image size, an unsupported colour format,
+    /// a depth texture that is not a depth format or cannot be bound, an invalid projection;
+    /// also calling it before [`Renderer::prepare`].
+    pub fn render_to(&mut self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, target: &FrameTarget<'_>) -> Result<()> {
+        let Some(size) = self.targets.as_ref().map(|t| t.size) else {
+            return Err(Error::InvalidParam { name: "Renderer::render_to".into(), value: "called before prepare".into(), allowed: "after Renderer::prepare".into() });
+        };
+        let format = crate::embed::check_color(target.color, size)?;
+        let depth_view = target.depth.as_ref().map(|d| crate::embed::check_depth(d, size)).transpose()?;
+        if let Some(d) = &target.depth
+            && self.caller_uniform.as_ref().map(|(p, _)| p) != Some(&d.projection)
+        {
+            use wgpu::util::DeviceExt;
+            let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("cumulus.caller_depth"),
+                contents: bytemuck::bytes_of(&CallerDepthUniform::new(&d.projection)),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            self.caller_uniform = Some((d.projection, buffer));
+        }
+        let hdr_float = format == LINEAR_FORMAT;
+        let targets = self.targets.as_mut().expect("checked above");
+        if hdr_float && targets.linear.is_none() {
+            let t = crate::gpu::storage_texture_2d(device, "cumulus.linear", size, LINEAR_FORMAT);
+            let v = t.create_view(&Default::default());
+            targets.linear = Some((t, v));
+        }
+        let targets = self.targets.as_ref().expect("checked above");
+        let s = &self.stand_ins;
+        let caller = match (&depth_view, &self.caller_uniform) {
+            (Some(view), Some((_, buffer))) => (buffer.clone(), view.clone()),
+            _ => (s.no_caller.clone(), s.depth.clone()),
+        };
+        let hdr = targets.hdr.as_ref().map_or(&s.hdr, |h| &h.1);
+        let (source, outputs) = if hdr_float {
+            let linear = &targets.linear.as_ref().expect("made above").1;
+            (linear, [&s.ldr, hdr, linear])
+        } else {
+            (&targets.ldr.1, [&targets.ldr.1, hdr, &s.linear])
+        };
+        let sky_output = self.sky.bind_outputs(device, outputs, &caller.0, &caller.1);
+        let source = source.clone();
+        self.encode_frame(device, encoder, timer, (&caller.0, &caller.1), &sky_output, size);
+        self.embed.encode(device, encoder, timer, &source, target.color);
+        timer.resolve(encoder);
+        Ok(())
+    }
+
+    /// The frame's passes up to the sky pass, which writes the outputs `sky_output` binds.
+    fn encode_frame(&mut self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, caller: (&wgpu::Buffer, &wgpu::TextureView), sky_output: &wgpu::BindGroup, size: [u32; 2]) {
         // Transmittance, multiple scattering and sky irradiance depend on the atmosphere alone.
         if self.built_for != Some(self.atmosphere_uniform) {
             self.atmosphere.encode_precompute(encoder, timer);
@@ -329,28 +455,27 @@ impl Renderer {
             if self.occlusion {
                 clouds.light.encode(device, encoder, timer, &clouds.field);
             }
-            // Per pixel: the particles shaded from the LUTs and blended as volumes.
+            // Per pixel: the particles shaded from the LUTs and blended as volumes, up to the
+            // caller's depth.
             if let Some((_, _, raster, _)) = &clouds.raster {
-                raster.encode(device, encoder, timer, &clouds.field);
+                raster.encode(device, encoder, timer, &clouds.field, caller);
             }
         }
         // Sky view and aerial perspective follow the camera and the sun.
         self.atmosphere.encode_frame(encoder, timer);
-        // Sky, sun and ground radiance into the HDR target.
-        self.sky.encode(encoder, timer, &targets.sky_output, &self.sky_clouds, targets.size);
-        // Exposure, tonemap, sRGB.
-        self.compose.encode(encoder, timer, &targets.compose_io, targets.size);
-        timer.resolve(encoder);
+        // Sky, sun and ground radiance, the clouds over them; exposure, tonemap, sRGB.
+        self.sky.encode(encoder, timer, sky_output, &self.sky_clouds, size);
     }
 
-    /// The linear HDR radiance of the last frame (cd/m^2 per channel).
+    /// The linear HDR radiance of the last frame (cd/m^2 per channel), when kept
+    /// ([`Renderer::set_hdr_output`]); `None` otherwise.
     pub fn hdr_texture(&self) -> Option<&wgpu::Texture> {
-        self.targets.as_ref().map(|t| &t.hdr)
+        self.targets.as_ref().and_then(|t| t.hdr.as_ref()).map(|(t, _)| t)
     }
 
     /// The tonemapped sRGB image of the last frame.
     pub fn ldr_texture(&self) -> Option<&wgpu::Texture> {
-        self.targets.as_ref().map(|t| &t.ldr)
+        self.targets.as_ref().map(|t| &t.ldr.0)
     }
 
     /// GPU memory the renderer holds, bytes, by part: every buffer and texture it allocated
@@ -358,7 +483,8 @@ impl Renderer {
     pub fn gpu_bytes(&self) -> Vec<(&'static str, u64)> {
         let mut parts = vec![("atmosphere", self.atmosphere.resources.bytes())];
         if let Some(t) = &self.targets {
-            parts.push(("image targets", crate::gpu::texture_bytes(&t.hdr) + crate::gpu::texture_bytes(&t.ldr)));
+            let optional = [&t.hdr, &t.linear].into_iter().flatten().map(|(t, _)| crate::gpu::texture_bytes(t)).sum::<u64>();
+            parts.push(("image targets", crate::gpu::texture_bytes(&t.ldr.0) + optional + self.stand_ins.bytes));
         }
         if let Some(c) = &self.clouds {
             parts.push(("cloud field", c.field.bytes_allocated()));
@@ -397,6 +523,7 @@ pub struct Image {
 /// Renders one still of `scene` at `size` headlessly and reads it back.
 pub fn render_image(ctx: &GpuContext, scene: &Scene, size: [u32; 2]) -> Result<Image> {
     let mut renderer = Renderer::new(&ctx.device);
+    renderer.set_hdr_output(true);
     renderer.prepare(&ctx.device, &ctx.queue, scene, size)?;
     loop {
         let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.frame") });

@@ -31,7 +31,7 @@ fn render(ctx: &GpuContext, scene: &Scene, particles: &[Particle]) -> Vec<[f32; 
     r.render(&ctx.device, &mut encoder, &mut Timer::disabled());
     ctx.queue.submit([encoder.finish()]);
     let (cloud, _) = r.cloud_targets().unwrap();
-    cumulus::gpu::read_texture_rgba32f(&ctx.device, &ctx.queue, cloud).unwrap()
+    cumulus::gpu::read_texture_rgba16f(&ctx.device, &ctx.queue, cloud).unwrap()
 }
 
 #[test]

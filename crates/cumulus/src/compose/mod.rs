@@ -1,33 +1,87 @@
-//! Compose pass: exposure and tonemapping of the HDR target into 8-bit sRGB.
+//! Composition into display values: the tonemappers (`tonemap.wgsl`, applied by the sky pass
+//! right after shading) and the embedding pass that draws a finished frame into the caller's
+//! colour target, blended over the caller's colour where the caller has geometry
+//! (`embed.wgsl`, a fullscreen render pass: the portable way to write sRGB formats).
 
-use crate::atmosphere::AtmosphereResources;
-use crate::gpu::{ComputeShader, Timer};
+use crate::gpu::Timer;
 
-pub struct ComposePass {
-    shader: ComputeShader,
-    inputs: wgpu::BindGroup,
+/// Render pipelines of the embedding pass, one per colour-target format (built when first used).
+pub struct EmbedPass {
+    pipelines: Vec<(wgpu::TextureFormat, wgpu::RenderPipeline)>,
 }
 
-impl ComposePass {
-    pub fn new(device: &wgpu::Device, atmosphere: &AtmosphereResources) -> Self {
-        let shader = ComputeShader::new(device, "compose");
-        let inputs = atmosphere.bind_group0(device, &shader);
-        Self { shader, inputs }
+impl Default for EmbedPass {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl EmbedPass {
+    pub fn new() -> Self {
+        Self { pipelines: Vec::new() }
     }
 
-    /// Group 1: the HDR input and the `Rgba8Unorm` storage output.
-    pub fn bind_targets(&self, device: &wgpu::Device, hdr: &wgpu::TextureView, ldr: &wgpu::TextureView) -> wgpu::BindGroup {
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("compose"),
-            layout: &self.shader.pipeline.get_bind_group_layout(1),
-            entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(hdr) },
-                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(ldr) },
-            ],
-        })
+    fn pipeline(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat) -> &wgpu::RenderPipeline {
+        if let Some(i) = self.pipelines.iter().position(|(f, _)| *f == format) {
+            return &self.pipelines[i].1;
+        }
+        let decode = if format.is_srgb() { "true" } else { "false" };
+        let src = crate::gpu::shaders::source_with("embed", &[("DECODE_SRGB_VALUE", decode)]);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("embed"), source: wgpu::ShaderSource::Wgsl(src.into()) });
+        // Straight alpha: colour = src a + dst (1 - a); the target's alpha accumulates coverage.
+        let blend = wgpu::BlendState {
+            color: wgpu::BlendComponent { src_factor: wgpu::BlendFactor::SrcAlpha, dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha, operation: wgpu::BlendOperation::Add },
+            alpha: wgpu::BlendComponent { src_factor: wgpu::BlendFactor::One, dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha, operation: wgpu::BlendOperation::Add },
+        };
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("embed"),
+            layout: None,
+            vertex: wgpu::VertexState { module: &module, entry_point: Some("vs_main"), compilation_options: Default::default(), buffers: &[] },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState { format, blend: Some(blend), write_mask: wgpu::ColorWrites::ALL })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        self.pipelines.push((format, pipeline));
+        &self.pipelines.last().expect("just pushed").1
     }
 
-    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, targets: &wgpu::BindGroup, size: [u32; 2]) {
-        self.shader.dispatch(encoder, timer, &[&self.inputs, targets], [size[0].div_ceil(8), size[1].div_ceil(8), 1]);
+    /// Records the pass: `source` (the sky pass's output, the target's size) drawn into `color`.
+    pub fn encode(&mut self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, source: &wgpu::TextureView, color: &wgpu::Texture) {
+        let format = color.format();
+        let pipeline = self.pipeline(device, format).clone();
+        let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("embed"),
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(source) }],
+        });
+        let view = color.create_view(&Default::default());
+        let timestamp_writes = timer.begin_render_pass("embed", encoder);
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("embed"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&pipeline);
+            pass.set_bind_group(0, Some(&group), &[]);
+            pass.draw(0..3, 0..1);
+        }
+        timer.end_pass(encoder);
     }
 }

@@ -20,6 +20,8 @@ const MODULES: &[(&str, &str)] = &[
     ("cloud_shadow", include_str!("../light/cloud_shadow.wgsl")),
     ("raster_common", include_str!("../raster/raster_common.wgsl")),
     ("raster_blend", include_str!("../raster/raster_blend.wgsl")),
+    ("tonemap", include_str!("../compose/tonemap.wgsl")),
+    ("caller_depth", include_str!("../embed/caller_depth.wgsl")),
 ];
 
 /// Entry-point shaders, one per pass, by pass name.
@@ -30,7 +32,7 @@ pub const PASSES: &[(&str, &str)] = &[
     ("sky_view_lut", include_str!("../atmosphere/sky_view_lut.wgsl")),
     ("aerial_perspective", include_str!("../atmosphere/aerial_perspective.wgsl")),
     ("sky", include_str!("../sky/sky.wgsl")),
-    ("compose", include_str!("../compose/compose.wgsl")),
+    ("embed", include_str!("../compose/embed.wgsl")),
     ("optical_depth_lut", include_str!("../lut/optical_depth.wgsl")),
     ("scattering_single", include_str!("../lut/scattering_single.wgsl")),
     ("scattering_gather", include_str!("../lut/scattering_gather.wgsl")),
@@ -57,8 +59,9 @@ pub const PASSES: &[(&str, &str)] = &[
 
 /// Words a pass may leave for its Rust side to choose, with the value used when it does not (and
 /// by the validation test): the storage format of the scattering passes' volume tables
-/// (`rgba16float` where the adapter cannot filter 32-bit floats).
-pub const DEFAULT_DEFINES: &[(&str, &str)] = &[("VOLUME_FORMAT", "rgba32float")];
+/// (`rgba16float` where the adapter cannot filter 32-bit floats); whether the embedding pass
+/// decodes sRGB (for sRGB colour targets).
+pub const DEFAULT_DEFINES: &[(&str, &str)] = &[("VOLUME_FORMAT", "rgba32float"), ("DECODE_SRGB_VALUE", "false")];
 
 /// The flattened source of pass `name`, with every `#import` replaced by its module and the
 /// [`DEFAULT_DEFINES`] applied.

@@ -95,6 +95,20 @@ impl Timer {
     /// Called before recording compute pass `name`; returns its timestamp writes, if any.
     /// In wall-clock mode it first flushes (untimed) whatever the encoder holds.
     pub fn begin_pass(&mut self, name: &'static str, encoder: &mut wgpu::CommandEncoder) -> Option<wgpu::ComputePassTimestampWrites<'_>> {
+        let index = self.begin(name, encoder)?;
+        let q = self.queries.as_ref()?;
+        Some(wgpu::ComputePassTimestampWrites { query_set: &q.set, beginning_of_pass_write_index: Some(index), end_of_pass_write_index: Some(index + 1) })
+    }
+
+    /// [`Timer::begin_pass`] for a render pass.
+    pub fn begin_render_pass(&mut self, name: &'static str, encoder: &mut wgpu::CommandEncoder) -> Option<wgpu::RenderPassTimestampWrites<'_>> {
+        let index = self.begin(name, encoder)?;
+        let q = self.queries.as_ref()?;
+        Some(wgpu::RenderPassTimestampWrites { query_set: &q.set, beginning_of_pass_write_index: Some(index), end_of_pass_write_index: Some(index + 1) })
+    }
+
+    /// Starts timing pass `name`: its first query index in timestamp mode.
+    fn begin(&mut self, name: &'static str, encoder: &mut wgpu::CommandEncoder) -> Option<u32> {
         match self.mode {
             TimingMode::Off => None,
             TimingMode::Wall => {
@@ -110,16 +124,12 @@ impl Timer {
                     return None;
                 }
                 self.names.push(name);
-                Some(wgpu::ComputePassTimestampWrites {
-                    query_set: &q.set,
-                    beginning_of_pass_write_index: Some(index),
-                    end_of_pass_write_index: Some(index + 1),
-                })
+                Some(index)
             }
         }
     }
 
-    /// Called after the compute pass has ended. In wall-clock mode: submits it, waits, records.
+    /// Called after the pass has ended. In wall-clock mode: submits it, waits, records.
     pub fn end_pass(&mut self, encoder: &mut wgpu::CommandEncoder) {
         if self.mode == TimingMode::Wall {
             self.flush(encoder);

@@ -1,7 +1,8 @@
 //! The screen tile rasterizer: the camera view's binning (exact perspective bounds of the
 //! ellipsoids into 16 × 16-pixel tiles, sorted nearest first on the GPU) and the per-tile
 //! compute pass that shades every particle per pixel from the precomputed LUTs and blends them
-//! as volumes (`raster.wgsl`). Output: cloud radiance and transmittance (RGBA32F) and a
+//! as volumes (`raster.wgsl`). Output: cloud radiance and transmittance (RGBA16F: cloud radiance
+//! stays far below the f16 limit of 65504 cd/m^2, and 8-bit display needs no more) and a
 //! representative cloud depth (R32F) per pixel, which the sky pass composes.
 
 use crate::binning::bins::TileBins;
@@ -12,6 +13,9 @@ use crate::Result;
 use bytemuck::{Pod, Zeroable};
 use cumulus_core::phase::PhaseFunction;
 use glam::Vec3;
+
+/// The clouds' radiance + transmittance target.
+pub const CLOUD_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 
 /// Pixels per tile side (WGSL `TILE_SIZE`).
 pub const TILE_SIZE: u32 = 16;
@@ -176,7 +180,7 @@ impl Rasterizer {
         let tiles = [size[0].div_ceil(TILE_SIZE), size[1].div_ceil(TILE_SIZE)];
         let capacity = if capacity == 0 { field.lattice.slots().saturating_mul(KEYS_PER_SLOT).max(1 << 16) } else { capacity };
         let bins = TileBins::new(device, queue, tiles[0] * tiles[1], capacity)?;
-        let cloud = crate::gpu::storage_texture_2d(device, "cumulus.raster.cloud", size, wgpu::TextureFormat::Rgba32Float);
+        let cloud = crate::gpu::storage_texture_2d(device, "cumulus.raster.cloud", size, CLOUD_FORMAT);
         let depth = crate::gpu::storage_texture_2d(device, "cumulus.raster.depth", size, wgpu::TextureFormat::R32Float);
         let (cloud_view, depth_view) = (cloud.create_view(&Default::default()), depth.create_view(&Default::default()));
         let linear = |label, mode| {
@@ -257,16 +261,22 @@ impl Rasterizer {
     }
 
     /// Records the camera binning, the sort and the tile pass (after the field and the light
-    /// occlusion of the frame).
-    pub fn encode(&self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, field: &CloudField) {
+    /// occlusion of the frame); the tile pass stops at the caller's depth (`caller`: the
+    /// `CallerDepth` uniform and the caller's depth view, or a stand-in the uniform disables).
+    pub fn encode(&self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, field: &CloudField, caller: (&wgpu::Buffer, &wgpu::TextureView)) {
         let t = self.targets.as_ref().expect("Rasterizer::resize before encode");
         t.bins.clear(encoder);
         self.bin_pass.dispatch_indirect(encoder, timer, &[&t.bin_group], &field.dispatch_args, 0);
         t.bins.encode_sort_and_ranges(device, encoder, timer);
         let tiles = [t.size[0].div_ceil(TILE_SIZE), t.size[1].div_ceil(TILE_SIZE), 1];
+        let pass = match self.blending {
+            Blending::Raymarch { .. } => &self.raymarch_pass,
+            _ => &self.raster_pass,
+        };
+        let caller_group = pass.bind_group(device, 2, &[(0, caller.0.as_entire_binding()), (1, wgpu::BindingResource::TextureView(caller.1))]);
         match self.blending {
-            Blending::Raymarch { .. } => self.raymarch_pass.dispatch(encoder, timer, &[&self.raymarch_atmosphere_group, &t.raymarch_group], tiles),
-            _ => self.raster_pass.dispatch(encoder, timer, &[&self.atmosphere_group, &t.raster_group], tiles),
+            Blending::Raymarch { .. } => self.raymarch_pass.dispatch(encoder, timer, &[&self.raymarch_atmosphere_group, &t.raymarch_group, &caller_group], tiles),
+            _ => self.raster_pass.dispatch(encoder, timer, &[&self.atmosphere_group, &t.raster_group, &caller_group], tiles),
         }
     }
 

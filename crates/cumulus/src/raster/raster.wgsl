@@ -16,6 +16,7 @@
 #import phase
 #import scattering_lookup
 #import raster_blend
+#import caller_depth
 
 struct RasterLuts {
     od_dim: vec4f,
@@ -33,13 +34,16 @@ struct RasterLuts {
 @group(1) @binding(1) var<storage, read> particles: array<Particle>;
 @group(1) @binding(4) var<storage, read> values: array<u32>;
 @group(1) @binding(7) var<storage, read> ranges: array<vec2u>;
-@group(1) @binding(8) var cloud_out: texture_storage_2d<rgba32float, write>;
+@group(1) @binding(8) var cloud_out: texture_storage_2d<rgba16float, write>;
 @group(1) @binding(9) var depth_out: texture_storage_2d<r32float, write>;
 @group(1) @binding(10) var<uniform> luts: RasterLuts;
 @group(1) @binding(11) var od_lut: texture_3d<f32>;
 @group(1) @binding(12) var od_sampler: sampler;
 @group(1) @binding(13) var scattering_lut: texture_3d<f32>;
 @group(1) @binding(14) var scattering_sampler: sampler;
+// The caller's depth buffer (library API): clouds end at the caller's geometry.
+@group(2) @binding(0) var<uniform> caller: CallerDepth;
+@group(2) @binding(1) var caller_depth: texture_depth_2d;
 
 const CHUNK: u32 = 128u;
 const MIN_T: f32 = 0.01;
@@ -65,7 +69,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
     let pixel = wg.xy * TILE_SIZE + lid.xy;
     let inside = all(pixel < raster.size);
     let dir = camera_ray(raster, vec2f(pixel) + 0.5);
-    let scene_depth = ground_distance_m(frame.camera_position.xyz, dir, 1e9);
+    let scene_depth = min(ground_distance_m(frame.camera_position.xyz, dir, 1e9), caller_ray_distance_m(caller, caller_depth, raster.size, pixel, dir, raster.forward));
     let toward_sun = frame.sun_direction.xyz;
     // The scattering angle depends on the pixel alone.
     let phase_value = phase(dot(dir, toward_sun), luts.phase);

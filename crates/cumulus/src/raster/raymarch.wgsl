@@ -11,6 +11,7 @@
 #import raster_common
 #import particle
 #import phase
+#import caller_depth
 
 struct RaymarchParams {
     view_steps: u32,
@@ -24,7 +25,7 @@ struct RaymarchParams {
 @group(1) @binding(1) var<storage, read> particles: array<Particle>;
 @group(1) @binding(4) var<storage, read> values: array<u32>;
 @group(1) @binding(7) var<storage, read> ranges: array<vec2u>;
-@group(1) @binding(8) var cloud_out: texture_storage_2d<rgba32float, write>;
+@group(1) @binding(8) var cloud_out: texture_storage_2d<rgba16float, write>;
 @group(1) @binding(9) var depth_out: texture_storage_2d<r32float, write>;
 @group(1) @binding(15) var<uniform> light: LightUniform;
 @group(1) @binding(16) var<storage, read> light_bounds: array<u32, 8>;
@@ -33,6 +34,9 @@ struct RaymarchParams {
 @group(1) @binding(19) var noise: texture_3d<f32>;
 @group(1) @binding(20) var noise_sampler: sampler;
 @group(1) @binding(21) var<uniform> params: RaymarchParams;
+// The caller's depth buffer (library API): clouds end at the caller's geometry.
+@group(2) @binding(0) var<uniform> caller: CallerDepth;
+@group(2) @binding(1) var caller_depth: texture_depth_2d;
 
 // Extinction of particle q at world point x (0 outside it).
 fn particle_extinction(q: Particle, x: vec3f) -> f32 {
@@ -79,7 +83,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_id) lid: vec
     }
     let range = ranges[wg.x + raster.tiles_x * wg.y];
     let dir = camera_ray(raster, vec2f(pixel) + 0.5);
-    let scene_depth = ground_distance_m(frame.camera_position.xyz, dir, 1e9);
+    let scene_depth = min(ground_distance_m(frame.camera_position.xyz, dir, 1e9), caller_ray_distance_m(caller, caller_depth, raster.size, pixel, dir, raster.forward));
     // The view ray's extent through the tile's particles.
     var t0 = 3.0e38;
     var t1 = 0.0;

@@ -1,6 +1,7 @@
-//! Sky pass: sky, sun disk and sunlit ground into the linear HDR target.
+//! Sky pass: sky, sun disk and sunlit ground, the clouds composed over them, exposed and
+//! tonemapped (or, where the caller's depth buffer has geometry, the clouds in front of it).
 
-use crate::atmosphere::{output_bind_group, AtmosphereResources};
+use crate::atmosphere::AtmosphereResources;
 use crate::gpu::{ComputeShader, Timer};
 
 pub struct SkyPass {
@@ -15,9 +16,22 @@ impl SkyPass {
         Self { shader, inputs }
     }
 
-    /// Output bind group for an HDR target (`Rgba32Float` storage texture).
-    pub fn bind_target(&self, device: &wgpu::Device, hdr: &wgpu::TextureView) -> wgpu::BindGroup {
-        output_bind_group(device, &self.shader, hdr)
+    /// Output bind group (sky.wgsl group 1): the display-encoded `Rgba8Unorm`, absolute
+    /// `Rgba32Float` and exposed `Rgba16Float` targets (each written when it has the image's
+    /// size), the caller-depth uniform and the caller's depth view.
+    pub fn bind_outputs(&self, device: &wgpu::Device, outputs: [&wgpu::TextureView; 3], caller: &wgpu::Buffer, caller_depth: &wgpu::TextureView) -> wgpu::BindGroup {
+        let [ldr, hdr, linear] = outputs;
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("cumulus.sky.outputs"),
+            layout: &self.shader.pipeline.get_bind_group_layout(1),
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(ldr) },
+                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(hdr) },
+                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(linear) },
+                wgpu::BindGroupEntry { binding: 3, resource: caller.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(caller_depth) },
+            ],
+        })
     }
 
     /// Cloud bind group: a light uniform, its bounds buffer and transmittance map (see

@@ -1,11 +1,26 @@
 // Sky pass: per pixel, the radiance that reaches the camera from the sky, the sun disk and the
-// ground (in cloud shadow), in absolute units (cd/m^2 per channel), written to the HDR target.
-// Clouds, in later passes, are composed over this.
+// ground (in cloud shadow), in absolute units (cd/m^2 per channel), with the rasterizer's clouds
+// composed over it; then exposed and tonemapped. One pass from radiance to display values, so no
+// full-resolution HDR image has to be kept between passes (16 bytes a pixel).
+//
+// Where the caller's depth buffer (library API) has geometry, the result is only what lies in
+// front of it: the clouds nearer than the geometry with their aerial perspective, as a colour and
+// an alpha (1 - cloud transmittance) to blend over the caller's colour; elsewhere alpha is 1.
+// Colours are straight (not premultiplied by alpha).
 
 #import functions
 #import cloud_shadow
+#import tonemap
+#import caller_depth
 
-@group(1) @binding(0) var hdr_out: texture_storage_2d<rgba32float, write>;
+// Outputs, each written when it has the image's size (1 x 1 stand-ins otherwise): display-encoded
+// 8-bit (ldr_texture, the caller's 8-bit targets), absolute radiance in f32 (hdr_texture, for
+// export), exposed linear radiance in f16 (the caller's Rgba16Float targets).
+@group(1) @binding(0) var ldr_out: texture_storage_2d<rgba8unorm, write>;
+@group(1) @binding(1) var hdr_out: texture_storage_2d<rgba32float, write>;
+@group(1) @binding(2) var linear_out: texture_storage_2d<rgba16float, write>;
+@group(1) @binding(3) var<uniform> caller: CallerDepth;
+@group(1) @binding(4) var caller_depth: texture_depth_2d;
 
 // Cloud shadows (light/): the light view, its bounds and its transmittance map.
 @group(2) @binding(0) var<uniform> light: LightUniform;
@@ -162,6 +177,39 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let pixel = vec2<f32>(id.xy) + 0.5;
     let dir = view_direction(pixel);
     let camera = frame.camera_position.xyz;
+    let forward = normalize(frame.camera_forward.xyz);
+    let caller_m = caller_ray_distance_m(caller, caller_depth, frame.size, id.xy, dir, forward);
+    var radiance = vec3<f32>(0.0);
+    var alpha = 1.0;
+    if caller_m < NO_GEOMETRY_M {
+        // The caller's geometry hides sky, ground and what clouds lie behind it: what is left
+        // is the clouds in front, L = T_air(d) C + (1 - T) inscatter(0, d), over the caller's
+        // colour with alpha 1 - T (the caller's geometry gets no aerial perspective here).
+        let scene_depth_m = min(ground_distance_m(camera, dir, 3.0e38), caller_m);
+        let cloud = clouds_at(pixel, scene_depth_m);
+        alpha = 1.0 - cloud.radiance.a;
+        if alpha > 0.0 {
+            let ap = aerial_perspective(pixel / vec2<f32>(frame.size), dir, min(cloud.depth_m / 1000.0, 1e4));
+            radiance = (ap.transmittance * cloud.radiance.rgb + alpha * ap.inscatter) / alpha;
+        }
+    } else {
+        radiance = sky_and_clouds(pixel, dir);
+    }
+    if all(textureDimensions(ldr_out) == frame.size) {
+        textureStore(ldr_out, id.xy, vec4<f32>(tonemap(radiance * frame.exposure, frame.tonemapper), alpha));
+    }
+    if all(textureDimensions(hdr_out) == frame.size) {
+        textureStore(hdr_out, id.xy, vec4<f32>(radiance, alpha));
+    }
+    if all(textureDimensions(linear_out) == frame.size) {
+        // The f16 range (the sun disk exceeds it even exposed).
+        textureStore(linear_out, id.xy, vec4<f32>(min(radiance * frame.exposure, vec3<f32>(65504.0)), alpha));
+    }
+}
+
+// Sky, sun or ground with the clouds over them, where the caller has no geometry.
+fn sky_and_clouds(pixel: vec2<f32>, dir: vec3<f32>) -> vec3<f32> {
+    let camera = frame.camera_position.xyz;
     let sun = frame.sun_direction.xyz;
     let e_sun = frame.sun_illuminance.xyz;
     let r = clamp_radius(length(camera));
@@ -198,5 +246,5 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     // the cloud shadows take out of it.
     let shaft_end_km = min(min(scene_depth_m, cloud.depth_m) / 1000.0, SHAFT_MAX_KM);
     radiance = max(radiance - shadowed_inscatter(camera, dir, shaft_end_km), vec3<f32>(0.0));
-    textureStore(hdr_out, id.xy, vec4<f32>(radiance, 1.0));
+    return radiance;
 }

@@ -1,11 +1,6 @@
-// Compose: exposure, a named tonemapper, sRGB encoding. Reads the linear HDR target (absolute
-// radiance), writes display-referred 8-bit sRGB.
-
-#import atmosphere_types
-
-@group(0) @binding(1) var<uniform> frame: Frame;
-@group(1) @binding(0) var hdr_in: texture_2d<f32>;
-@group(1) @binding(1) var ldr_out: texture_storage_2d<rgba8unorm, write>;
+// Exposure's partner: a named tonemapper and sRGB encoding, from linear exposed radiance to
+// display-encoded values (the sky pass writes them; the embedding pass decodes them again for
+// sRGB targets, whose hardware encodes).
 
 const TONEMAP_AGX: u32 = 0u;
 const TONEMAP_ACES: u32 = 1u;
@@ -47,8 +42,8 @@ fn aces_fitted(x: vec3<f32>) -> vec3<f32> {
     return clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), vec3<f32>(0.0), vec3<f32>(1.0));
 }
 
-fn tonemap(color: vec3<f32>) -> vec3<f32> {
-    switch frame.tonemapper {
+fn tonemap(color: vec3<f32>, tonemapper: u32) -> vec3<f32> {
+    switch tonemapper {
         case TONEMAP_AGX: {
             return agx(color);
         }
@@ -64,11 +59,8 @@ fn tonemap(color: vec3<f32>) -> vec3<f32> {
     }
 }
 
-@compute @workgroup_size(8, 8)
-fn main(@builtin(global_invocation_id) id: vec3<u32>) {
-    if any(id.xy >= frame.size) {
-        return;
-    }
-    let hdr = textureLoad(hdr_in, id.xy, 0).rgb;
-    textureStore(ldr_out, id.xy, vec4<f32>(tonemap(hdr * frame.exposure), 1.0));
+// sRGB electro-optical transfer function: display-encoded values back to linear.
+fn srgb_decode(encoded: vec3<f32>) -> vec3<f32> {
+    let c = clamp(encoded, vec3<f32>(0.0), vec3<f32>(1.0));
+    return select(pow((c + 0.055) / 1.055, vec3<f32>(2.4)), c / 12.92, c <= vec3<f32>(0.04045));
 }
