@@ -46,7 +46,8 @@ struct Report {
     /// The cloud field: memory per particle and of the scene's field, and (with
     /// `--field-sweep`) generation time against lattice size.
     field: Option<FieldReport>,
-    /// GPU memory the renderer allocates for this scene at 1920x1080: every buffer and texture.
+    /// GPU memory the renderer allocates for this scene at 1920x1080 (rendering with `render`,
+    /// after the tile lists have grown to the view): every buffer and texture.
     memory_1080p: Memory,
     /// With `--raster-sweep`: the tile pass against image size, cover and mode.
     raster_sweep: Vec<RasterSweepRow>,
@@ -56,6 +57,15 @@ struct Report {
 struct Memory {
     parts: Vec<MemoryPart>,
     total_bytes: u64,
+    /// Tile keys the frame needed and the bins hold, per view (the bins' share of the memory).
+    tile_keys: Vec<TileKeys>,
+}
+
+#[derive(Serialize)]
+struct TileKeys {
+    view: &'static str,
+    needed: u32,
+    capacity: u32,
 }
 
 #[derive(Serialize)]
@@ -248,11 +258,23 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: Timer
         None
     };
     let memory_1080p = {
+        // After rendering until no tile list overflows: the bins start small and grow to what
+        // the view needs, so memory after `prepare` alone would understate it.
+        let size = [1920, 1080];
         let mut r = Renderer::new(&ctx.device);
-        r.prepare(&ctx.device, &ctx.queue, &scene, [1920, 1080])?;
+        r.prepare(&ctx.device, &ctx.queue, &scene, size)?;
+        for _ in 0..8 {
+            let mut encoder = ctx.device.create_command_encoder(&Default::default());
+            r.render(&ctx.device, &mut encoder, &mut Timer::disabled());
+            ctx.queue.submit([encoder.finish()]);
+            if !r.grow_if_overflowed(&ctx.device, &ctx.queue, &scene, size)? {
+                break;
+            }
+        }
         let parts: Vec<MemoryPart> = r.gpu_bytes().into_iter().map(|(name, bytes)| MemoryPart { name, bytes }).collect();
         let total_bytes = parts.iter().map(|p| p.bytes).sum();
-        Memory { parts, total_bytes }
+        let tile_keys = r.tile_keys(&ctx.device, &ctx.queue)?.into_iter().map(|(view, needed, capacity)| TileKeys { view, needed, capacity }).collect();
+        Memory { parts, total_bytes, tile_keys }
     };
     let mut raster_rows = Vec::new();
     if raster_sweep && scene.clouds.enabled {
@@ -314,6 +336,9 @@ fn print_table(r: &Report) {
     println!("GPU memory at 1920x1080: {:.2} MiB", mib(r.memory_1080p.total_bytes));
     for p in &r.memory_1080p.parts {
         println!("  {:<22} {:>8.2} MiB", p.name, mib(p.bytes));
+    }
+    for k in &r.memory_1080p.tile_keys {
+        println!("  {:<22} {:>8} of {} tile keys used", k.view, k.needed, k.capacity);
     }
     if !r.raster_sweep.is_empty() {
         println!();

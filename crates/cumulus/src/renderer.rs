@@ -326,6 +326,19 @@ impl Renderer {
         };
     }
 
+    /// The last frame's tile keys: (view, keys it needed, keys its bins hold) for the light view
+    /// and the camera. Reads back two counters (for benchmarks and tests).
+    pub fn tile_keys(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Vec<(&'static str, u32, u32)>> {
+        let mut out = Vec::new();
+        if let Some(c) = &self.clouds {
+            out.push(("light view", c.light.bins.needed(device, queue)?, c.light.bins.capacity));
+            if let Some(bins) = c.raster.as_ref().and_then(|(_, _, r, _)| r.bins()) {
+                out.push(("camera", bins.needed(device, queue)?, bins.capacity));
+            }
+        }
+        Ok(out)
+    }
+
     /// After a frame: if the light view's or the camera's tile lists overflowed their buffers
     /// (some keys were dropped), grows them so the next frame fits, and returns true: the frame
     /// should be rendered again. Reads back one counter, so interactive use calls it now and then.

@@ -119,8 +119,11 @@ pub struct Rasterizer {
     blending: Blending,
 }
 
-/// Tile keys per visible-particle slot the camera bins start with (they grow on overflow).
-const KEYS_PER_SLOT: u32 = 8;
+/// Tile keys per lattice slot the camera bins start with (they grow on overflow, see
+/// `Renderer::grow_if_overflowed`): the default scene at 1920x1080 needs 0.8 per slot (43,547
+/// keys for 52,992 slots); views from inside or into the layer need more and grow the bins once,
+/// where starting at the worst case would hold ten times what most frames use.
+const KEYS_PER_SLOT: u32 = 1;
 
 impl Rasterizer {
     pub fn new(device: &wgpu::Device, atmosphere: &crate::atmosphere::AtmosphereResources, luts: &ParticleLuts, phase: &PhaseFunction, mean_fill: f32) -> Self {
