@@ -139,6 +139,24 @@ pub fn lut_cache_path(settings: &crate::lut::LutSettings) -> std::path::PathBuf 
     dir.join(format!("particle_luts-{hash:08x}.bin"))
 }
 
+/// The capacity tile bins that overflowed grow to: a quarter above what the frame needed, at most
+/// what the device's buffers allow; an error naming the limit when they are there already.
+fn grown_capacity(name: &str, device: &wgpu::Device, needed: u32, capacity: u32) -> Result<u32> {
+    let limits = device.limits();
+    let most = crate::binning::sort::max_capacity(&limits);
+    if capacity >= most {
+        return Err(Error::InvalidParam {
+            name: name.into(),
+            value: format!("{needed} keys this frame"),
+            allowed: format!(
+                "at most {most} on this device (max_storage_buffer_binding_size {} B, max_buffer_size {} B): fewer particles (clouds.rings, cells_per_ring, layers) or a smaller image",
+                limits.max_storage_buffer_binding_size, limits.max_buffer_size
+            ),
+        });
+    }
+    Ok(needed.saturating_add(needed / 4).min(most))
+}
+
 /// Steps of the light-shaft march per pixel.
 const SHAFT_STEPS: u32 = 24;
 
@@ -207,7 +225,7 @@ impl Renderer {
             return Err(Error::InvalidParam {
                 name: "image size".into(),
                 value: format!("{}x{}", size[0], size[1]),
-                allowed: format!("1..={max} pixels per side on this device"),
+                allowed: format!("1..={max} pixels per side on this device (its max_texture_dimension_2d)"),
             });
         }
         if self.targets.as_ref().map(|t| (t.size, t.hdr.is_some())) != Some((size, self.hdr_output)) {
@@ -350,7 +368,8 @@ impl Renderer {
         {
             let needed = bins.needed(device, queue)?;
             if needed > bins.capacity {
-                raster.resize(device, queue, *at, &clouds.field, &clouds.light, luts, needed.saturating_add(needed / 4))?;
+                let capacity = grown_capacity("camera tile keys", device, needed, bins.capacity)?;
+                raster.resize(device, queue, *at, &clouds.field, &clouds.light, luts, capacity)?;
                 self.bind_sky_clouds(device);
                 self.prepare_field(device, queue, scene, size)?;
                 return Ok(true);
@@ -361,8 +380,8 @@ impl Renderer {
         if needed <= clouds.light.bins.capacity {
             return Ok(false);
         }
+        let capacity = grown_capacity("light-view tile keys", device, needed, clouds.light.bins.capacity)?;
         let Clouds { key, field, .. } = self.clouds.take().expect("checked above");
-        let capacity = needed.saturating_add(needed / 4);
         self.build_light(device, queue, field, key, &scene.clouds, capacity)?;
         self.prepare_field(device, queue, scene, size)?;
         Ok(true)

@@ -131,7 +131,10 @@ impl RadixSort {
             return Err(Error::InvalidParam {
                 name: "sort capacity".into(),
                 value: format!("{capacity} pairs"),
-                allowed: format!("at most {most} pairs on this device"),
+                allowed: format!(
+                    "at most {most} pairs on this device (max_storage_buffer_binding_size {} B, max_buffer_size {} B, max_compute_workgroups_per_dimension {})",
+                    limits.max_storage_buffer_binding_size, limits.max_buffer_size, limits.max_compute_workgroups_per_dimension
+                ),
             });
         }
         let slot_stride = u64::from(limits.min_uniform_buffer_offset_alignment).max(16);

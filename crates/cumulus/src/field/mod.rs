@@ -147,7 +147,10 @@ pub fn checked_lattice(clouds: &Clouds, limits: &wgpu::Limits) -> Result<Lattice
         return Err(Error::InvalidParam {
             name: "clouds.rings x cells_per_ring x layers".into(),
             value: format!("{} x {} x {} ({slots} particle slots)", clouds.rings, clouds.cells_per_ring, clouds.layers),
-            allowed: format!("at most {most} particle slots ({PARTICLE_BYTES} bytes each) on this device"),
+            allowed: format!(
+                "at most {most} particle slots ({PARTICLE_BYTES} bytes each) on this device: max_storage_buffer_binding_size {} B, max_buffer_size {} B, max_compute_workgroups_per_dimension {}",
+                limits.max_storage_buffer_binding_size, limits.max_buffer_size, limits.max_compute_workgroups_per_dimension
+            ),
         });
     }
     Ok(lattice)
@@ -262,6 +265,20 @@ pub fn generate_frame(ctx: &crate::gpu::GpuContext, scene: &cumulus_core::Scene,
 mod tests {
     use super::*;
     use crate::gpu::shaders::assert_wgsl_layout;
+
+    #[test]
+    fn a_lattice_beyond_the_buffer_limits_is_an_error_naming_them() {
+        let clouds = cumulus_core::scene::Clouds::default();
+        let slots = cumulus_core::field::generate::lattice_of(&clouds).slots();
+        assert!(checked_lattice(&clouds, &wgpu::Limits::default()).is_ok());
+        // A device whose storage bindings hold half the particles.
+        let limits = wgpu::Limits { max_storage_buffer_binding_size: u64::from(slots) * PARTICLE_BYTES / 2, ..wgpu::Limits::default() };
+        let e = checked_lattice(&clouds, &limits).unwrap_err().to_string();
+        assert!(e.contains(&format!("{slots} particle slots")) && e.contains("max_storage_buffer_binding_size"), "{e}");
+        let limits = wgpu::Limits { max_buffer_size: u64::from(slots) * PARTICLE_BYTES / 2, ..wgpu::Limits::default() };
+        let e = checked_lattice(&clouds, &limits).unwrap_err().to_string();
+        assert!(e.contains("max_buffer_size"), "{e}");
+    }
 
     #[test]
     fn layouts_match_wgsl() {

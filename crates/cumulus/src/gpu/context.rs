@@ -132,7 +132,7 @@ impl GpuContext {
             return Err(Error::InvalidParam {
                 name: "image size".into(),
                 value: format!("{width}x{height}"),
-                allowed: format!("1..={max} pixels per side on {}", self.info.name),
+                allowed: format!("1..={max} pixels per side on {} (its max_texture_dimension_2d)", self.info.name),
             });
         }
         Ok(())

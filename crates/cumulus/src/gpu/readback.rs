@@ -23,9 +23,18 @@ pub fn read_texture_slices(
         .expect("readback of colour formats only");
     let row = size.width * texel;
     let padded_row = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    let bytes = u64::from(padded_row) * u64::from(size.height) * u64::from(depth);
+    let most = device.limits().max_buffer_size;
+    if bytes > most {
+        return Err(crate::Error::InvalidParam {
+            name: "readback size".into(),
+            value: format!("{}x{}x{depth} texels of {:?} ({bytes} bytes)", size.width, size.height, texture.format()),
+            allowed: format!("at most {most} bytes (the device's max_buffer_size): a smaller image"),
+        });
+    }
     let buffer = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("cumulus.readback"),
-        size: u64::from(padded_row) * u64::from(size.height) * u64::from(depth),
+        size: bytes,
         usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
         mapped_at_creation: false,
     });
