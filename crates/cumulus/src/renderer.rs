@@ -516,7 +516,8 @@ impl Renderer {
         let mut parts = vec![("atmosphere", self.atmosphere.resources.bytes())];
         if let Some(t) = &self.targets {
             let optional = [&t.hdr, &t.linear].into_iter().flatten().map(|(t, _)| crate::gpu::texture_bytes(t)).sum::<u64>();
-            parts.push(("image targets", crate::gpu::texture_bytes(&t.ldr.0) + optional + self.stand_ins.bytes));
+            let caller = self.caller_uniform.as_ref().map_or(0, |(_, b)| b.size());
+            parts.push(("image targets", crate::gpu::texture_bytes(&t.ldr.0) + optional + self.stand_ins.bytes + caller));
         }
         if let Some(c) = &self.clouds {
             parts.push(("cloud field", c.field.bytes_allocated()));

@@ -123,6 +123,20 @@ fn without_caller_geometry_the_frame_is_the_renderers_own() {
     assert!(max_diff(&own, &plain, |_, _| true) <= 1, "render_to differs from render: {}", max_diff(&own, &plain, |_, _| true));
     assert_eq!(max_diff(&plain, &cleared, |_, _| true), 0, "a cleared depth buffer changes the image");
     assert_eq!(max_diff(&plain, &cleared_reversed, |_, _| true), 0, "a cleared reversed-z depth buffer changes the image");
+    // A BGRA surface format gets the same colours.
+    let bgra = {
+        let mut r = Renderer::new(&ctx.device);
+        r.prepare(&ctx.device, &ctx.queue, &s, SIZE).unwrap();
+        use wgpu::TextureUsages as U;
+        let color = texture(&ctx, wgpu::TextureFormat::Bgra8UnormSrgb, U::RENDER_ATTACHMENT | U::COPY_SRC, SIZE);
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), &FrameTarget { color: &color, depth: None }).unwrap();
+        ctx.queue.submit([encoder.finish()]);
+        let mut bytes = cumulus::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, &color).unwrap();
+        bytes.chunks_mut(4).for_each(|p| p.swap(0, 2));
+        bytes
+    };
+    assert!(max_diff(&plain, &bgra, |_, _| true) <= 1, "Bgra8UnormSrgb differs by {}", max_diff(&plain, &bgra, |_, _| true));
     // And the caller's colour is gone: sky and ground replace it.
     assert!((0..SIZE[0]).all(|x| px(&plain, x, SIZE[1] / 4) != CALLER));
 }
