@@ -1,5 +1,6 @@
 //! The renderer: owns the passes and runs a frame. The frame's data flow reads top to bottom in
-//! [`Renderer::render`].
+//! `Renderer::encode_frame`, which [`Renderer::render`] (into the renderer's own targets) and
+//! [`Renderer::render_to`] (into the caller's, honouring its depth buffer) share.
 
 use crate::atmosphere::{Atmosphere, AtmosphereUniform, FrameUniform};
 use crate::compose::EmbedPass;
@@ -505,7 +506,9 @@ impl Renderer {
         self.targets.as_ref().and_then(|t| t.hdr.as_ref()).map(|(t, _)| t)
     }
 
-    /// The tonemapped sRGB image of the last frame.
+    /// The tonemapped sRGB image of the last frame rendered with `render`, or with `render_to`
+    /// into an 8-bit target (then with the alpha it blended with: 1 - cloud transmittance in
+    /// front of the caller's geometry, 1 elsewhere).
     pub fn ldr_texture(&self) -> Option<&wgpu::Texture> {
         self.targets.as_ref().map(|t| &t.ldr.0)
     }

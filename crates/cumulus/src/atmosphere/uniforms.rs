@@ -124,7 +124,7 @@ impl FrameUniform {
     }
 }
 
-/// The WGSL `TONEMAP_*` constant of a tonemapper (compose.wgsl).
+/// The WGSL `TONEMAP_*` constant of a tonemapper (compose/tonemap.wgsl).
 fn tonemapper_index(t: scene::Tonemapper) -> u32 {
     match t {
         scene::Tonemapper::Agx => 0,
