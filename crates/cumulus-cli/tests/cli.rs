@@ -134,8 +134,17 @@ fn bench_json_has_the_documented_keys() {
     assert_eq!(v["frames"], 3);
     let passes = v["passes"].as_array().unwrap();
     let names: Vec<&str> = passes.iter().map(|p| p["name"].as_str().unwrap()).collect();
-    for pass in ["transmittance_lut", "multiscattering_lut", "sky_view_lut", "aerial_perspective", "sky", "compose"] {
+    // The sky pass also exposes and tonemaps (there is no separate compose pass).
+    for pass in ["transmittance_lut", "multiscattering_lut", "sky_view_lut", "aerial_perspective", "raster", "sky"] {
         assert!(names.contains(&pass), "pass {pass} not timed: {names:?}");
+    }
+    // Memory at 1080p after the tile lists have grown: every view's keys fit.
+    let memory = &v["memory_1080p"];
+    assert!(memory["total_bytes"].as_u64().unwrap() > 0, "{memory}");
+    let keys = memory["tile_keys"].as_array().unwrap();
+    assert_eq!(keys.len(), 2, "{memory}");
+    for k in keys {
+        assert!(k["needed"].as_u64().unwrap() <= k["capacity"].as_u64().unwrap(), "{k}");
     }
     for p in passes {
         let (min, med, max) = (p["ms_min"].as_f64().unwrap(), p["ms_median"].as_f64().unwrap(), p["ms_max"].as_f64().unwrap());
