@@ -1,8 +1,10 @@
 //! The renderer: owns the passes and runs a frame. The frame's data flow reads top to bottom in
-//! [`Renderer::render`].
+//! `Renderer::encode_frame`, which [`Renderer::render`] (into the renderer's own targets) and
+//! [`Renderer::render_to`] (into the caller's, honouring its depth buffer) share.
 
 use crate::atmosphere::{Atmosphere, AtmosphereUniform, FrameUniform};
-use crate::compose::ComposePass;
+use crate::compose::EmbedPass;
+use crate::embed::{CallerDepthUniform, DepthProjection, FrameTarget};
 use crate::field::CloudField;
 use crate::light::{LightOcclusion, LightSettings, NoShadows};
 use cumulus_core::field::{CoverageMaps, FieldParams};
@@ -12,29 +14,74 @@ use crate::{Error, Result};
 use cumulus_core::Scene;
 use cumulus_core::scene::BlendMode;
 
-/// Linear HDR radiance target: f32, because the sun disk (about 1e9 cd/m^2) exceeds f16.
+/// Linear HDR radiance target (kept only with [`Renderer::set_hdr_output`]): f32, because the
+/// sun disk (about 1e9 cd/m^2) exceeds f16.
 pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
-/// Display-referred output, sRGB-encoded by the compose pass.
+/// Display-referred output, sRGB-encoded by the sky pass.
 pub const LDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+/// Exposed linear radiance, for callers' `Rgba16Float` targets (allocated when first needed).
+pub const LINEAR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 
 /// The most passes a frame records (precompute and every digit pass of the two sorts included),
 /// for the timer's query set (two timestamps each; WebGPU allows 4096 queries).
 pub const MAX_PASSES: u32 = 256;
 
-/// Size-dependent targets and their bind groups.
+/// Size-dependent targets and the sky pass's output bind group for `render`.
 struct Targets {
     size: [u32; 2],
-    hdr: wgpu::Texture,
-    ldr: wgpu::Texture,
+    ldr: (wgpu::Texture, wgpu::TextureView),
+    hdr: Option<(wgpu::Texture, wgpu::TextureView)>,
+    linear: Option<(wgpu::Texture, wgpu::TextureView)>,
     sky_output: wgpu::BindGroup,
-    compose_io: wgpu::BindGroup,
+}
+
+/// 1 x 1 stand-ins for the outputs and inputs a frame does not use: the sky pass writes an
+/// output only when it has the image's size, and reads the caller's depth only when the
+/// caller-depth uniform enables it.
+struct StandIns {
+    ldr: wgpu::TextureView,
+    hdr: wgpu::TextureView,
+    linear: wgpu::TextureView,
+    depth: wgpu::TextureView,
+    /// `CallerDepthUniform::NONE`.
+    no_caller: wgpu::Buffer,
+    bytes: u64,
+}
+
+impl StandIns {
+    fn new(device: &wgpu::Device) -> Self {
+        use wgpu::util::DeviceExt;
+        let view = |format| crate::gpu::storage_texture_2d(device, "cumulus.stand_in", [1, 1], format).create_view(&Default::default());
+        let depth = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("cumulus.stand_in.depth"),
+            size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Depth32Float,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let no_caller = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("cumulus.caller_depth.none"),
+            contents: bytemuck::bytes_of(&CallerDepthUniform::NONE),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let bytes = 4 + 16 + 8 + 4 + no_caller.size();
+        Self { ldr: view(LDR_FORMAT), hdr: view(HDR_FORMAT), linear: view(LINEAR_FORMAT), depth: depth.create_view(&Default::default()), no_caller, bytes }
+    }
 }
 
 pub struct Renderer {
     atmosphere: Atmosphere,
     sky: SkyPass,
-    compose: ComposePass,
+    embed: EmbedPass,
     targets: Option<Targets>,
+    /// Keep each frame's absolute radiance in an f32 target (`hdr_texture`).
+    hdr_output: bool,
+    stand_ins: StandIns,
+    /// The caller-depth uniform of the last `render_to` with a depth buffer, and its projection.
+    caller_uniform: Option<(DepthProjection, wgpu::Buffer)>,
     /// The atmosphere the precomputed LUTs were built for; `None` until the first build.
     built_for: Option<AtmosphereUniform>,
     atmosphere_uniform: AtmosphereUniform,
@@ -98,6 +145,24 @@ pub fn lut_cache_path(settings: &crate::lut::LutSettings) -> std::path::PathBuf 
     dir.join(format!("particle_luts-{hash:08x}.bin"))
 }
 
+/// The capacity tile bins that overflowed grow to: a quarter above what the frame needed, at most
+/// what the device's buffers allow; an error naming the limit when they are there already.
+fn grown_capacity(name: &str, device: &wgpu::Device, needed: u32, capacity: u32) -> Result<u32> {
+    let limits = device.limits();
+    let most = crate::binning::sort::max_capacity(&limits);
+    if capacity >= most {
+        return Err(Error::InvalidParam {
+            name: name.into(),
+            value: format!("{needed} keys this frame"),
+            allowed: format!(
+                "at most {most} on this device (max_storage_buffer_binding_size {} B, max_buffer_size {} B): fewer particles (clouds.rings, cells_per_ring, layers) or a smaller image",
+                limits.max_storage_buffer_binding_size, limits.max_buffer_size
+            ),
+        });
+    }
+    Ok(needed.saturating_add(needed / 4).min(most))
+}
+
 /// Steps of the light-shaft march per pixel.
 const SHAFT_STEPS: u32 = 24;
 
@@ -130,7 +195,6 @@ impl Renderer {
     pub fn new(device: &wgpu::Device) -> Self {
         let atmosphere = Atmosphere::new(device);
         let sky = SkyPass::new(device, &atmosphere.resources);
-        let compose = ComposePass::new(device, &atmosphere.resources);
         let no_shadows = NoShadows::new(device);
         let shafts = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("cumulus.sky.shafts"),
@@ -142,8 +206,11 @@ impl Renderer {
         Self {
             atmosphere,
             sky,
-            compose,
+            embed: EmbedPass::new(),
             targets: None,
+            hdr_output: false,
+            stand_ins: StandIns::new(device),
+            caller_uniform: None,
             built_for: None,
             atmosphere_uniform: bytemuck::Zeroable::zeroed(),
             frame_uniform: bytemuck::Zeroable::zeroed(),
@@ -164,17 +231,21 @@ impl Renderer {
             return Err(Error::InvalidParam {
                 name: "image size".into(),
                 value: format!("{}x{}", size[0], size[1]),
-                allowed: format!("1..={max} pixels per side on this device"),
+                allowed: format!("1..={max} pixels per side on this device (its max_texture_dimension_2d)"),
             });
         }
-        if self.targets.as_ref().map(|t| t.size) != Some(size) {
-            let hdr = crate::gpu::storage_texture_2d(device, "cumulus.hdr", size, HDR_FORMAT);
-            let ldr = crate::gpu::storage_texture_2d(device, "cumulus.ldr", size, LDR_FORMAT);
-            let hdr_view = hdr.create_view(&Default::default());
-            let ldr_view = ldr.create_view(&Default::default());
-            let sky_output = self.sky.bind_target(device, &hdr_view);
-            let compose_io = self.compose.bind_targets(device, &hdr_view, &ldr_view);
-            self.targets = Some(Targets { size, hdr, ldr, sky_output, compose_io });
+        if self.targets.as_ref().map(|t| (t.size, t.hdr.is_some())) != Some((size, self.hdr_output)) {
+            let target = |label, format| {
+                let t = crate::gpu::storage_texture_2d(device, label, size, format);
+                let v = t.create_view(&Default::default());
+                (t, v)
+            };
+            let ldr = target("cumulus.ldr", LDR_FORMAT);
+            let hdr = self.hdr_output.then(|| target("cumulus.hdr", HDR_FORMAT));
+            let s = &self.stand_ins;
+            let outputs = [&ldr.1, hdr.as_ref().map_or(&s.hdr, |h| &h.1), &s.linear];
+            let sky_output = self.sky.bind_outputs(device, outputs, &s.no_caller, &s.depth);
+            self.targets = Some(Targets { size, ldr, hdr, linear: None, sky_output });
         }
         self.atmosphere_uniform = AtmosphereUniform::new(&scene.atmosphere, &scene.ground);
         self.frame_uniform = FrameUniform::new(scene, size);
@@ -299,6 +370,19 @@ impl Renderer {
         };
     }
 
+    /// The last frame's tile keys: (view, keys it needed, keys its bins hold) for the light view
+    /// and the camera. Reads back two counters (for benchmarks and tests).
+    pub fn tile_keys(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Vec<(&'static str, u32, u32)>> {
+        let mut out = Vec::new();
+        if let Some(c) = &self.clouds {
+            out.push(("light view", c.light.bins.needed(device, queue)?, c.light.bins.capacity));
+            if let Some(bins) = c.raster.as_ref().and_then(|(_, _, r, _)| r.bins()) {
+                out.push(("camera", bins.needed(device, queue)?, bins.capacity));
+            }
+        }
+        Ok(out)
+    }
+
     /// After a frame: if the light view's or the camera's tile lists overflowed their buffers
     /// (some keys were dropped), grows them so the next frame fits, and returns true: the frame
     /// should be rendered again. Reads back one counter, so interactive use calls it now and then.
@@ -310,7 +394,8 @@ impl Renderer {
         {
             let needed = bins.needed(device, queue)?;
             if needed > bins.capacity {
-                raster.resize(device, queue, *at, &clouds.field, &clouds.light, luts, needed.saturating_add(needed / 4))?;
+                let capacity = grown_capacity("camera tile keys", device, needed, bins.capacity)?;
+                raster.resize(device, queue, *at, &clouds.field, &clouds.light, luts, capacity)?;
                 self.bind_sky_clouds(device);
                 self.prepare_field(device, queue, scene, size)?;
                 return Ok(true);
@@ -321,8 +406,8 @@ impl Renderer {
         if needed <= clouds.light.bins.capacity {
             return Ok(false);
         }
+        let capacity = grown_capacity("light-view tile keys", device, needed, clouds.light.bins.capacity)?;
         let Clouds { key, field, .. } = self.clouds.take().expect("checked above");
-        let capacity = needed.saturating_add(needed / 4);
         self.build_light(device, queue, field, key, &scene.clouds, capacity)?;
         self.prepare_field(device, queue, scene, size)?;
         Ok(true)
@@ -333,12 +418,86 @@ impl Renderer {
         self.built_for = None;
     }
 
-    /// Records one frame: LUTs that changed, cloud particles, per-frame LUTs, sky, compose.
+    /// Whether each frame also keeps its absolute linear radiance (cd/m^2) in an f32 target,
+    /// [`Renderer::hdr_texture`], for export and measurement (16 bytes a pixel: off by default).
+    /// Takes effect at the next [`Renderer::prepare`].
+    pub fn set_hdr_output(&mut self, keep: bool) {
+        self.hdr_output = keep;
+    }
+
+    /// Records one frame into the renderer's own targets ([`Renderer::ldr_texture`], and
+    /// [`Renderer::hdr_texture`] with [`Renderer::set_hdr_output`]): LUTs that changed, cloud
+    /// particles, per-frame LUTs, then sky and clouds exposed and tonemapped.
     ///
     /// # Panics
     /// If called before [`Renderer::prepare`].
     pub fn render(&mut self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
         let targets = self.targets.as_ref().expect("Renderer::prepare before render");
+        let (sky_output, size) = (targets.sky_output.clone(), targets.size);
+        let (no_caller, no_depth) = (self.stand_ins.no_caller.clone(), self.stand_ins.depth.clone());
+        self.encode_frame(device, encoder, timer, (&no_caller, &no_depth), &sky_output, size);
+        timer.resolve(encoder);
+    }
+
+    /// Records one frame into the caller's colour target, honouring the caller's depth buffer:
+    /// the caller's geometry (drawn with the scene's camera, see [`crate::embed::view_projection`])
+    /// hides sky, ground and the clouds behind it, and its colour stays there with the clouds in
+    /// front of it blended over it. The rasterizer stops integrating each pixel's clouds at the
+    /// caller's depth, so a cloud the geometry cuts through keeps exactly its part in front
+    /// (at `render.cloud_scale` > 1, up to the farthest geometry under each cloud pixel; each
+    /// image pixel then drops cloud texels whose depth lies behind its own geometry). See
+    /// [`FrameTarget`] for the formats and what they hold.
+    ///
+    /// Errors: a target whose size is not the prepared image size, an unsupported colour format,
+    /// a depth texture that is not a depth format or cannot be bound, an invalid projection;
+    /// also calling it before [`Renderer::prepare`].
+    pub fn render_to(&mut self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, target: &FrameTarget<'_>) -> Result<()> {
+        let Some(size) = self.targets.as_ref().map(|t| t.size) else {
+            return Err(Error::InvalidParam { name: "Renderer::render_to".into(), value: "called before prepare".into(), allowed: "after Renderer::prepare".into() });
+        };
+        let format = crate::embed::check_color(target.color, size)?;
+        let depth_view = target.depth.as_ref().map(|d| crate::embed::check_depth(d, size)).transpose()?;
+        if let Some(d) = &target.depth
+            && self.caller_uniform.as_ref().map(|(p, _)| p) != Some(&d.projection)
+        {
+            use wgpu::util::DeviceExt;
+            let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("cumulus.caller_depth"),
+                contents: bytemuck::bytes_of(&CallerDepthUniform::new(&d.projection)),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            self.caller_uniform = Some((d.projection, buffer));
+        }
+        let hdr_float = format == LINEAR_FORMAT;
+        let targets = self.targets.as_mut().expect("checked above");
+        if hdr_float && targets.linear.is_none() {
+            let t = crate::gpu::storage_texture_2d(device, "cumulus.linear", size, LINEAR_FORMAT);
+            let v = t.create_view(&Default::default());
+            targets.linear = Some((t, v));
+        }
+        let targets = self.targets.as_ref().expect("checked above");
+        let s = &self.stand_ins;
+        let caller = match (&depth_view, &self.caller_uniform) {
+            (Some(view), Some((_, buffer))) => (buffer.clone(), view.clone()),
+            _ => (s.no_caller.clone(), s.depth.clone()),
+        };
+        let hdr = targets.hdr.as_ref().map_or(&s.hdr, |h| &h.1);
+        let (source, outputs) = if hdr_float {
+            let linear = &targets.linear.as_ref().expect("made above").1;
+            (linear, [&s.ldr, hdr, linear])
+        } else {
+            (&targets.ldr.1, [&targets.ldr.1, hdr, &s.linear])
+        };
+        let sky_output = self.sky.bind_outputs(device, outputs, &caller.0, &caller.1);
+        let source = source.clone();
+        self.encode_frame(device, encoder, timer, (&caller.0, &caller.1), &sky_output, size);
+        self.embed.encode(device, encoder, timer, &source, target.color);
+        timer.resolve(encoder);
+        Ok(())
+    }
+
+    /// The frame's passes up to the sky pass, which writes the outputs `sky_output` binds.
+    fn encode_frame(&mut self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, caller: (&wgpu::Buffer, &wgpu::TextureView), sky_output: &wgpu::BindGroup, size: [u32; 2]) {
         // Transmittance, multiple scattering and sky irradiance depend on the atmosphere alone.
         if self.built_for != Some(self.atmosphere_uniform) {
             self.atmosphere.encode_precompute(encoder, timer);
@@ -354,28 +513,29 @@ impl Renderer {
             if self.occlusion {
                 clouds.light.encode(device, encoder, timer, &clouds.field);
             }
-            // Per pixel: the particles shaded from the LUTs and blended as volumes.
+            // Per pixel: the particles shaded from the LUTs and blended as volumes, up to the
+            // caller's depth.
             if let Some((_, _, raster, _)) = &clouds.raster {
-                raster.encode(device, encoder, timer, &clouds.field);
+                raster.encode(device, encoder, timer, &clouds.field, caller);
             }
         }
         // Sky view and aerial perspective follow the camera and the sun.
         self.atmosphere.encode_frame(encoder, timer);
-        // Sky, sun and ground radiance into the HDR target.
-        self.sky.encode(encoder, timer, &targets.sky_output, &self.sky_clouds, targets.size);
-        // Exposure, tonemap, sRGB.
-        self.compose.encode(encoder, timer, &targets.compose_io, targets.size);
-        timer.resolve(encoder);
+        // Sky, sun and ground radiance, the clouds over them; exposure, tonemap, sRGB.
+        self.sky.encode(encoder, timer, sky_output, &self.sky_clouds, size);
     }
 
-    /// The linear HDR radiance of the last frame (cd/m^2 per channel).
+    /// The linear HDR radiance of the last frame (cd/m^2 per channel), when kept
+    /// ([`Renderer::set_hdr_output`]); `None` otherwise.
     pub fn hdr_texture(&self) -> Option<&wgpu::Texture> {
-        self.targets.as_ref().map(|t| &t.hdr)
+        self.targets.as_ref().and_then(|t| t.hdr.as_ref()).map(|(t, _)| t)
     }
 
-    /// The tonemapped sRGB image of the last frame.
+    /// The tonemapped sRGB image of the last frame rendered with `render`, or with `render_to`
+    /// into an 8-bit target (then with the alpha it blended with: 1 - cloud transmittance in
+    /// front of the caller's geometry, 1 elsewhere).
     pub fn ldr_texture(&self) -> Option<&wgpu::Texture> {
-        self.targets.as_ref().map(|t| &t.ldr)
+        self.targets.as_ref().map(|t| &t.ldr.0)
     }
 
     /// GPU memory the renderer holds, bytes, by part: every buffer and texture it allocated
@@ -383,7 +543,9 @@ impl Renderer {
     pub fn gpu_bytes(&self) -> Vec<(&'static str, u64)> {
         let mut parts = vec![("atmosphere", self.atmosphere.resources.bytes())];
         if let Some(t) = &self.targets {
-            parts.push(("image targets", crate::gpu::texture_bytes(&t.hdr) + crate::gpu::texture_bytes(&t.ldr)));
+            let optional = [&t.hdr, &t.linear].into_iter().flatten().map(|(t, _)| crate::gpu::texture_bytes(t)).sum::<u64>();
+            let caller = self.caller_uniform.as_ref().map_or(0, |(_, b)| b.size());
+            parts.push(("image targets", crate::gpu::texture_bytes(&t.ldr.0) + optional + self.stand_ins.bytes + caller));
         }
         if let Some(c) = &self.clouds {
             parts.push(("cloud field", c.field.bytes_allocated()));
@@ -422,6 +584,7 @@ pub struct Image {
 /// Renders one still of `scene` at `size` headlessly and reads it back.
 pub fn render_image(ctx: &GpuContext, scene: &Scene, size: [u32; 2]) -> Result<Image> {
     let mut renderer = Renderer::new(&ctx.device);
+    renderer.set_hdr_output(true);
     renderer.prepare(&ctx.device, &ctx.queue, scene, size)?;
     loop {
         let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.frame") });
