@@ -94,6 +94,29 @@ const REFERENCE_IRRADIANCE_STEPS: u32 = 256;
 const REFERENCE_IRRADIANCE_ZENITH_CELLS: u32 = 64;
 const REFERENCE_IRRADIANCE_AZIMUTH_CELLS: u32 = 32;
 
+/// Mean apparent angular radius of the sun, radians (0.533 degrees across).
+pub const SUN_ANGULAR_RADIUS: f32 = 0.004_653;
+
+/// Linear limb-darkening coefficient of the solar disk in the visible (Allen's Astrophysical
+/// Quantities, u near 0.6 at 550 nm).
+pub const SUN_LIMB_DARKENING: f32 = 0.6;
+
+/// Radiance of the sun disk toward a direction at `cos_angle` from the sun's centre, per unit
+/// illuminance at the top of the atmosphere: the linear limb-darkening law I(μ) = 1 − u(1 − μ),
+/// normalised so the disk integrates to 1 (twin of `sun_disk` in `sky.wgsl`).
+#[must_use]
+pub fn sun_disk(cos_angle: f64) -> f64 {
+    let alpha = f64::from(SUN_ANGULAR_RADIUS);
+    let cos_alpha = alpha.cos();
+    if cos_angle < cos_alpha {
+        return 0.0;
+    }
+    let x = cos_angle.min(1.0).acos() / alpha;
+    let mu = (1.0 - x * x).max(0.0).sqrt();
+    let u = f64::from(SUN_LIMB_DARKENING);
+    (1.0 - u * (1.0 - mu)) / (2.0 * PI * (1.0 - cos_alpha) * (1.0 - u / 3.0))
+}
+
 /// Phase function of isotropic scattering, 1 / (4 pi) per steradian.
 const ISOTROPIC_PHASE: f64 = 1.0 / (4.0 * PI);
 /// Extinction below which a segment is integrated as if transparent (as in the WGSL).

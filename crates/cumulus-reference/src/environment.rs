@@ -246,8 +246,27 @@ impl Environment {
         path
     }
 
+    /// The sun disk seen from `eye` along `dir` (cd/m² per channel): its limb-darkened radiance
+    /// dimmed by the air to the top; zero off the disk.
+    #[must_use]
+    pub fn sun_disk(&self, eye: Vec3, dir: Vec3) -> DVec3 {
+        let disk = cumulus_core::atmosphere::sun_disk(f64::from(dir.dot(self.toward_sun)));
+        if disk == 0.0 {
+            return DVec3::ZERO;
+        }
+        let air = match &self.air {
+            Some(air) => {
+                let p = air.km(eye);
+                let r = p.length();
+                air.model.transmittance_to_top(r, p.dot(dir.as_dvec3()) / r)
+            }
+            None => DVec3::ONE,
+        };
+        self.sun_illuminance * air * disk
+    }
+
     /// What a camera ray that meets neither clouds nor ground sees: the sky through the whole
-    /// atmosphere (the sun disk left out).
+    /// atmosphere (the sun disk apart: [`Self::sun_disk`]).
     #[must_use]
     pub fn sky_from_camera(&self, eye: Vec3, dir: Vec3) -> DVec3 {
         match &self.air {

@@ -222,7 +222,8 @@ impl<'a> Render<'a> {
                         let sample = frame.trace(cam.eye, dir, &mut rng);
                         sums[x] += match sample.first_event_m {
                             Some(t) => pixel.air.apply(t, sample.radiance),
-                            None => pixel.sky,
+                            // The sun disk is sampled by the jittered rays, averaging it over the pixel.
+                            None => pixel.sky + frame.environment.sun_disk(cam.eye, dir),
                         };
                         hits[x] += u32::from(sample.cloud);
                     }

@@ -317,7 +317,8 @@ impl Renderer {
         let clouds = self.clouds.as_mut().expect("built above");
         clouds.field.prepare(queue, &params);
         let max_radius = cumulus_core::field::generate::max_semi_axis(&clouds.field.lattice);
-        clouds.light.prepare(queue, params.toward_sun, extinction * clouds.mean_fill, max_radius, self.occlusion);
+        let mean_cosine = cumulus_core::phase::PhaseFunction::from_clouds(&scene.clouds).mean_cosine() as f32;
+        clouds.light.prepare(queue, params.toward_sun, extinction * clouds.mean_fill, max_radius, mean_cosine, self.occlusion);
         if let Some((_, _, raster, _)) = &mut clouds.raster {
             raster.set_blending(blending(&scene.render, &scene.clouds));
             raster.prepare(queue, &camera_view(scene, &params, size), extinction);

@@ -14,6 +14,8 @@ use glam::{Quat, Vec3};
 
 /// Extinction per unit density of the tests' particles.
 const SIGMA: f32 = 0.02;
+/// Mean cosine of the phase function (the multiply-scattered light's transmittance).
+const MEAN_COSINE: f32 = 0.86;
 
 /// `n` random ellipsoids in a 4 km x 1 km x 4 km box at cloud altitude.
 fn random_field(n: usize, seed: u64) -> Vec<Particle> {
@@ -50,7 +52,7 @@ fn run_with_capacity(ctx: &GpuContext, particles: &[Particle], toward_sun: Vec3,
     field.load(&ctx.queue, particles).unwrap();
     let light = LightOcclusion::new(&ctx.device, &ctx.queue, &field, settings, capacity).unwrap();
     let max_radius = particles.iter().map(Particle::radius).fold(0.0, f32::max);
-    light.prepare(&ctx.queue, toward_sun, SIGMA, max_radius, true);
+    light.prepare(&ctx.queue, toward_sun, SIGMA, max_radius, MEAN_COSINE, true);
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
     light.encode(&ctx.device, &mut encoder, &mut Timer::disabled(), &field);
     ctx.queue.submit([encoder.finish()]);
@@ -74,15 +76,16 @@ fn particle_transmittance_matches_brute_force_ray_casting() {
         let gpu = read_particles(&ctx, &field);
         for (i, p) in particles.iter().enumerate() {
             let g = gpu.iter().find(|q| q.id == p.id).unwrap().sun_transmittance;
-            let c = particle_sun_transmittance(&particles, i, toward_sun, SIGMA);
-            if c[0] >= MIN_TRANSMITTANCE {
+            let c = particle_sun_transmittance(&particles, i, toward_sun, SIGMA, MEAN_COSINE);
+            if c[1] >= MIN_TRANSMITTANCE {
+                // Both measured in full while multiply-scattered light gets through.
                 let e = (g[0] - c[0]).abs().max((g[1] - c[1]).abs());
                 worst = worst.max(e);
                 sum += f64::from(e);
                 count += 1;
             } else {
-                // The walk stops once the transparency is below 0.01.
-                assert!(g[0] < MIN_TRANSMITTANCE + 1e-4 && g[1] <= 1.0, "particle {i}: GPU {g:?}, CPU {c:?}");
+                // The walk stops once even the multiply-scattered transparency is below 0.01.
+                assert!(g[0] < 1e-4 && g[1] < MIN_TRANSMITTANCE + 1e-3, "particle {i}: GPU {g:?}, CPU {c:?}");
             }
         }
     }

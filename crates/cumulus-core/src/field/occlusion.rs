@@ -14,10 +14,25 @@ use glam::{Quat, Vec3};
 
 /// Transparency below which a walk toward the sun stops (the talk's 0.01).
 pub const MIN_TRANSMITTANCE: f32 = 0.01;
-/// Optical depth is scaled by this for multiply-scattered light: light that has scattered
-/// inside the cloud reaches a particle around its occluders as well as through them, so it is
-/// attenuated less (GP6 uses 0.25; the HPG sample 0.5 in its ratio of 0.025 to 0.05).
-pub const MS_OPTICAL_DEPTH_SCALE: f32 = 0.25;
+/// The coefficient of the optical depth in the multiply-scattered sunlight's transmittance,
+/// `1 / (1 + k τ)` with `k = ¾ (1 − g)` for the phase function's mean cosine `g`: the diffuse
+/// transmission of a conservative slab of optical depth τ in the two-stream (Eddington)
+/// approximation (e.g. Bohren, "Multiple scattering of light and some of its observable
+/// consequences", 1987). Light that has scattered inside a cloud is not removed by a scattering
+/// event, only redirected, so it falls off as 1/τ rather than exponentially. (The samples of the
+/// method use exp(−c τ) with a fitted c: 0.25 in GP6, 0.5 in the HPG sample; the reference path
+/// tracer put this form closer on every preset, see the README's quality section.)
+#[must_use]
+pub fn diffuse_scale(mean_cosine: f32) -> f32 {
+    0.75 * (1.0 - mean_cosine)
+}
+
+/// The multiply-scattered sunlight's transmittance through occluders of optical depth `tau`
+/// (see [`diffuse_scale`]).
+#[must_use]
+pub fn diffuse_transmittance(tau: f32, mean_cosine: f32) -> f32 {
+    1.0 / (1.0 + diffuse_scale(mean_cosine) * tau)
+}
 
 /// Entry and exit distances of the ray `origin + t·dir` (unit `dir`) through the particle's
 /// ellipsoid, or `None` if it misses.
@@ -85,11 +100,12 @@ pub fn sun_point(p: &Particle, toward_sun: Vec3) -> Vec3 {
 /// Fraction of the way from the centre to the sunward surface where occlusion is measured.
 pub const SUN_POINT_DEPTH: f32 = 0.8;
 
-/// Sun transmittance (single, multiple scattering) of particle `index` at its [`sun_point`].
+/// Sun transmittance (single, multiple scattering) of particle `index` at its [`sun_point`], for
+/// a phase function of mean cosine `mean_cosine`.
 #[must_use]
-pub fn particle_sun_transmittance(particles: &[Particle], index: usize, toward_sun: Vec3, sigma: f32) -> [f32; 2] {
+pub fn particle_sun_transmittance(particles: &[Particle], index: usize, toward_sun: Vec3, sigma: f32, mean_cosine: f32) -> [f32; 2] {
     let tau = optical_depth_toward_sun(particles, Some(index), sun_point(&particles[index], toward_sun), toward_sun, sigma);
-    [(-tau).exp(), (-tau * MS_OPTICAL_DEPTH_SCALE).exp()]
+    [(-tau).exp(), diffuse_transmittance(tau, mean_cosine)]
 }
 
 #[cfg(test)]

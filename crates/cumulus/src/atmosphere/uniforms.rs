@@ -8,12 +8,7 @@ use glam::Vec3;
 /// Metres per kilometre: the shaders work in km so planet-scale positions keep f32 precision.
 const M_PER_KM: f32 = 1000.0;
 
-/// Mean apparent angular radius of the sun, radians (0.533 degrees across).
-pub const SUN_ANGULAR_RADIUS: f32 = 0.004_653;
-
-/// Linear limb-darkening coefficient of the solar disk in the visible (Allen's Astrophysical
-/// Quantities, u near 0.6 at 550 nm).
-pub const SUN_LIMB_DARKENING: f32 = 0.6;
+pub use cumulus_core::atmosphere::{SUN_ANGULAR_RADIUS, SUN_LIMB_DARKENING};
 
 /// Mirror of WGSL `Atmosphere`.
 #[repr(C)]

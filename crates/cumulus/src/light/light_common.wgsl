@@ -16,6 +16,7 @@ struct LightUniform {
     max_radius: f32,
     // Extinction per unit particle density (extinction x the reference particle's mean fill).
     sigma: f32,
+    // k of the multiply-scattered light's transmittance 1 / (1 + k tau) (field::occlusion).
     ms_scale: f32,
     map_size: u32,
     capacity: u32,

@@ -45,9 +45,12 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         }
         let t = ray_ellipsoid(q, origin, light.toward_sun);
         tau += max(t.y - max(t.x, 0.0), 0.0) * q.density * q.morph * light.sigma;
-        if exp(-tau) < MIN_TRANSMITTANCE {
+        // The walk goes on while multiply-scattered light gets through (it outlasts the direct
+        // beam: 1 / (1 + k tau) against exp(-tau)).
+        if 1.0 / (1.0 + tau * light.ms_scale) < MIN_TRANSMITTANCE {
             break;
         }
     }
-    particles[i].sun_transmittance = vec2f(exp(-tau), exp(-tau * light.ms_scale));
+    // Direct sunlight, and the two-stream diffuse transmission of the multiply-scattered light.
+    particles[i].sun_transmittance = vec2f(exp(-tau), 1.0 / (1.0 + tau * light.ms_scale));
 }

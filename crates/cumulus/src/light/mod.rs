@@ -12,7 +12,6 @@ use crate::field::CloudField;
 use crate::gpu::{ComputeShader, Timer};
 use crate::Result;
 use bytemuck::{Pod, Zeroable};
-use cumulus_core::field::occlusion::MS_OPTICAL_DEPTH_SCALE;
 use glam::Vec3;
 
 /// Settings of the light view.
@@ -117,9 +116,11 @@ impl LightOcclusion {
     }
 
     /// Uploads the frame's light view: the sun direction, the layer's extinction per unit
-    /// density (`extinction · mean_fill`) and the largest particle radius. Without `occlusion`
-    /// the map reads as "no shadows" (and the caller skips [`LightOcclusion::encode`]).
-    pub fn prepare(&self, queue: &wgpu::Queue, toward_sun: Vec3, sigma: f32, max_radius: f32, occlusion: bool) {
+    /// density (`extinction · mean_fill`), the largest particle radius and the phase function's
+    /// mean cosine (for the multiply-scattered light's transmittance,
+    /// `field::occlusion::diffuse_transmittance`). Without `occlusion` the map reads as "no
+    /// shadows" (and the caller skips [`LightOcclusion::encode`]).
+    pub fn prepare(&self, queue: &wgpu::Queue, toward_sun: Vec3, sigma: f32, max_radius: f32, mean_cosine: f32, occlusion: bool) {
         let (right, up) = light_basis(toward_sun);
         let u = LightUniform {
             right: right.to_array(),
@@ -129,7 +130,7 @@ impl LightOcclusion {
             toward_sun: toward_sun.to_array(),
             max_radius,
             sigma,
-            ms_scale: MS_OPTICAL_DEPTH_SCALE,
+            ms_scale: cumulus_core::field::occlusion::diffuse_scale(mean_cosine),
             map_size: if occlusion { self.settings.map_size } else { 0 },
             capacity: self.bins.capacity,
         };
