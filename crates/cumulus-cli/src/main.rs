@@ -8,6 +8,7 @@ mod precompute;
 mod preview;
 mod render;
 mod verify;
+mod view;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -130,6 +131,34 @@ enum Command {
     },
     /// Describe the GPU adapter the renderer picks: name, backend, driver, features, limits.
     Info,
+    /// Open the interactive viewer: a window showing the renderer with a panel of live
+    /// parameters, debug views and timings (see docs/viewer.md). --size sets the window size
+    /// (default 960x540).
+    View {
+        #[command(flatten)]
+        scene: SceneArgs,
+        /// Render this many frames with the scene's clouds, write the requested outputs, exit.
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+        frames: Option<u32>,
+        /// On exit: the scene image (without the panel) as PNG.
+        #[arg(long, value_name = "FILE", requires = "frames")]
+        screenshot: Option<PathBuf>,
+        /// On exit: the whole window, panel included, as PNG.
+        #[arg(long, value_name = "FILE", requires = "frames")]
+        screenshot_window: Option<PathBuf>,
+        /// On exit: the scene's linear radiance (cd/m^2) as OpenEXR.
+        #[arg(long, value_name = "FILE", requires = "frames")]
+        exr: Option<PathBuf>,
+        /// On exit: the last frame's settings as a scene file that `cumulus render` reproduces.
+        #[arg(long, value_name = "FILE", requires = "frames")]
+        save_scene: Option<PathBuf>,
+        /// Record every rendered frame as PNG into this folder.
+        #[arg(long, value_name = "DIR")]
+        record: Option<PathBuf>,
+        /// Start with the clouds' time paused.
+        #[arg(long)]
+        paused: bool,
+    },
 }
 
 /// Parses `x0,y0,z0,x1,y1,z1` (six finite numbers).
@@ -177,6 +206,9 @@ fn main() -> ExitCode {
             &export::Options { particles: particles.as_deref(), volume: volume.as_deref(), bounds, res, top_view: top_view.as_deref(), top_view_size, top_view_extent },
         ),
         Command::Info => info::run(),
+        Command::View { scene, frames, screenshot, screenshot_window, exr, save_scene, record, paused } => {
+            view::run(&scene, view::Outputs { frames, screenshot, screenshot_window, exr, save_scene, record, paused })
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

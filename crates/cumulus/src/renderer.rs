@@ -381,6 +381,17 @@ impl Renderer {
         self.clouds.as_ref().map(|c| &c.light)
     }
 
+    /// The camera view's rasterizer and the cloud image size it is set up for (`None` without
+    /// clouds): its tile bins feed debug views.
+    pub fn rasterizer(&self) -> Option<(&crate::raster::Rasterizer, [u32; 2])> {
+        self.clouds.as_ref().and_then(|c| c.raster.as_ref()).map(|(_, _, r, at)| (r, *at))
+    }
+
+    /// The particle LUTs in use (`None` without clouds), for debug views.
+    pub fn particle_luts(&self) -> Option<&crate::lut::ParticleLuts> {
+        self.clouds.as_ref().and_then(|c| c.raster.as_ref()).map(|(_, luts, _, _)| luts)
+    }
+
     /// The atmosphere's resources (LUTs), for tests and debug views.
     pub fn atmosphere(&self) -> &crate::atmosphere::AtmosphereResources {
         &self.atmosphere.resources

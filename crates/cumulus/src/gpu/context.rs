@@ -53,8 +53,20 @@ impl GpuContext {
 
     pub async fn new_async() -> Result<Self> {
         let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        Self::from_instance(&instance, None).await
+    }
+
+    /// As [`GpuContext::new`], on `instance`, among the adapters that can present to
+    /// `compatible_surface` when one is given (for a window).
+    pub async fn from_instance(instance: &wgpu::Instance, compatible_surface: Option<&wgpu::Surface<'_>>) -> Result<Self> {
         let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
-        let adapters = instance.enumerate_adapters(backends).await;
+        let mut adapters = instance.enumerate_adapters(backends).await;
+        if let Some(surface) = compatible_surface {
+            adapters.retain(|a| a.is_surface_supported(surface));
+            if adapters.is_empty() {
+                return Err(Error::NoAdapter(format!("no GPU adapter for backends {backends:?} can present to this window; {NO_ADAPTER_HELP}")));
+            }
+        }
         if adapters.is_empty() {
             return Err(Error::NoAdapter(format!(
                 "no GPU adapter found for backends {backends:?}; {NO_ADAPTER_HELP}"

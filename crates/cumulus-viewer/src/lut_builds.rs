@@ -1,0 +1,114 @@
+//! Particle-LUT builds off the frame loop.
+//!
+//! Computing the LUTs takes from seconds to about a minute on a software GPU, so the window
+//! never waits for it: a worker thread opens its own GPU device, runs
+//! `ParticleLuts::load_or_compute` (which writes the cache file) and reports its progress. The
+//! renderer keeps drawing the clouds with the LUTs it has; once the cache file exists, the next
+//! `Renderer::prepare` with the new settings loads it, which is quick.
+
+use cumulus::gpu::{GpuContext, Timer};
+use cumulus::lut::{LutSettings, ParticleLuts};
+use cumulus_core::scene::Clouds;
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+
+/// Whether the LUTs for some cloud settings can be loaded now.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Readiness {
+    Ready,
+    /// Being computed: the stage and its fraction done, in 0..=1.
+    Building { stage: String, fraction: f32 },
+    /// The build failed; the message says why.
+    Failed(String),
+}
+
+struct Job {
+    settings: LutSettings,
+    progress: Arc<Mutex<(String, f32)>>,
+    handle: JoinHandle<Result<(), String>>,
+}
+
+#[derive(Default)]
+pub struct LutBuilds {
+    job: Option<Job>,
+    /// Settings whose build failed, with the reason (not retried until they change).
+    failed: Option<(LutSettings, String)>,
+}
+
+/// The LUT settings a cloud layer needs.
+pub fn settings_of(clouds: &Clouds) -> LutSettings {
+    LutSettings::new(clouds, clouds.lut_quality)
+}
+
+/// Copies the cloud settings the LUTs are made from (`LutSettings::new`) from `from` to `to`.
+pub fn copy_lut_inputs(from: &Clouds, to: &mut Clouds) {
+    to.density_model = from.density_model;
+    to.seed = from.seed;
+    to.phase = from.phase;
+    to.phase_g = from.phase_g;
+    to.droplet_diameter_um = from.droplet_diameter_um;
+    to.lut_quality = from.lut_quality;
+}
+
+impl LutBuilds {
+    /// Whether `clouds`' LUTs are ready to load; starts building them when they are not and no
+    /// other build runs (one at a time: the builds share the CPU with the frame loop).
+    pub fn ensure(&mut self, clouds: &Clouds) -> Readiness {
+        let settings = settings_of(clouds);
+        self.reap();
+        if let Some((failed, why)) = &self.failed
+            && *failed == settings
+        {
+            return Readiness::Failed(why.clone());
+        }
+        if cumulus::renderer::lut_cache_path(&settings).exists() {
+            return Readiness::Ready;
+        }
+        match &self.job {
+            Some(job) if job.settings == settings => {
+                let (stage, fraction) = job.progress.lock().map(|p| p.clone()).unwrap_or_default();
+                Readiness::Building { stage, fraction }
+            }
+            Some(_) => Readiness::Building { stage: "waiting for the previous build".into(), fraction: 0.0 },
+            None => {
+                self.start(settings);
+                Readiness::Building { stage: "starting".into(), fraction: 0.0 }
+            }
+        }
+    }
+
+    /// Collects a finished job.
+    fn reap(&mut self) {
+        if !self.job.as_ref().is_some_and(|j| j.handle.is_finished()) {
+            return;
+        }
+        let job = self.job.take().expect("checked above");
+        let result = job.handle.join().unwrap_or_else(|_| Err("the LUT build thread panicked".into()));
+        if let Err(why) = result {
+            self.failed = Some((job.settings, why));
+        }
+    }
+
+    fn start(&mut self, settings: LutSettings) {
+        let progress = Arc::new(Mutex::new(("opening a GPU device".to_string(), 0.0)));
+        let report = Arc::clone(&progress);
+        let handle = std::thread::Builder::new()
+            .name("cumulus-lut-build".into())
+            .spawn(move || {
+                let ctx = GpuContext::new().map_err(|e| e.to_string())?;
+                let path = cumulus::renderer::lut_cache_path(&settings);
+                let mut on_progress = |stage: &str, fraction: f32| {
+                    if let Ok(mut p) = report.lock() {
+                        *p = (stage.to_string(), fraction);
+                    }
+                };
+                ParticleLuts::load_or_compute(&ctx.device, &ctx.queue, &settings, &path, &mut Timer::disabled(), &mut on_progress)
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
+            });
+        match handle {
+            Ok(handle) => self.job = Some(Job { settings, progress, handle }),
+            Err(e) => self.failed = Some((settings, format!("cannot start the LUT build thread: {e}"))),
+        }
+    }
+}
