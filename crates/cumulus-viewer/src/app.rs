@@ -370,7 +370,7 @@ impl Running {
                     message: &self.message,
                     adapter: &self.gpu.ctx.info.name,
                 };
-                egui::Panel::left("cumulus.panel").resizable(true).default_size(260.0).show(ui, |ui| {
+                egui::Panel::left("cumulus.panel").resizable(true).default_size(220.0).show(ui, |ui| {
                     actions = controls::panel(ui, &mut self.scene, &mut self.camera, &mut self.settings, &status);
                 });
             }
@@ -383,11 +383,14 @@ impl Running {
         let ppp = full.pixels_per_point;
         let primitives = self.ui.ctx.tessellate(full.shapes, ppp);
         let (device, queue) = (&self.gpu.ctx.device, &self.gpu.ctx.queue);
-        for (id, deltas) in &full.textures_delta.set {
-            for delta in deltas {
-                self.ui.renderer.update_texture(device, queue, *id, delta);
+        // egui insists that every delta is applied: uploads now, frees after painting.
+        let mut textures = full.textures_delta;
+        for (id, deltas) in textures.set.drain() {
+            for delta in &deltas {
+                self.ui.renderer.update_texture(device, queue, id, delta);
             }
         }
+        let to_free: Vec<egui::TextureId> = textures.free.drain().collect();
         let screen = egui_wgpu::ScreenDescriptor { size_in_pixels: [self.gpu.config.width, self.gpu.config.height], pixels_per_point: ppp };
         if let Acquired::Frame(frame, suboptimal) = self.gpu.acquire(&self.window)? {
             let target = frame.texture.create_view(&Default::default());
@@ -410,7 +413,7 @@ impl Running {
             }
             actions.retain(|a| *a != Action::ScreenshotWindow);
         }
-        for id in &full.textures_delta.free {
+        for id in &to_free {
             self.ui.renderer.free_texture(id);
         }
         Ok(actions)
@@ -469,7 +472,9 @@ impl Running {
     }
 
     fn timings_overlay(&self, ctx: &egui::Context) {
-        egui::Window::new("Timings").anchor(egui::Align2::RIGHT_TOP, egui::vec2(-8.0, 8.0)).resizable(false).collapsible(true).show(ctx, |ui| {
+        let area = egui::Area::new(egui::Id::unique("cumulus.timings")).anchor(egui::Align2::RIGHT_TOP, egui::vec2(-6.0, 6.0));
+        area.show(ctx, |ui| egui::Frame::popup(ui.style()).show(ui, |ui| {
+            ui.style_mut().override_text_style = Some(egui::TextStyle::Small);
             ui.label(format!("frame {:.1} ms  ({:.1} fps)", self.frame_interval_ms, 1e3 / self.frame_interval_ms.max(1e-3)));
             ui.label(format!("scene render {:.1} ms (CPU, to GPU done)", self.view.frame_ms));
             if let Some((_, size)) = self.view.rendered() {
@@ -478,30 +483,33 @@ impl Running {
             let [kept, visible] = self.view.particles;
             ui.label(format!("particles {kept} kept, {visible} visible"));
             if !self.view.passes.is_empty() {
-                ui.separator();
-                ui.label(egui::RichText::new(controls::timing_name(self.view.timing())).small());
-                // Passes run under repeated names (sort digits, LUT levels): summed per name.
-                let mut sums: Vec<(&str, f64, u32)> = Vec::new();
-                for p in &self.view.passes {
-                    match sums.iter_mut().find(|(n, _, _)| *n == p.name) {
-                        Some(s) => {
-                            s.1 += p.ms;
-                            s.2 += 1;
-                        }
-                        None => sums.push((p.name, p.ms, 1)),
-                    }
-                }
-                egui::Grid::new("cumulus.timings").striped(true).show(ui, |ui| {
-                    for (name, ms, n) in &sums {
-                        ui.label(if *n > 1 { format!("{name} ×{n}") } else { (*name).to_string() });
-                        ui.label(format!("{ms:.2} ms"));
-                        ui.end_row();
-                    }
-                    ui.label("total");
-                    ui.label(format!("{:.2} ms", sums.iter().map(|s| s.1).sum::<f64>()));
-                    ui.end_row();
-                });
+                egui::CollapsingHeader::new(format!("passes ({})", controls::timing_name(self.view.timing()))).default_open(false).show(ui, |ui| self.pass_table(ui));
             }
+        }));
+    }
+
+    /// Per-pass milliseconds of the last scene frame.
+    fn pass_table(&self, ui: &mut egui::Ui) {
+        // Passes run under repeated names (sort digits, LUT levels): summed per name.
+        let mut sums: Vec<(&str, f64, u32)> = Vec::new();
+        for p in &self.view.passes {
+            match sums.iter_mut().find(|(n, _, _)| *n == p.name) {
+                Some(s) => {
+                    s.1 += p.ms;
+                    s.2 += 1;
+                }
+                None => sums.push((p.name, p.ms, 1)),
+            }
+        }
+        egui::Grid::new("cumulus.timings").striped(true).show(ui, |ui| {
+            for (name, ms, n) in &sums {
+                ui.label(if *n > 1 { format!("{name} ×{n}") } else { (*name).to_string() });
+                ui.label(format!("{ms:.2} ms"));
+                ui.end_row();
+            }
+            ui.label("total");
+            ui.label(format!("{:.2} ms", sums.iter().map(|s| s.1).sum::<f64>()));
+            ui.end_row();
         });
     }
 

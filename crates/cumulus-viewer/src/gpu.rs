@@ -39,8 +39,8 @@ impl WindowGpu {
         });
         let size = window.inner_size();
         let caps = surface.get_capabilities(&ctx.adapter);
-        // A non-sRGB format: egui-wgpu writes gamma-space colours into it, and the scene image
-        // reaches egui as an sRGB texture, decoded on sampling.
+        // A non-sRGB format: egui-wgpu then writes its gamma-space colours (the scene image's
+        // sRGB values among them) unchanged.
         let format = caps
             .formats
             .iter()

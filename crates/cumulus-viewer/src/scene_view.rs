@@ -1,14 +1,15 @@
 //! The rendered scene as the window shows it: the renderer, its pass timer, and a copy of its
-//! tonemapped image in an sRGB texture that egui draws (the renderer's LDR target holds
-//! sRGB-encoded values in a Unorm texture; copying into the sRGB twin of that format makes
-//! sampling decode them, which egui's shader expects).
+//! tonemapped image that egui draws. The renderer's LDR target holds sRGB-encoded values in a
+//! Unorm texture, which is what egui-wgpu's shader expects of a texture (it blends in gamma
+//! space), so the copy keeps that format; it is a copy so that the texture egui holds does not
+//! change when the renderer recreates its targets.
 
 use cumulus::gpu::{GpuContext, PassTiming, Timer, TimingMode};
 use cumulus::Renderer;
 use cumulus_core::Scene;
 use std::time::Instant;
 
-const DISPLAY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+const DISPLAY_FORMAT: wgpu::TextureFormat = cumulus::renderer::LDR_FORMAT;
 
 struct Display {
     texture: wgpu::Texture,
