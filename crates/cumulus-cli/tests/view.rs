@@ -78,6 +78,11 @@ fn display(slot: u32) -> Option<Display> {
 
 /// Runs `cumulus` with `args` on `display`, with the shared LUT cache.
 fn cumulus(display: Option<&Display>, args: &[&str]) -> Output {
+    cumulus_with(display, args, &[])
+}
+
+/// [`cumulus`] with more environment variables for the child.
+fn cumulus_with(display: Option<&Display>, args: &[&str], envs: &[(&str, &str)]) -> Output {
     let runtime = Path::new(env!("CARGO_TARGET_TMPDIR")).join("xdg-runtime");
     std::fs::create_dir_all(&runtime).unwrap();
     #[cfg(unix)]
@@ -91,6 +96,7 @@ fn cumulus(display: Option<&Display>, args: &[&str]) -> Output {
         Some(d) => command.env("DISPLAY", &d.name),
         None => command.env_remove("DISPLAY"),
     };
+    command.envs(envs.iter().copied());
     command.output().expect("cumulus runs")
 }
 
@@ -193,4 +199,20 @@ fn view_outputs_need_frames() {
     let o = cumulus(None, &["view", "--screenshot", "x.png"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("--frames"), "{}", stderr(&o));
+}
+
+#[test]
+fn view_recovers_from_a_lost_device() {
+    let Some(display) = display(2) else { return };
+    let dir = scratch("view_device_loss");
+    let shot = dir.join("after.png");
+    // The viewer's test hook destroys its device after the first frame.
+    let o = cumulus_with(
+        Some(&display),
+        &["view", "--size", "160x90", "--set", "clouds.lut_quality=low", "--frames", "3", "--screenshot", shot.to_str().unwrap()],
+        &[("CUMULUS_VIEWER_TEST_DEVICE_LOSS", "1")],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("recreating the GPU device"), "{}", stderr(&o));
+    assert_eq!(rgba(&shot).dimensions(), (160, 90));
 }

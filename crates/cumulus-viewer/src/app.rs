@@ -137,6 +137,8 @@ struct Running {
     frames_done: u32,
     frame_ms_total: f64,
     frames_timed: u32,
+    /// The device-loss test hook has fired.
+    device_loss_tested: bool,
     options: Options,
 }
 
@@ -177,6 +179,7 @@ impl Running {
             frames_done: 0,
             frame_ms_total: 0.0,
             frames_timed: 0,
+            device_loss_tested: false,
             options: options.clone(),
             gpu,
         })
@@ -293,6 +296,8 @@ impl Running {
         let force = self.options.frames.is_some();
         let rendered = match self.view.render(&self.gpu.ctx, &mut self.ui.renderer, &effective, size, force) {
             Ok(rendered) => rendered,
+            // The device went away mid-frame: the next redraw rebuilds it.
+            Err(_) if self.gpu.device_lost() => return Ok(true),
             Err(e) => {
                 let Some(good) = self.last_good.clone() else { return Err(anyhow::Error::new(e).context("rendering the scene failed")) };
                 // A parameter the device cannot take (e.g. a lattice too large): back to the
@@ -307,8 +312,11 @@ impl Running {
         if rendered {
             self.last_good = Some(self.scene.clone());
             self.after_scene_frame()?;
+            self.test_device_loss();
         }
-
+        if self.gpu.device_lost() {
+            return Ok(true);
+        }
         let actions = self.draw_window(rendered)?;
         for action in actions {
             self.act(action);
@@ -321,6 +329,17 @@ impl Running {
         }
         let _ = event_loop;
         Ok(true)
+    }
+
+    /// Test hook: `CUMULUS_VIEWER_TEST_DEVICE_LOSS=N` destroys the device after the N-th counted
+    /// frame, once, so tests can check that the viewer recovers from a device loss.
+    fn test_device_loss(&mut self) {
+        let Some(at) = std::env::var("CUMULUS_VIEWER_TEST_DEVICE_LOSS").ok().and_then(|v| v.parse::<u32>().ok()) else { return };
+        if self.frames_done == at && !self.device_loss_tested {
+            self.device_loss_tested = true;
+            eprintln!("test hook: destroying the GPU device");
+            self.gpu.ctx.device.destroy();
+        }
     }
 
     /// After a new scene frame: debug read-backs, the recorded frame, the frame count.

@@ -37,6 +37,15 @@ impl WindowGpu {
             eprintln!("GPU device lost ({reason:?}): {message}");
             flag.store(true, Ordering::SeqCst);
         });
+        // Validation errors outside an error scope would panic in wgpu's default handler; the
+        // viewer reports them and goes on (after a device loss every call reports one until
+        // the device is rebuilt, so only while the device is alive).
+        let alive = Arc::clone(&lost);
+        ctx.device.on_uncaptured_error(Arc::new(move |error| {
+            if !alive.load(Ordering::SeqCst) {
+                eprintln!("GPU error: {error}");
+            }
+        }));
         let size = window.inner_size();
         let caps = surface.get_capabilities(&ctx.adapter);
         // A non-sRGB format: egui-wgpu then writes its gamma-space colours (the scene image's
@@ -67,7 +76,9 @@ impl WindowGpu {
         Ok(gpu)
     }
 
+    /// Whether the device was lost (polls it first, which runs a pending lost callback).
     pub fn device_lost(&self) -> bool {
+        let _ = self.ctx.device.poll(wgpu::PollType::Poll);
         self.lost.load(Ordering::SeqCst)
     }
 
@@ -99,7 +110,9 @@ impl WindowGpu {
                 self.surface.configure(&self.ctx.device, &self.config);
                 Ok(Acquired::Skip)
             }
-            C::Validation => anyhow::bail!("the window surface reported a validation error"),
+            // Reported through the error handler; also what a lost device gives. Skip the frame:
+            // a loss is then picked up by `device_lost`.
+            C::Validation => Ok(Acquired::Skip),
         }
     }
 }
