@@ -158,6 +158,12 @@ enum Command {
         /// Start with the clouds' time paused.
         #[arg(long)]
         paused: bool,
+        /// How passes are timed for the timings overlay.
+        #[arg(long, value_enum, default_value_t = view::TimerArg::Auto)]
+        timer: view::TimerArg,
+        /// Start with this debug view.
+        #[arg(long, value_enum, default_value_t = view::DebugArg::None)]
+        debug: view::DebugArg,
     },
 }
 
@@ -206,8 +212,8 @@ fn main() -> ExitCode {
             &export::Options { particles: particles.as_deref(), volume: volume.as_deref(), bounds, res, top_view: top_view.as_deref(), top_view_size, top_view_extent },
         ),
         Command::Info => info::run(),
-        Command::View { scene, frames, screenshot, screenshot_window, exr, save_scene, record, paused } => {
-            view::run(&scene, view::Outputs { frames, screenshot, screenshot_window, exr, save_scene, record, paused })
+        Command::View { scene, frames, screenshot, screenshot_window, exr, save_scene, record, paused, timer, debug } => {
+            view::run(&scene, view::Outputs { frames, screenshot, screenshot_window, exr, save_scene, record, paused, timer, debug })
         }
     };
     match result {

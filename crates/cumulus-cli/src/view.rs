@@ -1,6 +1,8 @@
 //! `cumulus view`: the interactive viewer (the `cumulus-viewer` crate).
 
 use crate::SceneArgs;
+use cumulus::gpu::TimingMode;
+use cumulus_viewer::debug_views::DebugView;
 use std::path::PathBuf;
 
 /// The window's size without `--size`: small enough for a software GPU to stay interactive.
@@ -14,6 +16,30 @@ pub struct Outputs {
     pub save_scene: Option<PathBuf>,
     pub record: Option<PathBuf>,
     pub paused: bool,
+    pub timer: TimerArg,
+    pub debug: DebugArg,
+}
+
+/// `--timer` values.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum TimerArg {
+    /// GPU timestamps; the wall clock per pass on software adapters.
+    Auto,
+    /// No per-pass timing: the plain frame time.
+    Off,
+    Timestamps,
+    /// Each pass submitted and waited for on its own.
+    Wall,
+}
+
+/// `--debug` values.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum DebugArg {
+    None,
+    LutSlices,
+    ParticleBounds,
+    LightMap,
+    TileHeatMap,
 }
 
 pub fn run(args: &SceneArgs, out: Outputs) -> anyhow::Result<()> {
@@ -28,5 +54,18 @@ pub fn run(args: &SceneArgs, out: Outputs) -> anyhow::Result<()> {
         save_scene: out.save_scene,
         record: out.record,
         paused: out.paused,
+        timing: match out.timer {
+            TimerArg::Auto => None,
+            TimerArg::Off => Some(TimingMode::Off),
+            TimerArg::Timestamps => Some(TimingMode::Timestamps),
+            TimerArg::Wall => Some(TimingMode::Wall),
+        },
+        debug_view: match out.debug {
+            DebugArg::None => DebugView::None,
+            DebugArg::LutSlices => DebugView::LutSlices,
+            DebugArg::ParticleBounds => DebugView::ParticleBounds,
+            DebugArg::LightMap => DebugView::LightMap,
+            DebugArg::TileHeatMap => DebugView::TileHeatMap,
+        },
     })
 }

@@ -216,3 +216,19 @@ fn view_recovers_from_a_lost_device() {
     assert!(stderr(&o).contains("recreating the GPU device"), "{}", stderr(&o));
     assert_eq!(rgba(&shot).dimensions(), (160, 90));
 }
+
+#[test]
+fn every_debug_view_renders() {
+    let Some(display) = display(3) else { return };
+    let dir = scratch("view_debug");
+    for view in ["lut-slices", "particle-bounds", "light-map", "tile-heat-map"] {
+        let shot = dir.join(format!("{view}.png"));
+        let o = cumulus(
+            Some(&display),
+            &["view", "--size", "320x180", "--set", "clouds.lut_quality=low", "--frames", "2", "--debug", view, "--screenshot-window", shot.to_str().unwrap()],
+        );
+        assert!(o.status.success(), "{view}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("debug view"), "{view}: {}", stderr(&o));
+        assert_eq!(rgba(&shot).dimensions(), (320, 180), "{view}");
+    }
+}

@@ -151,9 +151,9 @@ impl Running {
         let display = event_loop.owned_display_handle();
         let gpu = WindowGpu::new(Arc::clone(&window), display.clone())?;
         let ui = Ui::new(&window, &gpu);
-        let timing = scene_view::default_timing(&gpu.ctx);
+        let timing = options.timing.unwrap_or_else(|| scene_view::default_timing(&gpu.ctx));
         let view = SceneView::new(&gpu.ctx, timing);
-        let settings = ViewerSettings { timing, paused: options.paused, ..ViewerSettings::default() };
+        let settings = ViewerSettings { timing, paused: options.paused, debug: options.debug_view, ..ViewerSettings::default() };
         let recording = options.record.as_ref().map(|dir| Recording { dir: dir.clone(), next: 0 });
         if let Some(r) = &recording {
             std::fs::create_dir_all(&r.dir).with_context(|| format!("cannot create the recording folder {}", r.dir.display()))?;

@@ -11,9 +11,14 @@ use glam::Vec3;
 
 /// Most particle outlines drawn (beyond that the overlay is just noise and slow).
 const MAX_OUTLINES: usize = 20_000;
+/// Particles fainter than this (density times LOD morph) are not outlined: they hardly show.
+const MIN_OUTLINED_DENSITY: f32 = 0.05;
+/// Where the debug windows open: right of the panel.
+const WINDOW_POS: Pos2 = Pos2::new(240.0, 30.0);
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum DebugView {
+    #[default]
     None,
     LutSlices,
     ParticleBounds,
@@ -99,7 +104,11 @@ impl DebugViews {
             DebugView::LightMap => self.update_light_map(ctx, scene_view, egui_ctx),
             DebugView::TileHeatMap => self.update_tiles(ctx, scene_view),
         };
-        self.error = result.err().map(|e| format!("{e:#}"));
+        let error = result.err().map(|e| format!("debug view {}: {e:#}", view.name()));
+        if error.is_some() && error != self.error {
+            eprintln!("{}", error.as_deref().unwrap_or_default());
+        }
+        self.error = error;
     }
 
     fn update_luts(&mut self, ctx: &GpuContext, scene_view: &SceneView, egui_ctx: &egui::Context) -> anyhow::Result<()> {
@@ -195,7 +204,7 @@ impl DebugViews {
             DebugView::TileHeatMap => self.draw_tiles(&painter, image_rect),
             DebugView::LutSlices => self.draw_luts(egui_ctx),
             DebugView::LightMap => {
-                egui::Window::new("Light-space transmittance").default_width(260.0).show(egui_ctx, |ui| match &self.light_map {
+                egui::Window::new("Light-space transmittance").default_pos(WINDOW_POS).default_width(260.0).show(egui_ctx, |ui| match &self.light_map {
                     Some(texture) => {
                         ui.label("Sun transmittance of the whole field over the particles' light-space bounds (white: clear)");
                         ui.add(egui::Image::new(texture).fit_to_exact_size(egui::vec2(256.0, 256.0)));
@@ -209,7 +218,7 @@ impl DebugViews {
     }
 
     fn draw_luts(&mut self, egui_ctx: &egui::Context) {
-        egui::Window::new("Particle LUT slices").default_width(300.0).show(egui_ctx, |ui| {
+        egui::Window::new("Particle LUT slices").default_pos(WINDOW_POS).default_width(300.0).show(egui_ctx, |ui| {
             let Some(slice) = &mut self.slice else {
                 ui.label("no particle LUTs loaded");
                 return;
@@ -234,8 +243,9 @@ impl DebugViews {
         let tan_y = cam.tan_half_fov_y();
         let tan_x = tan_y * rect.width() / rect.height();
         let eye = Vec3::from(cam.position_m);
-        let stroke = Stroke::new(1.0, Color32::from_rgba_unmultiplied(255, 220, 0, 160));
-        for p in self.particles.iter().take(MAX_OUTLINES) {
+        let stroke = Stroke::new(1.0, Color32::from_rgba_unmultiplied(255, 220, 0, 90));
+        let shown = self.particles.iter().filter(|p| p.density * p.morph >= MIN_OUTLINED_DENSITY);
+        for p in shown.take(MAX_OUTLINES) {
             let d = Vec3::from(p.center) - eye;
             let z = d.dot(forward);
             if z <= 1.0 {
@@ -249,7 +259,7 @@ impl DebugViews {
                 painter.circle_stroke(center, radius.max(1.0), stroke);
             }
         }
-        painter.text(rect.right_bottom() - egui::vec2(8.0, 8.0), egui::Align2::RIGHT_BOTTOM, format!("{} particles", self.particles.len()), egui::FontId::proportional(13.0), Color32::WHITE);
+        painter.text(rect.right_bottom() - egui::vec2(8.0, 8.0), egui::Align2::RIGHT_BOTTOM, format!("{} particles (outlined: density × morph ≥ {MIN_OUTLINED_DENSITY})", self.particles.len()), egui::FontId::proportional(13.0), Color32::WHITE);
     }
 
     fn draw_tiles(&self, painter: &egui::Painter, rect: Rect) {

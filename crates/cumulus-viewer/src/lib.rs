@@ -41,6 +41,11 @@ pub struct Options {
     pub record: Option<PathBuf>,
     /// Start with the clouds' time paused.
     pub paused: bool,
+    /// How passes are timed; `None`: GPU timestamps, or the wall clock per pass on software
+    /// adapters (whose timestamps do not bracket the work).
+    pub timing: Option<cumulus::gpu::TimingMode>,
+    /// The debug view shown from the start.
+    pub debug_view: debug_views::DebugView,
 }
 
 /// Opens the window and runs the viewer until it is closed (or `frames` are done).
