@@ -210,7 +210,8 @@ impl Running {
                 self.camera.set_looking(state == ElementState::Pressed && !wants_pointer);
             }
             WindowEvent::CursorMoved { position, .. } => {
-                if self.camera.cursor(position.x, position.y) {
+                let turned = self.camera.cursor(position.x, position.y);
+                if turned {
                     self.camera.write_to(&mut self.scene.camera);
                 }
             }
@@ -291,6 +292,23 @@ impl Running {
         let d = self.settings.render_divisor.max(1);
         let size = [window_size.width.div_ceil(d), window_size.height.div_ceil(d)];
         let effective = self.effective_scene(size);
+        if let Readiness::Failed(why) = &self.readiness
+            && self.options.frames.is_some()
+        {
+            anyhow::bail!("the particle LUTs could not be built: {why}");
+        }
+        // What is rendered must be a valid scene file (so "Save scene" always works): checked
+        // as `cumulus render` reads it, whenever it changes.
+        if self.view.rendered().is_none_or(|(s, _)| *s != effective)
+            && let Err(e) = Scene::parse(&effective.to_toml_string(), "the viewer's settings", &[])
+        {
+            let Some(good) = self.last_good.clone() else { return Err(anyhow::Error::new(e).context("the scene is not valid")) };
+            self.message = format!("{e}; reverted the change");
+            let camera = self.scene.camera.clone();
+            self.scene = good;
+            self.scene.camera = camera;
+            return Ok(true);
+        }
         // A still scene is not rendered again (the panel stays responsive on slow GPUs), except
         // when counting frames for `--frames`, where every frame is a measured one.
         let force = self.options.frames.is_some();
@@ -547,7 +565,7 @@ impl Running {
             Action::ToggleRecording => match self.recording.take() {
                 Some(r) => Ok(format!("recorded {} frames into {}", r.next, r.dir.display())),
                 None => {
-                    let dir = output::next_free("cumulus-frames", "d");
+                    let dir = output::next_free("cumulus-frames", "");
                     std::fs::create_dir_all(&dir).map(|()| {
                         self.recording = Some(Recording { dir: dir.clone(), next: 0 });
                         String::new()
@@ -580,10 +598,16 @@ impl Running {
     /// the same image (its camera.size is the image's size).
     fn save_scene(&self, path: &Path) -> anyhow::Result<String> {
         let (scene, _) = self.view.rendered().context("no frame has been rendered yet")?;
+        let mut scene = scene.clone();
+        // A weather map path is relative to where the viewer runs; the saved file may live
+        // elsewhere, and relative paths in scene files mean relative to the file: save it whole.
+        if let Some(map) = &mut scene.clouds.weather_map {
+            *map = std::fs::canonicalize(&*map).with_context(|| format!("cannot resolve the weather map path {}", map.display()))?;
+        }
         let text = scene.to_toml_string();
         // Read it back as `cumulus render` will: it must parse, validate and be the same scene.
         let back = Scene::parse(&text, &path.display().to_string(), &[]).context("the saved scene does not read back")?;
-        anyhow::ensure!(back == *scene, "the saved scene reads back differently");
+        anyhow::ensure!(back == scene, "the saved scene reads back differently");
         let header = "# Saved by `cumulus view`; `cumulus render` reproduces the viewer's image.\n";
         output::write_text(path, &format!("{header}{text}"))?;
         Ok(format!("wrote {}", path.display()))

@@ -220,7 +220,7 @@ fn luts_status(ui: &mut Ui, luts: &Readiness) {
     match luts {
         Readiness::Ready => {}
         Readiness::Building { stage, fraction } => {
-            ui.label("Building particle LUTs (clouds keep their old LUTs meanwhile):");
+            ui.label("Building particle LUTs (the window goes on rendering meanwhile):");
             ui.add(egui::ProgressBar::new(*fraction).text(format!("{stage} {:.0}%", fraction * 100.0)));
         }
         Readiness::Failed(why) => {

@@ -52,10 +52,12 @@ pub fn write_exr(path: &Path, size: [u32; 2], pixels: &[[f32; 4]]) -> anyhow::Re
     })
 }
 
-/// A file name in the current folder that does not exist yet: `prefix-NNNN.ext`.
+/// A name in the current folder that does not exist yet: `prefix-NNNN.ext`, or `prefix-NNNN`
+/// when `ext` is empty (a folder).
 pub fn next_free(prefix: &str, ext: &str) -> PathBuf {
+    let dot = if ext.is_empty() { "" } else { "." };
     (1..)
-        .map(|n| PathBuf::from(format!("{prefix}-{n:04}.{ext}")))
+        .map(|n| PathBuf::from(format!("{prefix}-{n:04}{dot}{ext}")))
         .find(|p| !p.exists())
         .expect("some number is free")
 }
