@@ -71,7 +71,7 @@ impl ApplicationHandler for App {
 
     fn window_event(&mut self, event_loop: &ActiveEventLoop, _: WindowId, event: WindowEvent) {
         let Some(r) = &mut self.running else { return };
-        match r.window_event(event_loop, event) {
+        match r.window_event(event) {
             Ok(true) => {}
             Ok(false) => event_loop.exit(),
             Err(e) => self.fail(event_loop, e),
@@ -186,7 +186,7 @@ impl Running {
     }
 
     /// Handles one window event; `Ok(false)` asks the loop to end.
-    fn window_event(&mut self, event_loop: &ActiveEventLoop, event: WindowEvent) -> anyhow::Result<bool> {
+    fn window_event(&mut self, event: WindowEvent) -> anyhow::Result<bool> {
         let response = self.ui.state.on_window_event(&self.window, &event);
         if response.repaint {
             self.window.request_redraw();
@@ -222,7 +222,7 @@ impl Running {
                 };
                 self.camera.wheel(notches);
             }
-            WindowEvent::RedrawRequested => return self.redraw(event_loop),
+            WindowEvent::RedrawRequested => return self.redraw(),
             _ => {}
         }
         Ok(true)
@@ -270,7 +270,7 @@ impl Running {
         }
     }
 
-    fn redraw(&mut self, event_loop: &ActiveEventLoop) -> anyhow::Result<bool> {
+    fn redraw(&mut self) -> anyhow::Result<bool> {
         if self.gpu.device_lost() {
             self.recover_device()?;
         }
@@ -335,7 +335,7 @@ impl Running {
         if self.gpu.device_lost() {
             return Ok(true);
         }
-        let actions = self.draw_window(rendered)?;
+        let actions = self.draw_window()?;
         for action in actions {
             self.act(action);
         }
@@ -345,7 +345,6 @@ impl Running {
             self.finish()?;
             return Ok(false);
         }
-        let _ = event_loop;
         Ok(true)
     }
 
@@ -387,7 +386,7 @@ impl Running {
     /// Runs egui for the panel and overlays, paints the scene image and the UI into the window;
     /// returns the panel's actions. A window screenshot request is painted a second time into an
     /// offscreen target and written.
-    fn draw_window(&mut self, rendered: bool) -> anyhow::Result<Vec<Action>> {
+    fn draw_window(&mut self) -> anyhow::Result<Vec<Action>> {
         let raw = self.ui.state.take_egui_input(&self.window);
         let mut actions = Vec::new();
         let ctx = self.ui.ctx.clone();
@@ -415,7 +414,6 @@ impl Running {
                 self.timings_overlay(ui.ctx());
             }
         });
-        let _ = rendered;
         self.ui.state.handle_platform_output(&self.window, full.platform_output);
         let ppp = full.pixels_per_point;
         let primitives = self.ui.ctx.tessellate(full.shapes, ppp);

@@ -112,3 +112,21 @@ impl LutBuilds {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cumulus_core::scene::{DensityModel, LutQuality, PhaseModel};
+
+    /// If `LutSettings::new` starts reading another cloud setting, `copy_lut_inputs` must copy
+    /// it too, or the stand-in clouds shown during a build would ask for the new LUTs.
+    #[test]
+    fn copying_the_lut_inputs_gives_the_same_lut_settings() {
+        let from = Clouds { density_model: DensityModel::Pyroclastic, seed: 7, phase: PhaseModel::Hg, phase_g: 0.5, droplet_diameter_um: 10.0, lut_quality: LutQuality::Low, ..Clouds::default() };
+        let mut to = Clouds { coverage: 0.9, rings: 2, ..Clouds::default() };
+        assert_ne!(settings_of(&from), settings_of(&to));
+        copy_lut_inputs(&from, &mut to);
+        assert_eq!(settings_of(&from), settings_of(&to));
+        assert_eq!((to.coverage, to.rings), (0.9, 2), "only the LUT inputs are copied");
+    }
+}
