@@ -40,6 +40,7 @@ pub enum DebugArg {
     ParticleBounds,
     LightMap,
     TileHeatMap,
+    SegmentCount,
 }
 
 pub fn run(args: &SceneArgs, out: Outputs) -> anyhow::Result<()> {
@@ -66,6 +67,7 @@ pub fn run(args: &SceneArgs, out: Outputs) -> anyhow::Result<()> {
             DebugArg::ParticleBounds => DebugView::ParticleBounds,
             DebugArg::LightMap => DebugView::LightMap,
             DebugArg::TileHeatMap => DebugView::TileHeatMap,
+            DebugArg::SegmentCount => DebugView::SegmentCount,
         },
     })
 }

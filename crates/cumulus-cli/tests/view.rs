@@ -221,7 +221,7 @@ fn view_recovers_from_a_lost_device() {
 fn every_debug_view_renders() {
     let Some(display) = display(3) else { return };
     let dir = scratch("view_debug");
-    for view in ["lut-slices", "particle-bounds", "light-map", "tile-heat-map"] {
+    for view in ["lut-slices", "particle-bounds", "light-map", "tile-heat-map", "segment-count"] {
         let shot = dir.join(format!("{view}.png"));
         let o = cumulus(
             Some(&display),

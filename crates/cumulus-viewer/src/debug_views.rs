@@ -24,10 +24,11 @@ pub enum DebugView {
     ParticleBounds,
     LightMap,
     TileHeatMap,
+    SegmentCount,
 }
 
 impl DebugView {
-    pub const ALL: [DebugView; 5] = [DebugView::None, DebugView::LutSlices, DebugView::ParticleBounds, DebugView::LightMap, DebugView::TileHeatMap];
+    pub const ALL: [DebugView; 6] = [DebugView::None, DebugView::LutSlices, DebugView::ParticleBounds, DebugView::LightMap, DebugView::TileHeatMap, DebugView::SegmentCount];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -36,6 +37,7 @@ impl DebugView {
             DebugView::ParticleBounds => "particle bounds",
             DebugView::LightMap => "light-space transmittance",
             DebugView::TileHeatMap => "particles per tile",
+            DebugView::SegmentCount => "segments per pixel",
         }
     }
 }
@@ -68,6 +70,8 @@ pub struct DebugViews {
     light_map: Option<TextureHandle>,
     particles: Vec<cumulus_core::field::Particle>,
     tiles: Option<TileCounts>,
+    /// Per-pixel segment counts as an overlay image, and the largest count.
+    segments: Option<(TextureHandle, u32)>,
     pub error: Option<String>,
 }
 
@@ -103,6 +107,7 @@ impl DebugViews {
             DebugView::ParticleBounds => self.update_particles(ctx, scene_view),
             DebugView::LightMap => self.update_light_map(ctx, scene_view, egui_ctx),
             DebugView::TileHeatMap => self.update_tiles(ctx, scene_view),
+            DebugView::SegmentCount => self.update_segments(ctx, scene_view, egui_ctx),
         };
         let error = result.err().map(|e| format!("debug view {}: {e:#}", view.name()));
         if error.is_some() && error != self.error {
@@ -190,6 +195,66 @@ impl DebugViews {
         Ok(())
     }
 
+    /// Counts, per pixel of the cloud image, the particle segments its ray crosses: the
+    /// particles of its tile (the camera bins' lists, as the tile pass reads them) whose
+    /// ellipsoid the ray enters in front of the camera and before the ground. Computed on the
+    /// CPU from the read-back bins, so it needs no output from the tile pass; that pass also
+    /// stops early behind opaque cloud, which this count does not (it is what a pixel would
+    /// blend without the early stop).
+    fn update_segments(&mut self, ctx: &GpuContext, scene_view: &SceneView, egui_ctx: &egui::Context) -> anyhow::Result<()> {
+        let (Some((raster, size)), Some(field), Some((scene, image_size))) = (scene_view.renderer.rasterizer(), scene_view.renderer.field(), scene_view.rendered()) else {
+            self.segments = None;
+            return Ok(());
+        };
+        let Some(bins) = raster.bins() else {
+            self.segments = None;
+            return Ok(());
+        };
+        let read = |buffer: &wgpu::Buffer, bytes: u64| cumulus::gpu::readback::read_buffer(&ctx.device, &ctx.queue, buffer, 0, bytes);
+        let counts: Vec<u32> = bytemuck::pod_collect_to_vec(&read(&field.counts, 8)?);
+        let kept = u64::from(counts[0]);
+        let particles: Vec<cumulus_core::field::Particle> = if kept == 0 { Vec::new() } else { bytemuck::pod_collect_to_vec(&read(&field.particles, kept * cumulus::field::PARTICLE_BYTES)?) };
+        let ranges: Vec<[u32; 2]> = bytemuck::pod_collect_to_vec(&read(&bins.ranges, 8 * u64::from(bins.tiles))?);
+        let keys = ranges.iter().map(|r| r[1]).max().unwrap_or(0).min(bins.capacity);
+        let values: Vec<u32> = if keys == 0 { Vec::new() } else { bytemuck::pod_collect_to_vec(&read(&bins.values, 4 * u64::from(keys))?) };
+        // The tile pass's camera: the field's eye, the image's field of view (camera_view in
+        // the renderer, camera_ray in raster_common.wgsl).
+        let params = cumulus_core::field::FieldParams::new(scene, image_size[0] as f32 / image_size[1] as f32);
+        let (forward, right, up) = scene.camera.basis();
+        let tan_y = scene.camera.tan_half_fov_y();
+        let tan_x = tan_y * image_size[0] as f32 / image_size[1] as f32;
+        let planet = scene.atmosphere.planet_radius_m;
+        let centre = Vec3::new(0.0, -planet, 0.0);
+        let t = cumulus::raster::TILE_SIZE;
+        let tiles_x = size[0].div_ceil(t);
+        let mut count = vec![0u32; (size[0] * size[1]) as usize];
+        for y in 0..size[1] {
+            for x in 0..size[0] {
+                let ndc = (2.0 * (x as f32 + 0.5) / size[0] as f32 - 1.0, 1.0 - 2.0 * (y as f32 + 0.5) / size[1] as f32);
+                let dir = (forward + ndc.0 * tan_x * right + ndc.1 * tan_y * up).normalize();
+                let ground = ray_sphere_near(params.eye - centre, dir, planet).unwrap_or(f32::INFINITY);
+                let [first, end] = ranges[((y / t) * tiles_x + x / t) as usize];
+                let crossing = (first..end.min(keys))
+                    .filter_map(|k| particles.get(values[k as usize] as usize))
+                    .filter(|p| cumulus_core::field::occlusion::ray_ellipsoid(p, params.eye, dir).is_some_and(|(t0, t1)| t1.min(ground) > t0.max(0.0)))
+                    .count();
+                count[(y * size[0] + x) as usize] = crossing as u32;
+            }
+        }
+        let max = count.iter().copied().max().unwrap_or(0);
+        let pixels = count.iter().map(|&n| if n == 0 { Color32::TRANSPARENT } else { heat(n as f32 / max.max(1) as f32) }).collect();
+        let image = ColorImage::new([size[0] as usize, size[1] as usize], pixels);
+        self.segments = Some((egui_ctx.load_texture("cumulus.debug.segments", image, TextureOptions::NEAREST), max));
+        Ok(())
+    }
+
+    fn draw_segments(&self, painter: &egui::Painter, rect: Rect) {
+        let Some((texture, max)) = &self.segments else { return };
+        let uv = Rect::from_min_max(Pos2::new(0.0, 0.0), Pos2::new(1.0, 1.0));
+        painter.image(texture.id(), rect, uv, Color32::WHITE);
+        painter.text(rect.right_bottom() - egui::vec2(8.0, 8.0), egui::Align2::RIGHT_BOTTOM, format!("segments per pixel: 0 (clear) to {max} (red)"), egui::FontId::proportional(13.0), Color32::WHITE);
+    }
+
     /// Draws the selected view: overlays on `image_rect` (where the scene image is shown) or a
     /// window.
     pub fn draw(&mut self, view: DebugView, egui_ctx: &egui::Context, image_rect: Rect, scene: &Scene) {
@@ -202,6 +267,7 @@ impl DebugViews {
             DebugView::None => {}
             DebugView::ParticleBounds => self.draw_particles(&painter, image_rect, scene),
             DebugView::TileHeatMap => self.draw_tiles(&painter, image_rect),
+            DebugView::SegmentCount => self.draw_segments(&painter, image_rect),
             DebugView::LutSlices => self.draw_luts(egui_ctx),
             DebugView::LightMap => {
                 egui::Window::new("Light-space transmittance").default_pos(WINDOW_POS).default_width(260.0).show(egui_ctx, |ui| match &self.light_map {
@@ -280,4 +346,17 @@ impl DebugViews {
         }
         painter.text(rect.right_bottom() - egui::vec2(8.0, 8.0), egui::Align2::RIGHT_BOTTOM, format!("particles per {0}x{0} tile: 0 (clear) to {max} (red)", cumulus::raster::TILE_SIZE), egui::FontId::proportional(13.0), Color32::WHITE);
     }
+}
+
+/// Distance along the unit `dir` from `origin` (relative to a sphere's centre) to where it
+/// first enters the sphere of `radius`, if it does ahead.
+fn ray_sphere_near(origin: Vec3, dir: Vec3, radius: f32) -> Option<f32> {
+    let b = origin.dot(dir);
+    let c = origin.length_squared() - radius * radius;
+    let disc = b * b - c;
+    if disc < 0.0 {
+        return None;
+    }
+    let t = -b - disc.sqrt();
+    (t > 0.0).then_some(t)
 }
