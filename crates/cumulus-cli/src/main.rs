@@ -1,12 +1,16 @@
 //! `cumulus`: render, benchmark and inspect Cumulus scenes from the command line.
 
 mod bench;
+mod compare;
+mod display;
 mod export;
 mod info;
 mod output;
 mod precompute;
 mod preview;
+mod reference;
 mod render;
+mod report;
 mod verify;
 mod view;
 
@@ -129,6 +133,72 @@ enum Command {
         #[arg(long, value_name = "METRES", value_parser = parse_extent)]
         top_view_extent: Option<f32>,
     },
+    /// Path-trace the ground truth of the same frame `render` draws (CPU, all scattering
+    /// orders): OpenEXR with linear radiance and the clouds' opacity (A), plus a JSON sidecar.
+    Reference {
+        #[command(flatten)]
+        scene: SceneArgs,
+        /// Samples per pixel.
+        #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
+        spp: u32,
+        /// Random seed (the image is deterministic for a seed).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output OpenEXR.
+        #[arg(short, long, default_value = "ref.exr")]
+        output: PathBuf,
+        /// Also write a tonemapped PNG.
+        #[arg(long, value_name = "FILE")]
+        png: Option<PathBuf>,
+        /// Samples per pixel per progressive pass; the EXR is rewritten after each (default spp/8).
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+        pass_spp: Option<u32>,
+    },
+    /// Compare a linear-radiance EXR with a reference EXR: relMSE, MAPE, RMSE, mean HDR-FLIP.
+    Compare {
+        /// The image under test.
+        test: PathBuf,
+        /// The reference.
+        reference: PathBuf,
+        /// Pixels compared: all, or the clouds (needs an opacity channel, as references have).
+        #[arg(long, value_enum, default_value_t = compare::Mask::All)]
+        mask: compare::Mask,
+        /// Write the FLIP error map as a PNG heat map (magma).
+        #[arg(long, value_name = "FILE")]
+        heatmap: Option<PathBuf>,
+        /// Print {relmse, mape, rmse, flip_mean, pixels} as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The quality-and-speed report: every preset's reference and its volume, alpha and
+    /// ray-march frames, compared and timed; writes DIR/report.md, report.json and
+    /// contact_sheet.png.
+    Report {
+        /// Output directory.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Image size of every frame.
+        #[arg(long, value_name = "WxH", value_parser = parse_size, default_value = "96x54")]
+        size: [u32; 2],
+        /// Samples per pixel of the references.
+        #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+        spp: u32,
+        /// Seed of the references.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Ray-march step counts, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "8,32,128", value_parser = clap::value_parser!(u32).range(1..=4096))]
+        steps: Vec<u32>,
+        /// Presets (scenes/NAME.toml), comma-separated.
+        #[arg(long, value_delimiter = ',', default_values_t = report::PRESETS.iter().map(|s| s.to_string()).collect::<Vec<_>>())]
+        presets: Vec<String>,
+        /// Frames timed per mode (after one untimed).
+        #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=1000))]
+        frames: u32,
+        /// Override a scene key in every preset (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
+    },
     /// Describe the GPU adapter the renderer picks: name, backend, driver, features, limits.
     Info,
     /// Open the interactive viewer: a window showing the renderer with a panel of live
@@ -211,6 +281,14 @@ fn main() -> ExitCode {
             &scene,
             &export::Options { particles: particles.as_deref(), volume: volume.as_deref(), bounds, res, top_view: top_view.as_deref(), top_view_size, top_view_extent },
         ),
+        Command::Reference { scene, spp, seed, output, png, pass_spp } => reference::run(
+            &scene,
+            &reference::Options { spp, seed, output: &output, png: png.as_deref(), pass_spp, quiet: false },
+        ),
+        Command::Compare { test, reference, mask, heatmap, json } => compare::run(&test, &reference, mask, heatmap.as_deref(), json),
+        Command::Report { out, size, spp, seed, steps, presets, frames, overrides } => {
+            report::run(&report::Options { out: &out, size, spp, seed, steps: &steps, presets: &presets, frames, overrides: &overrides })
+        }
         Command::Info => info::run(),
         Command::View { scene, frames, screenshot, screenshot_window, exr, save_scene, record, paused, timer, debug } => {
             view::run(&scene, view::Outputs { frames, screenshot, screenshot_window, exr, save_scene, record, paused, timer, debug })

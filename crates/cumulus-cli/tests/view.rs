@@ -153,7 +153,16 @@ fn view_renders_clouds_and_panel_takes_screenshots_and_exits() {
     // Bottom right, clear of the panel and the timings: the scene as rendered.
     let clear = mean_diff(&scene_img, &window_img, 440, 230, 40, 40);
     assert!(clear < 2.0, "the window's scene area differs from the scene screenshot by {clear}");
-    assert!(exr.exists());
+    let hdr = exr::prelude::read_first_rgba_layer_from_file(
+        &exr,
+        |res, _| vec![[0f32; 3]; res.width() * res.height()],
+        |px: &mut Vec<[f32; 3]>, pos, (r, g, b, _a): (f32, f32, f32, f32)| px[pos.y() * 480 + pos.x()] = [r, g, b],
+    )
+    .expect("EXR decodes");
+    let radiance = &hdr.layer_data.channel_data.pixels;
+    assert_eq!(radiance.len(), 480 * 270);
+    // Linear radiance, not display values: the sky is thousands of cd/m^2.
+    assert!(radiance.iter().flatten().all(|v| v.is_finite() && *v >= 0.0) && radiance[0][2] > 100.0, "EXR top-left {:?}", radiance[0]);
     let recorded = std::fs::read_dir(&frames).unwrap().count();
     assert!(recorded >= 3, "{recorded} recorded frames");
     // Atomic writes: no temporary files left beside the outputs.

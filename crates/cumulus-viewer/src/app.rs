@@ -586,8 +586,8 @@ impl Running {
     }
 
     /// Writes the scene's linear radiance as EXR: the panel's button and `--exr`.
-    fn screenshot_exr(&self, path: &Path) -> anyhow::Result<String> {
-        let (size, pixels) = self.view.read_hdr(&self.gpu.ctx)?;
+    fn screenshot_exr(&mut self, path: &Path) -> anyhow::Result<String> {
+        let (size, pixels) = self.view.read_hdr(&self.gpu.ctx, &mut self.ui.renderer)?;
         output::write_exr(path, size, &pixels)?;
         Ok(format!("wrote {}", path.display()))
     }

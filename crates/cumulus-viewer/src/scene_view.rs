@@ -154,9 +154,16 @@ impl SceneView {
         Ok((*size, bytemuck::pod_collect_to_vec(&bytes)))
     }
 
-    /// The linear radiance (cd/m^2) of the image on screen, read back.
-    pub fn read_hdr(&self, ctx: &GpuContext) -> anyhow::Result<([u32; 2], Vec<[f32; 4]>)> {
-        let (Some((_, size)), Some(hdr)) = (&self.rendered, self.renderer.hdr_texture()) else { anyhow::bail!("no frame has been rendered yet") };
-        Ok((*size, cumulus::gpu::read_texture_rgba32f(&ctx.device, &ctx.queue, hdr)?))
+    /// The linear radiance (cd/m^2) of the image on screen, read back. The renderer keeps it
+    /// only on request (16 bytes a pixel), so the first call turns that on and renders the
+    /// frame again.
+    pub fn read_hdr(&mut self, ctx: &GpuContext, egui: &mut egui_wgpu::Renderer) -> anyhow::Result<([u32; 2], Vec<[f32; 4]>)> {
+        let Some((scene, size)) = self.rendered.clone() else { anyhow::bail!("no frame has been rendered yet") };
+        if self.renderer.hdr_texture().is_none() {
+            self.renderer.set_hdr_output(true);
+            self.render(ctx, egui, &scene, size, true)?;
+        }
+        let hdr = self.renderer.hdr_texture().ok_or_else(|| anyhow::anyhow!("the renderer kept no radiance image"))?;
+        Ok((size, cumulus::gpu::read_texture_rgba32f(&ctx.device, &ctx.queue, hdr)?))
     }
 }

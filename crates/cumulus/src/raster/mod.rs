@@ -1,7 +1,8 @@
 //! The screen tile rasterizer: the camera view's binning (exact perspective bounds of the
 //! ellipsoids into 16 × 16-pixel tiles, sorted nearest first on the GPU) and the per-tile
 //! compute pass that shades every particle per pixel from the precomputed LUTs and blends them
-//! as volumes (`raster.wgsl`). Output: cloud radiance and transmittance (RGBA32F) and a
+//! as volumes (`raster.wgsl`). Output: cloud radiance and transmittance (RGBA16F: cloud radiance
+//! stays far below the f16 limit of 65504 cd/m^2, and 8-bit display needs no more) and a
 //! representative cloud depth (R32F) per pixel, which the sky pass composes.
 
 use crate::binning::bins::TileBins;
@@ -13,13 +14,16 @@ use bytemuck::{Pod, Zeroable};
 use cumulus_core::phase::PhaseFunction;
 use glam::Vec3;
 
+/// The clouds' radiance + transmittance target.
+pub const CLOUD_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+
 /// Pixels per tile side (WGSL `TILE_SIZE`).
 pub const TILE_SIZE: u32 = 16;
 /// Most open segments a pixel can keep (WGSL `MAX_PENDING`).
 pub const MAX_PENDING: u32 = 4;
 
 /// How overlapping particles are merged.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Blending {
     /// Volume-aware blending keeping up to this many open segments per pixel (1..=4).
     Volume(u32),
@@ -27,7 +31,7 @@ pub enum Blending {
     Alpha,
     /// The brute-force baseline: a ray march through the summed density field with a shadow
     /// march at every step (`raymarch.wgsl`).
-    Raymarch { view_steps: u32, shadow_steps: u32 },
+    Raymarch { view_steps: u32, shadow_steps: u32, shell_m: [f32; 2] },
 }
 
 /// WGSL `RaymarchParams` (raymarch.wgsl).
@@ -39,6 +43,9 @@ pub struct RaymarchParams {
     pub density_model: u32,
     pub _pad: u32,
     pub phase: [f32; 4],
+    /// Altitudes (m) of the shell the particles lie in: the march covers the ray's part in it.
+    pub shell_m: [f32; 2],
+    pub _pad2: [u32; 2],
 }
 
 /// WGSL `RasterUniform` (raster_common.wgsl).
@@ -115,8 +122,11 @@ pub struct Rasterizer {
     blending: Blending,
 }
 
-/// Tile keys per visible-particle slot the camera bins start with (they grow on overflow).
-const KEYS_PER_SLOT: u32 = 8;
+/// Tile keys per lattice slot the camera bins start with (they grow on overflow, see
+/// `Renderer::grow_if_overflowed`): the default scene at 1920x1080 needs 0.8 per slot (43,547
+/// keys for 52,992 slots); views from inside or into the layer need more and grow the bins once,
+/// where starting at the worst case would hold ten times what most frames use.
+const KEYS_PER_SLOT: u32 = 1;
 
 impl Rasterizer {
     pub fn new(device: &wgpu::Device, atmosphere: &crate::atmosphere::AtmosphereResources, luts: &ParticleLuts, phase: &PhaseFunction, mean_fill: f32) -> Self {
@@ -176,7 +186,7 @@ impl Rasterizer {
         let tiles = [size[0].div_ceil(TILE_SIZE), size[1].div_ceil(TILE_SIZE)];
         let capacity = if capacity == 0 { field.lattice.slots().saturating_mul(KEYS_PER_SLOT).max(1 << 16) } else { capacity };
         let bins = TileBins::new(device, queue, tiles[0] * tiles[1], capacity)?;
-        let cloud = crate::gpu::storage_texture_2d(device, "cumulus.raster.cloud", size, wgpu::TextureFormat::Rgba32Float);
+        let cloud = crate::gpu::storage_texture_2d(device, "cumulus.raster.cloud", size, CLOUD_FORMAT);
         let depth = crate::gpu::storage_texture_2d(device, "cumulus.raster.depth", size, wgpu::TextureFormat::R32Float);
         let (cloud_view, depth_view) = (cloud.create_view(&Default::default()), depth.create_view(&Default::default()));
         let linear = |label, mode| {
@@ -233,8 +243,8 @@ impl Rasterizer {
             Blending::Volume(k) => k.clamp(1, MAX_PENDING),
             Blending::Alpha | Blending::Raymarch { .. } => 0,
         };
-        if let Blending::Raymarch { view_steps, shadow_steps } = self.blending {
-            let p = RaymarchParams { view_steps, shadow_steps, density_model: self.density_model, _pad: 0, phase: self.phase };
+        if let Blending::Raymarch { view_steps, shadow_steps, shell_m } = self.blending {
+            let p = RaymarchParams { view_steps, shadow_steps, density_model: self.density_model, _pad: 0, phase: self.phase, shell_m, _pad2: [0; 2] };
             queue.write_buffer(&self.raymarch_params, 0, bytemuck::bytes_of(&p));
         }
         let u = RasterUniform {
@@ -257,16 +267,22 @@ impl Rasterizer {
     }
 
     /// Records the camera binning, the sort and the tile pass (after the field and the light
-    /// occlusion of the frame).
-    pub fn encode(&self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, field: &CloudField) {
+    /// occlusion of the frame); the tile pass stops at the caller's depth (`caller`: the
+    /// `CallerDepth` uniform and the caller's depth view, or a stand-in the uniform disables).
+    pub fn encode(&self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, field: &CloudField, caller: (&wgpu::Buffer, &wgpu::TextureView)) {
         let t = self.targets.as_ref().expect("Rasterizer::resize before encode");
         t.bins.clear(encoder);
         self.bin_pass.dispatch_indirect(encoder, timer, &[&t.bin_group], &field.dispatch_args, 0);
         t.bins.encode_sort_and_ranges(device, encoder, timer);
         let tiles = [t.size[0].div_ceil(TILE_SIZE), t.size[1].div_ceil(TILE_SIZE), 1];
+        let pass = match self.blending {
+            Blending::Raymarch { .. } => &self.raymarch_pass,
+            _ => &self.raster_pass,
+        };
+        let caller_group = pass.bind_group(device, 2, &[(0, caller.0.as_entire_binding()), (1, wgpu::BindingResource::TextureView(caller.1))]);
         match self.blending {
-            Blending::Raymarch { .. } => self.raymarch_pass.dispatch(encoder, timer, &[&self.raymarch_atmosphere_group, &t.raymarch_group], tiles),
-            _ => self.raster_pass.dispatch(encoder, timer, &[&self.atmosphere_group, &t.raster_group], tiles),
+            Blending::Raymarch { .. } => self.raymarch_pass.dispatch(encoder, timer, &[&self.raymarch_atmosphere_group, &t.raymarch_group, &caller_group], tiles),
+            _ => self.raster_pass.dispatch(encoder, timer, &[&self.atmosphere_group, &t.raster_group, &caller_group], tiles),
         }
     }
 
