@@ -12,6 +12,7 @@ mod reference;
 mod render;
 mod report;
 mod verify;
+mod view;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -200,6 +201,40 @@ enum Command {
     },
     /// Describe the GPU adapter the renderer picks: name, backend, driver, features, limits.
     Info,
+    /// Open the interactive viewer: a window showing the renderer with a panel of live
+    /// parameters, debug views and timings (see docs/viewer.md). --size sets the window size
+    /// (default 960x540).
+    View {
+        #[command(flatten)]
+        scene: SceneArgs,
+        /// Render this many frames with the scene's clouds, write the requested outputs, exit.
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+        frames: Option<u32>,
+        /// On exit: the scene image (without the panel) as PNG.
+        #[arg(long, value_name = "FILE", requires = "frames")]
+        screenshot: Option<PathBuf>,
+        /// On exit: the whole window, panel included, as PNG.
+        #[arg(long, value_name = "FILE", requires = "frames")]
+        screenshot_window: Option<PathBuf>,
+        /// On exit: the scene's linear radiance (cd/m^2) as OpenEXR.
+        #[arg(long, value_name = "FILE", requires = "frames")]
+        exr: Option<PathBuf>,
+        /// On exit: the last frame's settings as a scene file that `cumulus render` reproduces.
+        #[arg(long, value_name = "FILE", requires = "frames")]
+        save_scene: Option<PathBuf>,
+        /// Record every rendered frame as PNG into this folder.
+        #[arg(long, value_name = "DIR")]
+        record: Option<PathBuf>,
+        /// Start with the clouds' time paused.
+        #[arg(long)]
+        paused: bool,
+        /// How passes are timed for the timings overlay.
+        #[arg(long, value_enum, default_value_t = view::TimerArg::Auto)]
+        timer: view::TimerArg,
+        /// Start with this debug view.
+        #[arg(long, value_enum, default_value_t = view::DebugArg::None)]
+        debug: view::DebugArg,
+    },
 }
 
 /// Parses `x0,y0,z0,x1,y1,z1` (six finite numbers).
@@ -255,6 +290,9 @@ fn main() -> ExitCode {
             report::run(&report::Options { out: &out, size, spp, seed, steps: &steps, presets: &presets, frames, overrides: &overrides })
         }
         Command::Info => info::run(),
+        Command::View { scene, frames, screenshot, screenshot_window, exr, save_scene, record, paused, timer, debug } => {
+            view::run(&scene, view::Outputs { frames, screenshot, screenshot_window, exr, save_scene, record, paused, timer, debug })
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
