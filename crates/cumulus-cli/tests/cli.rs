@@ -1,31 +1,8 @@
 //! The `cumulus` command end to end, on whatever adapter is present (the software GPU in CI).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn cumulus(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_cumulus"))
-        .args(args)
-        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
-        .output()
-        .expect("cumulus runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// A fresh, empty directory under the target dir for one test's outputs.
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn gpu_tests_skipped() -> bool {
-    std::env::var("CUMULUS_SKIP_GPU_TESTS").as_deref() == Ok("1")
-}
+use common::{cumulus, gpu_tests_skipped, scratch, stderr};
 
 #[test]
 fn render_writes_png_and_exr_and_nothing_else() {

@@ -5,31 +5,9 @@
 //! (low-quality LUTs, as the other CLI tests) must stay within the error measured for it when
 //! the references were made: a regression of the renderer fails here.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn cumulus(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_cumulus"))
-        .args(args)
-        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
-        .output()
-        .expect("cumulus runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn gpu_tests_skipped() -> bool {
-    std::env::var("CUMULUS_SKIP_GPU_TESTS").as_deref() == Ok("1")
-}
+use common::{cumulus, gpu_tests_skipped, scratch, stderr};
 
 fn reference(preset: &str) -> String {
     format!("{}/tests/data/reference/{preset}.exr", env!("CARGO_MANIFEST_DIR"))

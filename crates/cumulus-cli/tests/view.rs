@@ -5,21 +5,12 @@
 //! Needs `Xvfb` on PATH when `DISPLAY` is unset (Debian/Ubuntu: `apt-get install xvfb`);
 //! `CUMULUS_SKIP_GPU_TESTS=1` skips these tests instead.
 
+mod common;
+
+use common::{gpu_tests_skipped, scratch, stderr};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn gpu_tests_skipped() -> bool {
-    std::env::var("CUMULUS_SKIP_GPU_TESTS").as_deref() == Ok("1")
-}
-
-/// A fresh, empty directory under the target dir for one test's outputs.
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// The particle LUTs shared by these tests, so they are computed once.
 fn lut_cache() -> PathBuf {
@@ -98,10 +89,6 @@ fn cumulus_with(display: Option<&Display>, args: &[&str], envs: &[(&str, &str)])
     };
     command.envs(envs.iter().copied());
     command.output().expect("cumulus runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 fn rgba(path: &Path) -> image::RgbaImage {

@@ -236,21 +236,39 @@ impl RaySegments<'_> {
         }
     }
 
+    /// The next tentative collision along the ray, sampled against the interval majorants:
+    /// its distance, the extinction there and the majorant it was drawn with; `None` past the
+    /// end. Both trackers below walk these (the memoryless exponential restarts at every
+    /// interval boundary).
+    fn next_tentative(&mut self, t: &mut Option<f32>, uniform: &mut impl FnMut() -> f64) -> Option<(f32, f32, f32)> {
+        loop {
+            let from = match *t {
+                Some(at) => at,
+                None => {
+                    if !self.advance() {
+                        return None;
+                    }
+                    self.start
+                }
+            };
+            let next = from + (-(1.0 - uniform()).ln() / f64::from(self.majorant)) as f32;
+            if next >= self.end {
+                *t = None;
+                continue;
+            }
+            *t = Some(next);
+            let sigma = self.medium.extinction(self.origin + self.dir * next, &self.active);
+            return Some((next, sigma, self.majorant));
+        }
+    }
+
     /// Delta (Woodcock) tracking: samples the first real collision with density
     /// σ(t)·exp(−∫σ), using the interval majorants. `uniform` draws numbers in [0, 1).
     pub fn delta_track(&mut self, uniform: &mut impl FnMut() -> f64) -> Collision {
-        while self.advance() {
-            let mut t = self.start;
-            loop {
-                t += (-(1.0 - uniform()).ln() / f64::from(self.majorant)) as f32;
-                if t >= self.end {
-                    break;
-                }
-                let x = self.origin + self.dir * t;
-                let sigma = self.medium.extinction(x, &self.active);
-                if uniform() * f64::from(self.majorant) < f64::from(sigma) {
-                    return Collision::At(t);
-                }
+        let mut t = None;
+        while let Some((at, sigma, majorant)) = self.next_tentative(&mut t, uniform) {
+            if uniform() * f64::from(majorant) < f64::from(sigma) {
+                return Collision::At(at);
             }
         }
         Collision::None
@@ -260,22 +278,14 @@ impl RaySegments<'_> {
     /// 0.1: an unbiased estimate of the transmittance to `t_max`.
     pub fn ratio_track(&mut self, uniform: &mut impl FnMut() -> f64) -> f64 {
         let mut transmittance = 1.0f64;
-        while self.advance() {
-            let mut t = self.start;
-            loop {
-                t += (-(1.0 - uniform()).ln() / f64::from(self.majorant)) as f32;
-                if t >= self.end {
-                    break;
+        let mut t = None;
+        while let Some((_, sigma, majorant)) = self.next_tentative(&mut t, uniform) {
+            transmittance *= 1.0 - f64::from(sigma / majorant).min(1.0);
+            if transmittance < 0.1 {
+                if uniform() >= transmittance / 0.1 {
+                    return 0.0;
                 }
-                let x = self.origin + self.dir * t;
-                let sigma = self.medium.extinction(x, &self.active);
-                transmittance *= 1.0 - f64::from(sigma / self.majorant).min(1.0);
-                if transmittance < 0.1 {
-                    if uniform() >= transmittance / 0.1 {
-                        return 0.0;
-                    }
-                    transmittance = 0.1;
-                }
+                transmittance = 0.1;
             }
         }
         transmittance
