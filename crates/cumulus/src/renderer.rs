@@ -91,8 +91,9 @@ pub struct Renderer {
     no_shadows: NoShadows,
     /// Cloud inputs of the sky pass (shadows, cloud targets, shafts); see `bind_sky_clouds`.
     sky_clouds: wgpu::BindGroup,
-    /// The frame renders a given particle set instead of generating the field.
-    fixed_particles: bool,
+    /// The frame renders a given particle set instead of generating the field; it lies between
+    /// these altitudes (m), the shell the ray march covers.
+    fixed_shell_m: Option<[f32; 2]>,
     /// Light occlusion runs (render.occlusion = "tiling").
     occlusion: bool,
     /// The sky pass's light-shaft settings (WGSL `Shafts` in sky.wgsl).
@@ -110,17 +111,17 @@ struct Clouds {
     raster: Option<(crate::lut::LutSettings, crate::lut::ParticleLuts, crate::raster::Rasterizer, [u32; 2])>,
 }
 
-/// How the rasterizer merges particles for `render`'s mode.
-fn blending(render: &cumulus_core::scene::Render, clouds: &cumulus_core::scene::Clouds) -> crate::raster::Blending {
+/// How the rasterizer merges particles for `render`'s mode; the ray march covers the altitudes
+/// `shell_m` (m) the particles lie in.
+fn blending(render: &cumulus_core::scene::Render, shell_m: [f32; 2]) -> crate::raster::Blending {
     use crate::raster::Blending;
-    use cumulus_core::scene::BlendMode;
     match render.mode {
         BlendMode::Volume => Blending::Volume(render.blend_segments),
         BlendMode::Alpha => Blending::Alpha,
         BlendMode::Raymarch => Blending::Raymarch {
             view_steps: render.raymarch_steps,
             shadow_steps: render.shadow_steps,
-            shell_m: cumulus_core::field::generate::layer_shell(clouds),
+            shell_m,
         },
     }
 }
@@ -217,7 +218,7 @@ impl Renderer {
             clouds: None,
             no_shadows,
             sky_clouds,
-            fixed_particles: false,
+            fixed_shell_m: None,
             occlusion: true,
             shafts,
         }
@@ -250,7 +251,7 @@ impl Renderer {
         self.atmosphere_uniform = AtmosphereUniform::new(&scene.atmosphere, &scene.ground);
         self.frame_uniform = FrameUniform::new(scene, size);
         self.atmosphere.resources.upload(queue, &self.atmosphere_uniform, &self.frame_uniform);
-        self.fixed_particles = false;
+        self.fixed_shell_m = None;
         let shafts = [scene.clouds.altitude_m.to_bits(), u32::from(scene.render.light_shafts), SHAFT_STEPS, 0];
         queue.write_buffer(&self.shafts, 0, bytemuck::cast_slice(&shafts));
         self.prepare_field(device, queue, scene, size)
@@ -265,28 +266,16 @@ impl Renderer {
             return Err(Error::InvalidParam { name: "clouds.enabled".into(), value: "false".into(), allowed: "true to render particles".into() });
         };
         clouds.field.load(queue, particles)?;
-        self.fixed_particles = true;
         // The ray march covers the altitudes of the given particles, wherever they are.
-        if let BlendMode::Raymarch = scene.render.mode
-            && let Some((_, _, raster, _)) = &mut self.clouds.as_mut().expect("checked above").raster
-        {
-            let radius = f64::from(scene.atmosphere.planet_radius_m);
-            let altitude = |p: &cumulus_core::field::Particle| {
-                let c = glam::Vec3::from(p.center).as_dvec3() + glam::DVec3::new(0.0, radius, 0.0);
-                (c.length() - radius) as f32
-            };
-            let low = particles.iter().map(|p| altitude(p) - p.radius()).fold(f32::INFINITY, f32::min);
-            let high = particles.iter().map(|p| altitude(p) + p.radius()).fold(f32::NEG_INFINITY, f32::max);
-            if low <= high {
-                raster.set_blending(crate::raster::Blending::Raymarch {
-                    view_steps: scene.render.raymarch_steps,
-                    shadow_steps: scene.render.shadow_steps,
-                    shell_m: [low, high],
-                });
-                raster.prepare(queue, &camera_view(scene, &FieldParams::new(scene, size[0] as f32 / size[1] as f32), size), scene.clouds.extinction_per_m * scene.clouds.density);
-            }
-        }
-        Ok(())
+        let radius = f64::from(scene.atmosphere.planet_radius_m);
+        let altitude = |p: &cumulus_core::field::Particle| {
+            let c = glam::Vec3::from(p.center).as_dvec3() + glam::DVec3::new(0.0, radius, 0.0);
+            (c.length() - radius) as f32
+        };
+        let low = particles.iter().map(|p| altitude(p) - p.radius()).fold(f32::INFINITY, f32::min);
+        let high = particles.iter().map(|p| altitude(p) + p.radius()).fold(f32::NEG_INFINITY, f32::max);
+        self.fixed_shell_m = Some(if low <= high { [low, high] } else { [0.0, 0.0] });
+        self.prepare_field(device, queue, scene, size)
     }
 
     /// The clouds' radiance + transmittance and depth targets of the last frame.
@@ -320,7 +309,8 @@ impl Renderer {
         let mean_cosine = cumulus_core::phase::PhaseFunction::from_clouds(&scene.clouds).mean_cosine() as f32;
         clouds.light.prepare(queue, params.toward_sun, extinction * clouds.mean_fill, max_radius, mean_cosine, self.occlusion);
         if let Some((_, _, raster, _)) = &mut clouds.raster {
-            raster.set_blending(blending(&scene.render, &scene.clouds));
+            let shell_m = self.fixed_shell_m.unwrap_or_else(|| cumulus_core::field::generate::layer_shell(&scene.clouds));
+            raster.set_blending(blending(&scene.render, shell_m));
             raster.prepare(queue, &camera_view(scene, &params, size), extinction);
         }
         Ok(())
@@ -507,7 +497,7 @@ impl Renderer {
         if let Some(clouds) = &self.clouds {
             // The frame's cloud particles, from the ring lattice around the camera (unless a
             // fixed set was given).
-            if !self.fixed_particles {
+            if self.fixed_shell_m.is_none() {
                 clouds.field.encode(encoder, timer);
             }
             // Their sun transmittance and the light-space transmittance map, by light-space tiles.
