@@ -283,7 +283,7 @@ fn main() -> ExitCode {
         ),
         Command::Reference { scene, spp, seed, output, png, pass_spp } => reference::run(
             &scene,
-            &reference::Options { spp, seed, output: &output, png: png.as_deref(), pass_spp, quiet: false },
+            &reference::Options { sampling: reference::Sampling { spp, seed, pass_spp, quiet: false }, output: &output, png: png.as_deref() },
         ),
         Command::Compare { test, reference, mask, heatmap, json } => compare::run(&test, &reference, mask, heatmap.as_deref(), json),
         Command::Report { out, size, spp, seed, steps, presets, frames, overrides } => {

@@ -7,15 +7,21 @@ use cumulus_reference::tracer::{Image, Render};
 use std::path::Path;
 use std::time::Instant;
 
-/// How one reference is made.
-pub struct Options<'a> {
+/// How a reference is sampled.
+pub struct Sampling {
     pub spp: u32,
     pub seed: u64,
+    /// Samples per pixel per progressive pass (default spp/8).
+    pub pass_spp: Option<u32>,
+    /// No progress bar.
+    pub quiet: bool,
+}
+
+/// `cumulus reference`: the sampling and where the result goes.
+pub struct Options<'a> {
+    pub sampling: Sampling,
     pub output: &'a Path,
     pub png: Option<&'a Path>,
-    /// Samples per pixel per progressive pass (the EXR is rewritten after each).
-    pub pass_spp: Option<u32>,
-    pub quiet: bool,
 }
 
 /// What the sidecar records.
@@ -31,8 +37,9 @@ struct Provenance<'a> {
     threads: usize,
 }
 
-/// Renders the reference of `scene` at `size`; returns the image and the seconds it took.
-pub fn render(scene: &cumulus::model::Scene, size: [u32; 2], opts: &Options, on_pass: &mut dyn FnMut(&Image) -> anyhow::Result<()>) -> anyhow::Result<(Image, f64, usize)> {
+/// Renders the reference of `scene` at `size`, calling `on_pass` after each progressive pass;
+/// returns the image, the seconds it took and the particles of its field.
+pub fn render(scene: &cumulus::model::Scene, size: [u32; 2], opts: &Sampling, on_pass: &mut dyn FnMut(&Image) -> anyhow::Result<()>) -> anyhow::Result<(Image, f64, usize)> {
     let start = Instant::now();
     let frame = cumulus_reference::frame::from_scene(scene, size).context("building the frame's cloud field failed")?;
     let particles = frame.medium.len();
@@ -58,19 +65,20 @@ pub fn render(scene: &cumulus::model::Scene, size: [u32; 2], opts: &Options, on_
 }
 
 pub fn run(args: &SceneArgs, opts: &Options) -> anyhow::Result<()> {
-    if opts.spp == 0 {
+    let sampling = &opts.sampling;
+    if sampling.spp == 0 {
         anyhow::bail!("--spp 0: a reference needs at least one sample per pixel (allowed: 1..=1000000)");
     }
     let (scene, size) = args.load()?;
     let write = |image: &Image| crate::output::write_exr_rgba(opts.output, image.size, &image.radiance, &image.cloud_opacity);
-    let (image, seconds, particles) = render(&scene, size, opts, &mut |image| write(image))?;
-    write(&image)?;
+    // Each pass rewrites the EXR, the last one with the finished image.
+    let (image, seconds, particles) = render(&scene, size, sampling, &mut |image| write(image))?;
     let provenance = Provenance {
         scene: args.scene.as_ref().map_or_else(|| "scenes/default.toml".to_string(), |p| p.display().to_string()),
         overrides: &args.overrides,
         size,
-        spp: opts.spp,
-        seed: opts.seed,
+        spp: sampling.spp,
+        seed: sampling.seed,
         particles,
         seconds,
         threads: rayon::current_num_threads(),
@@ -86,8 +94,8 @@ pub fn run(args: &SceneArgs, opts: &Options) -> anyhow::Result<()> {
         opts.output.display(),
         size[0],
         size[1],
-        opts.spp,
-        opts.seed,
+        sampling.spp,
+        sampling.seed,
         sidecar.display()
     );
     Ok(())

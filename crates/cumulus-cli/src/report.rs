@@ -100,8 +100,8 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         let path = PathBuf::from("scenes").join(format!("{preset}.toml"));
         let scene = Scene::load(&path, opts.overrides).with_context(|| format!("preset {preset}: cannot load {}", path.display()))?;
         eprintln!("{preset}: reference, {} spp at {}x{}", opts.spp, opts.size[0], opts.size[1]);
-        let ref_opts = crate::reference::Options { spp: opts.spp, seed: opts.seed, output: Path::new(""), png: None, pass_spp: None, quiet: false };
-        let (reference, seconds, particles) = crate::reference::render(&scene, opts.size, &ref_opts, &mut |_| Ok(()))?;
+        let sampling = crate::reference::Sampling { spp: opts.spp, seed: opts.seed, pass_spp: None, quiet: false };
+        let (reference, seconds, particles) = crate::reference::render(&scene, opts.size, &sampling, &mut |_| Ok(()))?;
         let dir = opts.out.join(preset);
         std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
         crate::output::write_exr_rgba(&dir.join("reference.exr"), opts.size, &reference.radiance, &reference.cloud_opacity)?;

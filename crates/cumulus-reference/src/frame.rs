@@ -10,11 +10,10 @@ use cumulus_core::noise::NoiseVolume;
 use cumulus_core::phase::PhaseFunction;
 use cumulus_core::Scene;
 
-/// The camera of `scene` at image size `size` (the renderer's: the field's curved-Earth eye,
-/// the scene's orientation and field of view).
+/// The camera of `scene` at image size `size` (the renderer's: the field's curved-Earth eye in
+/// `params`, the scene's orientation and field of view).
 #[must_use]
-pub fn camera(scene: &Scene, size: [u32; 2]) -> Camera {
-    let params = FieldParams::new(scene, size[0] as f32 / size[1] as f32);
+pub fn camera(scene: &Scene, params: &FieldParams, size: [u32; 2]) -> Camera {
     let (forward, right, up) = scene.camera.basis();
     let tan_y = scene.camera.tan_half_fov_y();
     Camera { eye: params.eye, forward, right, up, tan_half: [tan_y * size[0] as f32 / size[1] as f32, tan_y], size }
@@ -26,11 +25,10 @@ pub fn camera(scene: &Scene, size: [u32; 2]) -> Camera {
 pub fn from_scene(scene: &Scene, size: [u32; 2]) -> Result<Frame, WeatherMapError> {
     let clouds = &scene.clouds;
     let noise = NoiseVolume::new(clouds.seed);
+    let params = FieldParams::new(scene, size[0] as f32 / size[1] as f32);
     let particles = if clouds.enabled {
         let maps = CoverageMaps::new(clouds)?;
-        let mut params = FieldParams::new(scene, size[0] as f32 / size[1] as f32);
-        params.frustum = Frustum::everything();
-        params.generate(&maps, &noise)
+        FieldParams { frustum: Frustum::everything(), ..params.clone() }.generate(&maps, &noise)
     } else {
         Vec::new()
     };
@@ -39,6 +37,6 @@ pub fn from_scene(scene: &Scene, size: [u32; 2]) -> Result<Frame, WeatherMapErro
         medium: Medium::new(&particles, Shape::Model(clouds.density_model), noise, sigma),
         environment: Environment::from_scene(scene),
         phase: PhaseFunction::from_clouds(clouds),
-        camera: camera(scene, size),
+        camera: camera(scene, &params, size),
     })
 }
