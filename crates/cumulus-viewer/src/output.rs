@@ -13,7 +13,7 @@ fn temp_path(path: &Path) -> PathBuf {
 
 /// Runs `write` on a temporary path and renames the result onto `path`; removes the temporary
 /// file on failure.
-fn atomically(path: &Path, write: impl FnOnce(&Path) -> anyhow::Result<()>) -> anyhow::Result<()> {
+pub fn atomically(path: &Path, write: impl FnOnce(&Path) -> anyhow::Result<()>) -> anyhow::Result<()> {
     if path.file_name().is_none() {
         anyhow::bail!("{} is not a file path", path.display());
     }
