@@ -1,5 +1,5 @@
 //! `cumulus reference`: the path-traced ground truth of a scene's frame, as OpenEXR (linear
-//! radiance in R, G, B; the clouds' opacity in A) with a JSON sidecar recording how it was made.
+//! radiance in R, G, B; the clouds' opacity in A; the ground's fraction in `ground`) with a JSON sidecar recording how it was made.
 
 use crate::SceneArgs;
 use anyhow::Context;
@@ -70,7 +70,16 @@ pub fn run(args: &SceneArgs, opts: &Options) -> anyhow::Result<()> {
         anyhow::bail!("--spp 0: a reference needs at least one sample per pixel (allowed: 1..=1000000)");
     }
     let (scene, size) = args.load()?;
-    let write = |image: &Image| crate::output::write_exr_rgba(opts.output, image.size, &image.radiance, &image.cloud_opacity);
+    use crate::output::ImageFormat;
+    ImageFormat::of(opts.output, "-o", &[ImageFormat::Exr])?;
+    if let Some(png) = opts.png {
+        ImageFormat::of(png, "--png", &[ImageFormat::Png])?;
+    }
+    let sidecar = sidecar_path(opts.output);
+    let mut outputs = vec![("-o", opts.output), ("the sidecar", sidecar.as_path())];
+    outputs.extend(opts.png.map(|p| ("--png", p)));
+    crate::output::check_outputs(&outputs)?;
+    let write = |image: &Image| crate::output::write_reference_exr(opts.output, image);
     // Each pass rewrites the EXR, the last one with the finished image.
     let (image, seconds, particles) = render(&scene, size, sampling, &mut |image| write(image))?;
     let provenance = Provenance {
@@ -83,7 +92,6 @@ pub fn run(args: &SceneArgs, opts: &Options) -> anyhow::Result<()> {
         seconds,
         threads: rayon::current_num_threads(),
     };
-    let sidecar = sidecar_path(opts.output);
     crate::output::write_bytes(&sidecar, serde_json::to_string_pretty(&provenance)?.as_bytes())?;
     if let Some(png) = opts.png {
         let pixels = crate::display::tonemap(&image.radiance, &scene);

@@ -1,22 +1,23 @@
 //! `cumulus report --out DIR`: the quality-and-speed report. For each preset at a small size:
 //! the path-traced reference, the renderer's `volume`, `alpha` and `raymarch` (at several step
-//! counts) frames, their error against the reference over the clouds, their GPU times, and a
-//! contact sheet of the images and FLIP heat maps; written as `DIR/report.md`,
+//! counts) frames, their error against the reference over the clouds (per pixel and over 4x4
+//! block averages), the lighting of their clouds and ground against the reference's, their GPU
+//! times, and a contact sheet of the images and FLIP heat maps; written as `DIR/report.md`,
 //! `DIR/report.json` and `DIR/contact_sheet.png`.
 
-use crate::compare::{compare_images, Mask};
+use crate::compare::{comparison, LightingReport, Mask, DEFAULT_BLOCK};
 use crate::output::ExrImage;
 use anyhow::Context;
 use cumulus::gpu::{GpuContext, Timer};
 use cumulus::model::scene::BlendMode;
 use cumulus::model::Scene;
-use cumulus_reference::metrics::{heatmap, Metrics};
+use cumulus_reference::metrics::{heatmap, BlockMetrics, Metrics};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The presets the report covers, in `scenes/`.
-pub const PRESETS: &[&str] = &["default", "sunset", "overcast", "flythrough"];
+pub const PRESETS: &[&str] = &["default", "sunset", "overcast", "flythrough", "above"];
 
 pub struct Options<'a> {
     pub out: &'a Path,
@@ -32,7 +33,11 @@ pub struct Options<'a> {
 #[derive(Serialize)]
 struct ModeRow {
     mode: String,
+    /// Per-pixel errors over the clouds.
     metrics: Metrics,
+    /// The same over 4x4 block averages.
+    block: BlockMetrics,
+    lighting: LightingReport,
     raster_ms: f64,
     frame_ms: f64,
 }
@@ -104,8 +109,8 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         let (reference, seconds, particles) = crate::reference::render(&scene, opts.size, &sampling, &mut |_| Ok(()))?;
         let dir = opts.out.join(preset);
         std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        crate::output::write_exr_rgba(&dir.join("reference.exr"), opts.size, &reference.radiance, &reference.cloud_opacity)?;
-        let reference = ExrImage { size: opts.size, rgb: reference.radiance, alpha: Some(reference.cloud_opacity) };
+        crate::output::write_reference_exr(&dir.join("reference.exr"), &reference)?;
+        let reference = ExrImage { size: opts.size, rgb: reference.radiance, alpha: Some(reference.cloud_opacity), ground: Some(reference.ground_fraction) };
         let mut images = vec![crate::display::tonemap(&reference.rgb, &scene)];
         let mut heats = vec![vec![[0, 0, 0, 255]; (opts.size[0] * opts.size[1]) as usize]];
         let mut modes = Vec::new();
@@ -116,16 +121,18 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             let name = mode_name(mode, steps);
             let image = cumulus::render_image(&ctx, &s, opts.size).with_context(|| format!("{preset}: rendering {name} failed"))?;
             let rgb: Vec<[f32; 3]> = image.hdr.iter().map(|p| [p[0], p[1], p[2]]).collect();
-            let test = ExrImage { size: opts.size, rgb, alpha: None };
+            let test = ExrImage { size: opts.size, rgb, alpha: None, ground: None };
             crate::output::write_exr(&dir.join(format!("{name}.exr")), opts.size, &image.hdr)?;
-            let names = [Path::new(&name), Path::new("reference")];
-            let (metrics, flip) = compare_images(&test, &reference, Mask::Clouds, names)?;
+            let names = [Path::new(&name), Path::new("reference"), Path::new("")];
+            let (c, flip) = comparison(&test, &reference, None, Mask::Clouds, DEFAULT_BLOCK, names, false)?;
             let mut timer = Timer::wall(&ctx.device, &ctx.queue);
             let (raster_ms, frame_ms, _) = crate::bench::time_raster(&ctx, &s, opts.size, opts.frames, &mut timer)?;
-            eprintln!("  {name:>13}: relMSE {:.4}, FLIP {:.4}, frame {frame_ms:.1} ms", metrics.relmse, metrics.flip_mean);
+            let metrics = c.errors.pixel;
+            let clouds = c.lighting.clouds.map_or(f64::NAN, |l| l.mean_luminance_ratio);
+            eprintln!("  {name:>13}: relMSE {:.4}, FLIP {:.4}, cloud luminance ratio {clouds:.3}, frame {frame_ms:.1} ms", metrics.relmse, metrics.flip_mean);
             images.push(crate::display::tonemap(&test.rgb, &scene));
             heats.push(heatmap(&flip, opts.size));
-            modes.push(ModeRow { mode: name, metrics, raster_ms, frame_ms });
+            modes.push(ModeRow { mode: name, metrics, block: c.errors.block, lighting: c.lighting, raster_ms, frame_ms });
         }
         let volume = &modes[0];
         let marches: Vec<(f64, f64)> = modes.iter().filter(|m| m.mode.starts_with("raymarch")).map(|m| (m.metrics.relmse, m.frame_ms)).collect();
@@ -183,6 +190,35 @@ fn markdown(r: &Report, opts: &Options) -> String {
         for m in &p.modes {
             let e = &m.metrics;
             let _ = writeln!(md, "| {} | {} | {:.4} | {:.3} | {:.3} | {:.1} | {:.1} |", p.preset, m.mode, e.relmse, e.mape, e.flip_mean, m.raster_ms, m.frame_ms);
+        }
+    }
+    let _ = writeln!(
+        md,
+        "\nLighting against the reference: mean and median Rec. 709 luminance of the cloud pixels (reference opacity \
+         above 0.1) over the reference's, the mean blue over mean red of those pixels in both, the mean luminance of \
+         the ground pixels (at least 90 % of the reference's camera rays first meet the ground) over the reference's, \
+         and the relMSE of {DEFAULT_BLOCK}x{DEFAULT_BLOCK} block averages over the clouds (where most of the reference's \
+         noise averages out).\n"
+    );
+    let _ = writeln!(md, "| preset | mode | cloud luminance, mean ratio | median ratio | blue/red, test | blue/red, reference | ground luminance ratio | block relMSE | FLIP |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let ratio = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.3}"));
+    for p in &r.presets {
+        for m in &p.modes {
+            let (clouds, ground) = (m.lighting.clouds, m.lighting.ground);
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} | {} | {} | {:.4} | {:.3} |",
+                p.preset,
+                m.mode,
+                ratio(clouds.map(|l| l.mean_luminance_ratio)),
+                ratio(clouds.map(|l| l.median_luminance_ratio)),
+                ratio(clouds.map(|l| l.test.blue_red)),
+                ratio(clouds.map(|l| l.reference.blue_red)),
+                ratio(ground.map(|l| l.mean_luminance_ratio)),
+                m.block.relmse,
+                m.metrics.flip_mean
+            );
         }
     }
     let _ = writeln!(md, "\n| preset | particles | reference s | ray march / volume frame time at volume's relMSE |");

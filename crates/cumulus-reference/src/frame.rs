@@ -4,7 +4,7 @@
 
 use crate::environment::Environment;
 use crate::medium::{Medium, Shape};
-use crate::tracer::{Camera, Frame};
+use crate::tracer::{Camera, Frame, SunSampling};
 use cumulus_core::field::{CoverageMaps, FieldParams, Frustum, WeatherMapError};
 use cumulus_core::noise::NoiseVolume;
 use cumulus_core::phase::PhaseFunction;
@@ -38,5 +38,6 @@ pub fn from_scene(scene: &Scene, size: [u32; 2]) -> Result<Frame, WeatherMapErro
         environment: Environment::from_scene(scene),
         phase: PhaseFunction::from_clouds(clouds),
         camera: camera(scene, &params, size),
+        sun_sampling: SunSampling::Mis,
     })
 }

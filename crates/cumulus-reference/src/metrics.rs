@@ -3,6 +3,11 @@
 //! High Dynamic Range Images"), the last built on the LDR-FLIP of the `nv-flip` crate: the
 //! images are exposed over the reference's range, tone mapped (FLIP's ACES fit), and the
 //! per-pixel error is the largest LDR-FLIP over the exposures.
+//!
+//! Beside the per-pixel errors: the same errors of block-averaged images ([`compare_blocks`]),
+//! where a path-traced reference's Monte-Carlo noise mostly averages out and a test's bias does
+//! not; and the lighting statistics of a set of pixels ([`lighting`], [`compare_lighting`]):
+//! how bright and how blue the clouds or the ground are, whatever their per-pixel noise.
 
 use serde::Serialize;
 
@@ -51,6 +56,121 @@ pub fn compare(test: &[[f32; 3]], reference: &[[f32; 3]], size: [u32; 2], mask: 
     let n = pixels.max(1) as f64;
     let metrics = Metrics { relmse: sq_rel / (3.0 * n), mape: abs_rel / (3.0 * n), rmse: (sq / (3.0 * n)).sqrt(), flip_mean: flip_sum / n, pixels };
     (metrics, flip)
+}
+
+/// The errors of `test` against `reference` averaged over blocks of `block` × `block` pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BlockMetrics {
+    /// Side of a block, pixels.
+    pub block: u32,
+    /// relMSE of the block averages.
+    pub relmse: f64,
+    /// MAPE of the block averages.
+    pub mape: f64,
+    /// Mean HDR-FLIP of the image of block averages (one block, one pixel).
+    pub flip_mean: f64,
+    /// Blocks compared.
+    pub blocks: usize,
+}
+
+/// The image of the means of `block` × `block` pixel blocks (those at the right and bottom edges
+/// hold what remains); returns it and its size.
+#[must_use]
+pub fn block_average(image: &[[f32; 3]], size: [u32; 2], block: u32) -> (Vec<[f32; 3]>, [u32; 2]) {
+    let block = block.max(1);
+    let out = [size[0].div_ceil(block), size[1].div_ceil(block)];
+    let mut sums = vec![([0.0f64; 3], 0u32); (out[0] * out[1]) as usize];
+    for (k, p) in image.iter().enumerate() {
+        let (x, y) = (k as u32 % size[0], k as u32 / size[0]);
+        let cell = &mut sums[((y / block) * out[0] + x / block) as usize];
+        for (sum, &v) in cell.0.iter_mut().zip(p) {
+            *sum += f64::from(v);
+        }
+        cell.1 += 1;
+    }
+    (sums.iter().map(|(s, n)| s.map(|v| (v / f64::from((*n).max(1))) as f32)).collect(), out)
+}
+
+/// The blocks (as [`block_average`] lays them out) at least half of whose pixels `mask` keeps.
+#[must_use]
+pub fn block_mask(mask: &[bool], size: [u32; 2], block: u32) -> Vec<bool> {
+    let block = block.max(1);
+    let out = [size[0].div_ceil(block), size[1].div_ceil(block)];
+    let mut counts = vec![(0u32, 0u32); (out[0] * out[1]) as usize];
+    for (k, &m) in mask.iter().enumerate() {
+        let (x, y) = (k as u32 % size[0], k as u32 / size[0]);
+        let cell = &mut counts[((y / block) * out[0] + x / block) as usize];
+        cell.0 += u32::from(m);
+        cell.1 += 1;
+    }
+    counts.iter().map(|&(kept, all)| 2 * kept >= all && kept > 0).collect()
+}
+
+/// Compares the block averages of `test` and `reference` over the blocks most of whose pixels
+/// `mask` keeps (all when `None`).
+#[must_use]
+pub fn compare_blocks(test: &[[f32; 3]], reference: &[[f32; 3]], size: [u32; 2], mask: Option<&[bool]>, block: u32) -> BlockMetrics {
+    let (t, blocks) = block_average(test, size, block);
+    let (r, _) = block_average(reference, size, block);
+    let kept = mask.map(|m| block_mask(m, size, block));
+    let (m, _) = compare(&t, &r, blocks, kept.as_deref());
+    BlockMetrics { block: block.max(1), relmse: m.relmse, mape: m.mape, flip_mean: m.flip_mean, blocks: m.pixels }
+}
+
+/// How bright and how blue a set of pixels is.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Lighting {
+    /// Pixels counted (those of the mask with finite radiance).
+    pub pixels: usize,
+    /// Mean Rec. 709 luminance, cd/m².
+    pub mean_luminance: f64,
+    /// Median Rec. 709 luminance, cd/m².
+    pub median_luminance: f64,
+    /// Mean blue over mean red.
+    pub blue_red: f64,
+}
+
+/// The lighting of the pixels of `image` that `mask` keeps and whose radiance is finite; `None`
+/// if there are none.
+#[must_use]
+pub fn lighting(image: &[[f32; 3]], mask: &[bool]) -> Option<Lighting> {
+    let kept: Vec<[f32; 3]> = image.iter().zip(mask).filter(|&(p, &m)| m && p.iter().all(|v| v.is_finite())).map(|(p, _)| *p).collect();
+    if kept.is_empty() {
+        return None;
+    }
+    let mut y: Vec<f64> = kept.iter().map(|&p| luminance(p)).collect();
+    y.sort_by(f64::total_cmp);
+    let n = y.len();
+    let median = if n % 2 == 1 { y[n / 2] } else { 0.5 * (y[n / 2 - 1] + y[n / 2]) };
+    let channel_sum = |c: usize| kept.iter().map(|p| f64::from(p[c])).sum::<f64>();
+    Some(Lighting { pixels: n, mean_luminance: y.iter().sum::<f64>() / n as f64, median_luminance: median, blue_red: channel_sum(2) / channel_sum(0) })
+}
+
+/// The lighting of the same pixels in a test image and its reference, and their ratios.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LightingComparison {
+    pub test: Lighting,
+    pub reference: Lighting,
+    /// Test mean luminance over the reference's.
+    pub mean_luminance_ratio: f64,
+    /// Test median luminance over the reference's.
+    pub median_luminance_ratio: f64,
+    /// Test blue/red over the reference's.
+    pub blue_red_ratio: f64,
+}
+
+/// [`lighting`] of `test` and `reference` over `mask`, and their ratios; `None` if the mask keeps
+/// no finite pixel of either.
+#[must_use]
+pub fn compare_lighting(test: &[[f32; 3]], reference: &[[f32; 3]], mask: &[bool]) -> Option<LightingComparison> {
+    let (t, r) = (lighting(test, mask)?, lighting(reference, mask)?);
+    Some(LightingComparison {
+        test: t,
+        reference: r,
+        mean_luminance_ratio: t.mean_luminance / r.mean_luminance,
+        median_luminance_ratio: t.median_luminance / r.median_luminance,
+        blue_red_ratio: t.blue_red / r.blue_red,
+    })
 }
 
 fn luminance(p: [f32; 3]) -> f64 {
@@ -153,5 +273,52 @@ mod tests {
         // A mask selects pixels.
         let mask: Vec<bool> = (0..r.len()).map(|k| k < 10).collect();
         assert_eq!(compare(&scaled(1.05), &r, size, Some(&mask)).0.pixels, 10);
+    }
+
+    #[test]
+    fn block_averages_hold_the_means_of_their_pixels() {
+        // 5x3 in blocks of 2: 3x2 blocks, the last column and row partial.
+        let size = [5, 3];
+        let image: Vec<[f32; 3]> = (0..15).map(|k| [k as f32, 1.0, 2.0]).collect();
+        let (blocks, out) = block_average(&image, size, 2);
+        assert_eq!(out, [3, 2]);
+        assert_eq!(blocks[0], [(0.0 + 1.0 + 5.0 + 6.0) / 4.0, 1.0, 2.0]);
+        assert_eq!(blocks[2], [(4.0 + 9.0) / 2.0, 1.0, 2.0]);
+        assert_eq!(blocks[5], [14.0, 1.0, 2.0]);
+        let mask: Vec<bool> = (0..15).map(|k| k % 5 == 0).collect();
+        // Column 0 is half of the first blocks of each row; none of the others.
+        assert_eq!(block_mask(&mask, size, 2), vec![true, false, false, true, false, false]);
+    }
+
+    #[test]
+    fn block_errors_see_through_zero_mean_noise_but_not_a_bias() {
+        let size = [32, 32];
+        let r: Vec<[f32; 3]> = vec![[100.0; 3]; 1024];
+        // ±20 % in a checkerboard: large per-pixel errors, none in 2x2 block averages.
+        let noisy: Vec<[f32; 3]> = (0..1024u32).map(|k| [if (k % 32 + k / 32) % 2 == 0 { 120.0 } else { 80.0 }; 3]).collect();
+        let biased: Vec<[f32; 3]> = vec![[80.0; 3]; 1024];
+        let (pixel, _) = compare(&noisy, &r, size, None);
+        let block = compare_blocks(&noisy, &r, size, None, 2);
+        assert!(pixel.relmse > 0.03 && block.relmse < 1e-12, "{pixel:?} {block:?}");
+        assert_eq!((block.block, block.blocks), (2, 256));
+        let block = compare_blocks(&biased, &r, size, None, 2);
+        assert!((block.mape - 0.2).abs() < 1e-3, "{block:?}");
+    }
+
+    #[test]
+    fn lighting_measures_brightness_and_colour() {
+        let image = [[1.0, 1.0, 1.0], [2.0, 2.0, 4.0], [10.0, 10.0, 10.0], [f32::NAN, 0.0, 0.0], [7.0, 7.0, 7.0]];
+        let mask = [true, true, true, true, false];
+        let l = lighting(&image, &mask).unwrap();
+        assert_eq!(l.pixels, 3);
+        let y1 = luminance([2.0, 2.0, 4.0]);
+        assert!((l.median_luminance - y1).abs() < 1e-12);
+        assert!((l.mean_luminance - (1.0 + y1 + 10.0) / 3.0).abs() < 1e-9);
+        assert!((l.blue_red - 15.0 / 13.0).abs() < 1e-12);
+        assert!(lighting(&image, &[false; 5]).is_none());
+        let half: Vec<[f32; 3]> = image.iter().map(|p| p.map(|v| v * 0.5)).collect();
+        let c = compare_lighting(&half, &image, &mask).unwrap();
+        assert!((c.mean_luminance_ratio - 0.5).abs() < 1e-9 && (c.median_luminance_ratio - 0.5).abs() < 1e-9);
+        assert!((c.blue_red_ratio - 1.0).abs() < 1e-9);
     }
 }

@@ -3,16 +3,28 @@
 //!
 //! Per camera sample: delta tracking finds the first real collision; every collision
 //! scatters (the droplets' albedo is 1) with the clouds' phase function; at each scattering
-//! vertex and each ground hit the sun is sampled directly (next-event estimation, its
-//! transmittance by ratio tracking through the clouds); a path that leaves the clouds picks up
-//! the sky's radiance, one that hits the ground reflects diffusely (cosine-sampled). Paths end
-//! only by leaving or by Russian roulette on their throughput (which only the ground lowers):
-//! no cut on the number of bounces, so thick clouds are not darkened. The camera ray's first
-//! event is then seen through the air (aerial perspective to its distance).
+//! vertex and each ground hit the sun is sampled directly (next-event estimation toward a point
+//! of its disk, its transmittance by ratio tracking through the clouds); a path that leaves the
+//! clouds picks up the sky's radiance, one that hits the ground reflects diffusely
+//! (cosine-sampled). Paths end only by leaving or by Russian roulette on their throughput (which
+//! only the ground lowers): no cut on the number of bounces, so thick clouds are not darkened.
+//! The camera ray's first event is then seen through the air (aerial perspective to its
+//! distance).
+//!
+//! The sun is a disk of the scene's angular radius with limb darkening
+//! (`cumulus_core::atmosphere::sun_disk`, the renderer's). [`SunSampling::Mis`] gathers each
+//! vertex's sunlight by multiple importance sampling (Veach 1997, ch. 9, balance heuristic),
+//! unbiased: a point of the disk drawn in proportion to its radiance (next-event estimation),
+//! and the path's continuation (phase function, or the ground's cosine) when it leaves through
+//! the disk, each weighted by its density over the sum of both. With the droplets' forward
+//! peak (~2700 per steradian, about as wide as the sun) this removes only part of the variance:
+//! most fireflies come from a path direction that happens to point at the sun before the next
+//! vertex (the sun's aureole), which this does not sample.
 
 use crate::environment::{AirPath, Environment};
 use crate::medium::{Collision, Medium};
 use crate::rng::Pcg32;
+use cumulus_core::atmosphere::{sun_disk, SUN_ANGULAR_RADIUS};
 use cumulus_core::phase::PhaseFunction;
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
@@ -24,6 +36,17 @@ const ROULETTE_AFTER: u32 = 3;
 const GROUND_OFFSET_M: f32 = 0.05;
 /// Farthest any ray is followed, m (beyond the field and any ground in view).
 const FAR_M: f32 = 2.0e6;
+/// How sunlight is gathered at scattering vertices and ground hits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SunSampling {
+    /// Next-event estimation only: a point of the disk at every vertex, paths continued from the
+    /// phase function (or the ground's cosine) and not counting the sun when they leave.
+    /// Unbiased; kept to measure the other against.
+    NextEvent,
+    /// Multiple importance sampling of the disk and the continuation: see the module
+    /// documentation. The default.
+    Mis,
+}
 
 /// A pinhole camera: the renderer's (`raster_common.wgsl` `camera_ray`).
 #[derive(Debug, Clone, Copy)]
@@ -52,6 +75,7 @@ pub struct Frame {
     pub environment: Environment,
     pub phase: PhaseFunction,
     pub camera: Camera,
+    pub sun_sampling: SunSampling,
 }
 
 /// One path's result.
@@ -74,6 +98,9 @@ pub struct Image {
     /// The fraction of a pixel's samples whose first event was in the clouds: an estimate of the
     /// clouds' opacity along the pixel (the cloud mask of `cumulus compare`).
     pub cloud_opacity: Vec<f32>,
+    /// The fraction of a pixel's samples whose first event was the ground (not the clouds, not
+    /// the sky): the ground mask of `cumulus compare`. The sky's fraction is what remains.
+    pub ground_fraction: Vec<f32>,
     /// Samples per pixel accumulated.
     pub spp: u32,
 }
@@ -91,24 +118,77 @@ fn around(axis: Vec3, cos_theta: f64, phi: f64) -> Vec3 {
     (b1 * (sin_theta * phi.cos()) + b2 * (sin_theta * phi.sin()) + a * cos_theta).normalize().as_vec3()
 }
 
-impl Frame {
-    /// Unbiased estimate of the clouds' transmittance from `x` toward the sun.
-    fn sun_transmittance(&self, x: Vec3, rng: &mut Pcg32) -> f64 {
-        if self.environment.sun_illuminance == DVec3::ZERO {
-            return 0.0;
+/// The angle between unit vectors `a` and `b`, radians, accurate for small angles (from the
+/// cross product, insensitive to the f32 vectors' rounding of their length).
+fn angle(a: Vec3, b: Vec3) -> f64 {
+    let (a, b) = (a.as_dvec3(), b.as_dvec3());
+    a.cross(b).length().atan2(a.dot(b))
+}
+
+/// A direction over the sun disk about `toward_sun`, drawn in proportion to its limb-darkened
+/// radiance (uniform over the cone, kept with probability I(μ)/I(1)): its density per steradian
+/// is [`sun_density`].
+fn sample_sun_disk(toward_sun: Vec3, rng: &mut Pcg32) -> Vec3 {
+    let cos_max = f64::from(SUN_ANGULAR_RADIUS).cos();
+    let peak = sun_disk(1.0);
+    loop {
+        let cos_theta = 1.0 - rng.next_f64() * (1.0 - cos_max);
+        let phi = 2.0 * PI * rng.next_f64();
+        if rng.next_f64() * peak <= sun_disk(cos_theta) {
+            return around(toward_sun, cos_theta, phi);
         }
-        self.medium.segments(x, self.environment.toward_sun, FAR_M).ratio_track(&mut || rng.next_f64())
+    }
+}
+
+/// Density per steradian of [`sample_sun_disk`] at `dir`: the normalised disk profile (0 off
+/// the disk), which is also the disk's radiance per unit illuminance.
+fn sun_density(toward_sun: Vec3, dir: Vec3) -> f64 {
+    sun_disk(angle(toward_sun, dir).cos())
+}
+
+/// The balance heuristic's weight of a technique of density `p` against one of density `other`.
+fn balance(p: f64, other: f64) -> f64 {
+    if p > 0.0 { p / (p + other) } else { 0.0 }
+}
+
+/// How the last direction of a path was drawn, for the weight of the sun it may hit.
+#[derive(Clone, Copy)]
+enum Drawn {
+    /// The camera ray: the image's jittered rays see the disk ([`Render`] adds it).
+    Camera,
+    /// From a vertex, with this density per steradian.
+    Density(f64),
+}
+
+impl Frame {
+    /// Unbiased estimate of the clouds' transmittance from `x` along `dir` (toward the sun).
+    fn sun_transmittance(&self, x: Vec3, dir: Vec3, rng: &mut Pcg32) -> f64 {
+        self.medium.segments(x, dir, FAR_M).ratio_track(&mut || rng.next_f64())
+    }
+
+    /// The sunlight gathered at a cloud vertex `x` reached along `d` by next-event estimation
+    /// toward a point of the disk (its radiance over its density is the illuminance), weighted
+    /// against the continuation's escape through the disk when `mis`; per unit throughput.
+    fn sun_at_vertex(&self, x: Vec3, d: Vec3, mis: bool, rng: &mut Pcg32) -> DVec3 {
+        let sun = self.environment.toward_sun;
+        let toward = sample_sun_disk(sun, rng);
+        let phase = self.phase.eval(angle(d, toward).cos());
+        let weight = if mis { balance(sun_density(sun, toward), phase) } else { 1.0 };
+        self.environment.sun_at(x) * (phase * self.sun_transmittance(x, toward, rng) * weight)
     }
 
     /// One path from `origin` along unit `dir`.
     pub fn trace(&self, origin: Vec3, dir: Vec3, rng: &mut Pcg32) -> PathSample {
         let env = &self.environment;
         let sun = env.toward_sun;
+        let has_sun = env.sun_illuminance != DVec3::ZERO;
+        let mis = self.sun_sampling == SunSampling::Mis;
         let (mut o, mut d) = (origin, dir);
         let mut throughput = DVec3::ONE;
         let mut radiance = DVec3::ZERO;
         let mut first_event_m = None;
         let mut cloud = false;
+        let mut drawn = Drawn::Camera;
         for bounce in 0u32.. {
             let ground = env.ground_distance(o, d);
             let t_max = ground.map_or(FAR_M, |t| t as f32);
@@ -120,12 +200,13 @@ impl Frame {
                         first_event_m = Some(f64::from(t));
                         cloud = true;
                     }
-                    // Next-event estimation of the sun: phase × transmittance × sunlight.
-                    let phase = self.phase.eval(f64::from(d.dot(sun)));
-                    let lit = env.sun_at(x) * (phase * self.sun_transmittance(x, rng));
-                    radiance += throughput * lit;
-                    let cos_theta = self.phase.sample(rng.next_f64(), rng.next_f64());
-                    d = around(d, cos_theta, 2.0 * PI * rng.next_f64());
+                    if has_sun {
+                        radiance += throughput * self.sun_at_vertex(x, d, mis, rng);
+                    }
+                    let next = around(d, self.phase.sample(rng.next_f64(), rng.next_f64()), 2.0 * PI * rng.next_f64());
+                    let density = self.phase.eval(angle(d, next).cos());
+                    drawn = Drawn::Density(density);
+                    d = next;
                     o = x;
                 }
                 (Collision::None, Some(t)) => {
@@ -135,21 +216,33 @@ impl Frame {
                         first_event_m = Some(t);
                     }
                     let n = env.ground_normal(x);
-                    let cos_sun = f64::from(n.dot(sun));
                     let lifted = x + n * GROUND_OFFSET_M;
-                    if cos_sun > 0.0 {
-                        let lit = env.sun_at(x) * (cos_sun / PI * self.sun_transmittance(lifted, rng));
-                        radiance += throughput * albedo * lit;
+                    if has_sun {
+                        let toward = sample_sun_disk(sun, rng);
+                        let cos_sun = f64::from(n.dot(toward));
+                        if cos_sun > 0.0 {
+                            let transmittance = self.sun_transmittance(lifted, toward, rng);
+                            let weight = if mis { balance(sun_density(sun, toward), cos_sun / PI) } else { 1.0 };
+                            radiance += throughput * albedo * env.sun_at(x) * (cos_sun / PI * transmittance * weight);
+                        }
                     }
                     throughput *= albedo;
                     // Cosine-weighted hemisphere: the Lambertian BRDF's cos/π cancels its pdf.
                     let cos_theta = rng.next_f64().sqrt();
                     d = around(n, cos_theta, 2.0 * PI * rng.next_f64());
+                    drawn = Drawn::Density(f64::from(n.dot(d)).max(0.0) / PI);
                     o = lifted;
                 }
                 (Collision::None, None) => {
                     if bounce > 0 {
                         radiance += throughput * env.sky(env.altitude(o), d);
+                    }
+                    if let (true, Drawn::Density(density)) = (mis && has_sun, drawn) {
+                        // The continuation left through the sun disk: its share of the sunlight.
+                        let disk = sun_density(sun, d);
+                        if disk > 0.0 {
+                            radiance += throughput * env.sun_at(o) * (disk * balance(density, disk));
+                        }
                     }
                     break;
                 }
@@ -180,6 +273,7 @@ pub struct Render<'a> {
     pixels: Vec<PixelAir>,
     sum: Vec<DVec3>,
     cloud_hits: Vec<u32>,
+    ground_hits: Vec<u32>,
     spp: u32,
 }
 
@@ -197,7 +291,7 @@ impl<'a> Render<'a> {
             })
             .collect();
         let n = (w * h) as usize;
-        Self { frame, seed, pixels, sum: vec![DVec3::ZERO; n], cloud_hits: vec![0; n], spp: 0 }
+        Self { frame, seed, pixels, sum: vec![DVec3::ZERO; n], cloud_hits: vec![0; n], ground_hits: vec![0; n], spp: 0 }
     }
 
     /// Adds `spp` samples to every pixel; `progress(rows_done)` is called as rows finish.
@@ -210,8 +304,9 @@ impl<'a> Render<'a> {
         self.sum
             .par_chunks_mut(w)
             .zip(self.cloud_hits.par_chunks_mut(w))
+            .zip(self.ground_hits.par_chunks_mut(w))
             .enumerate()
-            .for_each(|(y, (sums, hits))| {
+            .for_each(|(y, ((sums, hits), ground_hits))| {
                 for x in 0..w {
                     let k = y * w + x;
                     let pixel = &pixels[k];
@@ -226,6 +321,7 @@ impl<'a> Render<'a> {
                             None => pixel.sky + frame.environment.sun_disk(cam.eye, dir),
                         };
                         hits[x] += u32::from(sample.cloud);
+                        ground_hits[x] += u32::from(sample.first_event_m.is_some() && !sample.cloud);
                     }
                 }
                 progress(1);
@@ -241,6 +337,7 @@ impl<'a> Render<'a> {
             size: self.frame.camera.size,
             radiance: self.sum.iter().map(|s| (*s / n).as_vec3().to_array()).collect(),
             cloud_opacity: self.cloud_hits.iter().map(|&c| (f64::from(c) / n) as f32).collect(),
+            ground_fraction: self.ground_hits.iter().map(|&c| (f64::from(c) / n) as f32).collect(),
             spp: self.spp,
         }
     }

@@ -1,13 +1,14 @@
 //! The frame path tracer against analytic answers: transmittance through a homogeneous sphere,
 //! single scattering of an optically thin one, energy conservation of a non-absorbing one, the
-//! error's fall with the sample count, and determinism.
+//! error's fall with the sample count, determinism, and the multiple importance sampling of the
+//! sun disk against plain next-event estimation.
 
 use cumulus_core::field::Particle;
 use cumulus_core::noise::NoiseVolume;
 use cumulus_core::phase::PhaseFunction;
 use cumulus_reference::environment::{Environment, Sky};
 use cumulus_reference::medium::{Medium, Shape};
-use cumulus_reference::tracer::{Camera, Frame, Render};
+use cumulus_reference::tracer::{Camera, Frame, Render, SunSampling};
 use cumulus_reference::Pcg32;
 use glam::{DVec3, Quat, Vec3};
 use std::f64::consts::PI;
@@ -23,7 +24,7 @@ fn sphere(density: f32) -> Particle {
         rotation: Quat::IDENTITY.to_array(),
         id: 0,
         flags: 1,
-        sun_transmittance: [1.0; 2],
+        sun_optical_depth: [0.0; 2],
     }
 }
 
@@ -42,6 +43,7 @@ fn frame(sigma: f32, toward_sun: Vec3, sky: Sky, phase: PhaseFunction) -> Frame 
         },
         phase,
         camera: Camera { eye: Vec3::new(0.0, 0.0, -400.0), forward: Vec3::Z, right: Vec3::X, up: Vec3::Y, tan_half: [0.3, 0.3], size: [16, 16] },
+        sun_sampling: SunSampling::Mis,
     }
 }
 
@@ -194,3 +196,55 @@ fn an_image_is_deterministic_for_its_seed_whatever_the_threads_and_passes() {
     };
     assert_ne!(one_pass.radiance, other_seed.radiance);
 }
+
+/// Per-pixel statistics of `seeds` independent renders of `frame` at `spp`: the mean image's
+/// average over pixels with its standard error, the mean over pixels of the per-pixel variance
+/// between seeds, the brightest pixel of any render, and the seconds per sample per pixel.
+fn seed_statistics(frame: &Frame, spp: u32, seeds: u64) -> (f64, f64, f64, f64, f64) {
+    let start = std::time::Instant::now();
+    let images: Vec<Vec<f64>> = (1..=seeds)
+        .map(|seed| {
+            let mut r = Render::new(frame, seed);
+            r.add_samples(spp, &|_| {});
+            r.image().radiance.iter().map(|p| f64::from(p[0])).collect()
+        })
+        .collect();
+    let seconds = start.elapsed().as_secs_f64() / (seeds as f64 * f64::from(spp));
+    let n = seeds as f64;
+    let pixels = images[0].len();
+    let per_seed: Vec<f64> = images.iter().map(|im| im.iter().sum::<f64>() / pixels as f64).collect();
+    let mean = per_seed.iter().sum::<f64>() / n;
+    let stderr = (per_seed.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
+    let variance = (0..pixels)
+        .map(|k| {
+            let m = images.iter().map(|im| im[k]).sum::<f64>() / n;
+            images.iter().map(|im| (im[k] - m).powi(2)).sum::<f64>() / (n - 1.0)
+        })
+        .sum::<f64>()
+        / pixels as f64;
+    let max = images.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
+    (mean, stderr, variance, max, seconds)
+}
+
+/// A dense cloud against a sun just behind it (the droplets' phase function, the sun disk),
+/// where plain next-event estimation has a heavy tail: multiple importance sampling of the disk
+/// and the continuation gives the same mean and no more variance (measured 4.6 against 5.3:
+/// the aureole, which neither samples, holds most of it).
+#[test]
+fn sun_mis_agrees_with_next_event_estimation_in_mean_with_no_more_variance() {
+    let backlit = |sun_sampling| Frame { sun_sampling, ..frame(0.05, Vec3::new(0.05, 0.03, 1.0), Sky::Black, PhaseFunction::hg_draine(20.0)) };
+    let (spp, seeds) = (16, 8);
+    let (nee_mean, nee_err, nee_var, nee_max, nee_s) = seed_statistics(&backlit(SunSampling::NextEvent), spp, seeds);
+    let (mis_mean, mis_err, mis_var, mis_max, mis_s) = seed_statistics(&backlit(SunSampling::Mis), spp, seeds);
+    eprintln!(
+        "next-event: mean {nee_mean:.4} ± {nee_err:.4}, pixel variance {nee_var:.4e}, max {nee_max:.2}, {:.1} µs/spp/pixel",
+        nee_s * 1e6 / 256.0
+    );
+    eprintln!(
+        "MIS:        mean {mis_mean:.4} ± {mis_err:.4}, pixel variance {mis_var:.4e}, max {mis_max:.2}, {:.1} µs/spp/pixel",
+        mis_s * 1e6 / 256.0
+    );
+    assert!((nee_mean - mis_mean).abs() < 4.0 * nee_err.hypot(mis_err), "means differ: {nee_mean} ± {nee_err} vs {mis_mean} ± {mis_err}");
+    assert!(mis_var <= nee_var, "variance {mis_var} with MIS, {nee_var} without");
+}
+

@@ -64,3 +64,30 @@ fn srgb_decode(encoded: vec3<f32>) -> vec3<f32> {
     let c = clamp(encoded, vec3<f32>(0.0), vec3<f32>(1.0));
     return select(pow((c + 0.055) / 1.055, vec3<f32>(2.4)), c / 12.92, c <= vec3<f32>(0.04045));
 }
+
+// Dither before 8-bit quantisation, so smooth gradients (the clear sky) show no bands: triangular
+// noise of +-1 code (the sum of two uniforms, whose quantisation error is then independent of
+// the signal and unbiased), from a stable hash of the pixel so still frames compare exactly.
+// Added to display-encoded values, the domain of the 8-bit codes (the embedding pass into sRGB
+// targets decodes and the hardware re-encodes the same codes). Its amplitude fades within one
+// code of black and white, so clipped values stay exact there.
+fn dither_8bit(encoded: vec3<f32>, pixel: vec2<u32>) -> vec3<f32> {
+    let h = pcg2d(pixel);
+    // Two uniforms in [0, 1) from the hash's high 24 bits.
+    let u = vec2<f32>(h >> vec2<u32>(8u)) * (1.0 / 16777216.0);
+    let c = clamp(encoded, vec3<f32>(0.0), vec3<f32>(1.0));
+    let room = min(c, 1.0 - c) * 255.0;
+    return c + (u.x + u.y - 1.0) * min(room, vec3<f32>(1.0)) / 255.0;
+}
+
+// A 2D integer hash (Jarzynski and Olano 2020, "Hash Functions for GPU Rendering", pcg2d).
+fn pcg2d(seed: vec2<u32>) -> vec2<u32> {
+    var v = seed * 1664525u + 1013904223u;
+    v.x += v.y * 1664525u;
+    v.y += v.x * 1664525u;
+    v = v ^ (v >> vec2<u32>(16u));
+    v.x += v.y * 1664525u;
+    v.y += v.x * 1664525u;
+    v = v ^ (v >> vec2<u32>(16u));
+    return v;
+}
