@@ -81,6 +81,12 @@ pub fn run(args: &SceneArgs, opts: &Options<'_>) -> anyhow::Result<()> {
     if opts.particles.is_none() && opts.volume.is_none() && opts.top_view.is_none() {
         bail!("nothing to export: give --particles FILE.json, --volume FILE.vol and/or --top-view FILE.png");
     }
+    if let Some(path) = opts.top_view {
+        crate::output::ImageFormat::of(path, "--top-view", &[crate::output::ImageFormat::Png])?;
+    }
+    let outputs: Vec<(&str, &std::path::Path)> =
+        [("--particles", opts.particles), ("--volume", opts.volume), ("--top-view", opts.top_view)].into_iter().filter_map(|(o, p)| Some((o, p?))).collect();
+    crate::output::check_outputs(&outputs)?;
     let ctx = cumulus::gpu::GpuContext::new()?;
     let (particles, visible, params) = cumulus::field::generate_frame(&ctx, &scene, size).context("generating the cloud field failed")?;
     let l = params.lattice;
@@ -124,7 +130,7 @@ pub fn run(args: &SceneArgs, opts: &Options<'_>) -> anyhow::Result<()> {
             None => bail!("--volume needs --box x0,y0,z0,x1,y1,z1 (metres, world frame)"),
         };
         let extent = bounds.max - bounds.min;
-        if !(extent.min_element() > 0.0) {
+        if extent.min_element().partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             bail!("--box {:?}: each max must exceed its min", opts.bounds.unwrap_or_default());
         }
         // `res` voxels along the longest side, cubic voxels.

@@ -154,21 +154,36 @@ enum Command {
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
         pass_spp: Option<u32>,
     },
-    /// Compare a linear-radiance EXR with a reference EXR: relMSE, MAPE, RMSE, mean HDR-FLIP.
+    /// Compare a linear-radiance EXR with a reference EXR: relMSE, MAPE, RMSE, mean HDR-FLIP,
+    /// per pixel and over block averages; the lighting (mean and median luminance, blue/red) of
+    /// the clouds and the ground in both; optionally the reference's noise floor.
     Compare {
         /// The image under test.
         test: PathBuf,
         /// The reference.
         reference: PathBuf,
-        /// Pixels compared: all, or the clouds (needs an opacity channel, as references have).
+        /// A second reference of the same frame with another seed: the same errors of it against
+        /// the reference are the reference's own noise floor.
+        #[arg(long, value_name = "REF2.exr")]
+        reference2: Option<PathBuf>,
+        /// Pixels compared: all, the clouds or the ground (need the opacity or ground channel
+        /// references have).
         #[arg(long, value_enum, default_value_t = compare::Mask::All)]
         mask: compare::Mask,
+        /// Side of the blocks (pixels) of the block-averaged errors.
+        #[arg(long, value_name = "N", default_value_t = compare::DEFAULT_BLOCK, value_parser = clap::value_parser!(u32).range(1..=1024))]
+        block: u32,
         /// Write the FLIP error map as a PNG heat map (magma).
         #[arg(long, value_name = "FILE")]
         heatmap: Option<PathBuf>,
-        /// Print {relmse, mape, rmse, flip_mean, pixels} as JSON.
+        /// Print the results as one JSON object: relmse, mape, rmse, flip_mean, pixels, block,
+        /// noise_floor, lighting, excluded_non_finite (see the README).
         #[arg(long)]
         json: bool,
+        /// Leave pixels with a NaN or infinite channel (in either image) out of the metrics and
+        /// say how many, instead of refusing to compare.
+        #[arg(long)]
+        exclude_non_finite: bool,
     },
     /// The quality-and-speed report: every preset's reference and its volume, alpha and
     /// ray-march frames, compared and timed; writes DIR/report.md, report.json and
@@ -270,6 +285,14 @@ fn parse_size(s: &str) -> Result<[u32; 2], String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // Interrupted (Ctrl-C, SIGTERM, SIGHUP) while an output is being written: its temporary file
+    // goes, the output keeps its old contents (or stays absent). A kill that cannot be caught
+    // leaves the temporary, which the next write of that output removes.
+    let _ = ctrlc::set_handler(|| {
+        output::remove_temporaries();
+        eprintln!("interrupted");
+        std::process::exit(130);
+    });
     let result = match cli.command {
         Command::Render { scene, output, exr } => render::run(&scene, &output, exr.as_deref()),
         Command::Bench { scene, frames, warmup, json, timer, field_sweep, raster_sweep } => bench::run(&scene, frames, warmup, json, timer, field_sweep, raster_sweep),
@@ -285,7 +308,16 @@ fn main() -> ExitCode {
             &scene,
             &reference::Options { sampling: reference::Sampling { spp, seed, pass_spp, quiet: false }, output: &output, png: png.as_deref() },
         ),
-        Command::Compare { test, reference, mask, heatmap, json } => compare::run(&test, &reference, mask, heatmap.as_deref(), json),
+        Command::Compare { test, reference, reference2, mask, block, heatmap, json, exclude_non_finite } => compare::run(&compare::Options {
+            test: &test,
+            reference: &reference,
+            reference2: reference2.as_deref(),
+            mask,
+            block,
+            heatmap: heatmap.as_deref(),
+            json,
+            exclude_non_finite,
+        }),
         Command::Report { out, size, spp, seed, steps, presets, frames, overrides } => {
             report::run(&report::Options { out: &out, size, spp, seed, steps: &steps, presets: &presets, frames, overrides: &overrides })
         }

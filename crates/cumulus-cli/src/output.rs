@@ -5,40 +5,114 @@
 use anyhow::Context;
 use std::path::Path;
 
-pub use cumulus_viewer::output::{atomically, write_exr, write_png};
+pub use cumulus_viewer::output::{atomically, check_output, identity, remove_temporaries, write_exr, write_png};
+
+/// An image file format, chosen by the file's extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ImageFormat {
+    /// Tonemapped 8-bit sRGB.
+    Png,
+    /// Linear radiance, 32-bit float OpenEXR.
+    Exr,
+}
+
+impl ImageFormat {
+    /// The format `path`'s extension names (`.png`, `.exr`, any case), if it is one of `allowed`;
+    /// otherwise an error naming the path, its extension and the allowed ones. `option` names
+    /// the command-line option in the message.
+    pub fn of(path: &Path, option: &str, allowed: &[ImageFormat]) -> anyhow::Result<ImageFormat> {
+        let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+        let format = match ext.as_deref() {
+            Some("png") => Some(ImageFormat::Png),
+            Some("exr") => Some(ImageFormat::Exr),
+            _ => None,
+        };
+        let names: Vec<&str> = allowed.iter().map(|f| f.extension()).collect();
+        match format {
+            Some(f) if allowed.contains(&f) => Ok(f),
+            _ => {
+                let given = ext.map_or_else(|| "has no extension".to_owned(), |e| format!("has the extension `.{e}`"));
+                anyhow::bail!("{option} {}: {given}, and the image format comes from the extension: {}", path.display(), names.join(" or "))
+            }
+        }
+    }
+
+    fn extension(self) -> &'static str {
+        match self {
+            ImageFormat::Png => ".png",
+            ImageFormat::Exr => ".exr",
+        }
+    }
+}
+
+/// Checks every output path of a command before it does its work: each can be written
+/// ([`check_output`]) and no two name the same file. `outputs` pairs each path with the option
+/// that gave it.
+pub fn check_outputs(outputs: &[(&str, &Path)]) -> anyhow::Result<()> {
+    for (option, path) in outputs {
+        check_output(path).with_context(|| option.to_string())?;
+    }
+    for (i, (a_option, a)) in outputs.iter().enumerate() {
+        for (b_option, b) in &outputs[i + 1..] {
+            if identity(a) == identity(b) {
+                anyhow::bail!("{a_option} {} and {b_option} {} are the same file: give each output its own path", a.display(), b.display());
+            }
+        }
+    }
+    Ok(())
+}
 
 /// Writes `bytes` to `path`.
 pub fn write_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     atomically(path, |tmp| std::fs::write(tmp, bytes).with_context(|| format!("cannot write {}", path.display())))
 }
 
-/// Writes linear RGB radiance and a fourth channel (A) as a 32-bit float OpenEXR image.
-pub fn write_exr_rgba(path: &Path, size: [u32; 2], rgb: &[[f32; 3]], alpha: &[f32]) -> anyhow::Result<()> {
+/// The channel of a reference EXR holding, per pixel, the fraction of its camera rays whose first
+/// event was the ground (the clouds' fraction is A; the sky's is what remains).
+pub const GROUND_CHANNEL: &str = "ground";
+
+/// Writes a path-traced reference as a 32-bit float OpenEXR image: linear RGB radiance, the
+/// clouds' opacity (A) and the ground's fraction ([`GROUND_CHANNEL`]), so masks are exact.
+pub fn write_reference_exr(path: &Path, image: &cumulus_reference::tracer::Image) -> anyhow::Result<()> {
+    use exr::prelude::*;
     atomically(path, |tmp| {
-        let width = size[0] as usize;
-        exr::prelude::write_rgba_file(tmp, width, size[1] as usize, |x, y| {
-            let k = y * width + x;
-            (rgb[k][0], rgb[k][1], rgb[k][2], alpha[k])
-        })
-        .with_context(|| format!("cannot write EXR {}", path.display()))
+        let width = image.size[0] as usize;
+        let channels = SpecificChannels::build()
+            .with_channel("R")
+            .with_channel("G")
+            .with_channel("B")
+            .with_channel("A")
+            .with_channel(GROUND_CHANNEL)
+            .with_pixel_fn(|at: Vec2<usize>| {
+                let k = at.y() * width + at.x();
+                let [r, g, b] = image.radiance[k];
+                (r, g, b, image.cloud_opacity[k], image.ground_fraction[k])
+            });
+        Image::from_channels((width, image.size[1] as usize), channels)
+            .write()
+            .to_file(tmp)
+            .with_context(|| format!("cannot write EXR {}", path.display()))
     })
 }
 
-/// An OpenEXR image read back: RGB and, when the file has one, its A channel.
+/// An OpenEXR image read back: RGB and, when the file has them, its A channel and a reference's
+/// ground fraction.
 pub struct ExrImage {
     pub size: [u32; 2],
     pub rgb: Vec<[f32; 3]>,
     pub alpha: Option<Vec<f32>>,
+    pub ground: Option<Vec<f32>>,
 }
 
-/// Reads the first layer's R, G, B (required) and A (optional) channels as f32.
+/// Reads the first layer's R, G, B (required), A and ground (optional) channels as f32.
 pub fn read_exr(path: &Path) -> anyhow::Result<ExrImage> {
     use exr::prelude::*;
     struct Pixels {
         width: usize,
         rgb: Vec<[f32; 3]>,
         alpha: Vec<f32>,
-        has_alpha: bool,
+        ground: Vec<f32>,
+        has: [bool; 2],
     }
     let image = read()
         .no_deep_data()
@@ -48,15 +122,18 @@ pub fn read_exr(path: &Path) -> anyhow::Result<ExrImage> {
         .required("G")
         .required("B")
         .optional("A", 1.0f32)
+        .optional(GROUND_CHANNEL, 0.0f32)
         .collect_pixels(
-            |resolution: Vec2<usize>, channels: &(ChannelDescription, ChannelDescription, ChannelDescription, Option<ChannelDescription>)| {
+            |resolution: Vec2<usize>, channels: &(ChannelDescription, ChannelDescription, ChannelDescription, Option<ChannelDescription>, Option<ChannelDescription>)| {
                 let n = resolution.width() * resolution.height();
-                Pixels { width: resolution.width(), rgb: vec![[0.0; 3]; n], alpha: vec![1.0; n], has_alpha: channels.3.is_some() }
+                let has = [channels.3.is_some(), channels.4.is_some()];
+                Pixels { width: resolution.width(), rgb: vec![[0.0; 3]; n], alpha: vec![1.0; n], ground: vec![0.0; n], has }
             },
-            |p: &mut Pixels, at: Vec2<usize>, (r, g, b, a): (f32, f32, f32, f32)| {
+            |p: &mut Pixels, at: Vec2<usize>, (r, g, b, a, ground): (f32, f32, f32, f32, f32)| {
                 let k = at.y() * p.width + at.x();
                 p.rgb[k] = [r, g, b];
                 p.alpha[k] = a;
+                p.ground[k] = ground;
             },
         )
         .first_valid_layer()
@@ -68,6 +145,73 @@ pub fn read_exr(path: &Path) -> anyhow::Result<ExrImage> {
     Ok(ExrImage {
         size: [size.width() as u32, size.height() as u32],
         rgb: pixels.rgb,
-        alpha: pixels.has_alpha.then_some(pixels.alpha),
+        alpha: pixels.has[0].then_some(pixels.alpha),
+        ground: pixels.has[1].then_some(pixels.ground),
     })
+}
+
+/// Property tests of the EXR reader over damaged files (the stable-toolchain stand-in for a
+/// fuzz target): no panic, an error naming the file, or an image whose size matches its pixels.
+/// `CUMULUS_FUZZ_CASES` sets the cases.
+#[cfg(test)]
+mod fuzz {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn cases(default: u32) -> u32 {
+        std::env::var("CUMULUS_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(default)
+    }
+
+    fn scratch(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("cumulus-exr-fuzz-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir.join(name)
+    }
+
+    /// A small EXR as the CLI writes them: RGB, or a reference's RGBA with its ground channel.
+    fn exr_bytes(size: [u32; 2], alpha: bool, seed: u32) -> Vec<u8> {
+        let path = scratch(&format!("seed-{size:?}-{alpha}-{seed}.exr").replace([' ', ',', '[', ']'], "_"));
+        let n = (size[0] * size[1]) as usize;
+        let rgb: Vec<[f32; 3]> = (0..n).map(|k| [k as f32, seed as f32 * 0.5, 1e4]).collect();
+        if alpha {
+            let image = cumulus_reference::tracer::Image { size, radiance: rgb, cloud_opacity: vec![0.5; n], ground_fraction: vec![0.25; n], spp: 1 };
+            write_reference_exr(&path, &image).unwrap();
+        } else {
+            let rgba: Vec<[f32; 4]> = rgb.iter().map(|p| [p[0], p[1], p[2], 1.0]).collect();
+            write_exr(&path, size, &rgba).unwrap();
+        }
+        let bytes = std::fs::read(&path).unwrap();
+        let _ = std::fs::remove_file(&path);
+        bytes
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: cases(400), failure_persistence: None, ..ProptestConfig::default() })]
+
+        #[test]
+        fn damaged_exrs_never_panic(w in 1..12u32, h in 1..12u32, alpha in any::<bool>(), seed in 0..4u32,
+                                    edits in prop::collection::vec((any::<prop::sample::Index>(), any::<u8>(), 0..3u8), 1..6)) {
+            let good = exr_bytes([w, h], alpha, seed);
+            let mut bytes = good.clone();
+            for (at, byte, kind) in &edits {
+                let i = at.index(bytes.len().max(1));
+                match kind {
+                    0 if i < bytes.len() => bytes[i] ^= byte | 1,
+                    1 => bytes.truncate(i),
+                    _ => bytes.insert(i.min(bytes.len()), *byte),
+                }
+            }
+            let path = scratch(&format!("case-{:?}.exr", std::thread::current().id()).replace(|c: char| !c.is_ascii_alphanumeric() && c != '.' && c != '-', "_"));
+            std::fs::write(&path, &bytes).unwrap();
+            match std::panic::catch_unwind(|| read_exr(&path)) {
+                Ok(Ok(image)) => {
+                    let n = (image.size[0] * image.size[1]) as usize;
+                    prop_assert_eq!(image.rgb.len(), n);
+                    prop_assert!(image.alpha.as_ref().is_none_or(|a| a.len() == n));
+                }
+                Ok(Err(e)) => prop_assert!(format!("{e:#}").contains(&*path.to_string_lossy()), "{e:#}"),
+                Err(_) => prop_assert!(false, "read_exr panicked on {} damaged bytes (edits {:?})", bytes.len(), edits),
+            }
+        }
+    }
 }

@@ -550,7 +550,7 @@ impl Scene {
     ///
     /// [`SceneError::Read`] if the file cannot be read, otherwise as [`Scene::parse`].
     pub fn load(path: &Path, overrides: &[String]) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|error| SceneError::Read {
+        let text = read_capped(path, MAX_SCENE_BYTES).map_err(|error| SceneError::Read {
             path: path.to_path_buf(),
             error,
         })?;
@@ -963,7 +963,7 @@ fn check(path: &'static str, value: f32, allowed: Allowed) -> Result<(), Issue> 
 
 /// Checks a count: `min..=max` and a multiple of `multiple`.
 fn check_count(path: &'static str, value: u32, min: u32, max: u32, multiple: u32) -> Result<(), Issue> {
-    if (min..=max).contains(&value) && value % multiple == 0 {
+    if (min..=max).contains(&value) && value.is_multiple_of(multiple) {
         return Ok(());
     }
     let allowed = if multiple > 1 {
@@ -1162,7 +1162,7 @@ impl<'a> Override<'a> {
     /// Parses `text` and sets its value in `table`, creating tables along the key path as needed.
     fn apply(table: &mut toml::Table, text: &'a str) -> Result<Self, SceneError> {
         let malformed = |reason: String| SceneError::MalformedOverride {
-            text: text.to_owned(),
+            text: shorten(text),
             reason,
         };
         let Some((path, value_text)) = text.split_once('=') else {
@@ -1174,14 +1174,14 @@ impl<'a> Override<'a> {
         if !keys.iter().all(|key| is_bare(key)) {
             return Err(malformed(format!(
                 "`{}` is not a key path of dotted bare keys, e.g. camera.fov_y_deg",
-                path.trim()
+                shorten(path.trim())
             )));
         }
         let value_text = value_text.trim();
         if value_text.is_empty() {
             return Err(malformed(format!(
                 "no value after `=` for `{}`",
-                path.trim()
+                shorten(path.trim())
             )));
         }
         let value = match value_text.parse::<toml::Value>() {
@@ -1189,7 +1189,8 @@ impl<'a> Override<'a> {
             Err(_) if is_bare(value_text) => toml::Value::String(value_text.to_owned()),
             Err(e) => {
                 return Err(malformed(format!(
-                    "`{value_text}` is not a TOML value: {}",
+                    "`{}` is not a TOML value: {}",
+                    shorten(value_text),
                     e.message()
                 )));
             }
@@ -1214,6 +1215,35 @@ impl<'a> Override<'a> {
         current.insert((*last).to_owned(), value);
         Ok(Self { text, keys })
     }
+}
+
+/// Largest scene file read, bytes: far above any real scene (a few kilobytes), so a path to a
+/// device or a huge file is refused instead of read without end.
+pub const MAX_SCENE_BYTES: u64 = 1 << 20;
+
+/// The UTF-8 text of the file at `path`, refused (`InvalidData`) beyond `cap` bytes.
+pub fn read_capped(path: &Path, cap: u64) -> std::io::Result<String> {
+    use std::io::Read;
+    let mut text = String::new();
+    std::fs::File::open(path)?.take(cap + 1).read_to_string(&mut text)?;
+    if text.len() as u64 > cap {
+        return Err(std::io::Error::new(std::io::ErrorKind::InvalidData, format!("larger than {cap} bytes, more than a scene file holds")));
+    }
+    Ok(text)
+}
+
+/// Most characters of a value or an override that an error message repeats.
+const MAX_ECHOED_CHARS: usize = 120;
+
+/// `text`, cut to [`MAX_ECHOED_CHARS`] characters with a note of how long it was, so an error
+/// about a huge value stays one readable line.
+fn shorten(text: &str) -> String {
+    let chars = text.chars().count();
+    if chars <= MAX_ECHOED_CHARS {
+        return text.to_owned();
+    }
+    let head: String = text.chars().take(MAX_ECHOED_CHARS).collect();
+    format!("{head}… ({chars} characters)")
 }
 
 /// Whether `text` is a TOML bare key: non-empty ASCII letters, digits, `_` and `-`.
@@ -1243,14 +1273,14 @@ impl Context<'_> {
         if let Some(set) =
             overrides().find(|o| o.keys.len() <= path.len() && keys_match(&o.keys, path))
         {
-            return Location::Override(set.text.to_owned());
+            return Location::Override(shorten(set.text));
         }
         let (found, span) = self.source.find(path, want_key);
         if !found
             && let Some(set) =
                 overrides().find(|o| o.keys.len() > path.len() && keys_match(&o.keys, path))
         {
-            return Location::Override(set.text.to_owned());
+            return Location::Override(shorten(set.text));
         }
         self.source.position(span.map_or(0, |span| span.start))
     }
@@ -1259,7 +1289,7 @@ impl Context<'_> {
     fn written(&self, path: &[Part]) -> Option<String> {
         path.iter()
             .try_fold(&self.merged, child)
-            .map(toml::Value::to_string)
+            .map(|value| shorten(&value.to_string()))
     }
 
     fn deserialize_error(&self, error: &serde_path_to_error::Error<toml::de::Error>) -> SceneError {
@@ -1285,7 +1315,7 @@ impl Context<'_> {
             };
             return SceneError::UnknownKey {
                 at: self.locate(&path, true),
-                key: key.clone(),
+                key: shorten(key),
                 table,
                 allowed,
             };

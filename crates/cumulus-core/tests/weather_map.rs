@@ -41,7 +41,7 @@ fn the_scene_resolves_the_map_beside_the_scene_file() {
     assert!(maps.user_weather && maps.weather.size == [8, 8]);
 }
 
-fn error_of(path: &PathBuf) -> String {
+fn error_of(path: &std::path::Path) -> String {
     let e = load_weather_map(path).unwrap_err();
     let text = e.to_string();
     assert!(text.contains(&path.display().to_string()), "names the file: {text}");

@@ -61,7 +61,8 @@ impl LutBuilds {
         {
             return Readiness::Failed(why.clone());
         }
-        if cumulus::renderer::lut_cache_path(&settings).exists() {
+        // Without a cache file to load, the renderer builds the LUTs itself, in memory.
+        if cumulus::renderer::lut_cache_path(&settings).is_none_or(|path| path.exists() || cumulus::lut::cache::writable(&path).is_err()) {
             return Readiness::Ready;
         }
         match &self.job {
@@ -102,7 +103,7 @@ impl LutBuilds {
                         *p = (stage.to_string(), fraction);
                     }
                 };
-                ParticleLuts::load_or_compute(&ctx.device, &ctx.queue, &settings, &path, &mut Timer::disabled(), &mut on_progress)
+                ParticleLuts::load_or_compute(&ctx.device, &ctx.queue, &settings, path.as_deref(), &mut Timer::disabled(), &mut on_progress)
                     .map(|_| ())
                     .map_err(|e| e.to_string())
             });

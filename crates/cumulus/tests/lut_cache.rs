@@ -11,7 +11,7 @@ mod common;
 use common::context;
 
 fn load_or_compute(ctx: &GpuContext, settings: &LutSettings, path: &Path) -> (ParticleLuts, LutSource) {
-    ParticleLuts::load_or_compute(&ctx.device, &ctx.queue, settings, path, &mut Timer::disabled(), &mut |_, _| {}).unwrap()
+    ParticleLuts::load_or_compute(&ctx.device, &ctx.queue, settings, Some(path), &mut Timer::disabled(), &mut |_, _| {}).unwrap()
 }
 
 /// A damaged cache file: what was done to it, its bytes, and the reason it must be refused for.
@@ -47,6 +47,7 @@ fn cache_is_used_only_when_it_matches() {
         match &source {
             LutSource::Computed(miss) => assert!(expected(miss), "{what}: wrong reason {miss}"),
             LutSource::Cache => panic!("{what}: a damaged cache was used"),
+            LutSource::InMemory { why, .. } => panic!("{what}: the rebuilt tables were not cached: {why}"),
         }
         assert_eq!(luts.scattering.data, first.scattering.data, "{what}: recomputed tables");
         assert_eq!(std::fs::read(&path).unwrap(), good, "{what}: the cache was rewritten");
@@ -66,4 +67,23 @@ fn cache_is_used_only_when_it_matches() {
     clouds.droplet_diameter_um = 10.0;
     let (_, source) = load_or_compute(&ctx, &LutSettings::new(&clouds, LutQuality::Low), &path);
     assert!(matches!(source, LutSource::Computed(CacheMiss::StaleParameters { .. })), "{source:?}");
+}
+
+/// A cache location that cannot be written (its folder is a file) is found before the build:
+/// the LUTs are computed in memory, the reason is given, and nothing fails.
+#[test]
+fn an_unusable_cache_location_builds_in_memory() {
+    let Some(ctx) = common::context() else { return };
+    let dir = std::env::temp_dir().join(format!("cumulus-cache-unusable-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let not_a_folder = dir.join("file");
+    std::fs::write(&not_a_folder, b"x").unwrap();
+    let path = not_a_folder.join("particle_luts.bin");
+    let settings = LutSettings::new(&Clouds::default(), LutQuality::Low);
+    let (_, source) = load_or_compute(&ctx, &settings, &path);
+    match source {
+        LutSource::InMemory { why, .. } => assert!(why.contains(&*not_a_folder.to_string_lossy()), "{why}"),
+        other => panic!("expected an in-memory build, got {other:?}"),
+    }
+    assert!(!path.exists());
 }

@@ -11,6 +11,26 @@ pub use readback::read_texture_rgba32f;
 pub use readback::read_texture_rgba16f;
 pub use timer::{PassTiming, Timer, TimingMode};
 
+/// Runs `create` (resource creation, or work that uses what it created) inside out-of-memory
+/// and validation error scopes, so a failed allocation is an [`crate::Error`] naming `what`
+/// (with the image size the caller puts in it) instead of the device's uncaptured-error panic.
+/// A validation error there (an allocation beyond a limit the checks did not foresee, or the
+/// use of a resource that failed) is reported as [`crate::Error::Gpu`].
+pub fn scoped<T>(device: &wgpu::Device, what: impl FnOnce() -> String, create: impl FnOnce() -> crate::Result<T>) -> crate::Result<T> {
+    let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let out_of_memory = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+    let result = create();
+    let oom = pollster::block_on(out_of_memory.pop());
+    let invalid = pollster::block_on(validation.pop());
+    if let Some(error) = oom {
+        return Err(crate::Error::OutOfMemory { what: what(), message: error.to_string() });
+    }
+    if let Some(error) = invalid {
+        return Err(crate::Error::Gpu { context: what(), message: error.to_string() });
+    }
+    result
+}
+
 /// Bytes of a texture's first mip level (every texture here has one).
 pub fn texture_bytes(texture: &wgpu::Texture) -> u64 {
     let size = texture.size();

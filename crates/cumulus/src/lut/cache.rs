@@ -186,6 +186,26 @@ pub fn read(path: &Path, expected_params: &str) -> Result<Vec<Section>, CacheMis
     decode(&bytes, expected_params)
 }
 
+/// Whether a cache file can be written at `path`: its folder exists (or can be made) and takes a
+/// new file. Checked before the LUTs are computed, so an unusable cache location is known
+/// before minutes of work, not after. The error says what is wrong, naming the folder.
+pub fn writable(path: &Path) -> Result<(), String> {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create the cache folder {}: {e}", dir.display()))?;
+    let probe = dir.join(format!(".particle_luts-probe.{}.tmp", std::process::id()));
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(true)
+        .open(&probe)
+        .map_err(|e| format!("cannot write into the cache folder {}: {e}", dir.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    if path.is_dir() {
+        return Err(format!("{} is a folder, not a cache file", path.display()));
+    }
+    Ok(())
+}
+
 /// Writes a cache file atomically: a temporary file beside it, then a rename.
 pub fn write(path: &Path, params: &str, sections: &[Section]) -> std::io::Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
