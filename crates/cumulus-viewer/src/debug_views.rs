@@ -171,7 +171,8 @@ impl DebugViews {
         let bytes = cumulus::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, &light.map)?;
         let values: Vec<f32> = bytemuck::pod_collect_to_vec(&bytes);
         let n = light.map.size().width;
-        let pixels = values.iter().map(|t| Color32::from_gray((t.clamp(0.0, 1.0) * 255.0).round() as u8)).collect();
+        // The map holds optical depth; it shows as the direct-sun transmittance.
+        let pixels = values.iter().map(|tau| Color32::from_gray(((-tau).exp().clamp(0.0, 1.0) * 255.0).round() as u8)).collect();
         let image = ColorImage::new([n as usize, n as usize], pixels);
         self.light_map = Some(egui_ctx.load_texture("cumulus.debug.light_map", image, TextureOptions::LINEAR));
         Ok(())

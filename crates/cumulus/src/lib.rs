@@ -21,4 +21,4 @@ pub mod sky;
 pub use cumulus_core as model;
 pub use error::{Error, Result};
 pub use embed::{CallerDepth, DepthProjection, FrameTarget};
-pub use renderer::{render_image, Image, Renderer};
+pub use renderer::{render_image, render_image_observed, Image, LutEvent, Renderer};

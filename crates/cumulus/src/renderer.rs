@@ -98,6 +98,21 @@ pub struct Renderer {
     occlusion: bool,
     /// The sky pass's light-shaft settings (WGSL `Shafts` in sky.wgsl).
     shafts: wgpu::Buffer,
+    /// Told about particle-LUT builds ([`Renderer::set_lut_observer`]).
+    lut_observer: Option<LutObserver>,
+}
+
+/// A callback told about particle-LUT builds.
+type LutObserver = Box<dyn FnMut(LutEvent<'_>) + Send>;
+
+/// What the renderer reports about the particle LUTs it loads or builds (a build takes seconds
+/// to minutes on a software GPU).
+#[derive(Debug)]
+pub enum LutEvent<'a> {
+    /// Building: the stage and the fraction of it done, in 0..=1.
+    Progress { stage: &'a str, fraction: f32 },
+    /// Loaded or built: where they came from (a build that could not be cached says why).
+    Ready(&'a crate::lut::LutSource),
 }
 
 /// The cloud layer on the GPU: its particles, their light occlusion and their rasterizer.
@@ -135,15 +150,20 @@ fn camera_view(scene: &Scene, params: &FieldParams, size: [u32; 2]) -> crate::ra
 }
 
 /// Where the particle LUTs are cached: `CUMULUS_CACHE_DIR`, else the user's cache folder
-/// (`XDG_CACHE_HOME` or `~/.cache`), else the temporary folder; one file per set of settings.
-pub fn lut_cache_path(settings: &crate::lut::LutSettings) -> std::path::PathBuf {
-    let dir = std::env::var_os("CUMULUS_CACHE_DIR")
-        .map(std::path::PathBuf::from)
-        .or_else(|| std::env::var_os("XDG_CACHE_HOME").map(|d| std::path::PathBuf::from(d).join("cumulus")))
-        .or_else(|| std::env::var_os("HOME").map(|h| std::path::PathBuf::from(h).join(".cache").join("cumulus")))
-        .unwrap_or_else(|| std::env::temp_dir().join("cumulus"));
+/// (`XDG_CACHE_HOME` or `~/.cache`; an empty one counts as unset), else the temporary folder;
+/// one file per set of settings. `None` when `CUMULUS_CACHE_DIR` is set but empty: caching off.
+pub fn lut_cache_path(settings: &crate::lut::LutSettings) -> Option<std::path::PathBuf> {
+    let set = |name| std::env::var_os(name).filter(|v| !v.is_empty()).map(std::path::PathBuf::from);
+    let dir = match std::env::var_os("CUMULUS_CACHE_DIR") {
+        Some(dir) if dir.is_empty() => return None,
+        Some(dir) => std::path::PathBuf::from(dir),
+        None => set("XDG_CACHE_HOME")
+            .map(|d| d.join("cumulus"))
+            .or_else(|| set("HOME").map(|h| h.join(".cache").join("cumulus")))
+            .unwrap_or_else(|| std::env::temp_dir().join("cumulus")),
+    };
     let hash = crc32fast::hash(settings.params_text().as_bytes());
-    dir.join(format!("particle_luts-{hash:08x}.bin"))
+    Some(dir.join(format!("particle_luts-{hash:08x}.bin")))
 }
 
 /// The capacity tile bins that overflowed grow to: a quarter above what the frame needed, at most
@@ -221,12 +241,39 @@ impl Renderer {
             fixed_shell_m: None,
             occlusion: true,
             shafts,
+            lut_observer: None,
         }
+    }
+
+    /// Calls `observe` as particle LUTs are loaded or built (for a progress bar, and to tell the
+    /// user when no cache file could be written).
+    pub fn set_lut_observer(&mut self, observe: impl FnMut(LutEvent<'_>) + Send + 'static) {
+        self.lut_observer = Some(Box::new(observe));
     }
 
     /// Takes the scene for the next frame: uploads uniforms and (re)creates the targets when the
     /// image size changes. `size` overrides the scene's image size.
+    ///
+    /// Errors: a size beyond the device's limits, a weather map that cannot be read, and any
+    /// allocation the device cannot make ([`Error::OutOfMemory`], naming the size); the renderer
+    /// then drops its size-dependent state, and a later `prepare` starts afresh.
     pub fn prepare(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<()> {
+        let result = crate::gpu::scoped(device, || format!("a {}x{} frame", size[0], size[1]), || self.prepare_unscoped(device, queue, scene, size));
+        if result.is_err() {
+            self.forget_resources(device);
+        }
+        result
+    }
+
+    /// After a failed allocation: drops every resource that may be invalid.
+    fn forget_resources(&mut self, device: &wgpu::Device) {
+        self.targets = None;
+        self.clouds = None;
+        self.caller_uniform = None;
+        self.bind_sky_clouds(device);
+    }
+
+    fn prepare_unscoped(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<()> {
         let max = device.limits().max_texture_dimension_2d;
         if size[0] == 0 || size[1] == 0 || size[0] > max || size[1] > max {
             return Err(Error::InvalidParam {
@@ -252,7 +299,8 @@ impl Renderer {
         self.frame_uniform = FrameUniform::new(scene, size);
         self.atmosphere.resources.upload(queue, &self.atmosphere_uniform, &self.frame_uniform);
         self.fixed_shell_m = None;
-        let shafts = [scene.clouds.altitude_m.to_bits(), u32::from(scene.render.light_shafts), SHAFT_STEPS, 0];
+        let top_m = scene.clouds.altitude_m + scene.clouds.thickness_m;
+        let shafts = [scene.clouds.altitude_m.to_bits(), u32::from(scene.render.light_shafts), SHAFT_STEPS, top_m.to_bits()];
         queue.write_buffer(&self.shafts, 0, bytemuck::cast_slice(&shafts));
         self.prepare_field(device, queue, scene, size)
     }
@@ -275,7 +323,11 @@ impl Renderer {
         let low = particles.iter().map(|p| altitude(p) - p.radius()).fold(f32::INFINITY, f32::min);
         let high = particles.iter().map(|p| altitude(p) + p.radius()).fold(f32::NEG_INFINITY, f32::max);
         self.fixed_shell_m = Some(if low <= high { [low, high] } else { [0.0, 0.0] });
-        self.prepare_field(device, queue, scene, size)
+        let result = crate::gpu::scoped(device, || format!("a {}x{} frame", size[0], size[1]), || self.prepare_field(device, queue, scene, size));
+        if result.is_err() {
+            self.forget_resources(device);
+        }
+        result
     }
 
     /// The clouds' radiance + transmittance and depth targets of the last frame.
@@ -307,7 +359,7 @@ impl Renderer {
         clouds.field.prepare(queue, &params);
         let max_radius = cumulus_core::field::generate::max_semi_axis(&clouds.field.lattice);
         let mean_cosine = cumulus_core::phase::PhaseFunction::from_clouds(&scene.clouds).mean_cosine() as f32;
-        clouds.light.prepare(queue, params.toward_sun, extinction * clouds.mean_fill, max_radius, mean_cosine, self.occlusion);
+        clouds.light.prepare(queue, params.toward_sun, extinction * clouds.mean_fill, max_radius, mean_cosine, scene.clouds.thickness_m, self.occlusion);
         if let Some((_, _, raster, _)) = &mut clouds.raster {
             let shell_m = self.fixed_shell_m.unwrap_or_else(|| cumulus_core::field::generate::layer_shell(&scene.clouds));
             raster.set_blending(blending(&scene.render, shell_m));
@@ -322,14 +374,30 @@ impl Renderer {
         let settings = crate::lut::LutSettings::new(&scene.clouds, scene.clouds.lut_quality);
         // The clouds' own resolution.
         let scale = scene.render.cloud_scale;
-        let size = [size[0].div_ceil(scale), size[1].div_ceil(scale)];
+        let scaled = [size[0].div_ceil(scale), size[1].div_ceil(scale)];
+        // A 1 x 1 cloud target reads as "no clouds" in the sky pass unless the image is 1 x 1
+        // too: tiny images keep their clouds at full resolution.
+        let size = if scaled == [1, 1] { size } else { scaled };
         let clouds = self.clouds.as_mut().expect("built before");
         if clouds.raster.as_ref().is_some_and(|(s, _, _, at)| *s == settings && *at == size) {
             return Ok(());
         }
         let luts = match clouds.raster.take() {
             Some((s, luts, _, _)) if s == settings => luts,
-            _ => crate::lut::ParticleLuts::load_or_compute(device, queue, &settings, &lut_cache_path(&settings), &mut Timer::disabled(), &mut |_, _| {})?.0,
+            _ => {
+                let cache = lut_cache_path(&settings);
+                let observer = &mut self.lut_observer;
+                let mut progress = |stage: &str, fraction: f32| {
+                    if let Some(observe) = observer.as_mut() {
+                        observe(LutEvent::Progress { stage, fraction });
+                    }
+                };
+                let (luts, source) = crate::lut::ParticleLuts::load_or_compute(device, queue, &settings, cache.as_deref(), &mut Timer::disabled(), &mut progress)?;
+                if let Some(observe) = self.lut_observer.as_mut() {
+                    observe(LutEvent::Ready(&source));
+                }
+                luts
+            }
         };
         let phase = cumulus_core::phase::PhaseFunction::from_clouds(&scene.clouds);
         let mut raster = crate::raster::Rasterizer::new(device, &self.atmosphere.resources, &luts, &phase, clouds.mean_fill);
@@ -378,6 +446,14 @@ impl Renderer {
     /// (some keys were dropped), grows them so the next frame fits, and returns true: the frame
     /// should be rendered again. Reads back one counter, so interactive use calls it now and then.
     pub fn grow_if_overflowed(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<bool> {
+        let result = crate::gpu::scoped(device, || format!("the tile lists of a {}x{} frame", size[0], size[1]), || self.grow_unscoped(device, queue, scene, size));
+        if result.is_err() {
+            self.forget_resources(device);
+        }
+        result
+    }
+
+    fn grow_unscoped(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<bool> {
         let Some(clouds) = &mut self.clouds else { return Ok(false) };
         // The camera's bins first: they only need the rasterizer rebuilt.
         if let Some((_, luts, raster, at)) = &mut clouds.raster
@@ -585,18 +661,29 @@ pub struct Image {
 
 /// Renders one still of `scene` at `size` headlessly and reads it back.
 pub fn render_image(ctx: &GpuContext, scene: &Scene, size: [u32; 2]) -> Result<Image> {
+    render_image_observed(ctx, scene, size, |_| {})
+}
+
+/// [`render_image`], telling `observe` about the particle LUTs' build.
+pub fn render_image_observed(ctx: &GpuContext, scene: &Scene, size: [u32; 2], observe: impl FnMut(LutEvent<'_>) + Send + 'static) -> Result<Image> {
     let mut renderer = Renderer::new(&ctx.device);
+    renderer.set_lut_observer(observe);
     renderer.set_hdr_output(true);
     renderer.prepare(&ctx.device, &ctx.queue, scene, size)?;
+    let frame = || format!("a {}x{} frame", size[0], size[1]);
     loop {
-        let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.frame") });
-        renderer.render(&ctx.device, &mut encoder, &mut Timer::disabled());
-        ctx.queue.submit([encoder.finish()]);
+        crate::gpu::scoped(&ctx.device, frame, || {
+            let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.frame") });
+            renderer.render(&ctx.device, &mut encoder, &mut Timer::disabled());
+            ctx.queue.submit([encoder.finish()]);
+            Ok(())
+        })?;
         if !renderer.grow_if_overflowed(&ctx.device, &ctx.queue, scene, size)? {
             break;
         }
     }
-    let hdr = crate::gpu::read_texture_rgba32f(&ctx.device, &ctx.queue, renderer.hdr_texture().expect("prepared"))?;
-    let ldr_bytes = crate::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, renderer.ldr_texture().expect("prepared"))?;
+    let what = || format!("reading back a {}x{} image", size[0], size[1]);
+    let hdr = crate::gpu::scoped(&ctx.device, what, || crate::gpu::read_texture_rgba32f(&ctx.device, &ctx.queue, renderer.hdr_texture().expect("prepared")))?;
+    let ldr_bytes = crate::gpu::scoped(&ctx.device, what, || crate::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, renderer.ldr_texture().expect("prepared")))?;
     Ok(Image { size, hdr, ldr: bytemuck::pod_collect_to_vec(&ldr_bytes) })
 }

@@ -1,5 +1,7 @@
 //! Volume-aware blending (raster_blend.wgsl) on random per-pixel stacks of homogeneous
 //! segments, against the exact integral of the piecewise-homogeneous medium they make.
+// Per-channel loops over parallel arrays read clearest indexed.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 

@@ -176,11 +176,17 @@ fn occlusion_none_removes_the_cloud_shadows() {
         let sets = ["clouds.lut_quality=low".to_owned(), "camera.position_m=[0, 6000, 0]".to_owned(), "camera.pitch_deg=-60".to_owned(), format!("render.occlusion=\"{occlusion}\"")];
         let s = Scene::load(std::path::Path::new(path), &sets).unwrap();
         let img = cumulus::render_image(&ctx, &s, SIZE).unwrap();
-        img.hdr.iter().map(|p| f64::from(p[0] + p[1] + p[2])).sum::<f64>() / img.hdr.len() as f64
+        // The darkest tenth of the view: the ground in the clouds' shadows. (The clouds
+        // themselves are brighter with occlusion on: the cloud under a particle reflects light
+        // back up to it, field::transport.)
+        let mut sums: Vec<f64> = img.hdr.iter().map(|p| f64::from(p[0] + p[1] + p[2])).collect();
+        sums.sort_by(f64::total_cmp);
+        sums[sums.len() / 10]
     };
     let (tiling, none) = (at("tiling"), at("none"));
-    eprintln!("mean radiance from above: tiling {tiling:.1}, none {none:.1}");
-    assert!(none > 1.1 * tiling, "without occlusion the ground and clouds are brighter: {none} vs {tiling}");
+    eprintln!("darkest tenth from above: tiling {tiling:.1}, none {none:.1}");
+    // Measured 1.10 (the shadows now hold the light the clouds transmit diffusely and the sky).
+    assert!(none > 1.05 * tiling, "without occlusion the shadowed ground is lit: {none} vs {tiling}");
 }
 
 #[test]

@@ -10,6 +10,8 @@ use glam::{Quat, Vec3};
 
 mod common;
 
+use common::texture;
+
 const SIZE: [u32; 2] = [160, 90];
 /// The caller's colour under its geometry (sRGB bytes).
 const CALLER: [u8; 4] = [200, 40, 160, 255];
@@ -19,19 +21,6 @@ fn scene(extra: &[&str]) -> Scene {
     let mut sets = vec!["clouds.lut_quality=low".to_owned()];
     sets.extend(extra.iter().map(|s| (*s).to_owned()));
     Scene::load(std::path::Path::new(path), &sets).expect("default scene loads")
-}
-
-fn texture(ctx: &GpuContext, format: wgpu::TextureFormat, usage: wgpu::TextureUsages, size: [u32; 2]) -> wgpu::Texture {
-    ctx.device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("test target"),
-        size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format,
-        usage,
-        view_formats: &[],
-    })
 }
 
 /// The caller's colour target, filled with `CALLER`.
@@ -163,7 +152,7 @@ fn a_near_occluder_keeps_the_callers_colour_and_nothing_else_changes() {
 }
 
 fn sphere(c: Vec3, r: f32) -> Particle {
-    Particle { center: c.to_array(), density: 1.0, semi_axes: [r; 3], morph: 1.0, rotation: Quat::IDENTITY.to_array(), id: 0, flags: 1, sun_transmittance: [1.0; 2] }
+    Particle { center: c.to_array(), density: 1.0, semi_axes: [r; 3], morph: 1.0, rotation: Quat::IDENTITY.to_array(), id: 0, flags: 1, sun_optical_depth: [0.0; 2] }
 }
 
 /// Where world point `p` lands in the image of `s`'s camera, pixels.

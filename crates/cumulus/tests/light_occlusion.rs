@@ -1,12 +1,13 @@
 //! Light occlusion by light-space tiling against brute-force CPU ray casting through the same
-//! particles (every particle, no tiles): per-particle sun transmittance and the light-space map.
+//! particles (every particle, no tiles): per-particle optical depths along the sun's ray and the
+//! light-space optical-depth map.
 
 mod common;
 
 use cumulus::field::CloudField;
 use cumulus::gpu::{GpuContext, Timer};
 use cumulus::light::{light_basis, LightOcclusion, LightSettings};
-use cumulus::model::field::occlusion::{optical_depth_toward_sun, particle_sun_transmittance, MIN_TRANSMITTANCE};
+use cumulus::model::field::occlusion::{optical_depth_toward_sun, particle_sun_optical_depth, unpack_near, MIN_TRANSMITTANCE};
 use cumulus::model::field::{CoverageMaps, Particle};
 use cumulus::model::Scene;
 use cumulus::model::rng::SplitMix64;
@@ -14,7 +15,9 @@ use glam::{Quat, Vec3};
 
 /// Extinction per unit density of the tests' particles.
 const SIGMA: f32 = 0.02;
-/// Mean cosine of the phase function (the multiply-scattered light's transmittance).
+/// Distance over which diffused light is exchanged along the sun's ray (the layer's thickness).
+const DIFFUSION_LENGTH_M: f32 = 1000.0;
+/// Mean cosine of the phase function (how far the walks go: diffused light outlasts the beam).
 const MEAN_COSINE: f32 = 0.86;
 
 /// `n` random ellipsoids in a 4 km x 1 km x 4 km box at cloud altitude.
@@ -29,10 +32,10 @@ fn random_field(n: usize, seed: u64) -> Vec<Particle> {
                 density: 0.3 + 0.7 * rng.next_f32(),
                 semi_axes: [a, a * (0.5 + 0.5 * rng.next_f32()), a * (0.7 + 0.3 * rng.next_f32())],
                 morph: 0.5 + 0.5 * rng.next_f32(),
-                rotation: Quat::from_rotation_y(6.28 * rng.next_f32()).to_array(),
+                rotation: Quat::from_rotation_y(std::f32::consts::TAU * rng.next_f32()).to_array(),
                 id: i as u32,
                 flags: 1,
-                sun_transmittance: [1.0; 2],
+                sun_optical_depth: [0.0; 2],
             }
         })
         .collect()
@@ -52,7 +55,7 @@ fn run_with_capacity(ctx: &GpuContext, particles: &[Particle], toward_sun: Vec3,
     field.load(&ctx.queue, particles).unwrap();
     let light = LightOcclusion::new(&ctx.device, &ctx.queue, &field, settings, capacity).unwrap();
     let max_radius = particles.iter().map(Particle::radius).fold(0.0, f32::max);
-    light.prepare(&ctx.queue, toward_sun, SIGMA, max_radius, MEAN_COSINE, true);
+    light.prepare(&ctx.queue, toward_sun, SIGMA, max_radius, MEAN_COSINE, DIFFUSION_LENGTH_M, true);
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
     light.encode(&ctx.device, &mut encoder, &mut Timer::disabled(), &field);
     ctx.queue.submit([encoder.finish()]);
@@ -63,35 +66,50 @@ fn read_particles(ctx: &GpuContext, field: &CloudField) -> Vec<Particle> {
     field.read_particles(&ctx.device, &ctx.queue).unwrap().0
 }
 
+/// Whether the walk toward the sun measures `tau` in full: it stops once even diffused light
+/// (1 / (1 + 3/4 (1 - g) tau)) is below the cutoff.
+fn walked_in_full(tau: f32) -> bool {
+    1.0 / (1.0 + 0.75 * (1.0 - MEAN_COSINE) * tau) >= MIN_TRANSMITTANCE
+}
+
+/// The walk away from the sun stops once (1 - g) tau is past this (light_occlusion.wgsl).
+const DEEP_BELOW: f32 = 50.0;
+
 #[test]
-fn particle_transmittance_matches_brute_force_ray_casting() {
+fn particle_optical_depths_match_brute_force_ray_casting() {
     let Some(ctx) = common::context() else { return };
-    let mut worst = 0.0f32;
-    let mut sum = 0.0f64;
-    let mut count = 0;
+    let (mut worst, mut sum, mut count, mut below_seen) = (0.0f32, 0.0f64, 0, 0);
     for (seed, sun) in [(1, Vec3::new(0.3, 0.8, 0.2)), (2, Vec3::new(-0.6, 0.35, 0.4)), (3, Vec3::Y)] {
         let toward_sun = sun.normalize();
         let particles = random_field(400, seed);
         let (field, _) = run(&ctx, &particles, toward_sun, LightSettings { tiles: 64, map_size: 64 });
         let gpu = read_particles(&ctx, &field);
         for (i, p) in particles.iter().enumerate() {
-            let g = gpu.iter().find(|q| q.id == p.id).unwrap().sun_transmittance;
-            let c = particle_sun_transmittance(&particles, i, toward_sun, SIGMA, MEAN_COSINE);
-            if c[1] >= MIN_TRANSMITTANCE {
-                // Both measured in full while multiply-scattered light gets through.
-                let e = (g[0] - c[0]).abs().max((g[1] - c[1]).abs());
+            let g = gpu.iter().find(|q| q.id == p.id).unwrap().sun_optical_depth;
+            let [above_near, below_near] = unpack_near(g[1]);
+            let [above, c_above_near, c_below_near] = particle_sun_optical_depth(&particles, i, toward_sun, SIGMA, DIFFUSION_LENGTH_M);
+            // Relative to the depth, with a floor where it is small; the near depths are f16
+            // (relative precision 2^-11) on the GPU.
+            let error = |g: f32, c: f32| (g - c).abs() / c.max(1.0);
+            if walked_in_full(above) {
+                let e = error(g[0], above).max(error(above_near, c_above_near) - 1e-3);
                 worst = worst.max(e);
                 sum += f64::from(e);
                 count += 1;
             } else {
-                // The walk stops once even the multiply-scattered transparency is below 0.01.
-                assert!(g[0] < 1e-4 && g[1] < MIN_TRANSMITTANCE + 1e-3, "particle {i}: GPU {g:?}, CPU {c:?}");
+                assert!(!walked_in_full(g[0] * 1.001), "particle {i}: GPU {g:?}, CPU {above}");
+            }
+            if (1.0 - MEAN_COSINE) * c_below_near <= DEEP_BELOW {
+                worst = worst.max(error(below_near, c_below_near) - 1e-3);
+                below_seen += usize::from(c_below_near > 0.0);
+            } else {
+                assert!((1.0 - MEAN_COSINE) * below_near > 0.99 * DEEP_BELOW, "particle {i}: GPU {below_near}, CPU {c_below_near}");
             }
         }
     }
-    eprintln!("sun transmittance vs brute force: mean abs error {:.2e}, max {:.2e} over {count} particles", sum / f64::from(count), worst);
-    assert!(count > 500);
-    assert!(worst < 1e-3, "max abs error {worst}");
+    eprintln!("optical depths vs brute force: mean relative error {:.2e}, max {:.2e} over {count} particles ({below_seen} with cloud below)", sum / f64::from(count), worst);
+    assert!(count > 500 && below_seen > 300, "{count} {below_seen}");
+    assert!(worst < 1e-3, "max relative error {worst}");
 }
 
 #[test]
@@ -105,7 +123,7 @@ fn an_unoccluded_particle_sees_the_sun_and_one_behind_a_dense_row_does_not() {
         rotation: Quat::IDENTITY.to_array(),
         id,
         flags: 1,
-        sun_transmittance: [0.0; 2],
+        sun_optical_depth: [0.0; 2],
     };
     // The sun straight up: a row of dense particles above particle 0, nothing above particle 1.
     let mut particles = vec![sphere(Vec3::new(0.0, 1500.0, 0.0), 100.0, 1.0, 0), sphere(Vec3::new(3000.0, 1500.0, 0.0), 100.0, 1.0, 1)];
@@ -114,12 +132,15 @@ fn an_unoccluded_particle_sees_the_sun_and_one_behind_a_dense_row_does_not() {
     }
     let (field, _) = run(&ctx, &particles, Vec3::Y, LightSettings { tiles: 32, map_size: 32 });
     let gpu = read_particles(&ctx, &field);
-    let t = |id: u32| gpu.iter().find(|q| q.id == id).unwrap().sun_transmittance;
-    assert_eq!(t(1), [1.0, 1.0], "nothing between particle 1 and the sun");
-    assert_eq!(t(6), [1.0, 1.0], "the top of the row sees the sun");
-    // 5 chords of 240 m at 0.02 per metre: optical depth 24.
-    assert!(t(0)[0] < MIN_TRANSMITTANCE, "{:?}", t(0));
-    assert!(t(0)[1] < t(1)[1] && t(0)[1] > t(0)[0], "multiple scattering is attenuated less: {:?}", t(0));
+    let tau = |id: u32| gpu.iter().find(|q| q.id == id).unwrap().sun_optical_depth;
+    assert_eq!(tau(1), [0.0, 0.0], "nothing above or below particle 1");
+    // 5 chords of 240 m at 0.02 per metre: optical depth 24 above particle 0, nothing below.
+    assert!((tau(0)[0] - 24.0).abs() < 0.01 && unpack_near(tau(0)[1])[1] == 0.0, "{:?}", tau(0));
+    assert_eq!(tau(6)[0], 0.0, "the top of the row sees the sun");
+    // Under the top of the row: four chords of 240 m and particle 0's 200 m, nearness-weighted
+    // over 1 km (the nearest chord counts almost whole, the farthest about half).
+    let [above_near, below_near] = unpack_near(tau(6)[1]);
+    assert!(above_near == 0.0 && below_near > 12.0 && below_near < 23.2, "the cloud under the top of the row: {:?}", tau(6));
 }
 
 #[test]
@@ -139,19 +160,18 @@ fn the_map_matches_brute_force_ray_casting_at_random_texels() {
         let uv = (glam::Vec2::new(x as f32, y as f32) + 0.5) / 96.0;
         let xy = lo.truncate() + (hi.truncate() - lo.truncate()) * uv;
         let origin = right * xy.x + up * xy.y + toward_sun * (hi.z + 1.0);
-        let tau = optical_depth_toward_sun(&particles, None, origin, -toward_sun, SIGMA);
-        let cpu = (-tau).exp();
+        let cpu = optical_depth_toward_sun(&particles, None, origin, -toward_sun, SIGMA);
         let gpu = map[(x + 96 * y) as usize];
-        if cpu < 0.99 {
+        if cpu > 0.01 {
             shadowed += 1;
         }
-        if cpu >= MIN_TRANSMITTANCE {
-            worst = worst.max((gpu - cpu).abs());
+        if walked_in_full(cpu) {
+            worst = worst.max((gpu - cpu).abs() / cpu.max(1.0));
         } else {
-            assert!(gpu < MIN_TRANSMITTANCE + 1e-4);
+            assert!(!walked_in_full(gpu * 1.001), "texel ({x}, {y}): GPU {gpu}, CPU {cpu}");
         }
     }
-    eprintln!("transmittance map vs brute force: max abs error {worst:.2e}; {shadowed} of 300 texels shadowed");
+    eprintln!("optical-depth map vs brute force: max relative error {worst:.2e}; {shadowed} of 300 texels shadowed");
     assert!(shadowed > 30, "the field casts shadows: {shadowed}");
     assert!(worst < 1e-3, "{worst}");
 }

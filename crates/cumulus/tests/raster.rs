@@ -20,7 +20,7 @@ fn scene(extra: &[&str]) -> Scene {
 }
 
 fn sphere(c: Vec3, r: f32, density: f32) -> Particle {
-    Particle { center: c.to_array(), density, semi_axes: [r; 3], morph: 1.0, rotation: Quat::IDENTITY.to_array(), id: 0, flags: 1, sun_transmittance: [1.0; 2] }
+    Particle { center: c.to_array(), density, semi_axes: [r; 3], morph: 1.0, rotation: Quat::IDENTITY.to_array(), id: 0, flags: 1, sun_optical_depth: [0.0; 2] }
 }
 
 /// Cloud radiance + transmittance per pixel.

@@ -116,7 +116,7 @@ fn equalise(values: &mut [f32]) {
 /// The equalised detail map of `seed`.
 #[must_use]
 pub fn detail_map(seed: u32) -> Map2 {
-    let mut data = fractal_gradient_noise(DETAIL_SIZE, DETAIL_FREQUENCY, 4, pcg_hash(seed ^ 0x0de7_a11));
+    let mut data = fractal_gradient_noise(DETAIL_SIZE, DETAIL_FREQUENCY, 4, pcg_hash(seed ^ 0x00de_7a11));
     equalise(&mut data);
     Map2 { size: [DETAIL_SIZE; 2], data }
 }
@@ -125,7 +125,7 @@ pub fn detail_map(seed: u32) -> Map2 {
 /// [`WEATHER_AMPLITUDE`] · (value − 0.5)).
 #[must_use]
 pub fn procedural_weather(seed: u32) -> Map2 {
-    let mut data = fractal_gradient_noise(WEATHER_SIZE, WEATHER_FREQUENCY, 3, pcg_hash(seed ^ 0x0ea7_e11));
+    let mut data = fractal_gradient_noise(WEATHER_SIZE, WEATHER_FREQUENCY, 3, pcg_hash(seed ^ 0x00ea_7e11));
     equalise(&mut data);
     Map2 { size: [WEATHER_SIZE; 2], data }
 }
@@ -151,7 +151,7 @@ pub enum WeatherMapError {
 /// When the file is missing or unreadable, is not a PNG, does not decode, or has a side of 0 or
 /// more than [`MAX_WEATHER_MAP_SIDE`] pixels.
 pub fn load_weather_map(path: &Path) -> Result<Map2, WeatherMapError> {
-    let bytes = std::fs::read(path).map_err(|error| WeatherMapError::Read { path: path.to_path_buf(), error })?;
+    let bytes = read_bytes_capped(path, MAX_WEATHER_MAP_BYTES).map_err(|error| WeatherMapError::Read { path: path.to_path_buf(), error })?;
     let format = image::guess_format(&bytes).map_err(|_| WeatherMapError::NotPng { path: path.to_path_buf(), found: "unrecognised data".into() })?;
     if format != image::ImageFormat::Png {
         return Err(WeatherMapError::NotPng { path: path.to_path_buf(), found: format!("{format:?} data") });
@@ -163,9 +163,45 @@ pub fn load_weather_map(path: &Path) -> Result<Map2, WeatherMapError> {
         return Err(WeatherMapError::Size { path: path.to_path_buf(), width, height });
     }
     let image = image::DynamicImage::from_decoder(decoder).map_err(|e| WeatherMapError::Decode { path: path.to_path_buf(), message: e.to_string() })?;
-    let rgba = image.into_rgba32f();
-    let data = rgba.pixels().map(|p| p.0[0].clamp(0.0, 1.0)).collect();
-    Ok(Map2 { size: [width, height], data })
+    Ok(Map2 { size: [width, height], data: red_channel(&image) })
+}
+
+/// Largest weather map file read, bytes (an 8192² 16-bit RGBA PNG of noise is about 512 MiB;
+/// real maps are far smaller).
+pub const MAX_WEATHER_MAP_BYTES: u64 = 512 << 20;
+
+/// The bytes of the file at `path`, refused (`InvalidData`) beyond `cap` bytes: a path to a
+/// device or a pipe that never ends is an error, not a growing buffer.
+fn read_bytes_capped(path: &Path, cap: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?.take(cap + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > cap {
+        return Err(std::io::Error::new(std::io::ErrorKind::InvalidData, format!("larger than {cap} bytes, more than a weather map holds")));
+    }
+    Ok(bytes)
+}
+
+/// The red (or grey) channel scaled to [0, 1], read from the decoded samples as they are: no
+/// RGBA f32 copy of the whole image (16 bytes a pixel, a gigabyte for an 8192² map).
+fn red_channel(image: &image::DynamicImage) -> Vec<f32> {
+    use image::DynamicImage as D;
+    fn every<T: Copy>(samples: &[T], channels: usize, scale: impl Fn(T) -> f32) -> Vec<f32> {
+        samples.chunks_exact(channels).map(|p| scale(p[0]).clamp(0.0, 1.0)).collect()
+    }
+    let byte = |v: u8| f32::from(v) / 255.0;
+    let word = |v: u16| f32::from(v) / 65535.0;
+    match image {
+        D::ImageLuma8(i) => every(i.as_raw(), 1, byte),
+        D::ImageLumaA8(i) => every(i.as_raw(), 2, byte),
+        D::ImageRgb8(i) => every(i.as_raw(), 3, byte),
+        D::ImageRgba8(i) => every(i.as_raw(), 4, byte),
+        D::ImageLuma16(i) => every(i.as_raw(), 1, word),
+        D::ImageLumaA16(i) => every(i.as_raw(), 2, word),
+        D::ImageRgb16(i) => every(i.as_raw(), 3, word),
+        D::ImageRgba16(i) => every(i.as_raw(), 4, word),
+        other => other.to_rgba32f().pixels().map(|p| p.0[0].clamp(0.0, 1.0)).collect(),
+    }
 }
 
 /// Both maps of a cloud layer.

@@ -100,7 +100,7 @@ mod tests {
             rotation: Quat::IDENTITY.to_array(),
             id: 0,
             flags: 1,
-            sun_transmittance: [1.0; 2],
+            sun_optical_depth: [0.0; 2],
         }
     }
 

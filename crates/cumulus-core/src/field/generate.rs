@@ -61,8 +61,12 @@ pub struct Particle {
     pub id: u32,
     /// `FLAG_*` bits.
     pub flags: u32,
-    /// Sun transmittance for single and multiple scattering (written by light occlusion; 1 here).
-    pub sun_transmittance: [f32; 2],
+    /// The other particles along the sun's ray through this one (written by light occlusion; 0
+    /// here: an isolated particle): their optical depth toward the sun, and the bits of two f16
+    /// (WGSL `pack2x16float`) holding the same toward and away from the sun weighted by
+    /// nearness, the cloud the particle exchanges diffused light with
+    /// ([`super::occlusion::particle_sun_optical_depth`], [`super::transport`]).
+    pub sun_optical_depth: [f32; 2],
 }
 
 impl Particle {
@@ -315,7 +319,7 @@ impl FieldParams {
             rotation: rotation.to_array(),
             id: Lattice::id(ring, i, j, layer),
             flags: if visible { FLAG_VISIBLE } else { 0 },
-            sun_transmittance: [1.0, 1.0],
+            sun_optical_depth: [0.0; 2],
         })
     }
 

@@ -14,26 +14,6 @@ use glam::{Quat, Vec3};
 
 /// Transparency below which a walk toward the sun stops (the talk's 0.01).
 pub const MIN_TRANSMITTANCE: f32 = 0.01;
-/// The coefficient of the optical depth in the multiply-scattered sunlight's transmittance,
-/// `1 / (1 + k τ)` with `k = ¾ (1 − g)` for the phase function's mean cosine `g`: the diffuse
-/// transmission of a conservative slab of optical depth τ in the two-stream (Eddington)
-/// approximation (e.g. Bohren, "Multiple scattering of light and some of its observable
-/// consequences", 1987). Light that has scattered inside a cloud is not removed by a scattering
-/// event, only redirected, so it falls off as 1/τ rather than exponentially. (The samples of the
-/// method use exp(−c τ) with a fitted c: 0.25 in GP6, 0.5 in the HPG sample; the reference path
-/// tracer put this form closer on every preset, see the README's quality section.)
-#[must_use]
-pub fn diffuse_scale(mean_cosine: f32) -> f32 {
-    0.75 * (1.0 - mean_cosine)
-}
-
-/// The multiply-scattered sunlight's transmittance through occluders of optical depth `tau`
-/// (see [`diffuse_scale`]).
-#[must_use]
-pub fn diffuse_transmittance(tau: f32, mean_cosine: f32) -> f32 {
-    1.0 / (1.0 + diffuse_scale(mean_cosine) * tau)
-}
-
 /// Entry and exit distances of the ray `origin + t·dir` (unit `dir`) through the particle's
 /// ellipsoid, or `None` if it misses.
 #[must_use]
@@ -77,11 +57,17 @@ pub fn mean_fill(model: DensityModel, noise: &NoiseVolume, n: u32) -> f32 {
 /// (`extinction · mean_fill`).
 #[must_use]
 pub fn optical_depth_toward_sun(particles: &[Particle], skip: Option<usize>, origin: Vec3, toward_sun: Vec3, sigma: f32) -> f32 {
+    weighted_optical_depth(particles, skip, origin, toward_sun, sigma, |t0, t1| (t1 - t0).max(0.0))
+}
+
+/// [`optical_depth_toward_sun`] with each chord `[t0, t1]` (clipped to `t ≥ 0`) measured by
+/// `chord` instead of its length.
+fn weighted_optical_depth(particles: &[Particle], skip: Option<usize>, origin: Vec3, dir: Vec3, sigma: f32, chord: impl Fn(f32, f32) -> f32) -> f32 {
     particles
         .iter()
         .enumerate()
         .filter(|(i, _)| Some(*i) != skip)
-        .filter_map(|(_, p)| ray_ellipsoid(p, origin, toward_sun).map(|(t0, t1)| (t1 - t0.max(0.0)).max(0.0) * p.density * p.morph * sigma))
+        .filter_map(|(_, p)| ray_ellipsoid(p, origin, dir).map(|(t0, t1)| chord(t0.max(0.0), t1.max(0.0)) * p.density * p.morph * sigma))
         .sum()
 }
 
@@ -100,12 +86,44 @@ pub fn sun_point(p: &Particle, toward_sun: Vec3) -> Vec3 {
 /// Fraction of the way from the centre to the sunward surface where occlusion is measured.
 pub const SUN_POINT_DEPTH: f32 = 0.8;
 
-/// Sun transmittance (single, multiple scattering) of particle `index` at its [`sun_point`], for
-/// a phase function of mean cosine `mean_cosine`.
+/// The other particles along the sun's ray through particle `index`: their optical depth toward
+/// the sun from its [`sun_point`], and the same toward and away from the sun (from the mirror
+/// point where sunlight leaves it) weighted by nearness over `diffusion_length` metres
+/// ([`near_chord`]), as `[above, above_near, below_near]` (`field::transport` turns them into
+/// the particle's light).
 #[must_use]
-pub fn particle_sun_transmittance(particles: &[Particle], index: usize, toward_sun: Vec3, sigma: f32, mean_cosine: f32) -> [f32; 2] {
-    let tau = optical_depth_toward_sun(particles, Some(index), sun_point(&particles[index], toward_sun), toward_sun, sigma);
-    [(-tau).exp(), diffuse_transmittance(tau, mean_cosine)]
+pub fn particle_sun_optical_depth(particles: &[Particle], index: usize, toward_sun: Vec3, sigma: f32, diffusion_length: f32) -> [f32; 3] {
+    let p = &particles[index];
+    let (entry, exit) = (sun_point(p, toward_sun), sun_point(p, -toward_sun));
+    let above = optical_depth_toward_sun(particles, Some(index), entry, toward_sun, sigma);
+    let near = |origin: Vec3, dir: Vec3| weighted_optical_depth(particles, Some(index), origin, dir, sigma, |t0, t1| near_chord(t0, t1, diffusion_length));
+    [above, near(entry, toward_sun), near(exit, -toward_sun)]
+}
+
+/// The chord `[t0, t1]` of a ray weighted by `1 / (1 + (t / l)²)` at distance `t`:
+/// `l (atan(t1 / l) − atan(t0 / l))`. Diffused light is exchanged mostly with nearby cloud: a
+/// cloud at distance `t` along the sun's ray sends back a share of it that falls off with the
+/// solid angle it fills, and beyond about `l` (the layer's thickness) light escapes through the
+/// layer's top and base instead.
+#[must_use]
+pub fn near_chord(t0: f32, t1: f32, l: f32) -> f32 {
+    if t1 <= t0 { 0.0 } else { l * ((t1 / l).atan() - (t0 / l).atan()) }
+}
+
+/// The two nearness-weighted depths as `Particle::sun_optical_depth[1]` holds them: the bits of
+/// two f16, as WGSL `pack2x16float` packs them.
+#[must_use]
+pub fn pack_near(above_near: f32, below_near: f32) -> f32 {
+    let lo = u32::from(half::f16::from_f32(above_near).to_bits());
+    let hi = u32::from(half::f16::from_f32(below_near).to_bits());
+    f32::from_bits(lo | (hi << 16))
+}
+
+/// The inverse of [`pack_near`].
+#[must_use]
+pub fn unpack_near(bits: f32) -> [f32; 2] {
+    let b = bits.to_bits();
+    [half::f16::from_bits((b & 0xffff) as u16).to_f32(), half::f16::from_bits((b >> 16) as u16).to_f32()]
 }
 
 #[cfg(test)]
@@ -122,7 +140,7 @@ mod tests {
             rotation: Quat::from_rotation_y(0.7).to_array(),
             id: 0,
             flags: 0,
-            sun_transmittance: [1.0; 2],
+            sun_optical_depth: [0.0; 2],
         };
         let (t0, t1) = ray_ellipsoid(&p, Vec3::ZERO, Vec3::Y).unwrap();
         assert!((t0 - 9.0).abs() < 1e-5 && (t1 - 11.0).abs() < 1e-5);

@@ -91,7 +91,7 @@ const SCAN_ARGS_OFFSET: u64 = 12;
 
 /// The largest capacity the device's limits allow.
 pub fn max_capacity(limits: &wgpu::Limits) -> u32 {
-    let by_binding = u64::from(limits.max_storage_buffer_binding_size) / 4;
+    let by_binding = limits.max_storage_buffer_binding_size / 4;
     let by_buffer = limits.max_buffer_size / 4;
     let by_dispatch = u64::from(limits.max_compute_workgroups_per_dimension) * u64::from(BLOCK);
     // The partials scan is one workgroup of SCAN_BLOCK entries, each SCAN_BLOCK histogram

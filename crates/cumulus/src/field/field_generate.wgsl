@@ -260,6 +260,6 @@ fn emit(c: Cell) {
     p.rotation = rotation;
     p.id = i | (j << 12u) | (ring << 24u) | (layer << 28u);
     p.flags = select(0u, FLAG_VISIBLE, visible);
-    p.sun_transmittance = vec2f(1.0);
+    p.sun_optical_depth = vec2f(0.0);
     particles[slot] = p;
 }

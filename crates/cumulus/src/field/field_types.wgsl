@@ -10,8 +10,9 @@ struct Particle {
     rotation: vec4f,
     id: u32,
     flags: u32,
-    // Sun transmittance for single and multiple scattering.
-    sun_transmittance: vec2f,
+    // Optical depth of the other particles along the sun's ray through this one: toward the
+    // sun, away from it (light occlusion; field::transport turns them into its light).
+    sun_optical_depth: vec2f,
 }
 
 const FLAG_VISIBLE: u32 = 1u;

@@ -62,7 +62,7 @@ impl FieldUniform {
             rings: l.rings,
             inner: l.inner,
             layers: l.layers,
-            flags: u32::from(p.keep_all) * FIELD_KEEP_ALL | u32::from(user_weather) * FIELD_USER_WEATHER,
+            flags: (u32::from(p.keep_all) * FIELD_KEEP_ALL) | (u32::from(user_weather) * FIELD_USER_WEATHER),
             planes: p.frustum.planes.map(|v| v.to_array()),
         }
     }
@@ -139,7 +139,7 @@ fn noise_texture(device: &wgpu::Device, queue: &wgpu::Queue, noise: &NoiseVolume
 pub fn checked_lattice(clouds: &Clouds, limits: &wgpu::Limits) -> Result<Lattice> {
     let lattice = cumulus_core::field::generate::lattice_of(clouds);
     let slots = u64::from(lattice.slots());
-    let by_binding = u64::from(limits.max_storage_buffer_binding_size) / PARTICLE_BYTES;
+    let by_binding = limits.max_storage_buffer_binding_size / PARTICLE_BYTES;
     let by_buffer = limits.max_buffer_size / PARTICLE_BYTES;
     let by_dispatch = u64::from(limits.max_compute_workgroups_per_dimension) * u64::from(WORKGROUP);
     let most = by_binding.min(by_buffer).min(by_dispatch);
@@ -283,7 +283,7 @@ mod tests {
     #[test]
     fn layouts_match_wgsl() {
         let src = include_str!("field_types.wgsl");
-        assert_wgsl_layout!(src, Particle, "Particle", [center, density, semi_axes, morph, rotation, id, flags, sun_transmittance]);
+        assert_wgsl_layout!(src, Particle, "Particle", [center, density, semi_axes, morph, rotation, id, flags, sun_optical_depth]);
         assert_wgsl_layout!(src, FieldUniform, "FieldUniform", [
             camera_ground, planet_radius, altitude, thickness, coverage, seed, weather_extent, detail_offset,
             weather_offset, shape_offset, shadow_reach, toward_sun, cell_size, rings, inner, layers, flags, planes,

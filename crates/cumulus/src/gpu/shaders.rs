@@ -18,6 +18,7 @@ const MODULES: &[(&str, &str)] = &[
     ("sort_scan_common", include_str!("../binning/sort_scan_common.wgsl")),
     ("light_common", include_str!("../light/light_common.wgsl")),
     ("cloud_shadow", include_str!("../light/cloud_shadow.wgsl")),
+    ("particle_light", include_str!("../light/particle_light.wgsl")),
     ("raster_common", include_str!("../raster/raster_common.wgsl")),
     ("raster_blend", include_str!("../raster/raster_blend.wgsl")),
     ("tonemap", include_str!("../compose/tonemap.wgsl")),
@@ -286,7 +287,11 @@ mod tests {
         let src = source(name);
         let module = naga::front::wgsl::parse_str(&src)
             .unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(&src)));
-        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default())
+        // pack2x16float / unpack2x16float (the particles' two f16 near depths) are core WGSL:
+        // wgpu grants the capability wherever downlevel SHADER_F16_IN_F32 holds, which WebGPU,
+        // Vulkan, Metal and DX12 adapters all do.
+        let capabilities = naga::valid::Capabilities::default() | naga::valid::Capabilities::SHADER_FLOAT16_IN_FLOAT32;
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), capabilities)
             .validate(&module)
             .unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(&src)));
         module

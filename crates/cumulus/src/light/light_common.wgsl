@@ -16,10 +16,17 @@ struct LightUniform {
     max_radius: f32,
     // Extinction per unit particle density (extinction x the reference particle's mean fill).
     sigma: f32,
-    // k of the multiply-scattered light's transmittance 1 / (1 + k tau) (field::occlusion).
-    ms_scale: f32,
+    // Mean cosine g of the phase function: light diffuses with the scaled depth (1 - g) tau
+    // (field::transport).
+    mean_cosine: f32,
     map_size: u32,
     capacity: u32,
+    // Distance (m) over which diffused light is exchanged along the sun's ray: clouds farther
+    // along it than this send back little of their light (field::transport::diffusion_weight).
+    diffusion_length: f32,
+    _pad0: f32,
+    _pad1: f32,
+    _pad2: f32,
 }
 
 const MIN_TRANSMITTANCE: f32 = 0.01;

@@ -1,6 +1,7 @@
-// The light-space transmittance map: per texel, the transmittance toward the sun of the whole
+// The light-space optical-depth map: per texel, the optical depth toward the sun of the whole
 // particle field along the light ray through the texel centre (the same tile lists, walked
-// whole). Ground shadows and light shafts sample it, so they follow the actual particles.
+// whole). Ground shadows, the diffuse light under the clouds and light shafts sample it, so
+// they follow the actual particles.
 
 #import light_common
 
@@ -29,9 +30,10 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         let q = particles[values[k]];
         let t = ray_ellipsoid(q, origin, dir);
         tau += max(t.y - max(t.x, 0.0), 0.0) * q.density * q.morph * light.sigma;
-        if exp(-tau) < MIN_TRANSMITTANCE {
+        // Diffused light outlasts the direct beam: walk until that is gone too.
+        if 1.0 / (1.0 + 0.75 * (1.0 - light.mean_cosine) * tau) < MIN_TRANSMITTANCE {
             break;
         }
     }
-    textureStore(map, gid.xy, vec4f(exp(-tau), 0.0, 0.0, 1.0));
+    textureStore(map, gid.xy, vec4f(tau, 0.0, 0.0, 1.0));
 }

@@ -1,11 +1,18 @@
-// Per-particle sun transmittance (the talk's "Computing light occlusion"): walk the particle's
-// light-space tile list from the sun down to the particle, adding each occluder's optical depth
-// along the ray toward the sun from where sunlight enters the particle (its sunward surface,
-// pulled in a little; the talk uses the centre) as chord x density x morph x sigma, and stop
-// once the transparency falls below 0.01. The orthographic view makes the ray one point in
-// light space, so the one tile under that point lists every occluder of that ray.
+// Per-particle optical depths along the sun's ray (the talk's "Computing light occlusion",
+// extended to both halves of the ray): walk the particle's light-space tile list, adding each
+// other particle's chord x density x morph x sigma along the ray toward the sun from where
+// sunlight enters the particle (its sunward surface, pulled in a little; the talk uses the
+// centre), and along the ray away from the sun from where it leaves. The first is the cloud
+// above the particle, which dims its sunlight; the second the cloud below it, which reflects
+// light back up (field::transport turns both into the light the particle receives). The
+// orthographic view makes each ray one point in light space, so the one tile under that point
+// lists every particle on it. Diffused light is exchanged mostly with nearby cloud: for it each
+// chord is weighted by 1 / (1 + (t / L)^2) at distance t along the ray (field::transport).
 
 const SUN_POINT_DEPTH: f32 = 0.8;
+// Scaled optical depth (1 - g) tau below a particle past which more cloud under it no longer
+// changes its light (field::transport::slab_mean_radiance is within 2% of its limit).
+const DEEP_BELOW: f32 = 50.0;
 
 #import light_common
 
@@ -23,34 +30,54 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         return;
     }
     let bounds = decode_bounds(bounds_raw);
-    // Measured where sunlight enters the particle (field::occlusion::sun_point).
+    // Measured where sunlight enters and leaves the particle (field::occlusion::sun_point).
     let me = particles[i];
     let local = quat_rotate(quat_conjugate(me.rotation), light.toward_sun);
-    let origin = me.center + light.toward_sun * length(me.semi_axes * local) * SUN_POINT_DEPTH;
-    let c = light_space(light, origin);
+    let reach = length(me.semi_axes * local) * SUN_POINT_DEPTH;
+    let entry = me.center + light.toward_sun * reach;
+    let exit = me.center - light.toward_sun * reach;
+    let c = light_space(light, entry);
     let tile = light_tile(light, bounds, c.xy);
     let range = ranges[u32(tile.x) + light.tiles * u32(tile.y)];
     // Depth keys are quantised: allow for two steps of it.
     let cutoff = c.z - light.max_radius - 2.0 * (bounds.hi.z - bounds.lo.z) / f32(1u << light.depth_bits);
-    var tau = 0.0;
-    for (var k = range.x; k < range.y; k++) {
-        let j = values[k];
+    let k = 1.0 - light.mean_cosine;
+    let l = light.diffusion_length;
+    var above = 0.0;
+    var above_near = 0.0;
+    var below_near = 0.0;
+    var above_done = false;
+    for (var n = range.x; n < range.y; n++) {
+        let j = values[n];
         if j == i {
             continue;
         }
         let q = particles[j];
-        // Sorted from the sun: past this depth no occluder reaches the sun side of the origin.
-        if dot(q.center, light.toward_sun) < cutoff {
-            break;
+        let density = q.density * q.morph * light.sigma;
+        // Sorted from the sun: past this depth no occluder reaches the sun side of the entry.
+        above_done = above_done || dot(q.center, light.toward_sun) < cutoff;
+        if !above_done {
+            let t = max(ray_ellipsoid(q, entry, light.toward_sun), vec2f(0.0));
+            above += max(t.y - t.x, 0.0) * density;
+            above_near += near_chord(t, l) * density;
+            // Diffused light outlasts the direct beam (1 / (1 + 3/4 k tau) against exp(-tau)):
+            // the walk goes on until that is gone too.
+            above_done = 1.0 / (1.0 + 0.75 * k * above) < MIN_TRANSMITTANCE;
         }
-        let t = ray_ellipsoid(q, origin, light.toward_sun);
-        tau += max(t.y - max(t.x, 0.0), 0.0) * q.density * q.morph * light.sigma;
-        // The walk goes on while multiply-scattered light gets through (it outlasts the direct
-        // beam: 1 / (1 + k tau) against exp(-tau)).
-        if 1.0 / (1.0 + tau * light.ms_scale) < MIN_TRANSMITTANCE {
+        let t = max(ray_ellipsoid(q, exit, -light.toward_sun), vec2f(0.0));
+        below_near += near_chord(t, l) * density;
+        if above_done && k * below_near > DEEP_BELOW {
             break;
         }
     }
-    // Direct sunlight, and the two-stream diffuse transmission of the multiply-scattered light.
-    particles[i].sun_transmittance = vec2f(exp(-tau), 1.0 / (1.0 + tau * light.ms_scale));
+    particles[i].sun_optical_depth = vec2f(above, bitcast<f32>(pack2x16float(vec2f(above_near, below_near))));
+}
+
+// The chord [t.x, t.y] (clipped to t >= 0) weighted by 1 / (1 + (t / l)^2): l (atan(t1 / l) -
+// atan(t0 / l)); 0 for a miss.
+fn near_chord(t: vec2f, l: f32) -> f32 {
+    if t.y <= t.x {
+        return 0.0;
+    }
+    return l * (atan(t.y / l) - atan(t.x / l));
 }

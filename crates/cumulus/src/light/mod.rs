@@ -40,9 +40,11 @@ pub struct LightUniform {
     pub toward_sun: [f32; 3],
     pub max_radius: f32,
     pub sigma: f32,
-    pub ms_scale: f32,
+    pub mean_cosine: f32,
     pub map_size: u32,
     pub capacity: u32,
+    pub diffusion_length: f32,
+    pub _pad: [f32; 3],
 }
 
 /// Light-space basis for a sun direction: right and up perpendicular to it.
@@ -52,6 +54,13 @@ pub fn light_basis(toward_sun: Vec3) -> (Vec3, Vec3) {
     let up = toward_sun.cross(right);
     (right, up)
 }
+
+/// A frame's bounds start empty: every word the encoding of -infinity (`ordered` in
+/// light_common.wgsl), below any particle's, so they decode to lo = +inf, hi = -inf. A frame
+/// without particles (a camera high above the layer, coverage 0) keeps them so, and
+/// `cloud_shadow` reads that as "no shadow"; zeroed words would decode to NaN and turn every
+/// pixel that samples the shadows black.
+const EMPTY_BOUND: u32 = !f32::NEG_INFINITY.to_bits();
 
 /// The light view's passes and buffers.
 pub struct LightOcclusion {
@@ -64,6 +73,8 @@ pub struct LightOcclusion {
     /// Transmittance toward the sun of the whole field, over the bounds' x-y rectangle (R32Float).
     pub map: wgpu::Texture,
     map_view: wgpu::TextureView,
+    /// What `bounds` starts each frame from: empty bounds, see [`EMPTY_BOUND`].
+    empty_bounds: wgpu::Buffer,
     bounds_pass: ComputeShader,
     bin_pass: ComputeShader,
     occlusion_pass: ComputeShader,
@@ -94,6 +105,11 @@ impl LightOcclusion {
             mapped_at_creation: false,
         });
         let bounds = device.create_buffer(&wgpu::BufferDescriptor { label: Some("cumulus.light.bounds"), size: 32, usage: U::STORAGE | U::COPY_SRC | U::COPY_DST, mapped_at_creation: false });
+        let empty_bounds = {
+            use wgpu::util::DeviceExt;
+            let words = [EMPTY_BOUND, EMPTY_BOUND, EMPTY_BOUND, EMPTY_BOUND, EMPTY_BOUND, EMPTY_BOUND, 0, 0];
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("cumulus.light.empty_bounds"), contents: bytemuck::cast_slice(&words), usage: U::COPY_SRC })
+        };
         let map = crate::gpu::storage_texture_2d(device, "cumulus.light.map", [settings.map_size; 2], wgpu::TextureFormat::R32Float);
         let map_view = map.create_view(&Default::default());
         let bounds_pass = ComputeShader::new(device, "light_bounds");
@@ -112,15 +128,16 @@ impl LightOcclusion {
             (8, wgpu::BindingResource::TextureView(&map_view)),
         ];
         let groups = [&bounds_pass, &bin_pass, &occlusion_pass, &map_pass].map(|p| p.bind_group0(device, &resources));
-        Ok(Self { settings, bins, uniform, bounds, map, map_view, bounds_pass, bin_pass, occlusion_pass, map_pass, groups })
+        Ok(Self { settings, bins, uniform, bounds, map, map_view, empty_bounds, bounds_pass, bin_pass, occlusion_pass, map_pass, groups })
     }
 
     /// Uploads the frame's light view: the sun direction, the layer's extinction per unit
     /// density (`extinction · mean_fill`), the largest particle radius and the phase function's
-    /// mean cosine (for the multiply-scattered light's transmittance,
-    /// `field::occlusion::diffuse_transmittance`). Without `occlusion` the map reads as "no
+    /// mean cosine (for how far light diffuses through the column, `field::transport`) and the
+    /// distance over which neighbours exchange diffused light (the layer's thickness). Without `occlusion` the map reads as "no
     /// shadows" (and the caller skips [`LightOcclusion::encode`]).
-    pub fn prepare(&self, queue: &wgpu::Queue, toward_sun: Vec3, sigma: f32, max_radius: f32, mean_cosine: f32, occlusion: bool) {
+    #[allow(clippy::too_many_arguments)]
+    pub fn prepare(&self, queue: &wgpu::Queue, toward_sun: Vec3, sigma: f32, max_radius: f32, mean_cosine: f32, diffusion_length_m: f32, occlusion: bool) {
         let (right, up) = light_basis(toward_sun);
         let u = LightUniform {
             right: right.to_array(),
@@ -130,9 +147,11 @@ impl LightOcclusion {
             toward_sun: toward_sun.to_array(),
             max_radius,
             sigma,
-            ms_scale: cumulus_core::field::occlusion::diffuse_scale(mean_cosine),
+            mean_cosine,
             map_size: if occlusion { self.settings.map_size } else { 0 },
             capacity: self.bins.capacity,
+            diffusion_length: diffusion_length_m,
+            _pad: [0.0; 3],
         };
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&u));
     }
@@ -140,7 +159,7 @@ impl LightOcclusion {
     /// Records the frame's light occlusion after the field's generation: fit, bin, sort, ranges,
     /// per-particle transmittance, map.
     pub fn encode(&self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, field: &CloudField) {
-        encoder.clear_buffer(&self.bounds, 0, None);
+        encoder.copy_buffer_to_buffer(&self.empty_bounds, 0, &self.bounds, 0, 32);
         self.bins.clear(encoder);
         let [bounds, bin, occlusion, map] = &self.groups;
         self.bounds_pass.dispatch_indirect(encoder, timer, &[bounds], &field.dispatch_args, 0);

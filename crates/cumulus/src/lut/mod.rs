@@ -54,6 +54,9 @@ pub enum LutSource {
     Cache,
     /// Computed, because the cache could not be used (why).
     Computed(CacheMiss),
+    /// Computed and kept in memory only: no cache file could be written (why), so the next run
+    /// computes them again.
+    InMemory { miss: CacheMiss, why: String },
 }
 
 const OPTICAL_DEPTH_SECTION: &str = "optical_depth";
@@ -135,20 +138,34 @@ impl ParticleLuts {
     }
 
     /// The LUTs from `cache` if it holds exactly these; otherwise computed and written there.
+    /// Where no cache file can be written (`cache` is `None`: caching is off, or its folder
+    /// cannot be made or written, found before the long computation), they are computed and kept
+    /// in memory only: [`LutSource::InMemory`] says why.
     pub fn load_or_compute(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         settings: &LutSettings,
-        cache: &Path,
+        cache: Option<&Path>,
         timer: &mut Timer,
         progress: scattering::Progress<'_>,
     ) -> Result<(Self, LutSource)> {
+        let Some(cache) = cache else {
+            let luts = Self::compute(device, queue, settings, timer, progress)?;
+            return Ok((luts, LutSource::InMemory { miss: CacheMiss::Missing, why: "caching is off (CUMULUS_CACHE_DIR is empty)".into() }));
+        };
         match Self::load(device, queue, settings, cache) {
             Ok(luts) => Ok((luts, LutSource::Cache)),
             Err(miss) => {
+                let writable = cache::writable(cache);
                 let luts = Self::compute(device, queue, settings, timer, progress)?;
-                luts.save(device, queue, settings, cache)?;
-                Ok((luts, LutSource::Computed(miss)))
+                if let Err(why) = writable {
+                    return Ok((luts, LutSource::InMemory { miss, why }));
+                }
+                match luts.save(device, queue, settings, cache) {
+                    Ok(()) => Ok((luts, LutSource::Computed(miss))),
+                    Err(Error::Write { path, message }) => Ok((luts, LutSource::InMemory { miss, why: format!("cannot write {path}: {message}") })),
+                    Err(e) => Err(e),
+                }
             }
         }
     }

@@ -75,7 +75,10 @@ pub struct RasterLuts {
     pub od_dim: [f32; 4],
     pub phase: [f32; 4],
     pub mean_fill: f32,
-    pub _pad: [f32; 3],
+    /// The phase function's mean cosine and forward-peak fraction (field::transport).
+    pub mean_cosine: f32,
+    pub forward_fraction: f32,
+    pub _pad: f32,
     pub scattering_size: [u32; 4],
     pub tau_min: f32,
     pub _pad2: [f32; 3],
@@ -150,11 +153,14 @@ impl Rasterizer {
         });
         let od = luts.optical_depth.settings.resolution;
         let s = &luts.scattering.settings;
+        let transport = cumulus_core::field::transport::TransportParams::new(phase.mean_cosine() as f32, 1.0);
         let lut_values = RasterLuts {
             od_dim: od.map(|n| n as f32),
             phase: phase.gpu_params(),
             mean_fill,
-            _pad: [0.0; 3],
+            mean_cosine: transport.mean_cosine,
+            forward_fraction: transport.forward_fraction,
+            _pad: 0.0,
             scattering_size: [s.surface[0], s.surface[1], s.surface[2], s.levels],
             tau_min: s.tau_min,
             _pad2: [0.0; 3],
@@ -182,6 +188,7 @@ impl Rasterizer {
 
     /// (Re)creates the targets and camera bins for `size`, binding `field`'s particles and
     /// `luts`; `capacity` tile keys (0: the default for the field).
+    #[allow(clippy::too_many_arguments)]
     pub fn resize(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, size: [u32; 2], field: &CloudField, light: &crate::light::LightOcclusion, luts: &ParticleLuts, capacity: u32) -> Result<()> {
         let tiles = [size[0].div_ceil(TILE_SIZE), size[1].div_ceil(TILE_SIZE)];
         let capacity = if capacity == 0 { field.lattice.slots().saturating_mul(KEYS_PER_SLOT).max(1 << 16) } else { capacity };

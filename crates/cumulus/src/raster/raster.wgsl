@@ -17,6 +17,7 @@
 #import scattering_lookup
 #import raster_blend
 #import caller_depth
+#import particle_light
 
 struct RasterLuts {
     od_dim: vec4f,
@@ -24,9 +25,10 @@ struct RasterLuts {
     // The reference particle's mean density over its ball: the homogeneous stand-in for the
     // scattering LUTs' optical radius.
     mean_fill: f32,
-    _pad0: f32,
-    _pad1: f32,
-    _pad2: f32,
+    // The phase function's mean cosine g and forward-peak fraction f (field::transport).
+    mean_cosine: f32,
+    forward_fraction: f32,
+    _pad: f32,
     scattering: ScatteringLutInfo,
 }
 
@@ -51,8 +53,11 @@ const MIN_T: f32 = 0.01;
 // A loaded particle with what every pixel needs of it and is the same for all of them.
 struct Shared {
     p: Particle,
+    // The sun's beam that reaches the particle (its LUT terms scale it).
     sun: vec3f,
-    ambient: vec3f,
+    // Diffuse radiance at the particle from other particles, the sky and the ground: an
+    // isotropic source (field::transport).
+    diffuse: vec3f,
     // Direction of the sunlight in the particle's unit-sphere frame.
     light_local: vec3f,
     // Optical radius of its homogeneous stand-in (the scattering LUTs' thickness axis).
@@ -92,7 +97,18 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
             let light_local = normalize(quat_rotate(quat_conjugate(p.rotation), -toward_sun) / p.semi_axes);
             let radius = pow(p.semi_axes.x * p.semi_axes.y * p.semi_axes.z, 1.0 / 3.0);
             let tau_radius = raster.extinction * p.density * p.morph * luts.mean_fill * radius;
-            chunk[local] = Shared(p, sun_illuminance_at(km), sky_ambient_at(km), light_local, tau_radius);
+            let sun_sine = dot(normalize(km), toward_sun);
+            let own = 2.0 * tau_radius;
+            let above = p.sun_optical_depth.x;
+            let near = unpack2x16float(bitcast<u32>(p.sun_optical_depth.y));
+            let light = particle_light(above, near, own, luts.mean_cosine, luts.forward_fraction, sun_sine);
+            let sun = sun_illuminance_at(km);
+            let sky = sky_ambient_at(km);
+            // The ground under the particle, lit through the whole column, reflects light up.
+            let ground_e = ground_irradiance(above + own + near.y, luts.mean_cosine, sun_sine);
+            let ground_exitance = atmosphere.ground_albedo.xyz * (sun * ground_e.x + sky * ground_e.y);
+            let diffuse = sun * light.sun_diffuse + sky * light.sky + ground_exitance * light.ground;
+            chunk[local] = Shared(p, sun * light.beam, diffuse, light_local, tau_radius);
         }
         workgroupBarrier();
         if local == 0u {
@@ -121,12 +137,12 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
             // Light leaving the particle toward the camera, from the LUTs at the particle's
             // optical radius (homogeneous stand-in of the same mean optical depth).
             let ss_ms = scattering_lookup(scattering_lut, scattering_sampler, luts.scattering, chunk[k].tau_radius, entry, local_dir, chunk[k].light_local);
-            let lit = chunk[k].sun * (phase_value * ss_ms.x * q.sun_transmittance.x + ss_ms.y * q.sun_transmittance.y);
+            let lit = chunk[k].sun * (phase_value * ss_ms.x + ss_ms.y);
             // The LUTs give the homogeneous stand-in's radiance: per unit of its own opacity
             // along this chord, that is the source radiance the noisy chord's opacity then
             // scales (so thin, low-density rims do not glow).
             let opacity_h = max(1.0 - exp(-density * luts.mean_fill * (t1 - t0)), 1e-6);
-            let source = lit / opacity_h + chunk[k].ambient / 3.14159265;
+            let source = lit / opacity_h + chunk[k].diffuse;
             add_segment(&px, raster.pending, t0, t1, tau / (t1 - t0), source);
             if px.transmittance < MIN_T {
                 done = true;

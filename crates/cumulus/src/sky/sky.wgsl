@@ -10,6 +10,7 @@
 
 #import functions
 #import cloud_shadow
+#import particle_light
 #import tonemap
 #import caller_depth
 
@@ -22,7 +23,7 @@
 @group(1) @binding(3) var<uniform> caller: CallerDepth;
 @group(1) @binding(4) var caller_depth: texture_depth_2d;
 
-// Cloud shadows (light/): the light view, its bounds and its transmittance map.
+// Cloud shadows (light/): the light view, its bounds and its optical-depth map.
 @group(2) @binding(0) var<uniform> light: LightUniform;
 @group(2) @binding(1) var<storage, read> light_bounds: array<u32, 8>;
 @group(2) @binding(2) var shadow_map: texture_2d<f32>;
@@ -30,12 +31,13 @@
 // the image's size or a fraction of it; 1 x 1 means no clouds.
 @group(2) @binding(3) var cloud_radiance: texture_2d<f32>;
 @group(2) @binding(4) var cloud_depth: texture_2d<f32>;
-// Light shafts: the clouds' base altitude (m) and whether shafts are drawn.
+// Light shafts: the clouds' base altitude (m) and whether shafts are drawn; the layer's top (m)
+// for the sky light under it.
 struct Shafts {
     cloud_base_m: f32,
     enabled: u32,
     steps: u32,
-    _pad: u32,
+    cloud_top_m: f32,
 }
 @group(2) @binding(5) var<uniform> shafts: Shafts;
 
@@ -196,7 +198,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         radiance = sky_and_clouds(pixel, dir);
     }
     if all(textureDimensions(ldr_out) == frame.size) {
-        textureStore(ldr_out, id.xy, vec4<f32>(tonemap(radiance * frame.exposure, frame.tonemapper), alpha));
+        textureStore(ldr_out, id.xy, vec4<f32>(dither_8bit(tonemap(radiance * frame.exposure, frame.tonemapper), id.xy), alpha));
     }
     if all(textureDimensions(hdr_out) == frame.size) {
         textureStore(hdr_out, id.xy, vec4<f32>(radiance, alpha));
@@ -205,6 +207,29 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         // The f16 range (the sun disk exceeds it even exposed).
         textureStore(linear_out, id.xy, vec4<f32>(min(radiance * frame.exposure, vec3<f32>(65504.0)), alpha));
     }
+}
+
+// The fraction of the clear sky's irradiance that reaches the ground at world point p through
+// the clouds: the diffuse transmittance of the cloud column (field::transport, the column along
+// the sun turned vertical), averaged over the column above p and six columns where rays 45
+// degrees from the zenith cross the middle of the layer, so a gap next to a cloud lets its sky
+// through.
+fn sky_through_clouds(p: vec3<f32>, cos_sun: f32) -> f32 {
+    if light.map_size == 0u {
+        return 1.0;
+    }
+    let bounds = decode_bounds(light_bounds);
+    let k = 0.75 * (1.0 - light.mean_cosine) * max(cos_sun, MIN_SUN_SINE);
+    let h = max(0.5 * (shafts.cloud_base_m + shafts.cloud_top_m) - p.y, 0.0);
+    var sum = 0.0;
+    for (var i = 0; i < 7; i++) {
+        let angle = f32(i) * (2.0 * PI / 6.0);
+        let offset = select(vec3<f32>(cos(angle) * h, 0.0, sin(angle) * h), vec3<f32>(0.0), i == 6);
+        let q = p + offset + vec3<f32>(0.0, h, 0.0);
+        let weight = select(2.0 / 18.0, 1.0 / 3.0, i == 6);
+        sum += weight / (1.0 + k * cloud_column(light, bounds, shadow_map, q).y);
+    }
+    return sum;
 }
 
 // Sky, sun or ground with the clouds over them, where the caller has no geometry.
@@ -219,13 +244,17 @@ fn sky_and_clouds(pixel: vec2<f32>, dir: vec3<f32>) -> vec3<f32> {
     var radiance = inscatter * e_sun;
     let extent = ray_extent_from(camera, dir);
     if extent.hits_ground {
-        // Lambertian ground lit by the attenuated sun and the sky, seen through the atmosphere.
+        // Lambertian ground lit by the attenuated sun and the sky, seen through the atmosphere,
+        // under the clouds: the direct sun through them (sharp shadows), the sunlight they
+        // transmit diffusely, and the sky light that diffuses through them (field::transport).
         let pg = camera + dir * extent.length;
         let normal = normalize(pg);
         let cos_sun = dot(normal, sun);
         let world = world_from_planet_km(pg);
-        let shadow = cloud_shadow(light, decode_bounds(light_bounds), shadow_map, world);
-        let irradiance = sun_transmittance(pg, sun) * max(cos_sun, 0.0) * shadow + sky_irradiance(pg, sun);
+        let column = cloud_column(light, decode_bounds(light_bounds), shadow_map, world);
+        let through = ground_irradiance(column.y, light.mean_cosine, cos_sun);
+        let sun_ground = column.x * max(cos_sun, 0.0) + max(through.x - exp(-column.y) * max(cos_sun, 0.0), 0.0);
+        let irradiance = sun_transmittance(pg, sun) * sun_ground + sky_irradiance(pg, sun) * sky_through_clouds(world, cos_sun);
         let ground = atmosphere.ground_albedo.xyz / PI * irradiance * e_sun;
         radiance += ground * transmittance_between(camera, pg);
     } else {

@@ -13,3 +13,19 @@ pub fn context() -> Option<GpuContext> {
         Err(e) => panic!("{e} (set CUMULUS_SKIP_GPU_TESTS=1 to skip GPU tests)"),
     }
 }
+
+/// A `size` texture of `format` for a test's targets. Not every test binary that shares this
+/// module draws into its own targets.
+#[allow(dead_code)]
+pub fn texture(ctx: &GpuContext, format: wgpu::TextureFormat, usage: wgpu::TextureUsages, size: [u32; 2]) -> wgpu::Texture {
+    ctx.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("cumulus.test.target"),
+        size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
+}

@@ -1,0 +1,197 @@
+//! Light between particles: what reaches a particle of the field after scattering in other
+//! particles, from the optical depths of the other particles along the sun's ray through it
+//! (light occlusion measures both halves of that ray). `light/particle_light.wgsl` in the
+//! renderer is the GPU twin; `docs/lighting.md` gives the derivation and the measurements.
+//!
+//! The per-particle LUTs hold the light a particle scatters of a beam that reaches it, single
+//! and multiple scattering inside that particle alone. Inside a cloud most of the light has
+//! scattered in neighbours first and arrives from every side, including from below: a particle
+//! on top of a thick cloud is lit by the sun *and* by the light the cloud under it reflects. The
+//! model takes the column of cloud along the sun's ray through the particle as a conservative,
+//! horizontally infinite slab and uses the two-stream (Eddington) solution for it:
+//!
+//! - the scaled optical depths `s = (1 − g) τ` (similarity / delta-Eddington scaling, `g` the
+//!   phase function's mean cosine) carry the diffusion;
+//! - in a conservative slab of scaled depth `S` lit by a flux `F` at its top, the mean radiance
+//!   at scaled depth `s_a` (with `s_b = S − s_a` below) is
+//!   `J = (F / π) (s_b + 2/3) / (S + 4/3)` (Eddington, with Marshak boundary conditions:
+//!   the net flux `F / (1 + ¾ S)` is constant and `J` falls linearly with depth);
+//! - the beam that reaches a particle and feeds its LUT terms is the sun attenuated with the
+//!   forward-peak fraction `f` of the phase function taken out of the extinction
+//!   (delta-Eddington, `f = g²`): light scattered by a few degrees in the droplets' diffraction
+//!   peak still arrives as sunlight;
+//! - the environment's diffuse radiance at the particle is the slab's `J` at the particle's
+//!   centre less what the particle's own LUT already holds (its own slab `J`, lit by that beam),
+//!   so an isolated particle is exactly the LUTs and nothing is counted twice;
+//! - sky light from above and light reflected by the ground from below diffuse through the same
+//!   column, turned vertical (`τ_v = τ μ₀` for a slab under a sun of elevation sine `μ₀`);
+//! - diffused light is exchanged with *nearby* cloud: the column's depths are weighted by
+//!   `1 / (1 + (t / L)²)` along the ray (`L` the layer's thickness), since a cloud kilometres
+//!   away along the ray fills little of the particle's sky and light escapes through the
+//!   layer's top and base long before; farther cloud toward the sun only screens the near
+//!   column, which its slab transmittance then lights.
+
+/// Optical depths of the other particles along the sun's ray through a particle, and the
+/// particle's own.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Column {
+    /// Toward the sun, from where sunlight enters the particle: what dims its sunlight.
+    pub above: f32,
+    /// The same weighted by nearness ([`super::occlusion::near_chord`]): the cloud above the
+    /// particle that it exchanges diffused light with.
+    pub above_near: f32,
+    /// Away from the sun, from where it leaves the particle, weighted by nearness: the cloud
+    /// below it that reflects light back.
+    pub below_near: f32,
+    /// The particle's own optical diameter (its homogeneous stand-in's).
+    pub own: f32,
+}
+
+impl Column {
+    /// A particle alone: nothing around it.
+    #[must_use]
+    pub fn alone(own: f32) -> Self {
+        Self { above: 0.0, above_near: 0.0, below_near: 0.0, own }
+    }
+}
+
+/// What lights one particle, per unit of the light it stands for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParticleLight {
+    /// Transmittance of the sun's beam to the particle, which its LUT terms (single and multiple
+    /// scattering) scale.
+    pub beam: f32,
+    /// Diffuse radiance from the sun's light scattered in other particles, per unit sun
+    /// illuminance (1/sr).
+    pub sun_diffuse: f32,
+    /// Mean radiance of sky light at the particle, per unit horizontal sky irradiance (1/sr).
+    pub sky: f32,
+    /// Mean radiance of light from the ground at the particle, per unit of the ground's
+    /// upward exitance (1/sr).
+    pub ground: f32,
+}
+
+/// Parameters of the phase function and the sun that the model needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TransportParams {
+    /// Mean cosine `g` of the phase function.
+    pub mean_cosine: f32,
+    /// Fraction `f` of scattering into the forward peak, counted as unscattered (`g²`).
+    pub forward_fraction: f32,
+    /// Sine of the sun's elevation at the particle (clamped away from 0 where used).
+    pub sun_sine: f32,
+}
+
+impl TransportParams {
+    /// The delta-Eddington choice `f = g²` for a phase function of mean cosine `g`.
+    #[must_use]
+    pub fn new(mean_cosine: f32, sun_sine: f32) -> Self {
+        Self { mean_cosine, forward_fraction: mean_cosine * mean_cosine, sun_sine }
+    }
+}
+
+/// Mean radiance at scaled depth `s_above` of a conservative slab with `s_below` beneath, per
+/// unit flux incident on its top, times π: `(s_b + 2/3) / (s_a + s_b + 4/3)`. It is 1 at the top
+/// of a semi-infinite slab (a white Lambertian surface), ½ in an empty one, and falls to
+/// `(2/3) / (S + 4/3)` at the bottom, the transmitted radiance.
+#[must_use]
+pub fn slab_mean_radiance(s_above: f32, s_below: f32) -> f32 {
+    (s_below + 2.0 / 3.0) / (s_above + s_below + 4.0 / 3.0)
+}
+
+/// Total (direct + diffuse) transmittance of a conservative slab of scaled vertical optical
+/// depth `s` for a collimated beam at incidence cosine `mu` (Eddington):
+/// `((2/3 + μ) + (2/3 − μ) e^{−s/μ}) / (4/3 + s)`; 1 at `s = 0`.
+#[must_use]
+pub fn slab_transmittance(s: f32, mu: f32) -> f32 {
+    let mu = mu.max(0.02);
+    ((2.0 / 3.0 + mu) + (2.0 / 3.0 - mu) * (-s / mu).exp()) / (4.0 / 3.0 + s)
+}
+
+/// Lowest sun elevation sine the vertical column uses: below it the slab's vertical depth would
+/// vanish with the sun's.
+pub const MIN_SUN_SINE: f32 = 0.1;
+
+/// The light that reaches a particle through `column` (see the module docs).
+#[must_use]
+pub fn particle_light(column: Column, params: TransportParams) -> ParticleLight {
+    let k = 1.0 - params.mean_cosine;
+    let beam = (-(1.0 - params.forward_fraction) * column.above).exp();
+    // The near column, scaled, measured to the particle's centre; farther cloud toward the sun
+    // screens it, and what that lets through (direct or diffuse) lights it.
+    let half = 0.5 * k * column.own;
+    let incident = slab_transmittance(k * (column.above - column.above_near).max(0.0), 1.0);
+    let (s_above, s_below) = (k * column.above_near + half, k * column.below_near + half);
+    let own = slab_mean_radiance(half, half);
+    let sun_diffuse = (incident * slab_mean_radiance(s_above, s_below) - beam * own).max(0.0) / std::f32::consts::PI;
+    // The same column turned vertical, for the sky above and the ground below.
+    let mu = params.sun_sine.max(MIN_SUN_SINE);
+    let (up, down) = (k * column.above_near * mu + half, k * column.below_near * mu + half);
+    let sky = slab_mean_radiance(up, down) / std::f32::consts::PI;
+    let ground = slab_mean_radiance(down, up) / std::f32::consts::PI;
+    ParticleLight { beam, sun_diffuse, sky, ground }
+}
+
+/// Irradiance on the ground under a column of cloud of optical depth `tau` along the sun, per
+/// unit sun illuminance and per unit sky irradiance: (sun, sky). The sun term is the slab's total
+/// transmittance times the sun's elevation sine; the direct part of it (`e^{−τ} μ₀`) is what
+/// casts sharp shadows, the rest arrives diffuse. Sky light diffuses through the column turned
+/// vertical.
+#[must_use]
+pub fn ground_irradiance(tau: f32, mean_cosine: f32, sun_sine: f32) -> [f32; 2] {
+    let k = 1.0 - mean_cosine;
+    let mu = sun_sine.max(MIN_SUN_SINE);
+    let s_vertical = k * tau * mu;
+    let sun = slab_transmittance(s_vertical, mu).max((-tau).exp()) * sun_sine.max(0.0);
+    let sky = 1.0 / (1.0 + 0.75 * s_vertical);
+    [sun, sky]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const G: f32 = 0.85;
+
+    #[test]
+    fn an_isolated_particle_is_its_luts() {
+        for own in [0.0, 1.0, 10.0, 100.0] {
+            let light = particle_light(Column::alone(own), TransportParams::new(G, 0.6));
+            assert_eq!(light.beam, 1.0);
+            assert!(light.sun_diffuse.abs() < 1e-6, "own {own}: {light:?}");
+        }
+    }
+
+    #[test]
+    fn cloud_below_brightens_and_cloud_above_darkens() {
+        let p = TransportParams::new(G, 0.6);
+        let alone = particle_light(Column::alone(5.0), p);
+        let on_top = particle_light(Column { below_near: 50.0, ..Column::alone(5.0) }, p);
+        let under = particle_light(Column { above: 50.0, above_near: 50.0, ..Column::alone(5.0) }, p);
+        assert!(on_top.sun_diffuse > 0.1 / std::f32::consts::PI, "{on_top:?}");
+        assert!(on_top.sky > alone.sky && under.sky < alone.sky);
+        assert!(under.beam < 1e-5 && under.sun_diffuse < on_top.sun_diffuse);
+        // Deep under a thick cloud the diffuse light is the transmitted radiance, ~1/S.
+        let deep = particle_light(Column { above: 500.0, above_near: 500.0, ..Column::alone(5.0) }, p);
+        let s = (1.0 - G) * 505.0;
+        assert!((deep.sun_diffuse * std::f32::consts::PI * (s + 4.0 / 3.0) - (2.0 / 3.0 + 0.375)).abs() < 0.05, "{deep:?}");
+        // The same cloud far toward the sun only screens the particle: its diffuse transmittance
+        // lights the particle's own (empty) surroundings, and the sky above it stays open.
+        let screened = particle_light(Column { above: 500.0, ..Column::alone(5.0) }, p);
+        assert!(screened.sun_diffuse < 0.05 && screened.sky > under.sky, "{screened:?}");
+    }
+
+    #[test]
+    fn slab_limits() {
+        assert!((slab_transmittance(0.0, 0.5) - 1.0).abs() < 1e-6);
+        assert!((slab_mean_radiance(0.0, 1e6) - 1.0).abs() < 1e-5);
+        assert!((slab_mean_radiance(0.0, 0.0) - 0.5).abs() < 1e-6);
+        // A thick slab transmits ~ (2/3 + μ) / S.
+        let t = slab_transmittance(100.0, 1.0);
+        assert!((t * 101.333 - 5.0 / 3.0).abs() < 1e-3, "{t}");
+        let [sun, sky] = ground_irradiance(0.0, G, 0.7);
+        assert!((sun - 0.7).abs() < 1e-6 && (sky - 1.0).abs() < 1e-6);
+        let [sun, sky] = ground_irradiance(60.0, G, 0.7);
+        assert!(sun > 0.1 && sun < 0.5 && sky > 0.1 && sky < 0.5, "{sun} {sky}");
+    }
+}

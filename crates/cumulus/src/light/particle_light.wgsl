@@ -1,0 +1,59 @@
+// Light between particles (cumulus-core field::transport is the CPU twin; docs/lighting.md):
+// the column of cloud along the sun's ray through a particle, as a conservative two-stream
+// (Eddington) slab in scaled optical depth s = (1 - g) tau.
+
+const INV_PI_LIGHT: f32 = 0.31830988618;
+// Lowest sun elevation sine the vertical column uses (transport::MIN_SUN_SINE).
+const MIN_SUN_SINE: f32 = 0.1;
+
+struct ParticleLight {
+    // Transmittance of the sun's beam that the particle's LUT terms scale.
+    beam: f32,
+    // Diffuse radiance of sunlight scattered in other particles, per unit sun illuminance.
+    sun_diffuse: f32,
+    // Mean radiance of sky light, per unit horizontal sky irradiance.
+    sky: f32,
+    // Mean radiance of light from the ground, per unit of its upward exitance.
+    ground: f32,
+}
+
+// Mean radiance (times pi, per unit incident flux) at scaled depth s_above of a conservative
+// slab with s_below beneath: (s_b + 2/3) / (s_a + s_b + 4/3).
+fn slab_mean_radiance(s_above: f32, s_below: f32) -> f32 {
+    return (s_below + 2.0 / 3.0) / (s_above + s_below + 4.0 / 3.0);
+}
+
+// Total transmittance of a conservative slab of scaled vertical depth s for a beam at cosine mu.
+fn slab_transmittance(s: f32, mu_in: f32) -> f32 {
+    let mu = max(mu_in, 0.02);
+    return ((2.0 / 3.0 + mu) + (2.0 / 3.0 - mu) * exp(-s / mu)) / (4.0 / 3.0 + s);
+}
+
+// `above`: other particles' optical depth toward the sun; `near`: the same toward and away from
+// the sun weighted by nearness (the cloud the particle exchanges diffused light with); `own`:
+// the particle's optical diameter; g: the phase function's mean cosine; f: its forward-peak
+// fraction; sun_sine: the sun's elevation sine at the particle.
+fn particle_light(above: f32, near: vec2f, own: f32, g: f32, f: f32, sun_sine: f32) -> ParticleLight {
+    let k = 1.0 - g;
+    let beam = exp(-(1.0 - f) * above);
+    let half = 0.5 * k * own;
+    // Farther cloud toward the sun screens the near cloud: what it lets through, direct or
+    // diffuse, lights it.
+    let incident = slab_transmittance(k * max(above - near.x, 0.0), 1.0);
+    let self_radiance = slab_mean_radiance(half, half);
+    let sun_diffuse = max(incident * slab_mean_radiance(k * near.x + half, k * near.y + half) - beam * self_radiance, 0.0) * INV_PI_LIGHT;
+    let mu = max(sun_sine, MIN_SUN_SINE);
+    let up = k * near.x * mu + half;
+    let down = k * near.y * mu + half;
+    return ParticleLight(beam, sun_diffuse, slab_mean_radiance(up, down) * INV_PI_LIGHT, slab_mean_radiance(down, up) * INV_PI_LIGHT);
+}
+
+// Ground irradiance under a column of optical depth tau along the sun: (sun, sky) per unit sun
+// illuminance and per unit sky irradiance (transport::ground_irradiance).
+fn ground_irradiance(tau: f32, g: f32, sun_sine: f32) -> vec2f {
+    let k = 1.0 - g;
+    let mu = max(sun_sine, MIN_SUN_SINE);
+    let s_vertical = k * tau * mu;
+    let sun = max(slab_transmittance(s_vertical, mu), exp(-tau)) * max(sun_sine, 0.0);
+    return vec2f(sun, 1.0 / (1.0 + 0.75 * s_vertical));
+}
