@@ -71,7 +71,6 @@ fn check(ctx: &cumulus::gpu::GpuContext, overrides: &[&str], size: [u32; 2], lit
 }
 
 #[test]
-#[ignore = "dense tile lists still come out black in the tile rasterizer (raster.wgsl); run with --ignored"]
 fn many_particles_per_tile_are_not_black() {
     let Some(ctx) = context() else { return };
     check(&ctx, &["clouds.rings=5", "clouds.coverage=1"], [64, 36], true);
@@ -79,14 +78,12 @@ fn many_particles_per_tile_are_not_black() {
 }
 
 #[test]
-#[ignore = "dense tile lists still come out black in the tile rasterizer (raster.wgsl); run with --ignored"]
 fn the_widest_field_of_view_is_not_black() {
     let Some(ctx) = context() else { return };
     check(&ctx, &["camera.fov_y_deg=170"], [256, 144], true);
 }
 
 #[test]
-#[ignore = "dense tile lists still come out black in the tile rasterizer (raster.wgsl); run with --ignored"]
 fn cameras_looking_down_from_high_up_are_not_black() {
     let Some(ctx) = context() else { return };
     for altitude in ["30000", "40000"] {
@@ -96,7 +93,6 @@ fn cameras_looking_down_from_high_up_are_not_black() {
 }
 
 #[test]
-#[ignore = "dense tile lists still come out black in the tile rasterizer (raster.wgsl); run with --ignored"]
 fn every_documented_altitude_renders_up_and_down() {
     let Some(ctx) = context() else { return };
     for altitude in ["10000", "30000", "50000", "100000"] {

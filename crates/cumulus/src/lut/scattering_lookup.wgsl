@@ -62,10 +62,15 @@ fn scattering_mix_levels(values: array<vec2<f32>, 4>, n: u32, t: f32) -> vec2<f3
     let f = t - f32(k);
     var positive = vec2<bool>(true, true);
     var log_sum = vec2<f32>(0.0);
-    for (var i = 0u; i < n; i++) {
+    // Constant trip counts (n <= 4), so compilers unroll these loops (raster_blend.wgsl says
+    // why that matters on the software GPU).
+    for (var i = 0u; i < 4u; i++) {
+        if i >= n {
+            continue;
+        }
         var w = 1.0;
-        for (var j = 0u; j < n; j++) {
-            if j != i {
+        for (var j = 0u; j < 4u; j++) {
+            if j != i && j < n {
                 w *= (t - f32(j)) / (f32(i) - f32(j));
             }
         }
@@ -90,9 +95,11 @@ fn scattering_lookup(lut: texture_3d<f32>, lut_sampler: sampler, info: Scatterin
     let u = (c.nodes.x + 0.5) / size.x;
     let w = (c.nodes.y + 0.5) / size.y;
     var values: array<vec2<f32>, 4>;
-    for (var i = 0u; i < n; i++) {
-        let z = (f32((first + i) * info.size.z) + c.nodes.z + 0.5) / size.z;
-        values[i] = textureSampleLevel(lut, lut_sampler, vec3<f32>(u, w, z), 0.0).rg;
+    for (var i = 0u; i < 4u; i++) {
+        if i < n {
+            let z = (f32((first + i) * info.size.z) + c.nodes.z + 0.5) / size.z;
+            values[i] = textureSampleLevel(lut, lut_sampler, vec3<f32>(u, w, z), 0.0).rg;
+        }
     }
     return scattering_mix_levels(values, n, c.nodes.w - f32(first)) * c.thin_scale;
 }

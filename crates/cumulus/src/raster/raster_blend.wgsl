@@ -7,6 +7,8 @@
 // keeping their optical depth. pending = 0 is conventional alpha blending.
 
 const MAX_PENDING: u32 = 4u;
+// Slots of a pixel's open segments: MAX_PENDING and the one being added.
+const SLOTS: u32 = MAX_PENDING + 1u;
 
 // Per-pixel blending state.
 struct Pixel {
@@ -15,9 +17,9 @@ struct Pixel {
     front: f32,
     count: u32,
     // One spare slot for the segment being added.
-    exits: array<f32, MAX_PENDING + 1>,
-    sigma: array<f32, MAX_PENDING + 1>,
-    source: array<vec3f, MAX_PENDING + 1>,
+    exits: array<f32, SLOTS>,
+    sigma: array<f32, SLOTS>,
+    source: array<vec3f, SLOTS>,
     depth_sum: f32,
     weight_sum: f32,
 }
@@ -33,26 +35,35 @@ fn integrate(px: ptr<function, Pixel>, a: f32, b: f32, s: f32, l: vec3f) {
 }
 
 // Commits the open segments (sorted by exit) from the front up to `e`, dropping those that end.
+// Every loop here runs a constant SLOTS times (an `if` skips the unused slots), so shader
+// compilers unroll it: on the software GPU (Mesa llvmpipe) each loop iteration a pixel runs
+// counts against one budget of 65,535 per invocation, and a loop over the open segments per
+// particle exhausted it in dense tiles, whose pixels were then never written.
 fn commit_to(px: ptr<function, Pixel>, e: f32) {
     var cur = (*px).front;
     let n = (*px).count;
     var kept = 0u;
-    for (var i = 0u; i < n; i++) {
+    for (var i = 0u; i < SLOTS; i++) {
+        if i >= n {
+            continue;
+        }
         let end = min((*px).exits[i], e);
         if end > cur {
             var s = 0.0;
             var sl = vec3f(0.0);
-            for (var j = i; j < n; j++) {
-                s += (*px).sigma[j];
-                sl += (*px).sigma[j] * (*px).source[j];
+            for (var j = 0u; j < SLOTS; j++) {
+                if j >= i && j < n {
+                    s += (*px).sigma[j];
+                    sl += (*px).sigma[j] * (*px).source[j];
+                }
             }
             integrate(px, cur, end, s, sl / max(s, 1e-30));
             cur = end;
         }
     }
     // Keep the segments that reach beyond e, in order.
-    for (var i = 0u; i < n; i++) {
-        if (*px).exits[i] > e {
+    for (var i = 0u; i < SLOTS; i++) {
+        if i < n && (*px).exits[i] > e {
             (*px).exits[kept] = (*px).exits[i];
             (*px).sigma[kept] = (*px).sigma[i];
             (*px).source[kept] = (*px).source[i];
@@ -79,12 +90,15 @@ fn add_segment(px: ptr<function, Pixel>, pending: u32, entry: f32, exit: f32, s:
     }
     commit_to(px, e);
     // Insert by exit (one spare slot).
+    // (a constant trip count, as in commit_to: once a slot stops moving, none after it does)
     var i = (*px).count;
-    while i > 0u && (*px).exits[i - 1u] > exit {
-        (*px).exits[i] = (*px).exits[i - 1u];
-        (*px).sigma[i] = (*px).sigma[i - 1u];
-        (*px).source[i] = (*px).source[i - 1u];
-        i--;
+    for (var step = 0u; step < SLOTS; step++) {
+        if i > 0u && (*px).exits[i - 1u] > exit {
+            (*px).exits[i] = (*px).exits[i - 1u];
+            (*px).sigma[i] = (*px).sigma[i - 1u];
+            (*px).source[i] = (*px).source[i - 1u];
+            i--;
+        }
     }
     (*px).exits[i] = exit;
     (*px).sigma[i] = sig;
