@@ -116,3 +116,149 @@ fn an_empty_light_view_casts_no_black() {
         check(&ctx, &[&position, "camera.pitch_deg=-89.9", "clouds.coverage=0"], [64, 36], true);
     }
 }
+
+/// One scene of the grid of extreme but valid inputs.
+struct Case {
+    altitude_m: f32,
+    pitch_deg: f32,
+    fov_deg: f32,
+    sun_deg: f32,
+    coverage: f32,
+}
+
+impl Case {
+    fn overrides(&self) -> Vec<String> {
+        vec![
+            format!("camera.position_m=[0,{},0]", self.altitude_m),
+            format!("camera.pitch_deg={}", self.pitch_deg),
+            format!("camera.fov_y_deg={}", self.fov_deg),
+            format!("sun.elevation_deg={}", self.sun_deg),
+            format!("clouds.coverage={}", self.coverage),
+        ]
+    }
+}
+
+/// What the grid found.
+#[derive(Default, Debug)]
+struct Counts {
+    scenes: usize,
+    pixels: usize,
+    non_finite: usize,
+    black_with_occlusion_only: usize,
+    black_sunlit_ground: usize,
+    black_daylight: usize,
+    errors: usize,
+}
+
+/// Renders one case with occlusion and without, adding what is wrong to `counts`: NaN or Inf
+/// pixels, pixels black with occlusion that are not black without it, black sunlit ground
+/// (sun above the horizon), and, in daylight from within the lower atmosphere (where every
+/// view ray ends on lit sky, ground or cloud), any black pixel.
+fn grid_case(ctx: &cumulus::gpu::GpuContext, overrides: &[String], size: [u32; 2], sun_deg: f32, altitude_m: f32, counts: &mut Counts) {
+    let overrides: Vec<&str> = overrides.iter().map(String::as_str).collect();
+    let mut unshadowed = overrides.clone();
+    unshadowed.push("render.occlusion=\"none\"");
+    let (shaded_scene, plain_scene) = (scene(&overrides), scene(&unshadowed));
+    let (shaded, plain) = match (cumulus::render_image(ctx, &shaded_scene, size), cumulus::render_image(ctx, &plain_scene, size)) {
+        (Ok(a), Ok(b)) => (a, b),
+        (a, b) => {
+            for e in [a.err(), b.err()].into_iter().flatten() {
+                eprintln!("{overrides:?} at {size:?}: error: {e}");
+            }
+            counts.errors += 1;
+            return;
+        }
+    };
+    let (a, b) = (black(&shaded), black(&plain));
+    let on_ground = ground(&shaded_scene, size);
+    let before = (counts.non_finite, counts.black_with_occlusion_only, counts.black_sunlit_ground, counts.black_daylight);
+    counts.scenes += 1;
+    counts.pixels += a.len();
+    counts.non_finite += non_finite(&shaded) + non_finite(&plain);
+    counts.black_with_occlusion_only += a.iter().zip(&b).filter(|(a, b)| **a && !**b).count();
+    if sun_deg > 0.0 {
+        counts.black_sunlit_ground += a.iter().zip(&b).zip(&on_ground).filter(|((a, b), g)| **g && (**a || **b)).count();
+    }
+    if sun_deg > 0.0 && altitude_m <= 10_000.0 {
+        counts.black_daylight += b.iter().filter(|b| **b).count();
+    }
+    if before != (counts.non_finite, counts.black_with_occlusion_only, counts.black_sunlit_ground, counts.black_daylight) {
+        eprintln!("{overrides:?} at {size:?}: {counts:?}");
+    }
+}
+
+/// The grid of extreme but valid scenes (issue "no silent black frames"): camera altitude
+/// 0.5 m to 100 km, pitch ±89.9°, field of view 1° to 170°, sun -10° to 90°, coverage 0 and 1,
+/// the lattice up to its limits, sizes from 1 x 1 to the device's limit. CI renders every value
+/// of every axis from a base scene, a fixed sample of combinations and the sizes;
+/// `CUMULUS_GRID=full` renders the whole product (scripts/extreme-grid.sh).
+#[test]
+fn extreme_scenes_grid() {
+    let Some(ctx) = context() else { return };
+    let full = std::env::var("CUMULUS_GRID").as_deref() == Ok("full");
+    let altitudes = [0.5, 300.0, 1500.0, 10_000.0, 30_000.0, 100_000.0];
+    let pitches = [-89.9, -30.0, 0.0, 8.0, 89.9];
+    let fovs = [1.0, 60.0, 170.0];
+    let suns = [-10.0, 0.0, 5.0, 90.0];
+    let coverages = [0.0, 1.0];
+    let base = Case { altitude_m: 300.0, pitch_deg: 8.0, fov_deg: 60.0, sun_deg: 20.0, coverage: 0.5 };
+    let mut cases = Vec::new();
+    if full {
+        for &altitude_m in &altitudes {
+            for &pitch_deg in &pitches {
+                for &fov_deg in &fovs {
+                    for &sun_deg in &suns {
+                        for &coverage in &coverages {
+                            cases.push(Case { altitude_m, pitch_deg, fov_deg, sun_deg, coverage });
+                        }
+                    }
+                }
+            }
+        }
+    } else {
+        cases.extend(altitudes.iter().map(|&altitude_m| Case { altitude_m, ..base }));
+        cases.extend(pitches.iter().map(|&pitch_deg| Case { pitch_deg, ..base }));
+        cases.extend(fovs.iter().map(|&fov_deg| Case { fov_deg, ..base }));
+        cases.extend(suns.iter().map(|&sun_deg| Case { sun_deg, ..base }));
+        cases.extend(coverages.iter().map(|&coverage| Case { coverage, ..base }));
+        // A fixed sample of combinations (a Weyl sequence over the axes' indices).
+        for i in 0..12usize {
+            let pick = |n: usize, k: usize| (i * k + i / 3) % n;
+            cases.push(Case {
+                altitude_m: altitudes[pick(altitudes.len(), 5)],
+                pitch_deg: pitches[pick(pitches.len(), 3)],
+                fov_deg: fovs[pick(fovs.len(), 7)],
+                sun_deg: suns[pick(suns.len(), 1)],
+                coverage: coverages[pick(coverages.len(), 1)],
+            });
+        }
+    }
+    let size = [32, 18];
+    let mut counts = Counts::default();
+    for case in &cases {
+        grid_case(&ctx, &case.overrides(), size, case.sun_deg, case.altitude_m, &mut counts);
+    }
+    // The lattice at its limits (the largest in CI is a quarter of the particle buffer's).
+    let lattices: &[&str] = if full { &["clouds.rings=8", "clouds.cells_per_ring=256", "clouds.layers=4"] } else { &["clouds.rings=8", "clouds.cells_per_ring=64", "clouds.layers=8"] };
+    let mut dense: Vec<String> = base.overrides();
+    dense.extend(lattices.iter().map(|s| s.to_string()));
+    dense.push("clouds.coverage=1".to_owned());
+    grid_case(&ctx, &dense, size, base.sun_deg, base.altitude_m, &mut counts);
+    let smallest: Vec<String> = ["clouds.rings=1", "clouds.cells_per_ring=8", "clouds.layers=1"].iter().map(|s| s.to_string()).chain(base.overrides()).collect();
+    grid_case(&ctx, &smallest, size, base.sun_deg, base.altitude_m, &mut counts);
+    // Sizes from one pixel to the device's limit (one row of it).
+    let limit = ctx.device.limits().max_texture_dimension_2d;
+    for size in [[1, 1], [7, 3], [17, 17], [1, 33], [limit, 1]] {
+        grid_case(&ctx, &base.overrides(), size, base.sun_deg, base.altitude_m, &mut counts);
+    }
+    // One pixel past it is refused with an error naming the limit, never a panic.
+    let past = cumulus::render_image(&ctx, &scene(&[]), [limit + 1, 1]);
+    let message = past.err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(message.contains("max_texture_dimension_2d"), "a size past the device limit gives: {message:?}");
+    eprintln!("extreme scenes grid ({}): {counts:?}", if full { "full" } else { "CI sample" });
+    assert_eq!(counts.errors, 0, "{counts:?}");
+    assert_eq!(counts.non_finite, 0, "{counts:?}");
+    assert_eq!(counts.black_with_occlusion_only, 0, "{counts:?}");
+    assert_eq!(counts.black_sunlit_ground, 0, "{counts:?}");
+    assert_eq!(counts.black_daylight, 0, "{counts:?}");
+}

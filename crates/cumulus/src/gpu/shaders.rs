@@ -55,6 +55,7 @@ pub const PASSES: &[(&str, &str)] = &[
     ("light_map", include_str!("../light/light_map.wgsl")),
     ("camera_bin", include_str!("../raster/camera_bin.wgsl")),
     ("raster", include_str!("../raster/raster.wgsl")),
+    ("raster_slices", include_str!("../raster/raster_slices.wgsl")),
     ("raymarch", include_str!("../raster/raymarch.wgsl")),
 ];
 

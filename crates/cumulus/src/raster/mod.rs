@@ -106,8 +106,37 @@ struct Targets {
     depth_view: wgpu::TextureView,
     bins: TileBins,
     bin_group: wgpu::BindGroup,
-    raster_group: wgpu::BindGroup,
     raymarch_group: wgpu::BindGroup,
+    /// The tile pass's group 1, one per slice of the tile lists (each binds its `RasterSlice`).
+    raster_groups: Vec<wgpu::BindGroup>,
+    /// The `RasterSlice` uniforms, one per aligned offset.
+    _slice_uniforms: wgpu::Buffer,
+    /// [x, y, z] workgroups per slice, written by `raster_slices.wgsl` each frame.
+    slice_args: wgpu::Buffer,
+    slice_params: wgpu::Buffer,
+    slices_group: wgpu::BindGroup,
+    /// What pixels carry from one slice to the next (3 words each; one word with one slice).
+    carry: wgpu::Buffer,
+}
+
+/// WGSL `RasterSlice` (raster.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+struct RasterSlice {
+    first: u32,
+    count: u32,
+    carry_in: u32,
+    carry_out: u32,
+}
+
+/// Most particles of one tile's list that one dispatch of the tile pass walks. The lists are
+/// walked in slices, one dispatch each, so no invocation runs unboundedly long. On the software
+/// GPU (Mesa llvmpipe) an invocation is cut off after 65,535 loop iterations, and a pixel spends
+/// up to about 30 of them on each particle it shades (raster.wgsl), so its slices are short; on
+/// a hardware GPU a slice bounds one dispatch's time (devices are reset after seconds), and
+/// lists shorter than it (the default scene at every size) blend in one slice, exactly.
+pub fn slice_particles(device: &wgpu::Device) -> u32 {
+    if device.adapter_info().device_type == wgpu::DeviceType::Cpu { 1 << 11 } else { 1 << 16 }
 }
 
 pub struct Rasterizer {
@@ -115,6 +144,7 @@ pub struct Rasterizer {
     luts_uniform: wgpu::Buffer,
     bin_pass: ComputeShader,
     raster_pass: ComputeShader,
+    slices_pass: ComputeShader,
     raymarch_pass: ComputeShader,
     raymarch_params: wgpu::Buffer,
     density_model: u32,
@@ -135,6 +165,7 @@ impl Rasterizer {
     pub fn new(device: &wgpu::Device, atmosphere: &crate::atmosphere::AtmosphereResources, luts: &ParticleLuts, phase: &PhaseFunction, mean_fill: f32) -> Self {
         let bin_pass = ComputeShader::new(device, "camera_bin");
         let raster_pass = ComputeShader::new(device, "raster");
+        let slices_pass = ComputeShader::new(device, "raster_slices");
         let raymarch_pass = ComputeShader::new(device, "raymarch");
         let raymarch_params = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("cumulus.raster.raymarch"),
@@ -175,6 +206,7 @@ impl Rasterizer {
             luts_uniform,
             bin_pass,
             raster_pass,
+            slices_pass,
             raymarch_pass,
             raymarch_params,
             density_model: cumulus_core::particle::density_model_index(luts.optical_depth.settings.density_model),
@@ -231,11 +263,36 @@ impl Rasterizer {
             (20, wgpu::BindingResource::Sampler(&luts.optical_depth.noise_sampler)),
             (21, self.raymarch_params.as_entire_binding()),
         ];
+        // The tile lists' slices (raster.wgsl): their uniforms at aligned offsets of one
+        // buffer, a group 1 for each, and the per-slice dispatch arguments.
+        let slice_len = slice_particles(device);
+        let slice_count = capacity.div_ceil(slice_len).max(1);
+        let stride = u64::from(device.limits().min_uniform_buffer_offset_alignment).max(16);
+        let slice_uniforms = device.create_buffer(&wgpu::BufferDescriptor { label: Some("cumulus.raster.slices"), size: stride * u64::from(slice_count), usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+        for s in 0..slice_count {
+            let slice = RasterSlice { first: s * slice_len, count: slice_len, carry_in: u32::from(s > 0), carry_out: u32::from(s + 1 < slice_count) };
+            queue.write_buffer(&slice_uniforms, stride * u64::from(s), bytemuck::bytes_of(&slice));
+        }
+        let slice_args = device.create_buffer(&wgpu::BufferDescriptor { label: Some("cumulus.raster.slice_args"), size: 12 * u64::from(slice_count), usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT, mapped_at_creation: false });
+        let slice_params = device.create_buffer(&wgpu::BufferDescriptor { label: Some("cumulus.raster.slice_params"), size: 16, usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+        queue.write_buffer(&slice_params, 0, bytemuck::cast_slice(&[tiles[0], tiles[1], slice_len, slice_count]));
+        let slices_group = self.slices_pass.bind_group0(device, &[(0, bins.ranges.as_entire_binding()), (1, slice_params.as_entire_binding()), (2, slice_args.as_entire_binding())]);
+        let carry_words = if slice_count > 1 { 3 * u64::from(size[0]) * u64::from(size[1]) } else { 1 };
+        let carry = device.create_buffer(&wgpu::BufferDescriptor { label: Some("cumulus.raster.carry"), size: 4 * carry_words, usage: wgpu::BufferUsages::STORAGE, mapped_at_creation: false });
+        let mut resources = resources.to_vec();
+        resources.push((22, carry.as_entire_binding()));
         let bin_group = self.bin_pass.bind_group0(device, &resources);
         // Group 1 of the tile passes (group 0 is the atmosphere's).
-        let raster_group = self.raster_pass.bind_group(device, 1, &resources);
+        let raster_groups = (0..slice_count)
+            .map(|s| {
+                let slice = wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: &slice_uniforms, offset: stride * u64::from(s), size: std::num::NonZeroU64::new(16) });
+                let mut with_slice = resources.clone();
+                with_slice.push((23, slice));
+                self.raster_pass.bind_group(device, 1, &with_slice)
+            })
+            .collect();
         let raymarch_group = self.raymarch_pass.bind_group(device, 1, &resources);
-        self.targets = Some(Targets { size, cloud, depth, cloud_view, depth_view, bins, bin_group, raster_group, raymarch_group });
+        self.targets = Some(Targets { size, cloud, depth, cloud_view, depth_view, bins, bin_group, raymarch_group, raster_groups, _slice_uniforms: slice_uniforms, slice_args, slice_params, slices_group, carry });
         Ok(())
     }
 
@@ -286,10 +343,17 @@ impl Rasterizer {
             Blending::Raymarch { .. } => &self.raymarch_pass,
             _ => &self.raster_pass,
         };
+        if let Blending::Raymarch { .. } = self.blending {
+            let caller_group = pass.bind_group(device, 2, &[(0, caller.0.as_entire_binding()), (1, wgpu::BindingResource::TextureView(caller.1))]);
+            self.raymarch_pass.dispatch(encoder, timer, &[&self.raymarch_atmosphere_group, &t.raymarch_group, &caller_group], tiles);
+            return;
+        }
+        // One dispatch per slice of the tile lists, each as many workgroups as
+        // raster_slices.wgsl finds the longest list needs (none past its end).
         let caller_group = pass.bind_group(device, 2, &[(0, caller.0.as_entire_binding()), (1, wgpu::BindingResource::TextureView(caller.1))]);
-        match self.blending {
-            Blending::Raymarch { .. } => self.raymarch_pass.dispatch(encoder, timer, &[&self.raymarch_atmosphere_group, &t.raymarch_group, &caller_group], tiles),
-            _ => self.raster_pass.dispatch(encoder, timer, &[&self.atmosphere_group, &t.raster_group, &caller_group], tiles),
+        self.slices_pass.dispatch(encoder, timer, &[&t.slices_group], [1, 1, 1]);
+        for (s, group) in t.raster_groups.iter().enumerate() {
+            self.raster_pass.dispatch_indirect(encoder, timer, &[&self.atmosphere_group, group, &caller_group], &t.slice_args, 12 * s as u64);
         }
     }
 
@@ -310,7 +374,7 @@ impl Rasterizer {
 
     /// GPU bytes of the rasterizer's buffers and targets.
     pub fn bytes(&self) -> u64 {
-        let targets = self.targets.as_ref().map_or(0, |t| t.bins.bytes() + crate::gpu::texture_bytes(&t.cloud) + crate::gpu::texture_bytes(&t.depth));
+        let targets = self.targets.as_ref().map_or(0, |t| t.bins.bytes() + crate::gpu::texture_bytes(&t.cloud) + crate::gpu::texture_bytes(&t.depth) + t.carry.size() + t._slice_uniforms.size() + t.slice_args.size() + t.slice_params.size());
         targets + self.uniform.size() + self.luts_uniform.size() + self.raymarch_params.size()
     }
 }

@@ -43,11 +43,32 @@ struct RasterLuts {
 @group(1) @binding(12) var od_sampler: sampler;
 @group(1) @binding(13) var scattering_lut: texture_3d<f32>;
 @group(1) @binding(14) var scattering_sampler: sampler;
+// What a pixel carries from one slice of its tile's list to the next (Rasterizer::encode):
+// its radiance and transmittance as four halves, and its representative depth.
+@group(1) @binding(22) var<storage, read_write> carry: array<u32>;
+// The slice of every tile's list this dispatch walks.
+@group(1) @binding(23) var<uniform> slice: RasterSlice;
 // The caller's depth buffer (library API): clouds end at the caller's geometry.
 @group(2) @binding(0) var<uniform> caller: CallerDepth;
 @group(2) @binding(1) var caller_depth: texture_depth_2d;
 
+// A tile's list is walked in slices of at most `count` particles, one dispatch each, so that no
+// invocation runs unboundedly long (the software GPU cuts an invocation off after 65,535 loop
+// iterations; real GPUs reset a device whose dispatch runs for seconds). Within a slice
+// particles blend as volumes; at a slice's end the open segments are committed and the pixel's
+// radiance, transmittance and depth carry over to the next, which blends behind them.
+struct RasterSlice {
+    // Offset into each tile's list, and the particles walked from there.
+    first: u32,
+    count: u32,
+    // Whether a slice came before (read the carry) and whether one follows (write it).
+    carry_in: u32,
+    carry_out: u32,
+}
+
 const CHUNK: u32 = 128u;
+// Particles whose ray tests are written out in a row (`meets`, eight calls).
+const GROUP: u32 = 8u;
 const MIN_T: f32 = 0.01;
 
 // A loaded particle with what every pixel needs of it and is the same for all of them.
@@ -68,6 +89,15 @@ var<workgroup> chunk: array<Shared, CHUNK>;
 var<workgroup> active_pixels: atomic<u32>;
 var<workgroup> remaining: u32;
 
+// 1 if the ray from the eye along `dir` meets loaded particle k (of n) before scene_depth.
+fn meets(k: u32, n: u32, dir: vec3f, scene_depth: f32) -> u32 {
+    if k >= n {
+        return 0u;
+    }
+    let t = ray_ellipsoid(chunk[k].p, raster.eye, dir);
+    return u32(min(t.y, scene_depth) > max(t.x, 0.0));
+}
+
 @compute @workgroup_size(16, 16)
 fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local: u32, @builtin(local_invocation_id) lid: vec3u) {
     let tile = wg.x + raster.tiles_x * wg.y;
@@ -80,6 +110,23 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
     let phase_value = phase(dot(dir, toward_sun), luts.phase);
     var px = empty_pixel();
     var done = !inside;
+    let whole = ranges[tile];
+    let range = vec2u(min(whole.x + slice.first, whole.y), min(whole.x + slice.first + slice.count, whole.y));
+    if slice.first > 0u && range.x == range.y {
+        // The list ended in an earlier slice, whose output stands.
+        return;
+    }
+    let pixel_index = pixel.x + raster.size.x * pixel.y;
+    if inside && slice.carry_in != 0u {
+        let c = unpack2x16float(carry[3u * pixel_index]);
+        let t = unpack2x16float(carry[3u * pixel_index + 1u]);
+        px.colour = vec3f(c, t.x);
+        px.transmittance = t.y;
+        // The depth average's weights sum to 1 - T (each weight is T times an opacity).
+        px.weight_sum = 1.0 - px.transmittance;
+        px.depth_sum = bitcast<f32>(carry[3u * pixel_index + 2u]) * px.weight_sum;
+        done = px.transmittance < MIN_T;
+    }
     if local == 0u {
         atomicStore(&active_pixels, 0u);
     }
@@ -87,7 +134,6 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
     if !done {
         atomicAdd(&active_pixels, 1u);
     }
-    let range = ranges[tile];
     for (var base = range.x; base < range.y; base += CHUNK) {
         // Load a chunk, with the per-particle lighting every pixel shares.
         workgroupBarrier();
@@ -118,39 +164,56 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
             break;
         }
         let n = min(CHUNK, range.y - base);
-        for (var k = 0u; k < n && !done; k++) {
-            let q = chunk[k].p;
-            let t = ray_ellipsoid(q, raster.eye, dir);
-            let t0 = max(t.x, 0.0);
-            let t1 = min(t.y, scene_depth);
-            if t1 <= t0 {
-                continue;
-            }
-            // The particle's unit-sphere frame: entry point, direction and chord length there.
-            let inverse = quat_conjugate(q.rotation);
-            let scaled = quat_rotate(inverse, dir) / q.semi_axes;
-            let local_dir = normalize(scaled);
-            let entry = quat_rotate(inverse, raster.eye + dir * t.x - q.center) / q.semi_axes;
-            let mean_density = optical_depth_lookup(od_lut, od_sampler, luts.od_dim, entry, local_dir, 0.0).x;
-            let density = raster.extinction * q.density * q.morph;
-            let tau = density * mean_density * (t1 - t0);
-            // Light leaving the particle toward the camera, from the LUTs at the particle's
-            // optical radius (homogeneous stand-in of the same mean optical depth).
-            let ss_ms = scattering_lookup(scattering_lut, scattering_sampler, luts.scattering, chunk[k].tau_radius, entry, local_dir, chunk[k].light_local);
-            let lit = chunk[k].sun * (phase_value * ss_ms.x + ss_ms.y);
-            // The LUTs give the homogeneous stand-in's radiance: per unit of its own opacity
-            // along this chord, that is the source radiance the noisy chord's opacity then
-            // scales (so thin, low-density rims do not glow).
-            let opacity_h = max(1.0 - exp(-density * luts.mean_fill * (t1 - t0)), 1e-6);
-            let source = lit / opacity_h + chunk[k].diffuse;
-            add_segment(&px, raster.pending, t0, t1, tau / (t1 - t0), source);
-            if px.transmittance < MIN_T {
-                done = true;
-                atomicSub(&active_pixels, 1u);
+        for (var g = 0u; g < n && !done; g += GROUP) {
+            // Which of the next GROUP particles the pixel's ray meets, written out rather than
+            // looped (compilers may not unroll a loop this size): most of a long tile list
+            // misses most pixels, and on the software GPU (Mesa llvmpipe) every loop iteration
+            // of an invocation counts against one budget of 65,535 (raster_blend.wgsl), so a
+            // miss costs a GROUP-th of one; a slice of a tile's list then costs at most 17
+            // iterations per chunk of 128, plus one per particle the pixel shades.
+            let hits = meets(g, n, dir, scene_depth) | (meets(g + 1u, n, dir, scene_depth) << 1u)
+                | (meets(g + 2u, n, dir, scene_depth) << 2u) | (meets(g + 3u, n, dir, scene_depth) << 3u)
+                | (meets(g + 4u, n, dir, scene_depth) << 4u) | (meets(g + 5u, n, dir, scene_depth) << 5u)
+                | (meets(g + 6u, n, dir, scene_depth) << 6u) | (meets(g + 7u, n, dir, scene_depth) << 7u);
+            var left = hits;
+            while left != 0u && !done {
+                let k = g + firstTrailingBit(left);
+                left &= left - 1u;
+                let q = chunk[k].p;
+                let t = ray_ellipsoid(q, raster.eye, dir);
+                let t0 = max(t.x, 0.0);
+                let t1 = min(t.y, scene_depth);
+                // The particle's unit-sphere frame: entry point, direction and chord length there.
+                let inverse = quat_conjugate(q.rotation);
+                let scaled = quat_rotate(inverse, dir) / q.semi_axes;
+                let local_dir = normalize(scaled);
+                let entry = quat_rotate(inverse, raster.eye + dir * t.x - q.center) / q.semi_axes;
+                let mean_density = optical_depth_lookup(od_lut, od_sampler, luts.od_dim, entry, local_dir, 0.0).x;
+                let density = raster.extinction * q.density * q.morph;
+                let tau = density * mean_density * (t1 - t0);
+                // Light leaving the particle toward the camera, from the LUTs at the particle's
+                // optical radius (homogeneous stand-in of the same mean optical depth).
+                let ss_ms = scattering_lookup(scattering_lut, scattering_sampler, luts.scattering, chunk[k].tau_radius, entry, local_dir, chunk[k].light_local);
+                let lit = chunk[k].sun * (phase_value * ss_ms.x + ss_ms.y);
+                // The LUTs give the homogeneous stand-in's radiance: per unit of its own opacity
+                // along this chord, that is the source radiance the noisy chord's opacity then
+                // scales (so thin, low-density rims do not glow).
+                let opacity_h = max(1.0 - exp(-density * luts.mean_fill * (t1 - t0)), 1e-6);
+                let source = lit / opacity_h + chunk[k].diffuse;
+                add_segment(&px, raster.pending, t0, t1, tau / (t1 - t0), source);
+                if px.transmittance < MIN_T {
+                    done = true;
+                    atomicSub(&active_pixels, 1u);
+                }
             }
         }
     }
     finish(&px, raster.pending);
+    if inside && slice.carry_out != 0u {
+        carry[3u * pixel_index] = pack2x16float(px.colour.rg);
+        carry[3u * pixel_index + 1u] = pack2x16float(vec2f(px.colour.b, px.transmittance));
+        carry[3u * pixel_index + 2u] = bitcast<u32>(px.depth_sum / max(px.weight_sum, 1e-30));
+    }
     if inside {
         textureStore(cloud_out, pixel, vec4f(px.colour, px.transmittance));
         let depth = select(3.0e38, px.depth_sum / px.weight_sum, px.weight_sum > 1e-6);
