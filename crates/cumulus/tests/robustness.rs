@@ -235,8 +235,11 @@ fn extreme_scenes_grid() {
     }
     let size = [32, 18];
     let mut counts = Counts::default();
-    for case in &cases {
+    for (i, case) in cases.iter().enumerate() {
         grid_case(&ctx, &case.overrides(), size, case.sun_deg, case.altitude_m, &mut counts);
+        if (i + 1) % 60 == 0 {
+            eprintln!("{} of {} scenes: {counts:?}", i + 1, cases.len());
+        }
     }
     // The lattice at its limits (the largest in CI is a quarter of the particle buffer's).
     let lattices: &[&str] = if full { &["clouds.rings=8", "clouds.cells_per_ring=256", "clouds.layers=4"] } else { &["clouds.rings=8", "clouds.cells_per_ring=64", "clouds.layers=8"] };
