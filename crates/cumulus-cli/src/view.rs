@@ -45,6 +45,23 @@ pub enum DebugArg {
 
 pub fn run(args: &SceneArgs, out: Outputs) -> anyhow::Result<()> {
     let (scene, _) = args.load()?;
+    // As for `render`: every output is checked before the window opens, so a bad path costs no
+    // session and writes nothing.
+    use crate::output::ImageFormat;
+    if let Some(path) = &out.screenshot {
+        ImageFormat::of(path, "--screenshot", &[ImageFormat::Png])?;
+    }
+    if let Some(path) = &out.screenshot_window {
+        ImageFormat::of(path, "--screenshot-window", &[ImageFormat::Png])?;
+    }
+    if let Some(path) = &out.exr {
+        ImageFormat::of(path, "--exr", &[ImageFormat::Exr])?;
+    }
+    let outputs: Vec<(&str, &std::path::Path)> = [("--screenshot", &out.screenshot), ("--screenshot-window", &out.screenshot_window), ("--exr", &out.exr), ("--save-scene", &out.save_scene)]
+        .into_iter()
+        .filter_map(|(option, path)| path.as_deref().map(|p| (option, p)))
+        .collect();
+    crate::output::check_outputs(&outputs)?;
     cumulus_viewer::run(cumulus_viewer::Options {
         scene,
         size: args.size.unwrap_or(DEFAULT_WINDOW),

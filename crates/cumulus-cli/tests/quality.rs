@@ -52,7 +52,10 @@ fn compare(test: &str, reference: &str) -> Measured {
 /// sun disk shows through a cloud edge the reference finds opaque dominate relMSE, block relMSE
 /// and blue/red (so its blue/red bound is loose), and medians run above means because the
 /// references' noise is skewed.
-const BOUNDS: &[(&str, [f64; 3], [f64; 2], [f64; 2])] = &[
+/// Per preset: [max relMSE, max FLIP, max block relMSE], median-ratio range, blue/red range.
+type Bounds = (&'static str, [f64; 3], [f64; 2], [f64; 2]);
+
+const BOUNDS: &[Bounds] = &[
     ("default", [0.41, 0.42, 0.15], [1.2, 1.5], [0.85, 1.05]),
     ("sunset", [245.0, 0.44, 31.5], [0.87, 1.08], [0.1, 0.2]),
     ("overcast", [0.39, 0.39, 0.16], [1.24, 1.52], [0.85, 1.05]),

@@ -197,6 +197,25 @@ fn view_outputs_need_frames() {
     assert!(stderr(&o).contains("--frames"), "{}", stderr(&o));
 }
 
+/// Outputs are checked before a window opens (no display is needed to see the refusal).
+#[test]
+fn view_outputs_are_checked_before_the_window_opens() {
+    let dir = scratch("view_output_checks");
+    let jpg = dir.join("x.jpg");
+    let o = cumulus(None, &["view", "--frames", "1", "--screenshot", jpg.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--screenshot") && stderr(&o).contains(".jpg"), "{}", stderr(&o));
+    let same = dir.join("same.png");
+    let same = same.to_str().unwrap();
+    let o = cumulus(None, &["view", "--frames", "1", "--screenshot", same, "--screenshot-window", same]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("are the same file"), "{}", stderr(&o));
+    let missing = dir.join("no/such/folder/x.exr");
+    let o = cumulus(None, &["view", "--frames", "1", "--exr", missing.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(!stderr(&o).contains("cannot open a window"), "{}", stderr(&o));
+}
+
 #[test]
 fn view_recovers_from_a_lost_device() {
     let Some(display) = display(2) else { return };

@@ -1332,6 +1332,7 @@ impl Context<'_> {
         // follow the path in a scene that has every key, as deep as the format goes.
         let mut example = Scene::default();
         example.camera.look_at_m = Some([0.0; 3]);
+        example.clouds.weather_map = Some(PathBuf::from("weather.png"));
         let schema = toml::Value::try_from(example).expect("a Scene converts to a TOML value");
         let mut expected = &schema;
         let mut depth = 0;

@@ -129,6 +129,11 @@ fn wrong_type_names_the_key_and_the_expected_type() {
         &message,
         &["scenes/bad.toml:3:14: render.tonemapper = 3 has the wrong type: expected a string"],
     );
+    // An optional key absent from the defaults still names itself and its type.
+    let message = error("[clouds]\nweather_map = 5\n", &[]);
+    assert_eq!(message, "scenes/bad.toml:2:15: clouds.weather_map = 5 has the wrong type: expected a string");
+    let message = error("", &["clouds.weather_map=5"]);
+    assert_eq!(message, "--set clouds.weather_map=5: clouds.weather_map = 5 has the wrong type: expected a string");
     let message = error("[clouds]\nenabled = 1\n", &[]);
     assert_mentions(
         &message,
