@@ -265,3 +265,28 @@ fn extreme_scenes_grid() {
     assert_eq!(counts.black_sunlit_ground, 0, "{counts:?}");
     assert_eq!(counts.black_daylight, 0, "{counts:?}");
 }
+
+/// A size within the device's texture limit but beyond its memory (16384 x 16384 on the
+/// software GPU) is an error naming the size and what to try, never a panic. A device that can
+/// hold it renders it.
+#[test]
+fn a_frame_too_large_for_the_device_memory_is_an_error() {
+    let Some(ctx) = context() else { return };
+    let side = ctx.device.limits().max_texture_dimension_2d;
+    match cumulus::render_image(&ctx, &scene(&[]), [side, side]) {
+        Ok(image) => assert_eq!(image.ldr.len(), (side * side) as usize),
+        Err(e) => {
+            let message = e.to_string();
+            assert!(matches!(e, cumulus::Error::OutOfMemory { .. }), "{message}");
+            assert!(message.contains(&format!("{side}x{side}")) && message.contains("--size"), "{message}");
+        }
+    }
+}
+
+/// The sun's forward glow through thin, unshadowed cloud at a high sun passes the largest f16
+/// of the cloud target (found by the grid: NaN where the sky pass weighed the infinity).
+#[test]
+fn the_brightest_cloud_glow_stays_finite() {
+    let Some(ctx) = context() else { return };
+    check(&ctx, &["camera.position_m=[0,0.5,0]", "camera.pitch_deg=0", "camera.fov_y_deg=170", "sun.elevation_deg=90", "clouds.coverage=1"], [32, 18], true);
+}

@@ -2,7 +2,8 @@
 //! ellipsoids into 16 × 16-pixel tiles, sorted nearest first on the GPU) and the per-tile
 //! compute pass that shades every particle per pixel from the precomputed LUTs and blends them
 //! as volumes (`raster.wgsl`). Output: cloud radiance and transmittance (RGBA16F: cloud radiance
-//! stays far below the f16 limit of 65504 cd/m^2, and 8-bit display needs no more) and a
+//! stays below the f16 limit of 65504 cd/m^2 but for the sun's glow through thin cloud at a high
+//! sun, where it is clamped there, and 8-bit display needs no more) and a
 //! representative cloud depth (R32F) per pixel, which the sky pass composes.
 
 use crate::binning::bins::TileBins;

@@ -70,6 +70,8 @@ const CHUNK: u32 = 128u;
 // Particles whose ray tests are written out in a row (`meets`, eight calls).
 const GROUP: u32 = 8u;
 const MIN_T: f32 = 0.01;
+// The largest finite f16.
+const MAX_HALF: f32 = 65504.0;
 
 // A loaded particle with what every pixel needs of it and is the same for all of them.
 struct Shared {
@@ -209,6 +211,10 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
         }
     }
     finish(&px, raster.pending);
+    // The cloud target and the carry hold halves: radiance past the largest one (the sun's
+    // forward glow through thin cloud at a high sun can pass 65,504 cd/m^2) would become
+    // infinite there, and NaN where the sky pass weighs it.
+    px.colour = min(px.colour, vec3f(MAX_HALF));
     if inside && slice.carry_out != 0u {
         carry[3u * pixel_index] = pack2x16float(px.colour.rg);
         carry[3u * pixel_index + 1u] = pack2x16float(vec2f(px.colour.b, px.transmittance));
