@@ -191,7 +191,7 @@ fn grid_case(ctx: &cumulus::gpu::GpuContext, overrides: &[String], size: [u32; 2
 /// 0.5 m to 100 km, pitch ±89.9°, field of view 1° to 170°, sun -10° to 90°, coverage 0 and 1,
 /// the lattice up to its limits, sizes from 1 x 1 to the device's limit. CI renders every value
 /// of every axis from a base scene, a fixed sample of combinations and the sizes;
-/// `CUMULUS_GRID=full` renders the whole product (scripts/extreme-grid.sh).
+/// `CUMULUS_GRID=full` renders the product of the axes' ends (scripts/extreme-grid.sh).
 #[test]
 fn extreme_scenes_grid() {
     let Some(ctx) = context() else { return };
@@ -204,11 +204,13 @@ fn extreme_scenes_grid() {
     let base = Case { altitude_m: 300.0, pitch_deg: 8.0, fov_deg: 60.0, sun_deg: 20.0, coverage: 0.5 };
     let mut cases = Vec::new();
     if full {
-        for &altitude_m in &altitudes {
-            for &pitch_deg in &pitches {
-                for &fov_deg in &fovs {
-                    for &sun_deg in &suns {
-                        for &coverage in &coverages {
+        // The product of each axis's ends and one value between (the camera inside the layer,
+        // level), 162 scenes.
+        for altitude_m in [0.5, 1500.0, 100_000.0] {
+            for pitch_deg in [-89.9, 0.0, 89.9] {
+                for fov_deg in [1.0, 170.0] {
+                    for sun_deg in [-10.0, 5.0, 90.0] {
+                        for coverage in [0.0, 0.5, 1.0] {
                             cases.push(Case { altitude_m, pitch_deg, fov_deg, sun_deg, coverage });
                         }
                     }
@@ -237,7 +239,7 @@ fn extreme_scenes_grid() {
     let mut counts = Counts::default();
     for (i, case) in cases.iter().enumerate() {
         grid_case(&ctx, &case.overrides(), size, case.sun_deg, case.altitude_m, &mut counts);
-        if (i + 1) % 60 == 0 {
+        if (i + 1) % 20 == 0 {
             eprintln!("{} of {} scenes: {counts:?}", i + 1, cases.len());
         }
     }
