@@ -48,23 +48,47 @@ fn display(slot: u32) -> Option<Display> {
         return Some(Display { name, server: None });
     }
     assert!(on_path("Xvfb"), "the viewer tests need an X display: DISPLAY is unset and Xvfb is not on PATH; install it (Debian/Ubuntu: `apt-get install xvfb`) or set CUMULUS_SKIP_GPU_TESTS=1");
-    // A display number unlikely to be taken: from the process id, past the usual ones.
-    let base = 100 + (std::process::id() % 500) * 4 + slot;
-    let number = (base..base + 400).find(|n| !Path::new(&format!("/tmp/.X{n}-lock")).exists() && !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()).expect("a free X display number");
-    let server = Command::new("Xvfb")
-        .args([format!(":{number}").as_str(), "-screen", "0", "1280x1024x24", "-nolisten", "tcp"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("Xvfb starts");
-    let display = Display { name: format!(":{number}"), server: Some(server) };
-    let socket = PathBuf::from(format!("/tmp/.X11-unix/X{number}"));
-    let start = Instant::now();
-    while !socket.exists() {
-        assert!(start.elapsed() < Duration::from_secs(20), "Xvfb did not open display :{number}");
-        std::thread::sleep(Duration::from_millis(50));
+    // Xvfb makes its socket folder if it is missing, but several starting at once race for it
+    // and the losers exit: make it first, world-writable and sticky as X expects.
+    let sockets = Path::new("/tmp/.X11-unix");
+    if !sockets.exists() {
+        let _ = std::fs::create_dir_all(sockets);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(sockets, std::fs::Permissions::from_mode(0o1777));
+        }
     }
-    Some(display)
+    // A display number unlikely to be taken: from the process id, past the usual ones. A server
+    // that exits before its socket appears (the number was taken after all) is retried on the
+    // next free one.
+    let base = 100 + (std::process::id() % 500) * 4 + slot;
+    let free = |n: &u32| !Path::new(&format!("/tmp/.X{n}-lock")).exists() && !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists();
+    let mut next = base;
+    for _ in 0..5 {
+        let number = (next..base + 400).find(free).expect("a free X display number");
+        next = number + 4;
+        let server = Command::new("Xvfb")
+            .args([format!(":{number}").as_str(), "-screen", "0", "1280x1024x24", "-nolisten", "tcp"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("Xvfb starts");
+        let mut display = Display { name: format!(":{number}"), server: Some(server) };
+        let socket = PathBuf::from(format!("/tmp/.X11-unix/X{number}"));
+        let start = Instant::now();
+        loop {
+            if socket.exists() {
+                return Some(display);
+            }
+            let exited = display.server.as_mut().is_some_and(|s| matches!(s.try_wait(), Ok(Some(_))));
+            if exited || start.elapsed() > Duration::from_secs(60) {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+    panic!("Xvfb did not open a display (five tries from :{base})");
 }
 
 /// Runs `cumulus` with `args` on `display`, with the shared LUT cache.
