@@ -1,9 +1,9 @@
 //! `cumulus bench`: per-pass GPU milliseconds (median, min, max) over N frames.
 
 use crate::SceneArgs;
+use cumulus::Renderer;
 use cumulus::gpu::{GpuContext, Timer, TimingMode};
 use cumulus::renderer::MAX_PASSES;
-use cumulus::Renderer;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -116,7 +116,13 @@ const RASTER_SWEEP_COVERAGE: &[f32] = &[0.3, 0.5, 0.7];
 
 /// Times `frames` frames of `scene` at `size` (after one untimed); returns the medians of the
 /// tile pass and of the frame, and the visible particle count.
-pub(crate) fn time_raster(ctx: &GpuContext, scene: &cumulus::model::Scene, size: [u32; 2], frames: u32, timer: &mut Timer) -> anyhow::Result<(f64, f64, u32)> {
+pub(crate) fn time_raster(
+    ctx: &GpuContext,
+    scene: &cumulus::model::Scene,
+    size: [u32; 2],
+    frames: u32,
+    timer: &mut Timer,
+) -> anyhow::Result<(f64, f64, u32)> {
     let mut renderer = Renderer::new(&ctx.device);
     renderer.prepare(&ctx.device, &ctx.queue, scene, size)?;
     let (mut raster, mut frame) = (Vec::new(), Vec::new());
@@ -143,7 +149,13 @@ const FIELD_SWEEP: &[(u32, u32)] = &[(2, 32), (3, 32), (4, 32), (4, 64), (5, 64)
 
 /// Times `frames` generations of `scene`'s field (after 2 untimed ones); returns (median ms,
 /// particles kept, visible, bytes).
-fn time_field(ctx: &GpuContext, scene: &cumulus::model::Scene, size: [u32; 2], frames: u32, timer: &mut Timer) -> anyhow::Result<(f64, u32, u32, u64)> {
+fn time_field(
+    ctx: &GpuContext,
+    scene: &cumulus::model::Scene,
+    size: [u32; 2],
+    frames: u32,
+    timer: &mut Timer,
+) -> anyhow::Result<(f64, u32, u32, u64)> {
     use cumulus::model::field::{CoverageMaps, FieldParams};
     let maps = CoverageMaps::new(&scene.clouds)?;
     let field = cumulus::field::CloudField::new(&ctx.device, &ctx.queue, &scene.clouds, &maps)?;
@@ -173,7 +185,15 @@ fn median(v: &mut [f64]) -> f64 {
     if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }
 
-pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: TimerChoice, field_sweep: bool, raster_sweep: bool) -> anyhow::Result<()> {
+pub fn run(
+    args: &SceneArgs,
+    frames: u32,
+    warmup: u32,
+    json: bool,
+    timing: TimerChoice,
+    field_sweep: bool,
+    raster_sweep: bool,
+) -> anyhow::Result<()> {
     let (scene, size) = args.load()?;
     let ctx = GpuContext::new()?;
     let mut renderer = Renderer::new(&ctx.device);
@@ -243,7 +263,14 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: Timer
                 s.clouds.cells_per_ring = cells;
                 let (ms, kept, _, _) = time_field(&ctx, &s, size, frames.min(20), &mut timer)?;
                 let slots = cumulus::model::field::generate::lattice_of(&s.clouds).slots();
-                sweep.push(FieldSweepRow { rings, cells_per_ring: cells, layers: s.clouds.layers, slots, particles: kept, generate_ms_median: ms });
+                sweep.push(FieldSweepRow {
+                    rings,
+                    cells_per_ring: cells,
+                    layers: s.clouds.layers,
+                    slots,
+                    particles: kept,
+                    generate_ms_median: ms,
+                });
             }
         }
         Some(FieldReport {
@@ -271,9 +298,14 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: Timer
                 break;
             }
         }
-        let parts: Vec<MemoryPart> = r.gpu_bytes().into_iter().map(|(name, bytes)| MemoryPart { name, bytes }).collect();
+        let parts: Vec<MemoryPart> =
+            r.gpu_bytes().into_iter().map(|(name, bytes)| MemoryPart { name, bytes }).collect();
         let total_bytes = parts.iter().map(|p| p.bytes).sum();
-        let tile_keys = r.tile_keys(&ctx.device, &ctx.queue)?.into_iter().map(|(view, needed, capacity)| TileKeys { view, needed, capacity }).collect();
+        let tile_keys = r
+            .tile_keys(&ctx.device, &ctx.queue)?
+            .into_iter()
+            .map(|(view, needed, capacity)| TileKeys { view, needed, capacity })
+            .collect();
         Memory { parts, total_bytes, tile_keys }
     };
     let mut raster_rows = Vec::new();
@@ -285,8 +317,16 @@ pub fn run(args: &SceneArgs, frames: u32, warmup: u32, json: bool, timing: Timer
                     let mut s = scene.clone();
                     s.clouds.coverage = coverage;
                     s.render.mode = mode;
-                    let (raster_ms_median, frame_ms_median, visible) = time_raster(&ctx, &s, size, frames.min(5), &mut timer)?;
-                    raster_rows.push(RasterSweepRow { mode: name, size, coverage, visible, raster_ms_median, frame_ms_median });
+                    let (raster_ms_median, frame_ms_median, visible) =
+                        time_raster(&ctx, &s, size, frames.min(5), &mut timer)?;
+                    raster_rows.push(RasterSweepRow {
+                        mode: name,
+                        size,
+                        coverage,
+                        visible,
+                        raster_ms_median,
+                        frame_ms_median,
+                    });
                 }
             }
         }
@@ -366,9 +406,15 @@ fn print_table(r: &Report) {
             f.bytes as f64 / (1024.0 * 1024.0)
         );
         if !f.sweep.is_empty() {
-            println!("{:>6} {:>7} {:>7} {:>9} {:>10} {:>12}", "rings", "cells", "layers", "slots", "particles", "generate ms");
+            println!(
+                "{:>6} {:>7} {:>7} {:>9} {:>10} {:>12}",
+                "rings", "cells", "layers", "slots", "particles", "generate ms"
+            );
             for row in &f.sweep {
-                println!("{:>6} {:>7} {:>7} {:>9} {:>10} {:>12.3}", row.rings, row.cells_per_ring, row.layers, row.slots, row.particles, row.generate_ms_median);
+                println!(
+                    "{:>6} {:>7} {:>7} {:>9} {:>10} {:>12.3}",
+                    row.rings, row.cells_per_ring, row.layers, row.slots, row.particles, row.generate_ms_median
+                );
             }
         }
     }

@@ -4,7 +4,7 @@
 //! noise floor (a second reference of another seed against the first); and the lighting of the
 //! clouds and the ground in both images (how bright, how blue).
 
-use crate::output::{read_exr, ExrImage};
+use crate::output::{ExrImage, read_exr};
 use anyhow::bail;
 use cumulus_reference::metrics::{self, BlockMetrics, LightingComparison, Metrics};
 use serde::Serialize;
@@ -62,7 +62,12 @@ fn ground_mask(test: &ExrImage, reference: &ExrImage, names: [&Path; 2]) -> anyh
 }
 
 /// The pixels `mask` selects; `None` for all.
-fn mask_pixels(test: &ExrImage, reference: &ExrImage, mask: Mask, names: [&Path; 2]) -> anyhow::Result<Option<Vec<bool>>> {
+fn mask_pixels(
+    test: &ExrImage,
+    reference: &ExrImage,
+    mask: Mask,
+    names: [&Path; 2],
+) -> anyhow::Result<Option<Vec<bool>>> {
     Ok(match mask {
         Mask::All => None,
         Mask::Clouds => Some(cloud_mask(test, reference, names)?),
@@ -80,7 +85,13 @@ fn non_finite(test: &ExrImage, reference: &ExrImage) -> (Vec<bool>, usize, usize
 /// Compares two images already read. Pixels with a NaN or infinite channel in either image make
 /// it an error naming how many, unless `exclude_non_finite`: then they are left out of every
 /// metric (and stand as black in both images for FLIP's filters) and their count is returned.
-pub fn compare_images(test: &ExrImage, reference: &ExrImage, mask: Mask, names: [&Path; 2], exclude_non_finite: bool) -> anyhow::Result<(Metrics, Vec<f32>, usize)> {
+pub fn compare_images(
+    test: &ExrImage,
+    reference: &ExrImage,
+    mask: Mask,
+    names: [&Path; 2],
+    exclude_non_finite: bool,
+) -> anyhow::Result<(Metrics, Vec<f32>, usize)> {
     if test.size != reference.size {
         bail!(
             "{} is {}x{} but {} is {}x{}: compare needs images of the same size",
@@ -108,7 +119,8 @@ pub fn compare_images(test: &ExrImage, reference: &ExrImage, mask: Mask, names: 
             bad.len()
         );
     }
-    let finite = |img: &ExrImage| img.rgb.iter().zip(&bad).map(|(p, b)| if *b { [0.0; 3] } else { *p }).collect::<Vec<_>>();
+    let finite =
+        |img: &ExrImage| img.rgb.iter().zip(&bad).map(|(p, b)| if *b { [0.0; 3] } else { *p }).collect::<Vec<_>>();
     let keep: Vec<bool> = bad.iter().enumerate().map(|(k, b)| !b && mask.as_ref().is_none_or(|m| m[k])).collect();
     let (m, flip) = metrics::compare(&finite(test), &finite(reference), test.size, Some(&keep));
     Ok((m, flip, excluded))
@@ -174,9 +186,12 @@ pub fn comparison(
     names: [&Path; 3],
     exclude_non_finite: bool,
 ) -> anyhow::Result<(Comparison, Vec<f32>)> {
-    let (pixel, flip, excluded_non_finite) = compare_images(test, reference, mask, [names[0], names[1]], exclude_non_finite)?;
+    let (pixel, flip, excluded_non_finite) =
+        compare_images(test, reference, mask, [names[0], names[1]], exclude_non_finite)?;
     let pixels = mask_pixels(test, reference, mask, [names[0], names[1]])?;
-    let block_errors = |image: &ExrImage| metrics::compare_blocks(&image.rgb, &reference.rgb, reference.size, pixels.as_deref(), block);
+    let block_errors = |image: &ExrImage| {
+        metrics::compare_blocks(&image.rgb, &reference.rgb, reference.size, pixels.as_deref(), block)
+    };
     let errors = Errors { pixel, block: block_errors(test) };
     let noise_floor = match reference2 {
         Some(r2) => {
@@ -232,7 +247,15 @@ fn human(c: &Comparison, opts: &Options) -> String {
     use std::fmt::Write as _;
     let mut out = String::new();
     let (e, block) = (&c.errors, c.errors.block.block);
-    let _ = writeln!(out, "{} against {} ({} pixels, {} {block}x{block} blocks, mask {:?})", opts.test.display(), opts.reference.display(), e.pixel.pixels, e.block.blocks, opts.mask);
+    let _ = writeln!(
+        out,
+        "{} against {} ({} pixels, {} {block}x{block} blocks, mask {:?})",
+        opts.test.display(),
+        opts.reference.display(),
+        e.pixel.pixels,
+        e.block.blocks,
+        opts.mask
+    );
     if c.excluded_non_finite > 0 {
         let _ = writeln!(out, "  {} pixels with a NaN or infinite channel excluded", c.excluded_non_finite);
     }
@@ -264,7 +287,11 @@ fn human(c: &Comparison, opts: &Options) -> String {
     let _ = writeln!(out, "  (RMSE in cd/m^2; FLIP: mean HDR-FLIP)");
     let _ = writeln!(out, "lighting, test / reference = ratio (luminance in cd/m^2):");
     let l = &c.lighting;
-    for (name, stats) in [("clouds, A > 0.1", l.clouds), ("opaque clouds, A > 0.9", l.opaque_clouds), ("ground, ground >= 0.9", l.ground)] {
+    for (name, stats) in [
+        ("clouds, A > 0.1", l.clouds),
+        ("opaque clouds, A > 0.9", l.opaque_clouds),
+        ("ground, ground >= 0.9", l.ground),
+    ] {
         match stats {
             Some(s) => {
                 let _ = writeln!(

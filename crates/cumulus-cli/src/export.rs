@@ -3,11 +3,11 @@
 //! external renderers and a quick look.
 
 use crate::SceneArgs;
-use anyhow::{bail, Context};
-use cumulus::model::field::density::{encode_mitsuba_vol, voxelise, Bounds};
+use anyhow::{Context, bail};
+use cumulus::model::Scene;
+use cumulus::model::field::density::{Bounds, encode_mitsuba_vol, voxelise};
 use cumulus::model::field::{FieldParams, Lattice, Particle};
 use cumulus::model::noise::NoiseVolume;
-use cumulus::model::Scene;
 use glam::Vec3;
 use serde::Serialize;
 use std::path::Path;
@@ -85,10 +85,14 @@ pub fn run(args: &SceneArgs, opts: &Options<'_>) -> anyhow::Result<()> {
         crate::output::ImageFormat::of(path, "--top-view", &[crate::output::ImageFormat::Png])?;
     }
     let outputs: Vec<(&str, &std::path::Path)> =
-        [("--particles", opts.particles), ("--volume", opts.volume), ("--top-view", opts.top_view)].into_iter().filter_map(|(o, p)| Some((o, p?))).collect();
+        [("--particles", opts.particles), ("--volume", opts.volume), ("--top-view", opts.top_view)]
+            .into_iter()
+            .filter_map(|(o, p)| Some((o, p?)))
+            .collect();
     crate::output::check_outputs(&outputs)?;
     let ctx = cumulus::gpu::GpuContext::new()?;
-    let (particles, visible, params) = cumulus::field::generate_frame(&ctx, &scene, size).context("generating the cloud field failed")?;
+    let (particles, visible, params) =
+        cumulus::field::generate_frame(&ctx, &scene, size).context("generating the cloud field failed")?;
     let l = params.lattice;
     let rings: Vec<RingRecord> = (0..l.rings)
         .map(|ring| RingRecord {
@@ -138,12 +142,24 @@ pub fn run(args: &SceneArgs, opts: &Options<'_>) -> anyhow::Result<()> {
         let res = (extent / voxel).round().max(Vec3::ONE).to_array().map(|n| n as u32);
         let voxels: u64 = res.iter().map(|&n| u64::from(n)).product();
         if voxels > MAX_VOXELS {
-            bail!("--res {} over this box gives {}x{}x{} = {voxels} voxels; at most {MAX_VOXELS} allowed", opts.res, res[0], res[1], res[2]);
+            bail!(
+                "--res {} over this box gives {}x{}x{} = {voxels} voxels; at most {MAX_VOXELS} allowed",
+                opts.res,
+                res[0],
+                res[1],
+                res[2]
+            );
         }
         let noise = NoiseVolume::new(scene.clouds.seed);
         let values = voxelise(&particles, scene.clouds.density_model, &noise, bounds, res);
         crate::output::write_bytes(path, &encode_mitsuba_vol(&values, res, bounds))?;
-        eprintln!("wrote {} ({}x{}x{} voxels of {voxel:.1} m; extinction = {extinction} /m x value)", path.display(), res[0], res[1], res[2]);
+        eprintln!(
+            "wrote {} ({}x{}x{} voxels of {voxel:.1} m; extinction = {extinction} /m x value)",
+            path.display(),
+            res[0],
+            res[1],
+            res[2]
+        );
     }
     if let Some(path) = opts.top_view {
         let n = opts.top_view_size;
@@ -181,8 +197,10 @@ fn top_view(particles: &[Particle], params: &FieldParams, extinction: f32, n: u3
         let (c, a, b) = (Vec3::from(p.center), p.semi_axes[0], p.semi_axes[1]);
         let slot = usize::from(p.flags & 1 == 0);
         let to_px = |v: f32, o: f32| (v - o) / pixel;
-        let (x0, x1) = (to_px(c.x - a, origin.x).floor().max(0.0) as u32, to_px(c.x + a, origin.x).ceil().min(n as f32) as u32);
-        let (y0, y1) = (to_px(c.z - a, origin.y).floor().max(0.0) as u32, to_px(c.z + a, origin.y).ceil().min(n as f32) as u32);
+        let (x0, x1) =
+            (to_px(c.x - a, origin.x).floor().max(0.0) as u32, to_px(c.x + a, origin.x).ceil().min(n as f32) as u32);
+        let (y0, y1) =
+            (to_px(c.z - a, origin.y).floor().max(0.0) as u32, to_px(c.z + a, origin.y).ceil().min(n as f32) as u32);
         for y in y0..y1 {
             for x in x0..x1 {
                 let g = origin + (glam::Vec2::new(x as f32, y as f32) + 0.5) * pixel;

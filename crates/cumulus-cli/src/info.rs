@@ -10,7 +10,10 @@ pub fn run() -> anyhow::Result<()> {
     println!("driver:       {} {}", i.driver, i.driver_info);
     println!("chosen by:    {:?}", ctx.choice);
     println!("features:     {:?}", ctx.device.features());
-    println!("timestamps:   {}", if ctx.has_timestamps() { "yes (per-pass GPU timing)" } else { "no (bench reports wall time only)" });
+    println!(
+        "timestamps:   {}",
+        if ctx.has_timestamps() { "yes (per-pass GPU timing)" } else { "no (bench reports wall time only)" }
+    );
     println!("limits the renderer depends on:");
     println!("  max_texture_dimension_2d            {}", l.max_texture_dimension_2d);
     println!("  max_texture_dimension_3d            {}", l.max_texture_dimension_3d);

@@ -254,8 +254,10 @@ enum Command {
 
 /// Parses `x0,y0,z0,x1,y1,z1` (six finite numbers).
 fn parse_box(s: &str) -> Result<[f32; 6], String> {
-    let bad = || format!("`{s}` is not a box: expected x0,y0,z0,x1,y1,z1 in metres, e.g. -2000,1000,-2000,2000,3000,2000");
-    let values: Vec<f32> = s.split(',').map(|v| v.trim().parse::<f32>()).collect::<Result<_, _>>().map_err(|_| bad())?;
+    let bad =
+        || format!("`{s}` is not a box: expected x0,y0,z0,x1,y1,z1 in metres, e.g. -2000,1000,-2000,2000,3000,2000");
+    let values: Vec<f32> =
+        s.split(',').map(|v| v.trim().parse::<f32>()).collect::<Result<_, _>>().map_err(|_| bad())?;
     let values: [f32; 6] = values.try_into().map_err(|_| bad())?;
     if values.iter().any(|v| !v.is_finite()) {
         return Err(bad());
@@ -295,36 +297,73 @@ fn main() -> ExitCode {
     });
     let result = match cli.command {
         Command::Render { scene, output, exr } => render::run(&scene, &output, exr.as_deref()),
-        Command::Bench { scene, frames, warmup, json, timer, field_sweep, raster_sweep } => bench::run(&scene, frames, warmup, json, timer, field_sweep, raster_sweep),
+        Command::Bench { scene, frames, warmup, json, timer, field_sweep, raster_sweep } => {
+            bench::run(&scene, frames, warmup, json, timer, field_sweep, raster_sweep)
+        }
         Command::Precompute { scene, quality, out, preview, verify, json } => precompute::run(
             &scene,
             &precompute::Options { quality, out: out.as_deref(), preview: preview.as_deref(), verify, json },
         ),
-        Command::Export { scene, particles, volume, bounds, res, top_view, top_view_size, top_view_extent } => export::run(
-            &scene,
-            &export::Options { particles: particles.as_deref(), volume: volume.as_deref(), bounds, res, top_view: top_view.as_deref(), top_view_size, top_view_extent },
-        ),
+        Command::Export { scene, particles, volume, bounds, res, top_view, top_view_size, top_view_extent } => {
+            export::run(
+                &scene,
+                &export::Options {
+                    particles: particles.as_deref(),
+                    volume: volume.as_deref(),
+                    bounds,
+                    res,
+                    top_view: top_view.as_deref(),
+                    top_view_size,
+                    top_view_extent,
+                },
+            )
+        }
         Command::Reference { scene, spp, seed, output, png, pass_spp } => reference::run(
             &scene,
-            &reference::Options { sampling: reference::Sampling { spp, seed, pass_spp, quiet: false }, output: &output, png: png.as_deref() },
+            &reference::Options {
+                sampling: reference::Sampling { spp, seed, pass_spp, quiet: false },
+                output: &output,
+                png: png.as_deref(),
+            },
         ),
-        Command::Compare { test, reference, reference2, mask, block, heatmap, json, exclude_non_finite } => compare::run(&compare::Options {
-            test: &test,
-            reference: &reference,
-            reference2: reference2.as_deref(),
-            mask,
-            block,
-            heatmap: heatmap.as_deref(),
-            json,
-            exclude_non_finite,
+        Command::Compare { test, reference, reference2, mask, block, heatmap, json, exclude_non_finite } => {
+            compare::run(&compare::Options {
+                test: &test,
+                reference: &reference,
+                reference2: reference2.as_deref(),
+                mask,
+                block,
+                heatmap: heatmap.as_deref(),
+                json,
+                exclude_non_finite,
+            })
+        }
+        Command::Report { out, size, spp, seed, steps, presets, frames, overrides } => report::run(&report::Options {
+            out: &out,
+            size,
+            spp,
+            seed,
+            steps: &steps,
+            presets: &presets,
+            frames,
+            overrides: &overrides,
         }),
-        Command::Report { out, size, spp, seed, steps, presets, frames, overrides } => {
-            report::run(&report::Options { out: &out, size, spp, seed, steps: &steps, presets: &presets, frames, overrides: &overrides })
-        }
         Command::Info => info::run(),
-        Command::View { scene, frames, screenshot, screenshot_window, exr, save_scene, record, paused, timer, debug } => {
-            view::run(&scene, view::Outputs { frames, screenshot, screenshot_window, exr, save_scene, record, paused, timer, debug })
-        }
+        Command::View {
+            scene,
+            frames,
+            screenshot,
+            screenshot_window,
+            exr,
+            save_scene,
+            record,
+            paused,
+            timer,
+            debug,
+        } => view::run(
+            &scene,
+            view::Outputs { frames, screenshot, screenshot_window, exr, save_scene, record, paused, timer, debug },
+        ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -32,7 +32,11 @@ impl ImageFormat {
             Some(f) if allowed.contains(&f) => Ok(f),
             _ => {
                 let given = ext.map_or_else(|| "has no extension".to_owned(), |e| format!("has the extension `.{e}`"));
-                anyhow::bail!("{option} {}: {given}, and the image format comes from the extension: {}", path.display(), names.join(" or "))
+                anyhow::bail!(
+                    "{option} {}: {given}, and the image format comes from the extension: {}",
+                    path.display(),
+                    names.join(" or ")
+                )
             }
         }
     }
@@ -55,7 +59,11 @@ pub fn check_outputs(outputs: &[(&str, &Path)]) -> anyhow::Result<()> {
     for (i, (a_option, a)) in outputs.iter().enumerate() {
         for (b_option, b) in &outputs[i + 1..] {
             if identity(a) == identity(b) {
-                anyhow::bail!("{a_option} {} and {b_option} {} are the same file: give each output its own path", a.display(), b.display());
+                anyhow::bail!(
+                    "{a_option} {} and {b_option} {} are the same file: give each output its own path",
+                    a.display(),
+                    b.display()
+                );
             }
         }
     }
@@ -124,10 +132,23 @@ pub fn read_exr(path: &Path) -> anyhow::Result<ExrImage> {
         .optional("A", 1.0f32)
         .optional(GROUND_CHANNEL, 0.0f32)
         .collect_pixels(
-            |resolution: Vec2<usize>, channels: &(ChannelDescription, ChannelDescription, ChannelDescription, Option<ChannelDescription>, Option<ChannelDescription>)| {
+            |resolution: Vec2<usize>,
+             channels: &(
+                ChannelDescription,
+                ChannelDescription,
+                ChannelDescription,
+                Option<ChannelDescription>,
+                Option<ChannelDescription>,
+            )| {
                 let n = resolution.width() * resolution.height();
                 let has = [channels.3.is_some(), channels.4.is_some()];
-                Pixels { width: resolution.width(), rgb: vec![[0.0; 3]; n], alpha: vec![1.0; n], ground: vec![0.0; n], has }
+                Pixels {
+                    width: resolution.width(),
+                    rgb: vec![[0.0; 3]; n],
+                    alpha: vec![1.0; n],
+                    ground: vec![0.0; n],
+                    has,
+                }
             },
             |p: &mut Pixels, at: Vec2<usize>, (r, g, b, a, ground): (f32, f32, f32, f32, f32)| {
                 let k = at.y() * p.width + at.x();
@@ -174,7 +195,13 @@ mod fuzz {
         let n = (size[0] * size[1]) as usize;
         let rgb: Vec<[f32; 3]> = (0..n).map(|k| [k as f32, seed as f32 * 0.5, 1e4]).collect();
         if alpha {
-            let image = cumulus_reference::tracer::Image { size, radiance: rgb, cloud_opacity: vec![0.5; n], ground_fraction: vec![0.25; n], spp: 1 };
+            let image = cumulus_reference::tracer::Image {
+                size,
+                radiance: rgb,
+                cloud_opacity: vec![0.5; n],
+                ground_fraction: vec![0.25; n],
+                spp: 1,
+            };
             write_reference_exr(&path, &image).unwrap();
         } else {
             let rgba: Vec<[f32; 4]> = rgb.iter().map(|p| [p[0], p[1], p[2], 1.0]).collect();

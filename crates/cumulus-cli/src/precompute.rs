@@ -163,15 +163,28 @@ fn print_report(r: &Report, lut: &ScatteringLut) {
     for s in &r.stages {
         println!("{:<24} {:>10.1}", s.name, s.ms);
     }
-    println!("{:>8} {:>6} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9}", "tau", "orders", "single", "multiple", "tail", "transm.", "E(orders)", "E(final)");
+    println!(
+        "{:>8} {:>6} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9}",
+        "tau", "orders", "single", "multiple", "tail", "transm.", "E(orders)", "E(final)"
+    );
     for l in &lut.levels {
         println!(
             "{:>8.3} {:>6} {:>8.4} {:>8.4} {:>8.4} {:>8.4} {:>9.4} {:>9.4}",
-            l.tau, l.orders, l.single, l.multiple, l.tail, l.transmitted, l.energy_ratio_orders(), l.energy_ratio()
+            l.tau,
+            l.orders,
+            l.single,
+            l.multiple,
+            l.tail,
+            l.transmitted,
+            l.energy_ratio_orders(),
+            l.energy_ratio()
         );
     }
     if let Some(v) = &r.verify {
-        println!("optical depth: mean |error| of the stored chord-mean density {:.5}, max {:.4}", v.od_mean_abs_error, v.od_max_abs_error);
+        println!(
+            "optical depth: mean |error| of the stored chord-mean density {:.5}, max {:.4}",
+            v.od_mean_abs_error, v.od_max_abs_error
+        );
         println!("energy ratio (through the runtime lookup, worst level): {:.4}", v.energy_ratio);
         println!(
             "radiance vs Monte Carlo: mean relative error {:.4}, max {:.4} over {} configurations",

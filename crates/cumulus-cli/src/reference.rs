@@ -39,13 +39,22 @@ struct Provenance<'a> {
 
 /// Renders the reference of `scene` at `size`, calling `on_pass` after each progressive pass;
 /// returns the image, the seconds it took and the particles of its field.
-pub fn render(scene: &cumulus::model::Scene, size: [u32; 2], opts: &Sampling, on_pass: &mut dyn FnMut(&Image) -> anyhow::Result<()>) -> anyhow::Result<(Image, f64, usize)> {
+pub fn render(
+    scene: &cumulus::model::Scene,
+    size: [u32; 2],
+    opts: &Sampling,
+    on_pass: &mut dyn FnMut(&Image) -> anyhow::Result<()>,
+) -> anyhow::Result<(Image, f64, usize)> {
     let start = Instant::now();
     let frame = cumulus_reference::frame::from_scene(scene, size).context("building the frame's cloud field failed")?;
     let particles = frame.medium.len();
     let mut render = Render::new(&frame, opts.seed);
     let pass = opts.pass_spp.unwrap_or((opts.spp / 8).max(1)).clamp(1, opts.spp);
-    let bar = if opts.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(u64::from(opts.spp) * u64::from(size[1])) };
+    let bar = if opts.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(u64::from(opts.spp) * u64::from(size[1]))
+    };
     bar.set_style(
         indicatif::ProgressStyle::with_template("reference [{bar:40}] {percent:>3}% {elapsed} (eta {eta}) {msg}")
             .expect("valid template")

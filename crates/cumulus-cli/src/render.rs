@@ -1,7 +1,7 @@
 //! `cumulus render`: one still to PNG or EXR (by `-o`'s extension), and optionally an EXR too.
 
-use crate::output::ImageFormat;
 use crate::SceneArgs;
+use crate::output::ImageFormat;
 use anyhow::Context;
 use std::path::Path;
 
@@ -54,7 +54,9 @@ pub fn lut_progress() -> impl FnMut(cumulus::LutEvent<'_>) + Send + 'static {
                 bar.finish_and_clear();
             }
             if let cumulus::lut::LutSource::InMemory { why, .. } = source {
-                eprintln!("warning: the particle LUTs were built in memory only and will be built again next time: {why}");
+                eprintln!(
+                    "warning: the particle LUTs were built in memory only and will be built again next time: {why}"
+                );
             }
         }
     }

@@ -5,13 +5,13 @@
 //! times, and a contact sheet of the images and FLIP heat maps; written as `DIR/report.md`,
 //! `DIR/report.json` and `DIR/contact_sheet.png`.
 
-use crate::compare::{comparison, LightingReport, Mask, DEFAULT_BLOCK};
+use crate::compare::{DEFAULT_BLOCK, LightingReport, Mask, comparison};
 use crate::output::ExrImage;
 use anyhow::Context;
 use cumulus::gpu::{GpuContext, Timer};
-use cumulus::model::scene::BlendMode;
 use cumulus::model::Scene;
-use cumulus_reference::metrics::{heatmap, BlockMetrics, Metrics};
+use cumulus::model::scene::BlendMode;
+use cumulus_reference::metrics::{BlockMetrics, Metrics, heatmap};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -103,14 +103,20 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
     let mut sheet_rows: Vec<Vec<Vec<[u8; 4]>>> = Vec::new();
     for preset in opts.presets {
         let path = PathBuf::from("scenes").join(format!("{preset}.toml"));
-        let scene = Scene::load(&path, opts.overrides).with_context(|| format!("preset {preset}: cannot load {}", path.display()))?;
+        let scene = Scene::load(&path, opts.overrides)
+            .with_context(|| format!("preset {preset}: cannot load {}", path.display()))?;
         eprintln!("{preset}: reference, {} spp at {}x{}", opts.spp, opts.size[0], opts.size[1]);
         let sampling = crate::reference::Sampling { spp: opts.spp, seed: opts.seed, pass_spp: None, quiet: false };
         let (reference, seconds, particles) = crate::reference::render(&scene, opts.size, &sampling, &mut |_| Ok(()))?;
         let dir = opts.out.join(preset);
         std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
         crate::output::write_reference_exr(&dir.join("reference.exr"), &reference)?;
-        let reference = ExrImage { size: opts.size, rgb: reference.radiance, alpha: Some(reference.cloud_opacity), ground: Some(reference.ground_fraction) };
+        let reference = ExrImage {
+            size: opts.size,
+            rgb: reference.radiance,
+            alpha: Some(reference.cloud_opacity),
+            ground: Some(reference.ground_fraction),
+        };
         let mut images = vec![crate::display::tonemap(&reference.rgb, &scene)];
         let mut heats = vec![vec![[0, 0, 0, 255]; (opts.size[0] * opts.size[1]) as usize]];
         let mut modes = Vec::new();
@@ -119,7 +125,8 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         for (mode, steps) in runs {
             let s = mode_scene(&scene, mode, steps);
             let name = mode_name(mode, steps);
-            let image = cumulus::render_image(&ctx, &s, opts.size).with_context(|| format!("{preset}: rendering {name} failed"))?;
+            let image = cumulus::render_image(&ctx, &s, opts.size)
+                .with_context(|| format!("{preset}: rendering {name} failed"))?;
             let rgb: Vec<[f32; 3]> = image.hdr.iter().map(|p| [p[0], p[1], p[2]]).collect();
             let test = ExrImage { size: opts.size, rgb, alpha: None, ground: None };
             crate::output::write_exr(&dir.join(format!("{name}.exr")), opts.size, &image.hdr)?;
@@ -129,13 +136,24 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             let (raster_ms, frame_ms, _) = crate::bench::time_raster(&ctx, &s, opts.size, opts.frames, &mut timer)?;
             let metrics = c.errors.pixel;
             let clouds = c.lighting.clouds.map_or(f64::NAN, |l| l.mean_luminance_ratio);
-            eprintln!("  {name:>13}: relMSE {:.4}, FLIP {:.4}, cloud luminance ratio {clouds:.3}, frame {frame_ms:.1} ms", metrics.relmse, metrics.flip_mean);
+            eprintln!(
+                "  {name:>13}: relMSE {:.4}, FLIP {:.4}, cloud luminance ratio {clouds:.3}, frame {frame_ms:.1} ms",
+                metrics.relmse, metrics.flip_mean
+            );
             images.push(crate::display::tonemap(&test.rgb, &scene));
             heats.push(heatmap(&flip, opts.size));
-            modes.push(ModeRow { mode: name, metrics, block: c.errors.block, lighting: c.lighting, raster_ms, frame_ms });
+            modes.push(ModeRow {
+                mode: name,
+                metrics,
+                block: c.errors.block,
+                lighting: c.lighting,
+                raster_ms,
+                frame_ms,
+            });
         }
         let volume = &modes[0];
-        let marches: Vec<(f64, f64)> = modes.iter().filter(|m| m.mode.starts_with("raymarch")).map(|m| (m.metrics.relmse, m.frame_ms)).collect();
+        let marches: Vec<(f64, f64)> =
+            modes.iter().filter(|m| m.mode.starts_with("raymarch")).map(|m| (m.metrics.relmse, m.frame_ms)).collect();
         let speedup = time_at_error(&marches, volume.metrics.relmse).map(|t| t / volume.frame_ms);
         sheet_rows.push(images);
         sheet_rows.push(heats);
@@ -189,7 +207,11 @@ fn markdown(r: &Report, opts: &Options) -> String {
     for p in &r.presets {
         for m in &p.modes {
             let e = &m.metrics;
-            let _ = writeln!(md, "| {} | {} | {:.4} | {:.3} | {:.3} | {:.1} | {:.1} |", p.preset, m.mode, e.relmse, e.mape, e.flip_mean, m.raster_ms, m.frame_ms);
+            let _ = writeln!(
+                md,
+                "| {} | {} | {:.4} | {:.3} | {:.3} | {:.1} | {:.1} |",
+                p.preset, m.mode, e.relmse, e.mape, e.flip_mean, m.raster_ms, m.frame_ms
+            );
         }
     }
     let _ = writeln!(
@@ -200,7 +222,10 @@ fn markdown(r: &Report, opts: &Options) -> String {
          and the relMSE of {DEFAULT_BLOCK}x{DEFAULT_BLOCK} block averages over the clouds (where most of the reference's \
          noise averages out).\n"
     );
-    let _ = writeln!(md, "| preset | mode | cloud luminance, mean ratio | median ratio | blue/red, test | blue/red, reference | ground luminance ratio | block relMSE | FLIP |");
+    let _ = writeln!(
+        md,
+        "| preset | mode | cloud luminance, mean ratio | median ratio | blue/red, test | blue/red, reference | ground luminance ratio | block relMSE | FLIP |"
+    );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
     let ratio = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.3}"));
     for p in &r.presets {
@@ -224,7 +249,9 @@ fn markdown(r: &Report, opts: &Options) -> String {
     let _ = writeln!(md, "\n| preset | particles | reference s | ray march / volume frame time at volume's relMSE |");
     let _ = writeln!(md, "|---|---|---|---|");
     for p in &r.presets {
-        let speed = p.speedup_at_matched_error.map_or_else(|| "not reached by the step counts tested".to_string(), |s| format!("{s:.1}x"));
+        let speed = p
+            .speedup_at_matched_error
+            .map_or_else(|| "not reached by the step counts tested".to_string(), |s| format!("{s:.1}x"));
         let _ = writeln!(md, "| {} | {} | {:.0} | {} |", p.preset, p.particles, p.reference_seconds, speed);
     }
     let _ = writeln!(

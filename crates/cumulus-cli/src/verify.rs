@@ -11,13 +11,13 @@
 //!   optical radii between the table's levels.
 
 use cumulus::lut::optical_depth::OpticalDepthSettings;
-use cumulus::lut::scattering::{single_scattering_flux, transmitted_fraction, ScatteringLut};
+use cumulus::lut::scattering::{ScatteringLut, single_scattering_flux, transmitted_fraction};
 use cumulus::model::noise::NoiseVolume;
 use cumulus::model::particle::{chord_mean_density, optical_depth_ray};
-use glam::Vec4;
+use cumulus::model::rng::SplitMix64;
 use cumulus_reference::sphere::exit_radiance;
 use glam::DVec3;
-use cumulus::model::rng::SplitMix64;
+use glam::Vec4;
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -156,7 +156,8 @@ pub fn verify(lut: &ScatteringLut, od: &OpticalDepthSettings, od_texels: &[[f32;
             single + 4.0 * PI * sum / f64::from(n * n) + transmitted_fraction(tau * (1.0 - truncated))
         })
         .collect();
-    let energy_ratio = energy_ratios.iter().copied().max_by(|a, b| (a - 1.0).abs().total_cmp(&(b - 1.0).abs())).unwrap_or(1.0);
+    let energy_ratio =
+        energy_ratios.iter().copied().max_by(|a, b| (a - 1.0).abs().total_cmp(&(b - 1.0).abs())).unwrap_or(1.0);
 
     let mut errors = Vec::new();
     let mut mc_stderr = Vec::new();

@@ -57,10 +57,15 @@ pub fn run(args: &SceneArgs, out: Outputs) -> anyhow::Result<()> {
     if let Some(path) = &out.exr {
         ImageFormat::of(path, "--exr", &[ImageFormat::Exr])?;
     }
-    let outputs: Vec<(&str, &std::path::Path)> = [("--screenshot", &out.screenshot), ("--screenshot-window", &out.screenshot_window), ("--exr", &out.exr), ("--save-scene", &out.save_scene)]
-        .into_iter()
-        .filter_map(|(option, path)| path.as_deref().map(|p| (option, p)))
-        .collect();
+    let outputs: Vec<(&str, &std::path::Path)> = [
+        ("--screenshot", &out.screenshot),
+        ("--screenshot-window", &out.screenshot_window),
+        ("--exr", &out.exr),
+        ("--save-scene", &out.save_scene),
+    ]
+    .into_iter()
+    .filter_map(|(option, path)| path.as_deref().map(|p| (option, p)))
+    .collect();
     crate::output::check_outputs(&outputs)?;
     cumulus_viewer::run(cumulus_viewer::Options {
         scene,

@@ -12,7 +12,17 @@ fn render_writes_png_and_exr_and_nothing_else() {
     let dir = scratch("render");
     let png = dir.join("sky.png");
     let exr = dir.join("sky.exr");
-    let o = cumulus(&["render", "--size", "64x36", "--set", "clouds.lut_quality=low", "-o", png.to_str().unwrap(), "--exr", exr.to_str().unwrap()]);
+    let o = cumulus(&[
+        "render",
+        "--size",
+        "64x36",
+        "--set",
+        "clouds.lut_quality=low",
+        "-o",
+        png.to_str().unwrap(),
+        "--exr",
+        exr.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let img = image::open(&png).expect("PNG decodes").to_rgba8();
     assert_eq!(img.dimensions(), (64, 36));
@@ -38,7 +48,16 @@ fn sunset_preset_renders() {
     }
     let dir = scratch("sunset");
     let png = dir.join("sunset.png");
-    let o = cumulus(&["render", "scenes/sunset.toml", "--size", "64x36", "--set", "clouds.lut_quality=low", "-o", png.to_str().unwrap()]);
+    let o = cumulus(&[
+        "render",
+        "scenes/sunset.toml",
+        "--size",
+        "64x36",
+        "--set",
+        "clouds.lut_quality=low",
+        "-o",
+        png.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(png.exists());
 }
@@ -101,7 +120,18 @@ fn bench_json_has_the_documented_keys() {
     if gpu_tests_skipped() {
         return;
     }
-    let o = cumulus(&["bench", "--size", "32x18", "--frames", "3", "--warmup", "1", "--json", "--set", "clouds.lut_quality=low"]);
+    let o = cumulus(&[
+        "bench",
+        "--size",
+        "32x18",
+        "--frames",
+        "3",
+        "--warmup",
+        "1",
+        "--json",
+        "--set",
+        "clouds.lut_quality=low",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("bench --json prints JSON");
     for key in ["adapter", "backend", "size", "frames", "passes", "total_ms_median"] {
@@ -124,7 +154,8 @@ fn bench_json_has_the_documented_keys() {
         assert!(k["needed"].as_u64().unwrap() <= k["capacity"].as_u64().unwrap(), "{k}");
     }
     for p in passes {
-        let (min, med, max) = (p["ms_min"].as_f64().unwrap(), p["ms_median"].as_f64().unwrap(), p["ms_max"].as_f64().unwrap());
+        let (min, med, max) =
+            (p["ms_min"].as_f64().unwrap(), p["ms_median"].as_f64().unwrap(), p["ms_max"].as_f64().unwrap());
         assert!(min >= 0.0 && min <= med && med <= max, "{p}");
     }
 }
@@ -152,7 +183,9 @@ fn precompute_reports_stages_levels_and_previews() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("precompute --json prints JSON");
     let stages: Vec<&str> = v["stages"].as_array().unwrap().iter().map(|s| s["name"].as_str().unwrap()).collect();
-    for stage in ["optical_depth_lut", "scattering_single", "scattering_gather", "scattering_integrate", "scattering_surface"] {
+    for stage in
+        ["optical_depth_lut", "scattering_single", "scattering_gather", "scattering_integrate", "scattering_surface"]
+    {
         assert!(stages.contains(&stage), "stage {stage} missing: {stages:?}");
     }
     assert!(v["bytes"].as_u64().unwrap() > 0);
@@ -179,7 +212,9 @@ fn precompute_verify_meets_the_energy_and_radiance_bars() {
     assert!(error <= 0.03, "mean relative error against Monte Carlo {error}");
     let samples = v["samples"].as_array().unwrap();
     assert_eq!(samples.len() as u64, v["configurations"].as_u64().unwrap());
-    for field in ["tau", "view_cosine", "light_cosine", "lut_single", "lut_multiple", "mc_single", "mc_multiple", "rel_error"] {
+    for field in
+        ["tau", "view_cosine", "light_cosine", "lut_single", "lut_multiple", "mc_single", "mc_multiple", "rel_error"]
+    {
         assert!(samples[0][field].is_number(), "sample lacks {field}");
     }
     assert!(v["configurations"].as_u64().unwrap() >= 50);
@@ -195,7 +230,15 @@ fn export_writes_particles_volume_and_top_view() {
     let (json, vol, top) = (dir.join("p.json"), dir.join("d.vol"), dir.join("top.png"));
     let small = ["--set", "clouds.rings=2", "--set", "clouds.cells_per_ring=16", "--set", "clouds.coverage=0.7"];
     let mut args = vec!["export", "--particles", json.to_str().unwrap(), "--volume", vol.to_str().unwrap()];
-    args.extend(["--box=-3000,1400,-6000,3000,2600,0", "--res", "32", "--top-view", top.to_str().unwrap(), "--top-view-size", "64"]);
+    args.extend([
+        "--box=-3000,1400,-6000,3000,2600,0",
+        "--res",
+        "32",
+        "--top-view",
+        top.to_str().unwrap(),
+        "--top-view-size",
+        "64",
+    ]);
     args.extend(small);
     let o = cumulus(&args);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -206,7 +249,9 @@ fn export_writes_particles_volume_and_top_view() {
         assert!(particles[0].get(key).is_some(), "particle has {key}");
     }
     assert_eq!(v["particles"][0]["rotation"].as_array().unwrap().len(), 4);
-    assert!(v["scene"]["clouds"]["rings"] == 2 && v["camera"]["position"].is_array() && v["sun"]["direction"].is_array());
+    assert!(
+        v["scene"]["clouds"]["rings"] == 2 && v["camera"]["position"].is_array() && v["sun"]["direction"].is_array()
+    );
     let rings = v["rings"].as_array().unwrap();
     let counted: u64 = rings.iter().map(|r| r["particles"].as_u64().unwrap()).sum();
     assert_eq!(counted, particles.len() as u64);

@@ -72,7 +72,18 @@ fn every_preset_stays_within_its_measured_error() {
         let exr = dir.join(format!("{preset}.exr"));
         let png = dir.join(format!("{preset}.png"));
         let scene = format!("scenes/{preset}.toml");
-        let o = cumulus(&["render", &scene, "--size", "64x36", "--set", "clouds.lut_quality=low", "-o", png.to_str().unwrap(), "--exr", exr.to_str().unwrap()]);
+        let o = cumulus(&[
+            "render",
+            &scene,
+            "--size",
+            "64x36",
+            "--set",
+            "clouds.lut_quality=low",
+            "-o",
+            png.to_str().unwrap(),
+            "--exr",
+            exr.to_str().unwrap(),
+        ]);
         assert!(o.status.success(), "{}", stderr(&o));
         let m = compare(exr.to_str().unwrap(), &reference(preset));
         eprintln!(
@@ -81,9 +92,21 @@ fn every_preset_stays_within_its_measured_error() {
         );
         assert!(m.relmse <= max_relmse, "{preset}: relMSE {} above its measured {max_relmse}", m.relmse);
         assert!(m.flip <= max_flip, "{preset}: FLIP {} above its measured {max_flip}", m.flip);
-        assert!(m.block_relmse <= max_block, "{preset}: block relMSE {} above its measured {max_block}", m.block_relmse);
-        assert!((median[0]..=median[1]).contains(&m.median_ratio), "{preset}: cloud luminance ratio {} outside {median:?}", m.median_ratio);
-        assert!((blue_red[0]..=blue_red[1]).contains(&m.blue_red_ratio), "{preset}: cloud blue/red ratio {} outside {blue_red:?}", m.blue_red_ratio);
+        assert!(
+            m.block_relmse <= max_block,
+            "{preset}: block relMSE {} above its measured {max_block}",
+            m.block_relmse
+        );
+        assert!(
+            (median[0]..=median[1]).contains(&m.median_ratio),
+            "{preset}: cloud luminance ratio {} outside {median:?}",
+            m.median_ratio
+        );
+        assert!(
+            (blue_red[0]..=blue_red[1]).contains(&m.blue_red_ratio),
+            "{preset}: cloud blue/red ratio {} outside {blue_red:?}",
+            m.blue_red_ratio
+        );
     }
 }
 
@@ -104,7 +127,10 @@ fn comparing_an_image_with_itself_gives_zero() {
         let l = &v["lighting"][mask];
         assert_eq!(l["mean_luminance_ratio"].as_f64(), Some(1.0), "{mask}: {v}");
         assert_eq!(l["median_luminance_ratio"].as_f64(), Some(1.0), "{mask}: {v}");
-        assert!(l["test"]["pixels"].as_u64().unwrap() > 0 && l["reference"]["blue_red"].as_f64().unwrap() > 0.0, "{mask}: {v}");
+        assert!(
+            l["test"]["pixels"].as_u64().unwrap() > 0 && l["reference"]["blue_red"].as_f64().unwrap() > 0.0,
+            "{mask}: {v}"
+        );
     }
     let dir = scratch("compare_heatmap");
     let heat = dir.join("heat.png");
@@ -122,7 +148,19 @@ fn a_second_reference_gives_the_noise_floor_and_the_ground_is_masked() {
     let dir = scratch("compare_noise_floor");
     let make = |seed: &str| {
         let out = dir.join(format!("ref{seed}.exr"));
-        let o = cumulus(&["reference", "--size", "32x18", "--spp", "8", "--seed", seed, "--set", "camera.pitch_deg=-5", "-o", out.to_str().unwrap()]);
+        let o = cumulus(&[
+            "reference",
+            "--size",
+            "32x18",
+            "--spp",
+            "8",
+            "--seed",
+            seed,
+            "--set",
+            "camera.pitch_deg=-5",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
         assert!(o.status.success(), "{}", stderr(&o));
         out.to_str().unwrap().to_string()
     };
@@ -139,7 +177,11 @@ fn a_second_reference_gives_the_noise_floor_and_the_ground_is_masked() {
     assert_eq!(v["pixels"], ground["reference"]["pixels"], "--mask ground keeps the ground pixels: {v}");
     // The human output names the floor.
     let o = cumulus(&["compare", &a, &a, "--reference2", &b]);
-    assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains("noise floor"), "{}", String::from_utf8_lossy(&o.stdout));
+    assert!(
+        o.status.success() && String::from_utf8_lossy(&o.stdout).contains("noise floor"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
 }
 
 #[test]
@@ -153,13 +195,33 @@ fn bad_arguments_are_clear_errors() {
     assert!(stderr(&o).contains("junk.exr"), "{}", stderr(&o));
     // Images of different sizes.
     let small = dir.join("small.exr");
-    let o = cumulus(&["reference", "--size", "8x4", "--spp", "1", "--set", "clouds.enabled=false", "-o", small.to_str().unwrap()]);
+    let o = cumulus(&[
+        "reference",
+        "--size",
+        "8x4",
+        "--spp",
+        "1",
+        "--set",
+        "clouds.enabled=false",
+        "-o",
+        small.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let o = cumulus(&["compare", small.to_str().unwrap(), &reference("default")]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("same size"), "{}", stderr(&o));
     // A mask that needs an opacity channel neither image has.
-    let o = cumulus(&["render", "--size", "8x4", "--set", "clouds.enabled=false", "-o", dir.join("a.png").to_str().unwrap(), "--exr", dir.join("a.exr").to_str().unwrap()]);
+    let o = cumulus(&[
+        "render",
+        "--size",
+        "8x4",
+        "--set",
+        "clouds.enabled=false",
+        "-o",
+        dir.join("a.png").to_str().unwrap(),
+        "--exr",
+        dir.join("a.exr").to_str().unwrap(),
+    ]);
     if o.status.success() {
         let a = dir.join("a.exr");
         let o = cumulus(&["compare", a.to_str().unwrap(), a.to_str().unwrap(), "--mask", "clouds"]);

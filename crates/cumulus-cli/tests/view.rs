@@ -47,7 +47,10 @@ fn display(slot: u32) -> Option<Display> {
     {
         return Some(Display { name, server: None });
     }
-    assert!(on_path("Xvfb"), "the viewer tests need an X display: DISPLAY is unset and Xvfb is not on PATH; install it (Debian/Ubuntu: `apt-get install xvfb`) or set CUMULUS_SKIP_GPU_TESTS=1");
+    assert!(
+        on_path("Xvfb"),
+        "the viewer tests need an X display: DISPLAY is unset and Xvfb is not on PATH; install it (Debian/Ubuntu: `apt-get install xvfb`) or set CUMULUS_SKIP_GPU_TESTS=1"
+    );
     // Xvfb makes its socket folder if it is missing, but several starting at once race for it
     // and the losers exit: make it first, world-writable and sticky as X expects.
     let sockets = Path::new("/tmp/.X11-unix");
@@ -63,7 +66,9 @@ fn display(slot: u32) -> Option<Display> {
     // that exits before its socket appears (the number was taken after all) is retried on the
     // next free one.
     let base = 100 + (std::process::id() % 500) * 4 + slot;
-    let free = |n: &u32| !Path::new(&format!("/tmp/.X{n}-lock")).exists() && !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists();
+    let free = |n: &u32| {
+        !Path::new(&format!("/tmp/.X{n}-lock")).exists() && !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
+    };
     let mut next = base;
     for _ in 0..5 {
         let number = (next..base + 400).find(free).expect("a free X display number");
@@ -106,7 +111,12 @@ fn cumulus_with(display: Option<&Display>, args: &[&str], envs: &[(&str, &str)])
         std::fs::set_permissions(&runtime, std::fs::Permissions::from_mode(0o700)).unwrap();
     }
     let mut command = Command::new(env!("CARGO_BIN_EXE_cumulus"));
-    command.args(args).current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).env("CUMULUS_CACHE_DIR", lut_cache()).env("XDG_RUNTIME_DIR", runtime).env_remove("WAYLAND_DISPLAY");
+    command
+        .args(args)
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+        .env("CUMULUS_CACHE_DIR", lut_cache())
+        .env("XDG_RUNTIME_DIR", runtime)
+        .env_remove("WAYLAND_DISPLAY");
     match display {
         Some(d) => command.env("DISPLAY", &d.name),
         None => command.env_remove("DISPLAY"),
@@ -142,13 +152,26 @@ fn spread(img: &image::RgbaImage) -> f64 {
 fn view_renders_clouds_and_panel_takes_screenshots_and_exits() {
     let Some(display) = display(0) else { return };
     let dir = scratch("view_screenshots");
-    let (scene, window, exr, frames) = (dir.join("scene.png"), dir.join("window.png"), dir.join("scene.exr"), dir.join("frames"));
+    let (scene, window, exr, frames) =
+        (dir.join("scene.png"), dir.join("window.png"), dir.join("scene.exr"), dir.join("frames"));
     let o = cumulus(
         Some(&display),
         &[
-            "view", "--size", "480x270", "--set", "clouds.lut_quality=low", "--frames", "3",
-            "--screenshot", scene.to_str().unwrap(), "--screenshot-window", window.to_str().unwrap(),
-            "--exr", exr.to_str().unwrap(), "--record", frames.to_str().unwrap(),
+            "view",
+            "--size",
+            "480x270",
+            "--set",
+            "clouds.lut_quality=low",
+            "--frames",
+            "3",
+            "--screenshot",
+            scene.to_str().unwrap(),
+            "--screenshot-window",
+            window.to_str().unwrap(),
+            "--exr",
+            exr.to_str().unwrap(),
+            "--record",
+            frames.to_str().unwrap(),
         ],
     );
     assert!(o.status.success(), "{}", stderr(&o));
@@ -173,11 +196,16 @@ fn view_renders_clouds_and_panel_takes_screenshots_and_exits() {
     let radiance = &hdr.layer_data.channel_data.pixels;
     assert_eq!(radiance.len(), 480 * 270);
     // Linear radiance, not display values: the sky is thousands of cd/m^2.
-    assert!(radiance.iter().flatten().all(|v| v.is_finite() && *v >= 0.0) && radiance[0][2] > 100.0, "EXR top-left {:?}", radiance[0]);
+    assert!(
+        radiance.iter().flatten().all(|v| v.is_finite() && *v >= 0.0) && radiance[0][2] > 100.0,
+        "EXR top-left {:?}",
+        radiance[0]
+    );
     let recorded = std::fs::read_dir(&frames).unwrap().count();
     assert!(recorded >= 3, "{recorded} recorded frames");
     // Atomic writes: no temporary files left beside the outputs.
-    let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    let names: Vec<_> =
+        std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
     assert!(names.iter().all(|n| !n.ends_with(".tmp")), "{names:?}");
 }
 
@@ -189,9 +217,23 @@ fn saved_scene_renders_the_same_image_with_cumulus_render() {
     let o = cumulus(
         Some(&display),
         &[
-            "view", "--size", "320x180", "--set", "clouds.lut_quality=low", "--set", "sun.elevation_deg=20",
-            "--set", "render.tonemapper=aces", "--set", "clouds.coverage=0.6", "--frames", "2",
-            "--screenshot", shot.to_str().unwrap(), "--save-scene", saved.to_str().unwrap(),
+            "view",
+            "--size",
+            "320x180",
+            "--set",
+            "clouds.lut_quality=low",
+            "--set",
+            "sun.elevation_deg=20",
+            "--set",
+            "render.tonemapper=aces",
+            "--set",
+            "clouds.coverage=0.6",
+            "--frames",
+            "2",
+            "--screenshot",
+            shot.to_str().unwrap(),
+            "--save-scene",
+            saved.to_str().unwrap(),
         ],
     );
     assert!(o.status.success(), "{}", stderr(&o));
@@ -248,7 +290,17 @@ fn view_recovers_from_a_lost_device() {
     // The viewer's test hook destroys its device after the first frame.
     let o = cumulus_with(
         Some(&display),
-        &["view", "--size", "160x90", "--set", "clouds.lut_quality=low", "--frames", "3", "--screenshot", shot.to_str().unwrap()],
+        &[
+            "view",
+            "--size",
+            "160x90",
+            "--set",
+            "clouds.lut_quality=low",
+            "--frames",
+            "3",
+            "--screenshot",
+            shot.to_str().unwrap(),
+        ],
         &[("CUMULUS_VIEWER_TEST_DEVICE_LOSS", "1")],
     );
     assert!(o.status.success(), "{}", stderr(&o));
@@ -264,7 +316,19 @@ fn every_debug_view_renders() {
         let shot = dir.join(format!("{view}.png"));
         let o = cumulus(
             Some(&display),
-            &["view", "--size", "320x180", "--set", "clouds.lut_quality=low", "--frames", "2", "--debug", view, "--screenshot-window", shot.to_str().unwrap()],
+            &[
+                "view",
+                "--size",
+                "320x180",
+                "--set",
+                "clouds.lut_quality=low",
+                "--frames",
+                "2",
+                "--debug",
+                view,
+                "--screenshot-window",
+                shot.to_str().unwrap(),
+            ],
         );
         assert!(o.status.success(), "{view}: {}", stderr(&o));
         assert!(!stderr(&o).contains("debug view"), "{view}: {}", stderr(&o));

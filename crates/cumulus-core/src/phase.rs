@@ -122,10 +122,8 @@ impl PhaseFunction {
     #[must_use]
     pub fn from_gpu_params(params: [f32; 4]) -> Option<Self> {
         let [g_hg, g_d, alpha, w_d] = params.map(f64::from);
-        let valid = g_hg.abs() < 1.0
-            && g_d.abs() < 1.0
-            && (0.0..f64::INFINITY).contains(&alpha)
-            && (0.0..=1.0).contains(&w_d);
+        let valid =
+            g_hg.abs() < 1.0 && g_d.abs() < 1.0 && (0.0..f64::INFINITY).contains(&alpha) && (0.0..=1.0).contains(&w_d);
         valid.then_some(Self { g_hg, g_d, alpha, w_d })
     }
 
@@ -176,11 +174,7 @@ impl PhaseFunction {
     #[must_use]
     pub fn sample(&self, u1: f64, u2: f64) -> f64 {
         let u = if u2.is_nan() { 0.5 } else { u2.clamp(0.0, 1.0) };
-        if u1 < self.w_d {
-            sample_draine(u, self.g_d, self.alpha)
-        } else {
-            sample_henyey_greenstein(u, self.g_hg)
-        }
+        if u1 < self.w_d { sample_draine(u, self.g_d, self.alpha) } else { sample_henyey_greenstein(u, self.g_hg) }
     }
 
     /// Mean cosine of the scattering angle, `∫ c p(c) dω`: `g` for HG; for Draine's function
@@ -198,11 +192,7 @@ impl PhaseFunction {
 /// `(1 + g)² − 2g(1 + c)` for `g < 0`, a sum of two non-negative terms either way. (The naive form
 /// loses all precision in the forward peak when `g` is near 1.)
 fn hg_denominator(c: f64, g: f64) -> f64 {
-    if g >= 0.0 {
-        (1.0 - g) * (1.0 - g) + 2.0 * g * (1.0 - c)
-    } else {
-        (1.0 + g) * (1.0 + g) - 2.0 * g * (1.0 + c)
-    }
+    if g >= 0.0 { (1.0 - g) * (1.0 - g) + 2.0 * g * (1.0 - c) } else { (1.0 + g) * (1.0 + g) - 2.0 * g * (1.0 + c) }
 }
 
 /// Henyey–Greenstein, `(1 − g²) / (4π q^{3/2})` with `q = 1 + g² − 2gc`.
@@ -314,8 +304,10 @@ mod tests {
     /// `∫ f(cos θ) dω` over `θ ∈ [θ0, θ1]` (all azimuths), 8-point Gauss–Legendre.
     fn integrate_band(f: &impl Fn(f64) -> f64, theta0: f64, theta1: f64) -> f64 {
         // Abscissae and weights of 8-point Gauss–Legendre on [-1, 1] (Abramowitz & Stegun 25.4.30).
-        const X: [f64; 4] = [0.183_434_642_495_649_8, 0.525_532_409_916_329, 0.796_666_477_413_626_7, 0.960_289_856_497_536_2];
-        const W: [f64; 4] = [0.362_683_783_378_362, 0.313_706_645_877_887_3, 0.222_381_034_453_374_5, 0.101_228_536_290_376_3];
+        const X: [f64; 4] =
+            [0.183_434_642_495_649_8, 0.525_532_409_916_329, 0.796_666_477_413_626_7, 0.960_289_856_497_536_2];
+        const W: [f64; 4] =
+            [0.362_683_783_378_362, 0.313_706_645_877_887_3, 0.222_381_034_453_374_5, 0.101_228_536_290_376_3];
         let (mid, half) = (0.5 * (theta0 + theta1), 0.5 * (theta1 - theta0));
         let mut sum = 0.0;
         for (x, w) in X.iter().zip(W) {
@@ -426,7 +418,11 @@ mod tests {
             let n = SAMPLES as f64;
             let mean = sum / n;
             let stderr = ((sum2 / n - mean * mean) / (n - 1.0)).sqrt();
-            assert!((mean - f.mean_cosine()).abs() < 5.0 * stderr + 1e-12, "{name}: mean {mean} ± {stderr} vs {}", f.mean_cosine());
+            assert!(
+                (mean - f.mean_cosine()).abs() < 5.0 * stderr + 1e-12,
+                "{name}: mean {mean} ± {stderr} vs {}",
+                f.mean_cosine()
+            );
 
             // χ² over bins with at least 20 expected samples (sparser bins are pooled).
             let (mut chi2, mut dof, mut pooled_obs, mut pooled_exp, mut max_rel) = (0.0, 0i32, 0.0, 0.0, 0.0_f64);
@@ -443,7 +439,10 @@ mod tests {
                 }
             }
             let dof = f64::from(dof - 1);
-            eprintln!("{name}: mean {mean:.5} ± {stderr:.1e} (exact {:.5}), χ² {chi2:.1} / {dof} dof, max binned error {max_rel:.3}", f.mean_cosine());
+            eprintln!(
+                "{name}: mean {mean:.5} ± {stderr:.1e} (exact {:.5}), χ² {chi2:.1} / {dof} dof, max binned error {max_rel:.3}",
+                f.mean_cosine()
+            );
             // Mean dof, standard deviation sqrt(2 dof): allow 5 standard deviations.
             assert!(chi2 < dof + 5.0 * (2.0 * dof).sqrt(), "{name}: χ² = {chi2} for {dof} dof");
             assert!(max_rel < 0.2, "{name}: binned relative error {max_rel}");

@@ -116,11 +116,7 @@ pub struct Sun {
 
 impl Default for Sun {
     fn default() -> Self {
-        Self {
-            elevation_deg: 35.0,
-            azimuth_deg: 180.0,
-            illuminance_lux: 120_000.0,
-        }
+        Self { elevation_deg: 35.0, azimuth_deg: 180.0, illuminance_lux: 120_000.0 }
     }
 }
 
@@ -281,12 +277,7 @@ pub enum Tonemapper {
 
 impl Tonemapper {
     /// Every tonemapper, in the order they are listed to users.
-    pub const ALL: [Tonemapper; 4] = [
-        Tonemapper::Agx,
-        Tonemapper::Aces,
-        Tonemapper::Reinhard,
-        Tonemapper::Linear,
-    ];
+    pub const ALL: [Tonemapper; 4] = [Tonemapper::Agx, Tonemapper::Aces, Tonemapper::Reinhard, Tonemapper::Linear];
 
     /// The name used in scene files and on the command line.
     #[must_use]
@@ -422,11 +413,7 @@ pub enum LutQuality {
 /// horizon, both in degrees.
 fn direction(azimuth_deg: f32, elevation_deg: f32) -> Vec3 {
     let (azimuth, elevation) = (azimuth_deg.to_radians(), elevation_deg.to_radians());
-    Vec3::new(
-        azimuth.sin() * elevation.cos(),
-        elevation.sin(),
-        -azimuth.cos() * elevation.cos(),
-    )
+    Vec3::new(azimuth.sin() * elevation.cos(), elevation.sin(), -azimuth.cos() * elevation.cos())
 }
 
 /// The last key of a dotted key path, in words: what its value names (`tonemapper`).
@@ -453,11 +440,7 @@ pub enum Location {
 impl fmt::Display for Location {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Location::File {
-                origin,
-                line,
-                column,
-            } => write!(f, "{origin}:{line}:{column}"),
+            Location::File { origin, line, column } => write!(f, "{origin}:{line}:{column}"),
             Location::Override(text) => write!(f, "--set {text}"),
         }
     }
@@ -550,10 +533,8 @@ impl Scene {
     ///
     /// [`SceneError::Read`] if the file cannot be read, otherwise as [`Scene::parse`].
     pub fn load(path: &Path, overrides: &[String]) -> Result<Scene, SceneError> {
-        let text = read_capped(path, MAX_SCENE_BYTES).map_err(|error| SceneError::Read {
-            path: path.to_path_buf(),
-            error,
-        })?;
+        let text =
+            read_capped(path, MAX_SCENE_BYTES).map_err(|error| SceneError::Read { path: path.to_path_buf(), error })?;
         let mut scene = Self::parse(&text, &path.display().to_string(), overrides)?;
         // Paths in a scene file are relative to the file's folder.
         if let (Some(map), Some(folder)) = (&scene.clouds.weather_map, path.parent())
@@ -575,24 +556,14 @@ impl Scene {
         let source = Source::parse(text, origin)?;
         // The same text again, as plain data to apply the overrides to. It parsed above, so an
         // error here cannot happen, but is reported the same way.
-        let mut table: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| syntax_error(origin, text, e.span(), e.message()))?;
-        let applied = overrides
-            .iter()
-            .map(|text| Override::apply(&mut table, text))
-            .collect::<Result<Vec<_>, _>>()?;
-        let context = Context {
-            source,
-            overrides: applied,
-            merged: toml::Value::Table(table),
-        };
+        let mut table: toml::Table =
+            text.parse().map_err(|e: toml::de::Error| syntax_error(origin, text, e.span(), e.message()))?;
+        let applied = overrides.iter().map(|text| Override::apply(&mut table, text)).collect::<Result<Vec<_>, _>>()?;
+        let context = Context { source, overrides: applied, merged: toml::Value::Table(table) };
 
-        let scene: Scene = serde_path_to_error::deserialize(context.merged.clone())
-            .map_err(|e| context.deserialize_error(&e))?;
-        scene
-            .validate()
-            .map_err(|issue| context.range_error(issue))?;
+        let scene: Scene =
+            serde_path_to_error::deserialize(context.merged.clone()).map_err(|e| context.deserialize_error(&e))?;
+        scene.validate().map_err(|issue| context.range_error(issue))?;
         Ok(scene)
     }
 
@@ -626,11 +597,7 @@ impl Camera {
                 limited_by: None,
             });
         }
-        check(
-            "camera.yaw_deg",
-            self.yaw_deg,
-            Allowed::closed(-360.0, 360.0, "degrees"),
-        )?;
+        check("camera.yaw_deg", self.yaw_deg, Allowed::closed(-360.0, 360.0, "degrees"))?;
         let pitch = Allowed::closed(-89.9, 89.9, "degrees");
         check("camera.pitch_deg", self.pitch_deg, pitch)?;
         if let Some(target) = self.look_at_m {
@@ -648,11 +615,7 @@ impl Camera {
                 });
             }
         }
-        check(
-            "camera.fov_y_deg",
-            self.fov_y_deg,
-            Allowed::closed(1.0, 170.0, "degrees"),
-        )?;
+        check("camera.fov_y_deg", self.fov_y_deg, Allowed::closed(1.0, 170.0, "degrees"))?;
         if !self.size.iter().all(|side| (1..=16384).contains(side)) {
             return Err(Issue {
                 path: "camera.size",
@@ -667,117 +630,60 @@ impl Camera {
 
 impl Sun {
     fn validate(&self) -> Result<(), Issue> {
-        check(
-            "sun.elevation_deg",
-            self.elevation_deg,
-            Allowed::closed(-10.0, 90.0, "degrees"),
-        )?;
-        check(
-            "sun.azimuth_deg",
-            self.azimuth_deg,
-            Allowed::closed(-360.0, 360.0, "degrees"),
-        )?;
-        check(
-            "sun.illuminance_lux",
-            self.illuminance_lux,
-            Allowed::above(0.0, 1e6, "lux"),
-        )
+        check("sun.elevation_deg", self.elevation_deg, Allowed::closed(-10.0, 90.0, "degrees"))?;
+        check("sun.azimuth_deg", self.azimuth_deg, Allowed::closed(-360.0, 360.0, "degrees"))?;
+        check("sun.illuminance_lux", self.illuminance_lux, Allowed::above(0.0, 1e6, "lux"))
     }
 }
 
 impl Atmosphere {
     fn validate(&self) -> Result<(), Issue> {
         let planet = self.planet_radius_m;
-        check(
-            "atmosphere.planet_radius_m",
-            planet,
-            Allowed::closed(1e5, 1e8, "m"),
-        )?;
+        check("atmosphere.planet_radius_m", planet, Allowed::closed(1e5, 1e8, "m"))?;
         let top = Allowed::above(planet, planet + 1e6, "m");
         if !top.contains(self.top_radius_m) {
             return Err(Issue {
                 path: "atmosphere.top_radius_m",
                 value: format!("{:?}", self.top_radius_m),
-                allowed: format!(
-                    "{top}, i.e. above atmosphere.planet_radius_m ({planet} m) by at most 1000000 m"
-                ),
+                allowed: format!("{top}, i.e. above atmosphere.planet_radius_m ({planet} m) by at most 1000000 m"),
                 limited_by: Some("atmosphere.planet_radius_m"),
             });
         }
         let coefficient = Allowed::closed(0.0, 1e-3, "1/m");
-        check_each(
-            "atmosphere.rayleigh_scattering",
-            &self.rayleigh_scattering,
-            coefficient,
-        )?;
+        check_each("atmosphere.rayleigh_scattering", &self.rayleigh_scattering, coefficient)?;
         let rayleigh_height = Allowed::closed(100.0, 1e5, "m");
-        check(
-            "atmosphere.rayleigh_scale_height_m",
-            self.rayleigh_scale_height_m,
-            rayleigh_height,
-        )?;
-        check_each(
-            "atmosphere.mie_scattering",
-            &self.mie_scattering,
-            coefficient,
-        )?;
-        check_each(
-            "atmosphere.mie_absorption",
-            &self.mie_absorption,
-            coefficient,
-        )?;
+        check("atmosphere.rayleigh_scale_height_m", self.rayleigh_scale_height_m, rayleigh_height)?;
+        check_each("atmosphere.mie_scattering", &self.mie_scattering, coefficient)?;
+        check_each("atmosphere.mie_absorption", &self.mie_absorption, coefficient)?;
         let mie_height = Allowed::closed(10.0, 1e5, "m");
-        check(
-            "atmosphere.mie_scale_height_m",
-            self.mie_scale_height_m,
-            mie_height,
-        )?;
-        check(
-            "atmosphere.mie_g",
-            self.mie_g,
-            Allowed::open(-1.0, 1.0, "unitless"),
-        )?;
-        check_each(
-            "atmosphere.ozone_absorption",
-            &self.ozone_absorption,
-            coefficient,
-        )?;
-        check(
-            "atmosphere.ozone_center_m",
-            self.ozone_center_m,
-            Allowed::closed(0.0, 1e5, "m"),
-        )?;
+        check("atmosphere.mie_scale_height_m", self.mie_scale_height_m, mie_height)?;
+        check("atmosphere.mie_g", self.mie_g, Allowed::open(-1.0, 1.0, "unitless"))?;
+        check_each("atmosphere.ozone_absorption", &self.ozone_absorption, coefficient)?;
+        check("atmosphere.ozone_center_m", self.ozone_center_m, Allowed::closed(0.0, 1e5, "m"))?;
         let half_width = Allowed::closed(1.0, 1e5, "m");
-        check(
-            "atmosphere.ozone_half_width_m",
-            self.ozone_half_width_m,
-            half_width,
-        )
+        check("atmosphere.ozone_half_width_m", self.ozone_half_width_m, half_width)
     }
 }
 
 impl Ground {
     fn validate(&self) -> Result<(), Issue> {
-        check_each(
-            "ground.albedo",
-            &self.albedo,
-            Allowed::closed(0.0, 1.0, "unitless"),
-        )
+        check_each("ground.albedo", &self.albedo, Allowed::closed(0.0, 1.0, "unitless"))
     }
 }
 
 impl Render {
     fn validate(&self) -> Result<(), Issue> {
-        check(
-            "render.exposure_ev100",
-            self.exposure_ev100,
-            Allowed::closed(-10.0, 30.0, "EV100"),
-        )?;
+        check("render.exposure_ev100", self.exposure_ev100, Allowed::closed(-10.0, 30.0, "EV100"))?;
         check_count("render.blend_segments", self.blend_segments, 1, 4, 1)?;
         check_count("render.raymarch_steps", self.raymarch_steps, 1, 4096, 1)?;
         check_count("render.shadow_steps", self.shadow_steps, 1, 1024, 1)?;
         if ![1, 2, 4].contains(&self.cloud_scale) {
-            return Err(Issue { path: "render.cloud_scale", value: self.cloud_scale.to_string(), allowed: "1, 2 or 4".to_owned(), limited_by: None });
+            return Err(Issue {
+                path: "render.cloud_scale",
+                value: self.cloud_scale.to_string(),
+                allowed: "1, 2 or 4".to_owned(),
+                limited_by: None,
+            });
         }
         Ok(())
     }
@@ -785,74 +691,22 @@ impl Render {
 
 impl Clouds {
     fn validate(&self) -> Result<(), Issue> {
-        check(
-            "clouds.coverage",
-            self.coverage,
-            Allowed::closed(0.0, 1.0, "fraction of the sky"),
-        )?;
-        check(
-            "clouds.altitude_m",
-            self.altitude_m,
-            Allowed::closed(0.0, 20_000.0, "m"),
-        )?;
-        check(
-            "clouds.thickness_m",
-            self.thickness_m,
-            Allowed::closed(10.0, 10_000.0, "m"),
-        )?;
-        check(
-            "clouds.density",
-            self.density,
-            Allowed::closed(0.0, 10.0, "unitless"),
-        )?;
-        check(
-            "clouds.extinction_per_m",
-            self.extinction_per_m,
-            Allowed::above(0.0, 1.0, "1/m"),
-        )?;
-        check(
-            "clouds.phase_g",
-            self.phase_g,
-            Allowed::open(-1.0, 1.0, "unitless"),
-        )?;
-        check(
-            "clouds.droplet_diameter_um",
-            self.droplet_diameter_um,
-            Allowed::closed(5.0, 50.0, "micrometres"),
-        )?;
+        check("clouds.coverage", self.coverage, Allowed::closed(0.0, 1.0, "fraction of the sky"))?;
+        check("clouds.altitude_m", self.altitude_m, Allowed::closed(0.0, 20_000.0, "m"))?;
+        check("clouds.thickness_m", self.thickness_m, Allowed::closed(10.0, 10_000.0, "m"))?;
+        check("clouds.density", self.density, Allowed::closed(0.0, 10.0, "unitless"))?;
+        check("clouds.extinction_per_m", self.extinction_per_m, Allowed::above(0.0, 1.0, "1/m"))?;
+        check("clouds.phase_g", self.phase_g, Allowed::open(-1.0, 1.0, "unitless"))?;
+        check("clouds.droplet_diameter_um", self.droplet_diameter_um, Allowed::closed(5.0, 50.0, "micrometres"))?;
         check_count("clouds.rings", self.rings, 1, 8, 1)?;
         check_count("clouds.cells_per_ring", self.cells_per_ring, 8, 256, 4)?;
         check_count("clouds.layers", self.layers, 1, 8, 1)?;
-        check(
-            "clouds.cell_size_m",
-            self.cell_size_m,
-            Allowed::closed(20.0, 5000.0, "m"),
-        )?;
-        check(
-            "clouds.time_s",
-            self.time_s,
-            Allowed::closed(0.0, 1e7, "s"),
-        )?;
-        check(
-            "clouds.wind_speed_mps",
-            self.wind_speed_mps,
-            Allowed::closed(0.0, 100.0, "m/s"),
-        )?;
-        check(
-            "clouds.wind_toward_deg",
-            self.wind_toward_deg,
-            Allowed::closed(-360.0, 360.0, "degrees"),
-        )?;
-        check(
-            "clouds.evolution_speed",
-            self.evolution_speed,
-            Allowed::closed(0.0, 10.0, "unitless"),
-        )?;
-        check(
-            "clouds.weather_map_extent_m",
-            self.weather_map_extent_m,
-            Allowed::closed(1000.0, 1e7, "m"),
-        )
+        check("clouds.cell_size_m", self.cell_size_m, Allowed::closed(20.0, 5000.0, "m"))?;
+        check("clouds.time_s", self.time_s, Allowed::closed(0.0, 1e7, "s"))?;
+        check("clouds.wind_speed_mps", self.wind_speed_mps, Allowed::closed(0.0, 100.0, "m/s"))?;
+        check("clouds.wind_toward_deg", self.wind_toward_deg, Allowed::closed(-360.0, 360.0, "degrees"))?;
+        check("clouds.evolution_speed", self.evolution_speed, Allowed::closed(0.0, 10.0, "unitless"))?;
+        check("clouds.weather_map_extent_m", self.weather_map_extent_m, Allowed::closed(1000.0, 1e7, "m"))
     }
 
     /// Horizontal wind velocity `[x east, z south]`, metres per second.
@@ -881,43 +735,22 @@ struct Allowed {
 impl Allowed {
     /// `min..=max`.
     fn closed(min: f32, max: f32, unit: &'static str) -> Self {
-        Self {
-            min,
-            max,
-            min_excluded: false,
-            max_excluded: false,
-            unit,
-        }
+        Self { min, max, min_excluded: false, max_excluded: false, unit }
     }
 
     /// Greater than `min`, at most `max`.
     fn above(min: f32, max: f32, unit: &'static str) -> Self {
-        Self {
-            min_excluded: true,
-            ..Self::closed(min, max, unit)
-        }
+        Self { min_excluded: true, ..Self::closed(min, max, unit) }
     }
 
     /// Strictly between `min` and `max`.
     fn open(min: f32, max: f32, unit: &'static str) -> Self {
-        Self {
-            min_excluded: true,
-            max_excluded: true,
-            ..Self::closed(min, max, unit)
-        }
+        Self { min_excluded: true, max_excluded: true, ..Self::closed(min, max, unit) }
     }
 
     fn contains(&self, value: f32) -> bool {
-        let above_min = if self.min_excluded {
-            value > self.min
-        } else {
-            value >= self.min
-        };
-        let below_max = if self.max_excluded {
-            value < self.max
-        } else {
-            value <= self.max
-        };
+        let above_min = if self.min_excluded { value > self.min } else { value >= self.min };
+        let below_max = if self.max_excluded { value < self.max } else { value <= self.max };
         above_min && below_max
     }
 }
@@ -953,12 +786,7 @@ fn check(path: &'static str, value: f32, allowed: Allowed) -> Result<(), Issue> 
     if allowed.contains(value) {
         return Ok(());
     }
-    Err(Issue {
-        path,
-        value: format!("{value:?}"),
-        allowed: allowed.to_string(),
-        limited_by: None,
-    })
+    Err(Issue { path, value: format!("{value:?}"), allowed: allowed.to_string(), limited_by: None })
 }
 
 /// Checks a count: `min..=max` and a multiple of `multiple`.
@@ -1026,20 +854,13 @@ fn child<'v>(value: &'v toml::Value, part: &Part) -> Option<&'v toml::Value> {
 
 /// Whether the keys of an override path are a prefix of `path`, over their common length.
 fn keys_match(keys: &[&str], path: &[Part]) -> bool {
-    keys.iter()
-        .zip(path)
-        .all(|(key, part)| matches!(part, Part::Key(k) if k == key))
+    keys.iter().zip(path).all(|(key, part)| matches!(part, Part::Key(k) if k == key))
 }
 
 /// The names between backquotes in a serde message, in order
 /// (``unknown field `fovv`, expected `a` or `b` `` gives `fovv`, `a`, `b`).
 fn backquoted(message: &str) -> Vec<String> {
-    message
-        .split('`')
-        .skip(1)
-        .step_by(2)
-        .map(str::to_owned)
-        .collect()
+    message.split('`').skip(1).step_by(2).map(str::to_owned).collect()
 }
 
 /// What type a schema value stands for, in words. Every integer of the format is a `u32`.
@@ -1055,28 +876,16 @@ fn describe(value: &toml::Value) -> String {
         toml::Value::Float(_) => "a number".to_owned(),
         toml::Value::Integer(_) => "an integer from 0 to 4294967295".to_owned(),
         toml::Value::Array(items) => {
-            format!(
-                "an array of {} {}",
-                items.len(),
-                items.first().map_or("values", plural)
-            )
+            format!("an array of {} {}", items.len(), items.first().map_or("values", plural))
         }
         other => format!("a {}", other.type_str()),
     }
 }
 
 /// A TOML syntax error at the start of `span` (or of the text).
-fn syntax_error(
-    origin: &str,
-    text: &str,
-    span: Option<std::ops::Range<usize>>,
-    message: &str,
-) -> SceneError {
+fn syntax_error(origin: &str, text: &str, span: Option<std::ops::Range<usize>>, message: &str) -> SceneError {
     let offset = span.map_or(0, |span| span.start);
-    SceneError::Syntax {
-        at: position(origin, text, offset),
-        message: message.to_owned(),
-    }
+    SceneError::Syntax { at: position(origin, text, offset), message: message.to_owned() }
 }
 
 /// The location of a byte offset of `text`: 1-based line and column (in characters).
@@ -1089,11 +898,7 @@ fn position(origin: &str, text: &str, offset: usize) -> Location {
             column += 1;
         }
     }
-    Location::File {
-        origin: origin.to_owned(),
-        line,
-        column,
-    }
+    Location::File { origin: origin.to_owned(), line, column }
 }
 
 /// A scene file's text, kept to turn key paths and byte spans into `file:line:column`.
@@ -1108,13 +913,9 @@ struct Source<'a> {
 
 impl<'a> Source<'a> {
     fn parse(text: &'a str, origin: &'a str) -> Result<Self, SceneError> {
-        let document = toml_edit::Document::parse(text)
-            .map_err(|e| syntax_error(origin, text, e.span(), e.message()))?;
-        Ok(Self {
-            origin,
-            text,
-            document,
-        })
+        let document =
+            toml_edit::Document::parse(text).map_err(|e| syntax_error(origin, text, e.span(), e.message()))?;
+        Ok(Self { origin, text, document })
     }
 
     fn position(&self, offset: usize) -> Location {
@@ -1139,11 +940,7 @@ impl<'a> Source<'a> {
                 },
             };
             let last = depth + 1 == path.len();
-            span = if last && want_key {
-                key_span
-            } else {
-                next.span().or(key_span)
-            };
+            span = if last && want_key { key_span } else { next.span().or(key_span) };
             item = next;
         }
         (true, span)
@@ -1161,14 +958,9 @@ struct Override<'a> {
 impl<'a> Override<'a> {
     /// Parses `text` and sets its value in `table`, creating tables along the key path as needed.
     fn apply(table: &mut toml::Table, text: &'a str) -> Result<Self, SceneError> {
-        let malformed = |reason: String| SceneError::MalformedOverride {
-            text: shorten(text),
-            reason,
-        };
+        let malformed = |reason: String| SceneError::MalformedOverride { text: shorten(text), reason };
         let Some((path, value_text)) = text.split_once('=') else {
-            return Err(malformed(
-                "expected key.path=value, e.g. camera.fov_y_deg=45".to_owned(),
-            ));
+            return Err(malformed("expected key.path=value, e.g. camera.fov_y_deg=45".to_owned()));
         };
         let keys: Vec<&str> = path.split('.').map(str::trim).collect();
         if !keys.iter().all(|key| is_bare(key)) {
@@ -1179,28 +971,19 @@ impl<'a> Override<'a> {
         }
         let value_text = value_text.trim();
         if value_text.is_empty() {
-            return Err(malformed(format!(
-                "no value after `=` for `{}`",
-                shorten(path.trim())
-            )));
+            return Err(malformed(format!("no value after `=` for `{}`", shorten(path.trim()))));
         }
         let value = match value_text.parse::<toml::Value>() {
             Ok(value) => value,
             Err(_) if is_bare(value_text) => toml::Value::String(value_text.to_owned()),
             Err(e) => {
-                return Err(malformed(format!(
-                    "`{}` is not a TOML value: {}",
-                    shorten(value_text),
-                    e.message()
-                )));
+                return Err(malformed(format!("`{}` is not a TOML value: {}", shorten(value_text), e.message())));
             }
         };
         let (last, parents) = keys.split_last().expect("split always yields one piece");
         let mut current = table;
         for (depth, key) in parents.iter().enumerate() {
-            let entry = current
-                .entry(*key)
-                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            let entry = current.entry(*key).or_insert_with(|| toml::Value::Table(toml::Table::new()));
             current = match entry {
                 toml::Value::Table(inner) => inner,
                 other => {
@@ -1227,7 +1010,10 @@ pub fn read_capped(path: &Path, cap: u64) -> std::io::Result<String> {
     let mut text = String::new();
     std::fs::File::open(path)?.take(cap + 1).read_to_string(&mut text)?;
     if text.len() as u64 > cap {
-        return Err(std::io::Error::new(std::io::ErrorKind::InvalidData, format!("larger than {cap} bytes, more than a scene file holds")));
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("larger than {cap} bytes, more than a scene file holds"),
+        ));
     }
     Ok(text)
 }
@@ -1248,10 +1034,7 @@ fn shorten(text: &str) -> String {
 
 /// Whether `text` is a TOML bare key: non-empty ASCII letters, digits, `_` and `-`.
 fn is_bare(text: &str) -> bool {
-    !text.is_empty()
-        && text
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    !text.is_empty() && text.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
 }
 
 /// The file, the overrides applied on top, and the merged result: what errors are located in.
@@ -1270,16 +1053,11 @@ impl Context<'_> {
     /// (an unknown table), else the nearest table above it in the file (for a default value).
     fn locate(&self, path: &[Part], want_key: bool) -> Location {
         let overrides = || self.overrides.iter().rev();
-        if let Some(set) =
-            overrides().find(|o| o.keys.len() <= path.len() && keys_match(&o.keys, path))
-        {
+        if let Some(set) = overrides().find(|o| o.keys.len() <= path.len() && keys_match(&o.keys, path)) {
             return Location::Override(shorten(set.text));
         }
         let (found, span) = self.source.find(path, want_key);
-        if !found
-            && let Some(set) =
-                overrides().find(|o| o.keys.len() > path.len() && keys_match(&o.keys, path))
-        {
+        if !found && let Some(set) = overrides().find(|o| o.keys.len() > path.len() && keys_match(&o.keys, path)) {
             return Location::Override(shorten(set.text));
         }
         self.source.position(span.map_or(0, |span| span.start))
@@ -1287,9 +1065,7 @@ impl Context<'_> {
 
     /// The merged value at `path` in TOML syntax, if it is there.
     fn written(&self, path: &[Part]) -> Option<String> {
-        path.iter()
-            .try_fold(&self.merged, child)
-            .map(|value| shorten(&value.to_string()))
+        path.iter().try_fold(&self.merged, child).map(|value| shorten(&value.to_string()))
     }
 
     fn deserialize_error(&self, error: &serde_path_to_error::Error<toml::de::Error>) -> SceneError {
@@ -1313,12 +1089,7 @@ impl Context<'_> {
                 [] => "the top level".to_owned(),
                 parent => format!("[{}]", dotted(parent)),
             };
-            return SceneError::UnknownKey {
-                at: self.locate(&path, true),
-                key: shorten(key),
-                table,
-                allowed,
-            };
+            return SceneError::UnknownKey { at: self.locate(&path, true), key: shorten(key), table, allowed };
         }
         if message.starts_with("unknown variant") {
             return SceneError::BadChoice {
@@ -1350,26 +1121,14 @@ impl Context<'_> {
     }
 
     fn range_error(&self, issue: Issue) -> SceneError {
-        let parts = |path: &str| -> Vec<Part> {
-            path.split('.')
-                .map(|key| Part::Key(key.to_owned()))
-                .collect()
-        };
+        let parts = |path: &str| -> Vec<Part> { path.split('.').map(|key| Part::Key(key.to_owned())).collect() };
         let path = parts(issue.path);
         let (at, value) = match (self.written(&path), issue.limited_by) {
             (Some(value), _) => (self.locate(&path, false), value),
-            (None, Some(limit)) => (
-                self.locate(&parts(limit), false),
-                issue.value + " (default)",
-            ),
+            (None, Some(limit)) => (self.locate(&parts(limit), false), issue.value + " (default)"),
             (None, None) => (self.locate(&path, false), issue.value + " (default)"),
         };
-        SceneError::OutOfRange {
-            at,
-            path: issue.path.to_owned(),
-            value,
-            allowed: issue.allowed,
-        }
+        SceneError::OutOfRange { at, path: issue.path.to_owned(), value, allowed: issue.allowed }
     }
 }
 
@@ -1379,29 +1138,19 @@ mod tests {
 
     #[test]
     fn empty_text_is_the_default_scene() {
-        assert_eq!(
-            Scene::parse("", "empty.toml", &[]).unwrap(),
-            Scene::default()
-        );
+        assert_eq!(Scene::parse("", "empty.toml", &[]).unwrap(), Scene::default());
     }
 
     #[test]
     fn toml_round_trip() {
         let mut scene = Scene::default();
-        assert_eq!(
-            Scene::parse(&scene.to_toml_string(), "default", &[]).unwrap(),
-            scene
-        );
+        assert_eq!(Scene::parse(&scene.to_toml_string(), "default", &[]).unwrap(), scene);
         scene.camera.look_at_m = Some([100.0, 250.0, -2000.0]);
         scene.render.tonemapper = Tonemapper::Reinhard;
         scene.clouds.seed = 42;
         scene.atmosphere.mie_g = -0.3;
         let text = scene.to_toml_string();
-        assert_eq!(
-            Scene::parse(&text, "changed", &[]).unwrap(),
-            scene,
-            "{text}"
-        );
+        assert_eq!(Scene::parse(&text, "changed", &[]).unwrap(), scene, "{text}");
     }
 
     #[test]
@@ -1426,34 +1175,21 @@ mod tests {
         assert_eq!(scene.camera.look_at_m, Some([0.0, 0.0, -1000.0]));
         // Later overrides win.
         let twice = ["camera.fov_y_deg=45", "camera.fov_y_deg=50"].map(String::from);
-        assert_eq!(
-            Scene::parse("", "o.toml", &twice).unwrap().camera.fov_y_deg,
-            50.0
-        );
+        assert_eq!(Scene::parse("", "o.toml", &twice).unwrap().camera.fov_y_deg, 50.0);
     }
 
     #[test]
     fn directions_follow_the_compass() {
         let close = |a: Vec3, b: Vec3| (a - b).length() < 1e-6;
-        let mut camera = Camera {
-            pitch_deg: 0.0,
-            ..Camera::default()
-        };
+        let mut camera = Camera { pitch_deg: 0.0, ..Camera::default() };
         assert!(close(camera.forward(), Vec3::NEG_Z), "yaw 0 looks north");
         camera.yaw_deg = 90.0;
         assert!(close(camera.forward(), Vec3::X), "yaw 90 looks east");
         camera.look_at_m = Some([0.0, 300.0, 10.0]);
         assert!(close(camera.forward(), Vec3::Z), "look_at overrides yaw");
-        let sun = Sun {
-            elevation_deg: 90.0,
-            ..Sun::default()
-        };
+        let sun = Sun { elevation_deg: 90.0, ..Sun::default() };
         assert!(close(sun.direction(), Vec3::Y));
-        let sun = Sun {
-            elevation_deg: 0.0,
-            azimuth_deg: 180.0,
-            ..Sun::default()
-        };
+        let sun = Sun { elevation_deg: 0.0, azimuth_deg: 180.0, ..Sun::default() };
         assert!(close(sun.direction(), Vec3::Z), "azimuth 180 is south");
     }
 
@@ -1461,13 +1197,7 @@ mod tests {
     fn tonemapper_names_match_the_file_format() {
         for tonemapper in Tonemapper::ALL {
             let text = format!("render.tonemapper = \"{}\"", tonemapper.name());
-            assert_eq!(
-                Scene::parse(&text, "t.toml", &[])
-                    .unwrap()
-                    .render
-                    .tonemapper,
-                tonemapper
-            );
+            assert_eq!(Scene::parse(&text, "t.toml", &[]).unwrap().render.tonemapper, tonemapper);
         }
     }
 

@@ -5,8 +5,8 @@
 //! `CUMULUS_FUZZ_CASES=200000 cargo test -p cumulus-core --test fuzz --release`); the default
 //! keeps the run to seconds.
 
-use cumulus_core::field::coverage::load_weather_map;
 use cumulus_core::Scene;
+use cumulus_core::field::coverage::load_weather_map;
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -46,10 +46,47 @@ enum Edit {
 
 /// Fragments that make TOML and scene values interesting.
 const FRAGMENTS: &[&str] = &[
-    "=", "[", "]", "[[", "]]", "{", "}", ",", ".", "\"", "'", "\"\"\"", "\n", "#", "nan", "inf", "-inf", "+inf", "1e39", "-1e39",
-    "1e-45", "0", "-0", "18446744073709551616", "-9223372036854775809", "true", "[camera]", "[clouds]", "[render]", "[sun]",
-    "size = [0, 0]", "size = [16385, 1]", "weather_map = 5", "weather_map = []", "weather_map = \"\"", "rings = 9", "\u{0}",
-    "\u{feff}", "é", "\\u0000", "1979-05-27T07:32:00Z",
+    "=",
+    "[",
+    "]",
+    "[[",
+    "]]",
+    "{",
+    "}",
+    ",",
+    ".",
+    "\"",
+    "'",
+    "\"\"\"",
+    "\n",
+    "#",
+    "nan",
+    "inf",
+    "-inf",
+    "+inf",
+    "1e39",
+    "-1e39",
+    "1e-45",
+    "0",
+    "-0",
+    "18446744073709551616",
+    "-9223372036854775809",
+    "true",
+    "[camera]",
+    "[clouds]",
+    "[render]",
+    "[sun]",
+    "size = [0, 0]",
+    "size = [16385, 1]",
+    "weather_map = 5",
+    "weather_map = []",
+    "weather_map = \"\"",
+    "rings = 9",
+    "\u{0}",
+    "\u{feff}",
+    "é",
+    "\\u0000",
+    "1979-05-27T07:32:00Z",
 ];
 
 fn edit() -> impl Strategy<Value = Edit> {
@@ -98,17 +135,72 @@ fn apply(bytes: &mut Vec<u8>, edit: &Edit) {
 
 /// Key paths for overrides: real ones, near misses and nonsense.
 const KEYS: &[&str] = &[
-    "camera.position_m", "camera.pitch_deg", "camera.fov_y_deg", "camera.size", "camera.look_at_m", "camera.yaw_deg", "sun.elevation_deg",
-    "sun.illuminance_lux", "clouds.coverage", "clouds.rings", "clouds.cells_per_ring", "clouds.layers", "clouds.weather_map",
-    "clouds.enabled", "clouds.seed", "render.cloud_scale", "render.tonemapper", "render.mode", "render.occlusion", "atmosphere.top_radius_m",
-    "atmosphere.planet_radius_m", "ground.albedo", "camera", "clouds", "camera.size.x", "nope.key", "camera.nope", "", ".", "a..b",
-    "camera. pitch_deg", "camera.pitch_deg.deeper",
+    "camera.position_m",
+    "camera.pitch_deg",
+    "camera.fov_y_deg",
+    "camera.size",
+    "camera.look_at_m",
+    "camera.yaw_deg",
+    "sun.elevation_deg",
+    "sun.illuminance_lux",
+    "clouds.coverage",
+    "clouds.rings",
+    "clouds.cells_per_ring",
+    "clouds.layers",
+    "clouds.weather_map",
+    "clouds.enabled",
+    "clouds.seed",
+    "render.cloud_scale",
+    "render.tonemapper",
+    "render.mode",
+    "render.occlusion",
+    "atmosphere.top_radius_m",
+    "atmosphere.planet_radius_m",
+    "ground.albedo",
+    "camera",
+    "clouds",
+    "camera.size.x",
+    "nope.key",
+    "camera.nope",
+    "",
+    ".",
+    "a..b",
+    "camera. pitch_deg",
+    "camera.pitch_deg.deeper",
 ];
 
 /// Override values: valid, out of range, wrong types, malformed TOML.
 const VALUES: &[&str] = &[
-    "0", "-1", "1e9", "nan", "inf", "[0,100000,0]", "[1,2]", "[1,2,3,4]", "[0, 0.5, 0]", "\"agx\"", "agx", "filmic", "true", "{a=1}", "[[1]]",
-    "[", "\"unterminated", "'x'", "1979-05-27", "170", "1", "89.9", "-89.9", "16384", "[16384,16384]", "[0,0]", "x=y", "== =", "\u{0}", "é",
+    "0",
+    "-1",
+    "1e9",
+    "nan",
+    "inf",
+    "[0,100000,0]",
+    "[1,2]",
+    "[1,2,3,4]",
+    "[0, 0.5, 0]",
+    "\"agx\"",
+    "agx",
+    "filmic",
+    "true",
+    "{a=1}",
+    "[[1]]",
+    "[",
+    "\"unterminated",
+    "'x'",
+    "1979-05-27",
+    "170",
+    "1",
+    "89.9",
+    "-89.9",
+    "16384",
+    "[16384,16384]",
+    "[0,0]",
+    "x=y",
+    "== =",
+    "\u{0}",
+    "é",
 ];
 
 fn override_text() -> impl Strategy<Value = String> {
@@ -130,7 +222,12 @@ fn check_parse(text: &str, overrides: &[String]) -> Result<(), TestCaseError> {
         Err(e) => {
             let message = e.to_string();
             prop_assert!(!message.is_empty());
-            prop_assert!(message.chars().count() < 4000, "error of {} characters: {}...", message.len(), &message[..200]);
+            prop_assert!(
+                message.chars().count() < 4000,
+                "error of {} characters: {}...",
+                message.len(),
+                &message[..200]
+            );
         }
     }
     Ok(())
@@ -156,14 +253,24 @@ proptest! {
 /// bits) with pixels from `seed`.
 fn png(kind: usize, width: u32, height: u32, seed: u32) -> Vec<u8> {
     use image::DynamicImage as D;
-    let v = |x: u32, y: u32, c: u32| (x.wrapping_mul(31) ^ y.wrapping_mul(17) ^ c.wrapping_mul(7) ^ seed).wrapping_mul(2654435761) >> 16;
+    let v = |x: u32, y: u32, c: u32| {
+        (x.wrapping_mul(31) ^ y.wrapping_mul(17) ^ c.wrapping_mul(7) ^ seed).wrapping_mul(2654435761) >> 16
+    };
     let image = match kind {
         0 => D::ImageLuma8(image::GrayImage::from_fn(width, height, |x, y| image::Luma([v(x, y, 0) as u8]))),
-        1 => D::ImageLumaA8(image::GrayAlphaImage::from_fn(width, height, |x, y| image::LumaA([v(x, y, 0) as u8, v(x, y, 1) as u8]))),
-        2 => D::ImageRgb8(image::RgbImage::from_fn(width, height, |x, y| image::Rgb([0, 1, 2].map(|c| v(x, y, c) as u8)))),
-        3 => D::ImageRgba8(image::RgbaImage::from_fn(width, height, |x, y| image::Rgba([0, 1, 2, 3].map(|c| v(x, y, c) as u8)))),
+        1 => D::ImageLumaA8(image::GrayAlphaImage::from_fn(width, height, |x, y| {
+            image::LumaA([v(x, y, 0) as u8, v(x, y, 1) as u8])
+        })),
+        2 => D::ImageRgb8(image::RgbImage::from_fn(width, height, |x, y| {
+            image::Rgb([0, 1, 2].map(|c| v(x, y, c) as u8))
+        })),
+        3 => D::ImageRgba8(image::RgbaImage::from_fn(width, height, |x, y| {
+            image::Rgba([0, 1, 2, 3].map(|c| v(x, y, c) as u8))
+        })),
         4 => D::ImageLuma16(image::ImageBuffer::from_fn(width, height, |x, y| image::Luma([v(x, y, 0) as u16]))),
-        _ => D::ImageRgba16(image::ImageBuffer::from_fn(width, height, |x, y| image::Rgba([0, 1, 2, 3].map(|c| v(x, y, c) as u16)))),
+        _ => D::ImageRgba16(image::ImageBuffer::from_fn(width, height, |x, y| {
+            image::Rgba([0, 1, 2, 3].map(|c| v(x, y, c) as u16))
+        })),
     };
     let mut out = std::io::Cursor::new(Vec::new());
     image.write_to(&mut out, image::ImageFormat::Png).unwrap();
@@ -173,7 +280,9 @@ fn png(kind: usize, width: u32, height: u32, seed: u32) -> Vec<u8> {
 fn temp_file(bytes: &[u8]) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("cumulus-fuzz-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(format!("{:?}.png", std::thread::current().id()).replace(|c: char| !c.is_ascii_alphanumeric() && c != '.', "_"));
+    let path = dir.join(
+        format!("{:?}.png", std::thread::current().id()).replace(|c: char| !c.is_ascii_alphanumeric() && c != '.', "_"),
+    );
     std::fs::write(&path, bytes).unwrap();
     path
 }

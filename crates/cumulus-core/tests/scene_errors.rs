@@ -45,39 +45,21 @@ fn unreadable_file_names_the_path_and_the_os_error() {
 #[test]
 fn syntax_error_names_file_line_column_and_toml_message() {
     let message = error("[camera]\nfov_y_deg = = 5\n", &[]);
-    assert_mentions(
-        &message,
-        &["scenes/bad.toml:2:13: TOML syntax error", "extra `=`"],
-    );
+    assert_mentions(&message, &["scenes/bad.toml:2:13: TOML syntax error", "extra `=`"]);
     let message = error("[sun]\nelevation_deg = 3\nelevation_deg = 4\n", &[]);
-    assert_mentions(
-        &message,
-        &["scenes/bad.toml:3:1: TOML syntax error", "duplicate key"],
-    );
+    assert_mentions(&message, &["scenes/bad.toml:3:1: TOML syntax error", "duplicate key"]);
 }
 
 #[test]
 fn unknown_key_names_the_key_and_the_allowed_keys() {
     let camera_keys = "allowed keys: position_m, yaw_deg, pitch_deg, look_at_m, fov_y_deg, size";
     let message = error("[camera]\nfovv = 45\n", &[]);
-    assert_mentions(
-        &message,
-        &[
-            "scenes/bad.toml:2:1: unknown key `fovv` in [camera]; ",
-            camera_keys,
-        ],
-    );
+    assert_mentions(&message, &["scenes/bad.toml:2:1: unknown key `fovv` in [camera]; ", camera_keys]);
     // A dotted key and an inline table point at the key itself.
     let message = error("\ncamera.fovv = 45\n", &[]);
-    assert_mentions(
-        &message,
-        &["scenes/bad.toml:2:8: unknown key `fovv` in [camera]"],
-    );
+    assert_mentions(&message, &["scenes/bad.toml:2:8: unknown key `fovv` in [camera]"]);
     let message = error("camera = { fov_y_deg = 45, fovv = 1 }\n", &[]);
-    assert_mentions(
-        &message,
-        &["scenes/bad.toml:1:28: unknown key `fovv` in [camera]"],
-    );
+    assert_mentions(&message, &["scenes/bad.toml:1:28: unknown key `fovv` in [camera]"]);
     let message = error("[clouds]\ncover = 0.2\n", &[]);
     assert_mentions(
         &message,
@@ -104,63 +86,38 @@ fn unknown_top_level_table_lists_the_tables() {
 #[test]
 fn wrong_type_names_the_key_and_the_expected_type() {
     let message = error("[camera]\nfov_y_deg = \"wide\"\n", &[]);
-    assert_eq!(
-        message,
-        "scenes/bad.toml:2:13: camera.fov_y_deg = \"wide\" has the wrong type: expected a number"
-    );
+    assert_eq!(message, "scenes/bad.toml:2:13: camera.fov_y_deg = \"wide\" has the wrong type: expected a number");
     let message = error("[camera]\nsize = [1, 2, 3]\n", &[]);
     assert_mentions(
         &message,
-        &[
-            "scenes/bad.toml:2:8: camera.size = [1, 2, 3] has the wrong type: expected an array of \
-           2 integers",
-        ],
+        &["scenes/bad.toml:2:8: camera.size = [1, 2, 3] has the wrong type: expected an array of \
+           2 integers"],
     );
     let message = error("[camera]\nsize = [640, -480]\n", &[]);
     assert_mentions(
         &message,
-        &[
-            "scenes/bad.toml:2:14: camera.size[1] = -480 has the wrong type: expected an \
-           integer from 0 to 4294967295",
-        ],
+        &["scenes/bad.toml:2:14: camera.size[1] = -480 has the wrong type: expected an \
+           integer from 0 to 4294967295"],
     );
     let message = error("[render]\nexposure_ev100 = 12\ntonemapper = 3\n", &[]);
-    assert_mentions(
-        &message,
-        &["scenes/bad.toml:3:14: render.tonemapper = 3 has the wrong type: expected a string"],
-    );
+    assert_mentions(&message, &["scenes/bad.toml:3:14: render.tonemapper = 3 has the wrong type: expected a string"]);
     // An optional key absent from the defaults still names itself and its type.
     let message = error("[clouds]\nweather_map = 5\n", &[]);
     assert_eq!(message, "scenes/bad.toml:2:15: clouds.weather_map = 5 has the wrong type: expected a string");
     let message = error("", &["clouds.weather_map=5"]);
     assert_eq!(message, "--set clouds.weather_map=5: clouds.weather_map = 5 has the wrong type: expected a string");
     let message = error("[clouds]\nenabled = 1\n", &[]);
-    assert_mentions(
-        &message,
-        &[
-            "scenes/bad.toml:2:11: clouds.enabled = 1",
-            "expected a boolean",
-        ],
-    );
+    assert_mentions(&message, &["scenes/bad.toml:2:11: clouds.enabled = 1", "expected a boolean"]);
     let message = error("sun = 5\n", &[]);
-    assert_mentions(
-        &message,
-        &["scenes/bad.toml:1:7: sun = 5", "expected a table"],
-    );
+    assert_mentions(&message, &["scenes/bad.toml:1:7: sun = 5", "expected a table"]);
     let message = error("[[camera]]\nfov_y_deg = 45\n", &[]);
-    assert_mentions(
-        &message,
-        &["scenes/bad.toml:1:1: camera = ", "expected a table"],
-    );
+    assert_mentions(&message, &["scenes/bad.toml:1:1: camera = ", "expected a table"]);
 }
 
 #[test]
 fn out_of_range_names_the_value_and_the_range_with_units() {
     let message = error("[camera]\nyaw_deg = 10\nfov_y_deg = 500\n", &[]);
-    assert_eq!(
-        message,
-        "scenes/bad.toml:3:13: camera.fov_y_deg = 500 is out of range: allowed 1..=170 (degrees)"
-    );
+    assert_eq!(message, "scenes/bad.toml:3:13: camera.fov_y_deg = 500 is out of range: allowed 1..=170 (degrees)");
     let message = error("[atmosphere]\nmie_g = 1.0\n", &[]);
     assert_mentions(
         &message,
@@ -172,9 +129,7 @@ fn out_of_range_names_the_value_and_the_range_with_units() {
     let message = error("[camera]\nsize = [0, 100]\n", &[]);
     assert_mentions(
         &message,
-        &[
-            "scenes/bad.toml:2:8: camera.size = [0, 100] is out of range: allowed 1..=16384 (pixels)",
-        ],
+        &["scenes/bad.toml:2:8: camera.size = [0, 100] is out of range: allowed 1..=16384 (pixels)"],
     );
     let message = error("[camera]\nposition_m = [0, -5, 0]\n", &[]);
     assert_mentions(
@@ -185,13 +140,7 @@ fn out_of_range_names_the_value_and_the_range_with_units() {
         ],
     );
     let message = error("[ground]\nalbedo = [0.5, 1.5, 0.5]\n", &[]);
-    assert_mentions(
-        &message,
-        &[
-            "scenes/bad.toml:2:10: ground.albedo = [0.5, 1.5, 0.5]",
-            "0..=1 (unitless)",
-        ],
-    );
+    assert_mentions(&message, &["scenes/bad.toml:2:10: ground.albedo = [0.5, 1.5, 0.5]", "0..=1 (unitless)"]);
 }
 
 #[test]
@@ -228,13 +177,7 @@ fn look_at_must_be_away_from_the_camera_and_not_vertical() {
         ],
     );
     let message = error("[camera]\nlook_at_m = [0, 1000, 0]\n", &[]);
-    assert_mentions(
-        &message,
-        &[
-            "scenes/bad.toml:2:13: camera.look_at_m",
-            "view pitch -89.9..=89.9 (degrees)",
-        ],
-    );
+    assert_mentions(&message, &["scenes/bad.toml:2:13: camera.look_at_m", "view pitch -89.9..=89.9 (degrees)"]);
 }
 
 #[test]
@@ -242,23 +185,12 @@ fn non_finite_numbers_are_out_of_range() {
     let message = error("[sun]\nelevation_deg = nan\n", &[]);
     assert_mentions(
         &message,
-        &[
-            "scenes/bad.toml:2:17: sun.elevation_deg = nan is out of range: allowed -10..=90 (degrees)",
-        ],
+        &["scenes/bad.toml:2:17: sun.elevation_deg = nan is out of range: allowed -10..=90 (degrees)"],
     );
     let message = error("[render]\nexposure_ev100 = +inf\n", &[]);
-    assert_mentions(
-        &message,
-        &[
-            "scenes/bad.toml:2:18: render.exposure_ev100 = inf",
-            "-10..=30 (EV100)",
-        ],
-    );
+    assert_mentions(&message, &["scenes/bad.toml:2:18: render.exposure_ev100 = inf", "-10..=30 (EV100)"]);
     let message = error("[camera]\nposition_m = [-inf, 300, 0]\n", &[]);
-    assert_mentions(
-        &message,
-        &["scenes/bad.toml:2:14: camera.position_m = [-inf, 300, 0]"],
-    );
+    assert_mentions(&message, &["scenes/bad.toml:2:14: camera.position_m = [-inf, 300, 0]"]);
 }
 
 #[test]
@@ -274,35 +206,17 @@ fn bad_choice_lists_the_choices() {
 #[test]
 fn malformed_override_names_the_override() {
     let message = error("", &["foo"]);
-    assert_mentions(
-        &message,
-        &["--set foo: malformed override", "key.path=value"],
-    );
+    assert_mentions(&message, &["--set foo: malformed override", "key.path=value"]);
     let message = error("", &["camera..fov_y_deg=4"]);
-    assert_mentions(
-        &message,
-        &["--set camera..fov_y_deg=4: malformed override", "key path"],
-    );
+    assert_mentions(&message, &["--set camera..fov_y_deg=4: malformed override", "key path"]);
     let message = error("", &["camera.size="]);
-    assert_mentions(
-        &message,
-        &["--set camera.size=: malformed override", "no value"],
-    );
+    assert_mentions(&message, &["--set camera.size=: malformed override", "no value"]);
     let message = error("", &["camera.size=[320,"]);
-    assert_mentions(
-        &message,
-        &[
-            "--set camera.size=[320,: malformed override",
-            "not a TOML value",
-        ],
-    );
+    assert_mentions(&message, &["--set camera.size=[320,: malformed override", "not a TOML value"]);
     let message = error("[camera]\nfov_y_deg = 45\n", &["camera.fov_y_deg.x=1"]);
     assert_mentions(
         &message,
-        &[
-            "--set camera.fov_y_deg.x=1: malformed override",
-            "`camera.fov_y_deg` holds a value (integer), not a table",
-        ],
+        &["--set camera.fov_y_deg.x=1: malformed override", "`camera.fov_y_deg` holds a value (integer), not a table"],
     );
 }
 
@@ -324,32 +238,21 @@ fn override_errors_name_the_override_instead_of_the_file() {
     let message = error("", &["camera.fov_y_deg=wide"]);
     assert_mentions(
         &message,
-        &[
-            "--set camera.fov_y_deg=wide: camera.fov_y_deg = \"wide\" has the wrong type: expected \
-           a number",
-        ],
+        &["--set camera.fov_y_deg=wide: camera.fov_y_deg = \"wide\" has the wrong type: expected \
+           a number"],
     );
     let message = error("[camera]\n", &["camera.fovv=45"]);
-    assert_mentions(
-        &message,
-        &["--set camera.fovv=45: unknown key `fovv` in [camera]; allowed keys: position_m"],
-    );
+    assert_mentions(&message, &["--set camera.fovv=45: unknown key `fovv` in [camera]; allowed keys: position_m"]);
     let message = error("", &["camra.fov_y_deg=45"]);
     assert_mentions(
         &message,
         &["--set camra.fov_y_deg=45: unknown key `camra` in the top level; allowed keys: camera"],
     );
     let message = error("", &["camera={ size = [0, 10] }"]);
-    assert_mentions(
-        &message,
-        &["--set camera={ size = [0, 10] }: camera.size = [0, 10]"],
-    );
+    assert_mentions(&message, &["--set camera={ size = [0, 10] }: camera.size = [0, 10]"]);
     // An error in the file is still reported in the file.
     let message = error("[sun]\nelevation_deg = 100\n", &["camera.fov_y_deg=50"]);
-    assert_mentions(
-        &message,
-        &["scenes/bad.toml:2:17: sun.elevation_deg = 100 is out of range"],
-    );
+    assert_mentions(&message, &["scenes/bad.toml:2:17: sun.elevation_deg = 100 is out of range"]);
 }
 
 #[test]
@@ -357,9 +260,7 @@ fn override_that_invalidates_a_default_is_named() {
     let message = error("", &["atmosphere.planet_radius_m=7e6"]);
     assert_mentions(
         &message,
-        &[
-            "--set atmosphere.planet_radius_m=7e6: atmosphere.top_radius_m = 6460000.0 (default) is \
-           out of range: allowed greater than 7000000 and at most 8000000 (m)",
-        ],
+        &["--set atmosphere.planet_radius_m=7e6: atmosphere.top_radius_m = 6460000.0 (default) is \
+           out of range: allowed greater than 7000000 and at most 8000000 (m)"],
     );
 }

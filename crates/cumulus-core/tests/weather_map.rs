@@ -1,8 +1,8 @@
 //! Weather maps: good ones load and set the cover; bad ones are clear errors naming the file.
 
-use cumulus_core::field::coverage::{load_weather_map, WeatherMapError};
-use cumulus_core::field::CoverageMaps;
 use cumulus_core::Scene;
+use cumulus_core::field::CoverageMaps;
+use cumulus_core::field::coverage::{WeatherMapError, load_weather_map};
 use glam::Vec2;
 use std::path::PathBuf;
 

@@ -111,7 +111,13 @@ fn build_node(boxes: &[Aabb], items: &mut [u32], first: u32, nodes: &mut Vec<Nod
         b.union(Aabb { min: c, max: c })
     });
     let extent = centres.max - centres.min;
-    let axis = if extent.x >= extent.y && extent.x >= extent.z { 0 } else if extent.y >= extent.z { 1 } else { 2 };
+    let axis = if extent.x >= extent.y && extent.x >= extent.z {
+        0
+    } else if extent.y >= extent.z {
+        1
+    } else {
+        2
+    };
     let mid = items.len() / 2;
     items.select_nth_unstable_by(mid, |&a, &b| {
         boxes[a as usize].centre()[axis].total_cmp(&boxes[b as usize].centre()[axis])

@@ -7,8 +7,8 @@
 //! scattering events inside and below the cloud layer it is taken as clear (a few km of air,
 //! against the clouds' extinction of 1/14 m).
 
-use cumulus_core::atmosphere::AtmosphereModel;
 use cumulus_core::Scene;
+use cumulus_core::atmosphere::AtmosphereModel;
 use glam::{DVec3, Vec3};
 use std::f64::consts::PI;
 
@@ -54,7 +54,8 @@ impl SkyTable {
                     .into_par_iter()
                     .map(|k| {
                         let dir = grid_direction(k / na, k % na);
-                        model.integrate_scattered_luminance(origin, dir, toward_sun, SKY_STEPS, f64::INFINITY).luminance * illuminance
+                        model.integrate_scattered_luminance(origin, dir, toward_sun, SKY_STEPS, f64::INFINITY).luminance
+                            * illuminance
                     })
                     .collect()
             })
@@ -137,7 +138,8 @@ pub struct Air {
 
 impl Air {
     fn km(&self, x: Vec3) -> DVec3 {
-        DVec3::new(f64::from(x.x), f64::from(x.y), f64::from(x.z)) / 1000.0 + DVec3::new(0.0, self.model.params().bottom_radius, 0.0)
+        DVec3::new(f64::from(x.x), f64::from(x.y), f64::from(x.z)) / 1000.0
+            + DVec3::new(0.0, self.model.params().bottom_radius, 0.0)
     }
 }
 
@@ -234,7 +236,11 @@ impl Environment {
         let d = dir.as_dvec3();
         let sun = self.toward_sun.as_dvec3();
         let n = AIR_CHECKPOINTS;
-        let mut path = AirPath { t_m: Vec::with_capacity(n + 1), inscatter: Vec::with_capacity(n + 1), transmittance: Vec::with_capacity(n + 1) };
+        let mut path = AirPath {
+            t_m: Vec::with_capacity(n + 1),
+            inscatter: Vec::with_capacity(n + 1),
+            transmittance: Vec::with_capacity(n + 1),
+        };
         for k in 0..=n {
             // Quadratic spacing: the clouds are mostly near.
             let t_km = AIR_MAX_KM * (k as f64 / n as f64).powi(2);
@@ -271,7 +277,13 @@ impl Environment {
     pub fn sky_from_camera(&self, eye: Vec3, dir: Vec3) -> DVec3 {
         match &self.air {
             Some(air) => {
-                let s = air.model.integrate_scattered_luminance(air.km(eye), dir.as_dvec3(), self.toward_sun.as_dvec3(), SKY_STEPS, f64::INFINITY);
+                let s = air.model.integrate_scattered_luminance(
+                    air.km(eye),
+                    dir.as_dvec3(),
+                    self.toward_sun.as_dvec3(),
+                    SKY_STEPS,
+                    f64::INFINITY,
+                );
                 s.luminance * self.sun_illuminance
             }
             None => self.sky(self.altitude(eye), dir),

@@ -5,10 +5,10 @@
 use crate::environment::Environment;
 use crate::medium::{Medium, Shape};
 use crate::tracer::{Camera, Frame, SunSampling};
+use cumulus_core::Scene;
 use cumulus_core::field::{CoverageMaps, FieldParams, Frustum, WeatherMapError};
 use cumulus_core::noise::NoiseVolume;
 use cumulus_core::phase::PhaseFunction;
-use cumulus_core::Scene;
 
 /// The camera of `scene` at image size `size` (the renderer's: the field's curved-Earth eye in
 /// `params`, the scene's orientation and field of view).

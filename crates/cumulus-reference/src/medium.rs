@@ -102,7 +102,11 @@ impl Medium {
             .map(|p| {
                 let rotation = Mat3::from_quat(Quat::from_array(p.rotation).normalize());
                 let inverse_axes = Mat3::from_diagonal(Vec3::from(p.semi_axes).recip());
-                Ellipsoid { center: Vec3::from(p.center), to_local: inverse_axes * rotation.transpose(), peak: p.density * p.morph }
+                Ellipsoid {
+                    center: Vec3::from(p.center),
+                    to_local: inverse_axes * rotation.transpose(),
+                    peak: p.density * p.morph,
+                }
             })
             .collect();
         let boxes: Vec<Aabb> = particles
@@ -169,7 +173,18 @@ impl Medium {
             }
         });
         events.sort_unstable_by(|a, b| a.t.total_cmp(&b.t));
-        RaySegments { medium: self, origin, dir, t_max, events, next: 0, active: Vec::new(), start: 0.0, end: 0.0, majorant: 0.0 }
+        RaySegments {
+            medium: self,
+            origin,
+            dir,
+            t_max,
+            events,
+            next: 0,
+            active: Vec::new(),
+            start: 0.0,
+            end: 0.0,
+            majorant: 0.0,
+        }
     }
 
     /// Transmittance along the segment, by direct quadrature with `steps` midpoint samples per
@@ -220,7 +235,8 @@ impl RaySegments<'_> {
                 continue;
             }
             self.end = if self.next < self.events.len() { self.events[self.next].t } else { self.t_max };
-            self.majorant = self.active.iter().map(|&i| self.medium.particles[i as usize].peak).sum::<f32>() * self.medium.sigma;
+            self.majorant =
+                self.active.iter().map(|&i| self.medium.particles[i as usize].peak).sum::<f32>() * self.medium.sigma;
             if self.end > self.start {
                 return true;
             }
@@ -341,7 +357,10 @@ mod tests {
         let mut rng = crate::rng::Pcg32::new(5, 6);
         let n = 20_000;
         let escaped = (0..n)
-            .filter(|_| medium.segments(Vec3::new(0.0, 0.0, -20.0), Vec3::Z, 100.0).delta_track(&mut || rng.next_f64()) == Collision::None)
+            .filter(|_| {
+                medium.segments(Vec3::new(0.0, 0.0, -20.0), Vec3::Z, 100.0).delta_track(&mut || rng.next_f64())
+                    == Collision::None
+            })
             .count();
         let expected = (-0.1f64 * 20.0).exp();
         assert!((escaped as f64 / f64::from(n) - expected).abs() < 0.01);

@@ -38,7 +38,12 @@ pub struct Metrics {
 /// Compares `test` with `reference` (same size, linear RGB) over the pixels where `mask` is
 /// true (all when `None`). Also returns the per-pixel HDR-FLIP map (all pixels).
 #[must_use]
-pub fn compare(test: &[[f32; 3]], reference: &[[f32; 3]], size: [u32; 2], mask: Option<&[bool]>) -> (Metrics, Vec<f32>) {
+pub fn compare(
+    test: &[[f32; 3]],
+    reference: &[[f32; 3]],
+    size: [u32; 2],
+    mask: Option<&[bool]>,
+) -> (Metrics, Vec<f32>) {
     let flip = hdr_flip(reference, test, size);
     let keep = |k: usize| mask.is_none_or(|m| m[k]);
     let (mut sq_rel, mut abs_rel, mut sq, mut flip_sum, mut pixels) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
@@ -54,7 +59,13 @@ pub fn compare(test: &[[f32; 3]], reference: &[[f32; 3]], size: [u32; 2], mask: 
         pixels += 1;
     }
     let n = pixels.max(1) as f64;
-    let metrics = Metrics { relmse: sq_rel / (3.0 * n), mape: abs_rel / (3.0 * n), rmse: (sq / (3.0 * n)).sqrt(), flip_mean: flip_sum / n, pixels };
+    let metrics = Metrics {
+        relmse: sq_rel / (3.0 * n),
+        mape: abs_rel / (3.0 * n),
+        rmse: (sq / (3.0 * n)).sqrt(),
+        flip_mean: flip_sum / n,
+        pixels,
+    };
     (metrics, flip)
 }
 
@@ -109,7 +120,13 @@ pub fn block_mask(mask: &[bool], size: [u32; 2], block: u32) -> Vec<bool> {
 /// Compares the block averages of `test` and `reference` over the blocks most of whose pixels
 /// `mask` keeps (all when `None`).
 #[must_use]
-pub fn compare_blocks(test: &[[f32; 3]], reference: &[[f32; 3]], size: [u32; 2], mask: Option<&[bool]>, block: u32) -> BlockMetrics {
+pub fn compare_blocks(
+    test: &[[f32; 3]],
+    reference: &[[f32; 3]],
+    size: [u32; 2],
+    mask: Option<&[bool]>,
+    block: u32,
+) -> BlockMetrics {
     let (t, blocks) = block_average(test, size, block);
     let (r, _) = block_average(reference, size, block);
     let kept = mask.map(|m| block_mask(m, size, block));
@@ -134,7 +151,8 @@ pub struct Lighting {
 /// if there are none.
 #[must_use]
 pub fn lighting(image: &[[f32; 3]], mask: &[bool]) -> Option<Lighting> {
-    let kept: Vec<[f32; 3]> = image.iter().zip(mask).filter(|&(p, &m)| m && p.iter().all(|v| v.is_finite())).map(|(p, _)| *p).collect();
+    let kept: Vec<[f32; 3]> =
+        image.iter().zip(mask).filter(|&(p, &m)| m && p.iter().all(|v| v.is_finite())).map(|(p, _)| *p).collect();
     if kept.is_empty() {
         return None;
     }
@@ -143,7 +161,12 @@ pub fn lighting(image: &[[f32; 3]], mask: &[bool]) -> Option<Lighting> {
     let n = y.len();
     let median = if n % 2 == 1 { y[n / 2] } else { 0.5 * (y[n / 2 - 1] + y[n / 2]) };
     let channel_sum = |c: usize| kept.iter().map(|p| f64::from(p[c])).sum::<f64>();
-    Some(Lighting { pixels: n, mean_luminance: y.iter().sum::<f64>() / n as f64, median_luminance: median, blue_red: channel_sum(2) / channel_sum(0) })
+    Some(Lighting {
+        pixels: n,
+        mean_luminance: y.iter().sum::<f64>() / n as f64,
+        median_luminance: median,
+        blue_red: channel_sum(2) / channel_sum(0),
+    })
 }
 
 /// The lighting of the same pixels in a test image and its reference, and their ratios.
@@ -295,7 +318,8 @@ mod tests {
         let size = [32, 32];
         let r: Vec<[f32; 3]> = vec![[100.0; 3]; 1024];
         // ±20 % in a checkerboard: large per-pixel errors, none in 2x2 block averages.
-        let noisy: Vec<[f32; 3]> = (0..1024u32).map(|k| [if (k % 32 + k / 32) % 2 == 0 { 120.0 } else { 80.0 }; 3]).collect();
+        let noisy: Vec<[f32; 3]> =
+            (0..1024u32).map(|k| [if (k % 32 + k / 32) % 2 == 0 { 120.0 } else { 80.0 }; 3]).collect();
         let biased: Vec<[f32; 3]> = vec![[80.0; 3]; 1024];
         let (pixel, _) = compare(&noisy, &r, size, None);
         let block = compare_blocks(&noisy, &r, size, None, 2);

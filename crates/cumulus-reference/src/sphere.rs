@@ -140,9 +140,7 @@ pub fn exit_radiance(tau: f64, phase: PhaseFunction, p: DVec3, v: DVec3, l: DVec
         })
         .collect();
     // Summed in batch order, so the result does not depend on how rayon split the work.
-    let sums = batches
-        .iter()
-        .fold([0.0; 4], |acc, b| [acc[0] + b[0], acc[1] + b[1], acc[2] + b[2], acc[3] + b[3]]);
+    let sums = batches.iter().fold([0.0; 4], |acc, b| [acc[0] + b[0], acc[1] + b[1], acc[2] + b[2], acc[3] + b[3]]);
     let n = f64::from(paths);
     let (single, single_stderr) = mean_and_stderr(sums[0], sums[1], n);
     let (multiple, multiple_stderr) = mean_and_stderr(sums[2], sums[3], n);
@@ -220,7 +218,8 @@ pub fn forward_energy(tau: f64, phase: PhaseFunction, photons: u32, seed: u64) -
             tally
         })
         .collect();
-    let (scattered, transmitted) = batches.iter().fold((0u64, 0u64), |(s, t), b| (s + u64::from(b[0]), t + u64::from(b[1])));
+    let (scattered, transmitted) =
+        batches.iter().fold((0u64, 0u64), |(s, t), b| (s + u64::from(b[0]), t + u64::from(b[1])));
     let n = f64::from(photons);
     (scattered as f64 / n, transmitted as f64 / n)
 }
@@ -297,10 +296,7 @@ fn orthonormal_basis(n: DVec3) -> (DVec3, DVec3) {
     let sign = 1.0_f64.copysign(n.z);
     let a = -1.0 / (sign + n.z);
     let b = n.x * n.y * a;
-    (
-        DVec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
-        DVec3::new(b, sign + n.y * n.y * a, -n.y),
-    )
+    (DVec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x), DVec3::new(b, sign + n.y * n.y * a, -n.y))
 }
 
 /// Distance from `x` (inside the unit sphere, or on it) along unit `d` to the sphere: the positive
@@ -366,7 +362,10 @@ mod tests {
                 let exact = single_scattering_quadrature(tau, cloud_phase(), p, v, l);
                 let est = exit_radiance(tau, cloud_phase(), p, v, l, paths, 11);
                 let z = (est.single - exact) / est.single_stderr;
-                eprintln!("τ={tau} θs={theta_s}: single {:.6e} ± {:.1e}, quadrature {exact:.6e} ({z:+.2}σ)", est.single, est.single_stderr);
+                eprintln!(
+                    "τ={tau} θs={theta_s}: single {:.6e} ± {:.1e}, quadrature {exact:.6e} ({z:+.2}σ)",
+                    est.single, est.single_stderr
+                );
                 assert!(z.abs() < 3.0, "τ={tau} θs={theta_s}: {} ± {} vs {exact}", est.single, est.single_stderr);
             }
         }
@@ -390,7 +389,9 @@ mod tests {
             }
             for (what, a, b) in checks {
                 let ratio = a / b;
-                eprintln!("{phase:?} {what}: stderr {a:.3e} at 16k paths, {b:.3e} at 256k: ratio {ratio:.2} (expected 4)");
+                eprintln!(
+                    "{phase:?} {what}: stderr {a:.3e} at 16k paths, {b:.3e} at 256k: ratio {ratio:.2} (expected 4)"
+                );
                 assert!((3.2..5.0).contains(&ratio), "{what}: stderr ratio {ratio}");
             }
             assert!((few.single - exact).abs() < 4.0 * few.single_stderr);
@@ -459,7 +460,10 @@ mod tests {
         let (mean, stderr) = mean_and_stderr(sum, sum_squares, f64::from(SAMPLES));
         let backward = 4.0 * PI * mean;
         let (scattered, _) = forward_energy(tau, phase, 200_000, 4);
-        eprintln!("τ={tau}: backward 4π·E[L] = {backward:.4} ± {:.4}, forward scattered {scattered:.4}", 4.0 * PI * stderr);
+        eprintln!(
+            "τ={tau}: backward 4π·E[L] = {backward:.4} ± {:.4}, forward scattered {scattered:.4}",
+            4.0 * PI * stderr
+        );
         assert!((backward - scattered).abs() < 4.0 * 4.0 * PI * stderr, "{backward} vs {scattered}");
     }
 

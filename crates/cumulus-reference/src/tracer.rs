@@ -24,7 +24,7 @@
 use crate::environment::{AirPath, Environment};
 use crate::medium::{Collision, Medium};
 use crate::rng::Pcg32;
-use cumulus_core::atmosphere::{sun_disk, SUN_ANGULAR_RADIUS};
+use cumulus_core::atmosphere::{SUN_ANGULAR_RADIUS, sun_disk};
 use cumulus_core::phase::PhaseFunction;
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
@@ -287,7 +287,10 @@ impl<'a> Render<'a> {
             .into_par_iter()
             .map(|k| {
                 let dir = cam.ray([(k % w) as f32 + 0.5, (k / w) as f32 + 0.5]);
-                PixelAir { air: frame.environment.air_path(cam.eye, dir), sky: frame.environment.sky_from_camera(cam.eye, dir) }
+                PixelAir {
+                    air: frame.environment.air_path(cam.eye, dir),
+                    sky: frame.environment.sky_from_camera(cam.eye, dir),
+                }
             })
             .collect();
         let n = (w * h) as usize;

@@ -6,10 +6,10 @@
 use cumulus_core::field::Particle;
 use cumulus_core::noise::NoiseVolume;
 use cumulus_core::phase::PhaseFunction;
+use cumulus_reference::Pcg32;
 use cumulus_reference::environment::{Environment, Sky};
 use cumulus_reference::medium::{Medium, Shape};
 use cumulus_reference::tracer::{Camera, Frame, Render, SunSampling};
-use cumulus_reference::Pcg32;
 use glam::{DVec3, Quat, Vec3};
 use std::f64::consts::PI;
 
@@ -42,7 +42,14 @@ fn frame(sigma: f32, toward_sun: Vec3, sky: Sky, phase: PhaseFunction) -> Frame 
             air: None,
         },
         phase,
-        camera: Camera { eye: Vec3::new(0.0, 0.0, -400.0), forward: Vec3::Z, right: Vec3::X, up: Vec3::Y, tan_half: [0.3, 0.3], size: [16, 16] },
+        camera: Camera {
+            eye: Vec3::new(0.0, 0.0, -400.0),
+            forward: Vec3::Z,
+            right: Vec3::X,
+            up: Vec3::Y,
+            tan_half: [0.3, 0.3],
+            size: [16, 16],
+        },
         sun_sampling: SunSampling::Mis,
     }
 }
@@ -54,7 +61,8 @@ fn the_unscattered_fraction_is_the_homogeneous_sphere_transmittance() {
     let mut rng = Pcg32::new(1, 2);
     for b in [0.0f32, 40.0, 80.0] {
         let n = 40_000;
-        let escaped = (0..n).filter(|_| f.trace(Vec3::new(b, 0.0, -400.0), Vec3::Z, &mut rng).first_event_m.is_none()).count();
+        let escaped =
+            (0..n).filter(|_| f.trace(Vec3::new(b, 0.0, -400.0), Vec3::Z, &mut rng).first_event_m.is_none()).count();
         let chord = 2.0 * f64::from(RADIUS * RADIUS - b * b).sqrt();
         let expected = (-f64::from(sigma) * chord).exp();
         let measured = escaped as f64 / f64::from(n);
@@ -150,13 +158,15 @@ fn a_uniform_sky_around_a_non_absorbing_cloud_is_seen_unchanged() {
 }
 
 fn rms_difference(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
-    let sum: f64 = a.iter().zip(b).map(|(x, y)| (0..3).map(|c| (f64::from(x[c]) - f64::from(y[c])).powi(2)).sum::<f64>()).sum();
+    let sum: f64 =
+        a.iter().zip(b).map(|(x, y)| (0..3).map(|c| (f64::from(x[c]) - f64::from(y[c])).powi(2)).sum::<f64>()).sum();
     (sum / (3 * a.len()) as f64).sqrt()
 }
 
 #[test]
 fn the_error_falls_as_one_over_the_square_root_of_the_samples() {
-    let f = frame(0.02, Vec3::new(0.4, 1.0, -0.3), Sky::Uniform(DVec3::splat(0.05)), PhaseFunction::henyey_greenstein(0.6));
+    let f =
+        frame(0.02, Vec3::new(0.4, 1.0, -0.3), Sky::Uniform(DVec3::splat(0.05)), PhaseFunction::henyey_greenstein(0.6));
     let image = |spp: u32, seed: u64| {
         let mut r = Render::new(&f, seed);
         r.add_samples(spp, &|_| {});
@@ -174,7 +184,8 @@ fn the_error_falls_as_one_over_the_square_root_of_the_samples() {
 
 #[test]
 fn an_image_is_deterministic_for_its_seed_whatever_the_threads_and_passes() {
-    let f = frame(0.02, Vec3::new(0.4, 1.0, -0.3), Sky::Uniform(DVec3::splat(0.05)), PhaseFunction::henyey_greenstein(0.6));
+    let f =
+        frame(0.02, Vec3::new(0.4, 1.0, -0.3), Sky::Uniform(DVec3::splat(0.05)), PhaseFunction::henyey_greenstein(0.6));
     let one_pass = {
         let mut r = Render::new(&f, 5);
         r.add_samples(4, &|_| {});
@@ -232,7 +243,10 @@ fn seed_statistics(frame: &Frame, spp: u32, seeds: u64) -> (f64, f64, f64, f64, 
 /// the aureole, which neither samples, holds most of it).
 #[test]
 fn sun_mis_agrees_with_next_event_estimation_in_mean_with_no_more_variance() {
-    let backlit = |sun_sampling| Frame { sun_sampling, ..frame(0.05, Vec3::new(0.05, 0.03, 1.0), Sky::Black, PhaseFunction::hg_draine(20.0)) };
+    let backlit = |sun_sampling| Frame {
+        sun_sampling,
+        ..frame(0.05, Vec3::new(0.05, 0.03, 1.0), Sky::Black, PhaseFunction::hg_draine(20.0))
+    };
     let (spp, seeds) = (16, 8);
     let (nee_mean, nee_err, nee_var, nee_max, nee_s) = seed_statistics(&backlit(SunSampling::NextEvent), spp, seeds);
     let (mis_mean, mis_err, mis_var, mis_max, mis_s) = seed_statistics(&backlit(SunSampling::Mis), spp, seeds);
@@ -244,7 +258,9 @@ fn sun_mis_agrees_with_next_event_estimation_in_mean_with_no_more_variance() {
         "MIS:        mean {mis_mean:.4} ± {mis_err:.4}, pixel variance {mis_var:.4e}, max {mis_max:.2}, {:.1} µs/spp/pixel",
         mis_s * 1e6 / 256.0
     );
-    assert!((nee_mean - mis_mean).abs() < 4.0 * nee_err.hypot(mis_err), "means differ: {nee_mean} ± {nee_err} vs {mis_mean} ± {mis_err}");
+    assert!(
+        (nee_mean - mis_mean).abs() < 4.0 * nee_err.hypot(mis_err),
+        "means differ: {nee_mean} ± {nee_err} vs {mis_mean} ± {mis_err}"
+    );
     assert!(mis_var <= nee_var, "variance {mis_var} with MIS, {nee_var} without");
 }
-

@@ -7,10 +7,10 @@ use crate::debug_views::{DebugView, DebugViews};
 use crate::gpu::{Acquired, WindowGpu};
 use crate::lut_builds::{self, LutBuilds, Readiness};
 use crate::scene_view::{self, SceneView};
-use crate::{output, Options};
+use crate::{Options, output};
 use anyhow::Context;
-use cumulus_core::scene::{Camera, Clouds};
 use cumulus_core::Scene;
+use cumulus_core::scene::{Camera, Clouds};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -97,8 +97,19 @@ impl Ui {
     fn new(window: &Window, gpu: &WindowGpu) -> Self {
         let ctx = egui::Context::default();
         let max_side = gpu.ctx.device.limits().max_texture_dimension_2d as usize;
-        let state = egui_winit::State::new(ctx.clone(), egui::ViewportId::ROOT, window, Some(window.scale_factor() as f32), None, Some(max_side));
-        let renderer = egui_wgpu::Renderer::new(&gpu.ctx.device, gpu.config.format, egui_wgpu::RendererOptions { dithering: false, ..Default::default() });
+        let state = egui_winit::State::new(
+            ctx.clone(),
+            egui::ViewportId::ROOT,
+            window,
+            Some(window.scale_factor() as f32),
+            None,
+            Some(max_side),
+        );
+        let renderer = egui_wgpu::Renderer::new(
+            &gpu.ctx.device,
+            gpu.config.format,
+            egui_wgpu::RendererOptions { dithering: false, ..Default::default() },
+        );
         Self { ctx, state, renderer }
     }
 }
@@ -153,10 +164,12 @@ impl Running {
         let ui = Ui::new(&window, &gpu);
         let timing = options.timing.unwrap_or_else(|| scene_view::default_timing(&gpu.ctx));
         let view = SceneView::new(&gpu.ctx, timing);
-        let settings = ViewerSettings { timing, paused: options.paused, debug: options.debug_view, ..ViewerSettings::default() };
+        let settings =
+            ViewerSettings { timing, paused: options.paused, debug: options.debug_view, ..ViewerSettings::default() };
         let recording = options.record.as_ref().map(|dir| Recording { dir: dir.clone(), next: 0 });
         if let Some(r) = &recording {
-            std::fs::create_dir_all(&r.dir).with_context(|| format!("cannot create the recording folder {}", r.dir.display()))?;
+            std::fs::create_dir_all(&r.dir)
+                .with_context(|| format!("cannot create the recording folder {}", r.dir.display()))?;
         }
         Ok(Self {
             window,
@@ -231,7 +244,8 @@ impl Running {
     /// Rebuilds every GPU object after the device was lost; the scene and settings stay.
     fn recover_device(&mut self) -> anyhow::Result<()> {
         eprintln!("recreating the GPU device and the renderer");
-        self.gpu = WindowGpu::new(Arc::clone(&self.window), self.display.clone()).context("the GPU device was lost and could not be recreated")?;
+        self.gpu = WindowGpu::new(Arc::clone(&self.window), self.display.clone())
+            .context("the GPU device was lost and could not be recreated")?;
         self.ui = Ui::new(&self.window, &self.gpu);
         self.view = SceneView::new(&self.gpu.ctx, self.settings.timing);
         self.debug = DebugViews::default();
@@ -244,7 +258,8 @@ impl Running {
     fn effective_scene(&mut self, size: [u32; 2]) -> Scene {
         let mut effective = self.scene.clone();
         effective.camera.size = size;
-        self.readiness = if self.scene.clouds.enabled { self.luts.ensure(&self.scene.clouds) } else { Readiness::Ready };
+        self.readiness =
+            if self.scene.clouds.enabled { self.luts.ensure(&self.scene.clouds) } else { Readiness::Ready };
         if self.readiness == Readiness::Ready {
             self.ready_clouds = Some(self.scene.clouds.clone());
         } else {
@@ -263,7 +278,8 @@ impl Running {
             self.scene.clouds.time_s = (self.scene.clouds.time_s + step * self.settings.time_speed).clamp(0.0, 1e7);
         }
         if self.settings.day_cycle {
-            self.settings.time_of_day_h = (self.settings.time_of_day_h + dt * self.settings.day_hours_per_s).rem_euclid(24.0);
+            self.settings.time_of_day_h =
+                (self.settings.time_of_day_h + dt * self.settings.day_hours_per_s).rem_euclid(24.0);
             let (elevation, azimuth) = controls::sun_at(self.settings.time_of_day_h);
             self.scene.sun.elevation_deg = elevation;
             self.scene.sun.azimuth_deg = azimuth;
@@ -276,7 +292,11 @@ impl Running {
         }
         let now = Instant::now();
         let dt = (now - self.last_redraw).as_secs_f32().min(1.0);
-        self.frame_interval_ms = if self.frame_interval_ms == 0.0 { f64::from(dt) * 1e3 } else { 0.9 * self.frame_interval_ms + 0.1 * f64::from(dt) * 1e3 };
+        self.frame_interval_ms = if self.frame_interval_ms == 0.0 {
+            f64::from(dt) * 1e3
+        } else {
+            0.9 * self.frame_interval_ms + 0.1 * f64::from(dt) * 1e3
+        };
         self.last_redraw = now;
         let window_size = self.window.inner_size();
         if window_size.width == 0 || window_size.height == 0 {
@@ -302,7 +322,9 @@ impl Running {
         if self.view.rendered().is_none_or(|(s, _)| *s != effective)
             && let Err(e) = Scene::parse(&effective.to_toml_string(), "the viewer's settings", &[])
         {
-            let Some(good) = self.last_good.clone() else { return Err(anyhow::Error::new(e).context("the scene is not valid")) };
+            let Some(good) = self.last_good.clone() else {
+                return Err(anyhow::Error::new(e).context("the scene is not valid"));
+            };
             self.message = format!("{e}; reverted the change");
             let camera = self.scene.camera.clone();
             self.scene = good;
@@ -317,7 +339,9 @@ impl Running {
             // The device went away mid-frame: the next redraw rebuilds it.
             Err(_) if self.gpu.device_lost() => return Ok(true),
             Err(e) => {
-                let Some(good) = self.last_good.clone() else { return Err(anyhow::Error::new(e).context("rendering the scene failed")) };
+                let Some(good) = self.last_good.clone() else {
+                    return Err(anyhow::Error::new(e).context("rendering the scene failed"));
+                };
                 // A parameter the device cannot take (e.g. a lattice too large): back to the
                 // last settings that rendered, keeping the camera where it is.
                 self.message = format!("{e}; reverted the change");
@@ -351,7 +375,9 @@ impl Running {
     /// Test hook: `CUMULUS_VIEWER_TEST_DEVICE_LOSS=N` destroys the device after the N-th counted
     /// frame, once, so tests can check that the viewer recovers from a device loss.
     fn test_device_loss(&mut self) {
-        let Some(at) = std::env::var("CUMULUS_VIEWER_TEST_DEVICE_LOSS").ok().and_then(|v| v.parse::<u32>().ok()) else { return };
+        let Some(at) = std::env::var("CUMULUS_VIEWER_TEST_DEVICE_LOSS").ok().and_then(|v| v.parse::<u32>().ok()) else {
+            return;
+        };
         if self.frames_done == at && !self.device_loss_tested {
             self.device_loss_tested = true;
             eprintln!("test hook: destroying the GPU device");
@@ -426,7 +452,10 @@ impl Running {
             }
         }
         let to_free: Vec<egui::TextureId> = textures.free.drain().collect();
-        let screen = egui_wgpu::ScreenDescriptor { size_in_pixels: [self.gpu.config.width, self.gpu.config.height], pixels_per_point: ppp };
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [self.gpu.config.width, self.gpu.config.height],
+            pixels_per_point: ppp,
+        };
         if let Acquired::Frame(frame, suboptimal) = self.gpu.acquire(&self.window)? {
             let target = frame.texture.create_view(&Default::default());
             self.paint(&target, &primitives, &screen);
@@ -438,7 +467,12 @@ impl Running {
             }
         }
         let wants_window_shot = actions.contains(&Action::ScreenshotWindow);
-        let exit_shot = self.options.frames.is_some_and(|n| self.frames_done >= n).then(|| self.options.screenshot_window.clone()).flatten();
+        let exit_shot = self
+            .options
+            .frames
+            .is_some_and(|n| self.frames_done >= n)
+            .then(|| self.options.screenshot_window.clone())
+            .flatten();
         if wants_window_shot || exit_shot.is_some() {
             let path = exit_shot.clone().unwrap_or_else(|| output::next_free("cumulus-window", "png"));
             match self.window_screenshot(&path, &primitives, &screen) {
@@ -455,9 +489,15 @@ impl Running {
     }
 
     /// Paints egui's primitives (the scene image among them) into `target`.
-    fn paint(&mut self, target: &wgpu::TextureView, primitives: &[egui::ClippedPrimitive], screen: &egui_wgpu::ScreenDescriptor) {
+    fn paint(
+        &mut self,
+        target: &wgpu::TextureView,
+        primitives: &[egui::ClippedPrimitive],
+        screen: &egui_wgpu::ScreenDescriptor,
+    ) {
         let (device, queue) = (&self.gpu.ctx.device, &self.gpu.ctx.queue);
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.viewer.ui") });
+        let mut encoder =
+            device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.viewer.ui") });
         let extra = self.ui.renderer.update_buffers(device, queue, &mut encoder, primitives, screen);
         {
             let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -466,7 +506,10 @@ impl Running {
                     view: target,
                     depth_slice: None,
                     resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
                 })],
                 depth_stencil_attachment: None,
                 timestamp_writes: None,
@@ -480,7 +523,12 @@ impl Running {
     }
 
     /// The whole window as the user sees it, painted offscreen by the same egui renderer, as PNG.
-    fn window_screenshot(&mut self, path: &Path, primitives: &[egui::ClippedPrimitive], screen: &egui_wgpu::ScreenDescriptor) -> anyhow::Result<()> {
+    fn window_screenshot(
+        &mut self,
+        path: &Path,
+        primitives: &[egui::ClippedPrimitive],
+        screen: &egui_wgpu::ScreenDescriptor,
+    ) -> anyhow::Result<()> {
         let format = self.gpu.config.format;
         let [width, height] = screen.size_in_pixels;
         let texture = self.gpu.ctx.device.create_texture(&wgpu::TextureDescriptor {
@@ -507,20 +555,29 @@ impl Running {
     }
 
     fn timings_overlay(&self, ctx: &egui::Context) {
-        let area = egui::Area::new(egui::Id::unique("cumulus.timings")).anchor(egui::Align2::RIGHT_TOP, egui::vec2(-6.0, 6.0));
-        area.show(ctx, |ui| egui::Frame::popup(ui.style()).show(ui, |ui| {
-            ui.style_mut().override_text_style = Some(egui::TextStyle::Small);
-            ui.label(format!("frame {:.1} ms  ({:.1} fps)", self.frame_interval_ms, 1e3 / self.frame_interval_ms.max(1e-3)));
-            ui.label(format!("scene render {:.1} ms (CPU, to GPU done)", self.view.frame_ms));
-            if let Some((_, size)) = self.view.rendered() {
-                ui.label(format!("image {}x{}", size[0], size[1]));
-            }
-            let [kept, visible] = self.view.particles;
-            ui.label(format!("particles {kept} kept, {visible} visible"));
-            if !self.view.passes.is_empty() {
-                egui::CollapsingHeader::new(format!("passes ({})", controls::timing_name(self.view.timing()))).default_open(false).show(ui, |ui| self.pass_table(ui));
-            }
-        }));
+        let area =
+            egui::Area::new(egui::Id::unique("cumulus.timings")).anchor(egui::Align2::RIGHT_TOP, egui::vec2(-6.0, 6.0));
+        area.show(ctx, |ui| {
+            egui::Frame::popup(ui.style()).show(ui, |ui| {
+                ui.style_mut().override_text_style = Some(egui::TextStyle::Small);
+                ui.label(format!(
+                    "frame {:.1} ms  ({:.1} fps)",
+                    self.frame_interval_ms,
+                    1e3 / self.frame_interval_ms.max(1e-3)
+                ));
+                ui.label(format!("scene render {:.1} ms (CPU, to GPU done)", self.view.frame_ms));
+                if let Some((_, size)) = self.view.rendered() {
+                    ui.label(format!("image {}x{}", size[0], size[1]));
+                }
+                let [kept, visible] = self.view.particles;
+                ui.label(format!("particles {kept} kept, {visible} visible"));
+                if !self.view.passes.is_empty() {
+                    egui::CollapsingHeader::new(format!("passes ({})", controls::timing_name(self.view.timing())))
+                        .default_open(false)
+                        .show(ui, |ui| self.pass_table(ui));
+                }
+            })
+        });
     }
 
     /// Per-pass milliseconds of the last scene frame.
@@ -564,10 +621,12 @@ impl Running {
                 Some(r) => Ok(format!("recorded {} frames into {}", r.next, r.dir.display())),
                 None => {
                     let dir = output::next_free("cumulus-frames", "");
-                    std::fs::create_dir_all(&dir).map(|()| {
-                        self.recording = Some(Recording { dir: dir.clone(), next: 0 });
-                        String::new()
-                    }).with_context(|| format!("cannot create {}", dir.display()))
+                    std::fs::create_dir_all(&dir)
+                        .map(|()| {
+                            self.recording = Some(Recording { dir: dir.clone(), next: 0 });
+                            String::new()
+                        })
+                        .with_context(|| format!("cannot create {}", dir.display()))
                 }
             },
         };
@@ -600,11 +659,13 @@ impl Running {
         // A weather map path is relative to where the viewer runs; the saved file may live
         // elsewhere, and relative paths in scene files mean relative to the file: save it whole.
         if let Some(map) = &mut scene.clouds.weather_map {
-            *map = std::fs::canonicalize(&*map).with_context(|| format!("cannot resolve the weather map path {}", map.display()))?;
+            *map = std::fs::canonicalize(&*map)
+                .with_context(|| format!("cannot resolve the weather map path {}", map.display()))?;
         }
         let text = scene.to_toml_string();
         // Read it back as `cumulus render` will: it must parse, validate and be the same scene.
-        let back = Scene::parse(&text, &path.display().to_string(), &[]).context("the saved scene does not read back")?;
+        let back =
+            Scene::parse(&text, &path.display().to_string(), &[]).context("the saved scene does not read back")?;
         anyhow::ensure!(back == scene, "the saved scene reads back differently");
         let header = "# Saved by `cumulus view`; `cumulus render` reproduces the viewer's image.\n";
         output::write_text(path, &format!("{header}{text}"))?;

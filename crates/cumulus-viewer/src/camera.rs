@@ -85,7 +85,8 @@ impl FlyCamera {
         }
         let changed = if let Some((x0, y0)) = self.look_from {
             self.yaw_deg = (self.yaw_deg + (x - x0) as f32 * LOOK_DEG_PER_PIXEL).rem_euclid(360.0);
-            self.pitch_deg = (self.pitch_deg - (y - y0) as f32 * LOOK_DEG_PER_PIXEL).clamp(-MAX_PITCH_DEG, MAX_PITCH_DEG);
+            self.pitch_deg =
+                (self.pitch_deg - (y - y0) as f32 * LOOK_DEG_PER_PIXEL).clamp(-MAX_PITCH_DEG, MAX_PITCH_DEG);
             true
         } else {
             false
@@ -101,14 +102,20 @@ impl FlyCamera {
 
     /// Advances by `dt` seconds of held keys. Returns whether the pose changed.
     pub fn update(&mut self, dt: f32) -> bool {
-        let axis = |plus: KeyCode, minus: KeyCode| f32::from(u8::from(self.held.contains(&plus))) - f32::from(u8::from(self.held.contains(&minus)));
+        let axis = |plus: KeyCode, minus: KeyCode| {
+            f32::from(u8::from(self.held.contains(&plus))) - f32::from(u8::from(self.held.contains(&minus)))
+        };
         let forward = axis(KeyCode::KeyW, KeyCode::KeyS);
         let right = axis(KeyCode::KeyD, KeyCode::KeyA);
         let up = axis(KeyCode::KeyE, KeyCode::KeyQ);
         if forward == 0.0 && right == 0.0 && up == 0.0 {
             return false;
         }
-        let boost = if self.held.contains(&KeyCode::ShiftLeft) || self.held.contains(&KeyCode::ShiftRight) { BOOST } else { 1.0 };
+        let boost = if self.held.contains(&KeyCode::ShiftLeft) || self.held.contains(&KeyCode::ShiftRight) {
+            BOOST
+        } else {
+            1.0
+        };
         let (yaw, pitch) = (self.yaw_deg.to_radians(), self.pitch_deg.to_radians());
         // W flies along the view (so looking up and flying climbs through the layer); A/D
         // strafe level; Q/E move straight down and up.

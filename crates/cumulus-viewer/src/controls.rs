@@ -5,8 +5,8 @@ use crate::camera::FlyCamera;
 use crate::debug_views::DebugView;
 use crate::lut_builds::Readiness;
 use cumulus::gpu::TimingMode;
-use cumulus_core::scene::{BlendMode, DensityModel, LutQuality, OcclusionMode, Tonemapper};
 use cumulus_core::Scene;
+use cumulus_core::scene::{BlendMode, DensityModel, LutQuality, OcclusionMode, Tonemapper};
 use egui::{ComboBox, Slider, Ui};
 
 /// The viewer's settings that are not part of the scene.
@@ -80,7 +80,13 @@ pub fn sun_at(hours: f32) -> (f32, f32) {
 }
 
 /// Draws the panel's contents; returns the buttons pressed.
-pub fn panel(ui: &mut Ui, scene: &mut Scene, camera: &mut FlyCamera, settings: &mut ViewerSettings, status: &Status) -> Vec<Action> {
+pub fn panel(
+    ui: &mut Ui,
+    scene: &mut Scene,
+    camera: &mut FlyCamera,
+    settings: &mut ViewerSettings,
+    status: &Status,
+) -> Vec<Action> {
     let mut actions = Vec::new();
     egui::ScrollArea::vertical().show(ui, |ui| {
         ui.heading("Cumulus");
@@ -97,12 +103,23 @@ pub fn panel(ui: &mut Ui, scene: &mut Scene, camera: &mut FlyCamera, settings: &
             if ui.button("Reset to the scene's camera").clicked() {
                 actions.push(Action::ResetCamera);
             }
-            ui.label(egui::RichText::new("WASD move, Q/E down/up, Shift faster, right mouse look, wheel speed, Tab hides the panel").small());
+            ui.label(
+                egui::RichText::new(
+                    "WASD move, Q/E down/up, Shift faster, right mouse look, wheel speed, Tab hides the panel",
+                )
+                .small(),
+            );
         });
 
         egui::CollapsingHeader::new("Sun and time").default_open(true).show(ui, |ui| {
-            ui.add_enabled(!settings.day_cycle, Slider::new(&mut scene.sun.elevation_deg, -10.0..=90.0).text("sun elevation °"));
-            ui.add_enabled(!settings.day_cycle, Slider::new(&mut scene.sun.azimuth_deg, 0.0..=360.0).text("sun azimuth °"));
+            ui.add_enabled(
+                !settings.day_cycle,
+                Slider::new(&mut scene.sun.elevation_deg, -10.0..=90.0).text("sun elevation °"),
+            );
+            ui.add_enabled(
+                !settings.day_cycle,
+                Slider::new(&mut scene.sun.azimuth_deg, 0.0..=360.0).text("sun azimuth °"),
+            );
             ui.checkbox(&mut settings.day_cycle, "animate the time of day");
             if settings.day_cycle {
                 ui.add(Slider::new(&mut settings.time_of_day_h, 0.0..=24.0).text("time of day h"));
@@ -145,7 +162,10 @@ pub fn panel(ui: &mut Ui, scene: &mut Scene, camera: &mut FlyCamera, settings: &
                     ui.selectable_value(&mut r.mode, m, format!("{m:?}"));
                 }
             });
-            ui.add_enabled(r.mode == BlendMode::Volume, Slider::new(&mut r.blend_segments, 1..=4).text("K pending segments"));
+            ui.add_enabled(
+                r.mode == BlendMode::Volume,
+                Slider::new(&mut r.blend_segments, 1..=4).text("K pending segments"),
+            );
             ComboBox::from_label("occlusion").selected_text(format!("{:?}", r.occlusion)).show_ui(ui, |ui| {
                 for m in [OcclusionMode::Tiling, OcclusionMode::None] {
                     ui.selectable_value(&mut r.occlusion, m, format!("{m:?}"));
@@ -157,11 +177,14 @@ pub fn panel(ui: &mut Ui, scene: &mut Scene, camera: &mut FlyCamera, settings: &
                     ui.selectable_value(&mut r.cloud_scale, s, format!("1/{s}"));
                 }
             });
-            ComboBox::from_label("image resolution").selected_text(format!("1/{}", settings.render_divisor)).show_ui(ui, |ui| {
-                for s in [1, 2, 4] {
-                    ui.selectable_value(&mut settings.render_divisor, s, format!("1/{s}"));
-                }
-            });
+            ComboBox::from_label("image resolution").selected_text(format!("1/{}", settings.render_divisor)).show_ui(
+                ui,
+                |ui| {
+                    for s in [1, 2, 4] {
+                        ui.selectable_value(&mut settings.render_divisor, s, format!("1/{s}"));
+                    }
+                },
+            );
             ui.add(Slider::new(&mut r.exposure_ev100, -10.0..=30.0).text("exposure EV100"));
             ComboBox::from_label("tonemapper").selected_text(r.tonemapper.name()).show_ui(ui, |ui| {
                 for t in Tonemapper::ALL {

@@ -28,7 +28,14 @@ pub enum DebugView {
 }
 
 impl DebugView {
-    pub const ALL: [DebugView; 6] = [DebugView::None, DebugView::LutSlices, DebugView::ParticleBounds, DebugView::LightMap, DebugView::TileHeatMap, DebugView::SegmentCount];
+    pub const ALL: [DebugView; 6] = [
+        DebugView::None,
+        DebugView::LutSlices,
+        DebugView::ParticleBounds,
+        DebugView::LightMap,
+        DebugView::TileHeatMap,
+        DebugView::SegmentCount,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -116,7 +123,12 @@ impl DebugViews {
         self.error = error;
     }
 
-    fn update_luts(&mut self, ctx: &GpuContext, scene_view: &SceneView, egui_ctx: &egui::Context) -> anyhow::Result<()> {
+    fn update_luts(
+        &mut self,
+        ctx: &GpuContext,
+        scene_view: &SceneView,
+        egui_ctx: &egui::Context,
+    ) -> anyhow::Result<()> {
         let Some(luts) = scene_view.renderer.particle_luts() else {
             self.lut_image = None;
             return Ok(());
@@ -141,14 +153,31 @@ impl DebugViews {
         let (image, caption) = if slice.table == 2 {
             let texels = &self.optical_depth.as_ref().expect("read above").1;
             let (k, l) = (slice.level, slice.phi);
-            let values: Vec<f32> = (0..ons).flat_map(|i| (0..onp).map(move |j| (i, j))).map(|(i, j)| texels[(((k + ond * l) * onp + j) * ons + i) as usize][0]).collect();
-            (grey_image(onp, ons, &values), format!("optical depth: mean density, view zenith bin {k}, azimuth bin {l}; entry azimuth across, zenith down"))
+            let values: Vec<f32> = (0..ons)
+                .flat_map(|i| (0..onp).map(move |j| (i, j)))
+                .map(|(i, j)| texels[(((k + ond * l) * onp + j) * ons + i) as usize][0])
+                .collect();
+            (
+                grey_image(onp, ons, &values),
+                format!(
+                    "optical depth: mean density, view zenith bin {k}, azimuth bin {l}; entry azimuth across, zenith down"
+                ),
+            )
         } else {
             let channel = slice.table as usize;
             let (level, p) = (slice.level, slice.phi);
-            let values: Vec<f32> = (0..nv).flat_map(|j| (0..ns).map(move |i| (i, j))).map(|(i, j)| sc.data[(((j + nv * level) * np + p) * ns + i) as usize][channel]).collect();
+            let values: Vec<f32> = (0..nv)
+                .flat_map(|j| (0..ns).map(move |i| (i, j)))
+                .map(|(i, j)| sc.data[(((j + nv * level) * np + p) * ns + i) as usize][channel])
+                .collect();
             let name = if channel == 0 { "single" } else { "multiple" };
-            (grey_image(ns, nv, &values), format!("{name} scattering, tau {:.3}, view azimuth node {p}; sun zenith across, view zenith down", sc.settings.tau(level)))
+            (
+                grey_image(ns, nv, &values),
+                format!(
+                    "{name} scattering, tau {:.3}, view azimuth node {p}; sun zenith across, view zenith down",
+                    sc.settings.tau(level)
+                ),
+            )
         };
         let texture = egui_ctx.load_texture("cumulus.debug.lut", image, TextureOptions::NEAREST);
         self.lut_image = Some((slice, texture, caption));
@@ -163,7 +192,12 @@ impl DebugViews {
         Ok(())
     }
 
-    fn update_light_map(&mut self, ctx: &GpuContext, scene_view: &SceneView, egui_ctx: &egui::Context) -> anyhow::Result<()> {
+    fn update_light_map(
+        &mut self,
+        ctx: &GpuContext,
+        scene_view: &SceneView,
+        egui_ctx: &egui::Context,
+    ) -> anyhow::Result<()> {
         let Some(light) = scene_view.renderer.light() else {
             self.light_map = None;
             return Ok(());
@@ -172,7 +206,8 @@ impl DebugViews {
         let values: Vec<f32> = bytemuck::pod_collect_to_vec(&bytes);
         let n = light.map.size().width;
         // The map holds optical depth; it shows as the direct-sun transmittance.
-        let pixels = values.iter().map(|tau| Color32::from_gray(((-tau).exp().clamp(0.0, 1.0) * 255.0).round() as u8)).collect();
+        let pixels =
+            values.iter().map(|tau| Color32::from_gray(((-tau).exp().clamp(0.0, 1.0) * 255.0).round() as u8)).collect();
         let image = ColorImage::new([n as usize, n as usize], pixels);
         self.light_map = Some(egui_ctx.load_texture("cumulus.debug.light_map", image, TextureOptions::LINEAR));
         Ok(())
@@ -189,7 +224,8 @@ impl DebugViews {
         };
         let t = cumulus::raster::TILE_SIZE;
         let tiles = [size[0].div_ceil(t), size[1].div_ceil(t)];
-        let bytes = cumulus::gpu::readback::read_buffer(&ctx.device, &ctx.queue, &bins.ranges, 0, 8 * u64::from(bins.tiles))?;
+        let bytes =
+            cumulus::gpu::readback::read_buffer(&ctx.device, &ctx.queue, &bins.ranges, 0, 8 * u64::from(bins.tiles))?;
         let ranges: Vec<[u32; 2]> = bytemuck::pod_collect_to_vec(&bytes);
         let counts = ranges.iter().map(|[first, end]| end.saturating_sub(*first)).collect();
         self.tiles = Some(TileCounts { tiles, size, counts });
@@ -202,8 +238,15 @@ impl DebugViews {
     /// CPU from the read-back bins, so it needs no output from the tile pass; that pass also
     /// stops early behind opaque cloud, which this count does not (it is what a pixel would
     /// blend without the early stop).
-    fn update_segments(&mut self, ctx: &GpuContext, scene_view: &SceneView, egui_ctx: &egui::Context) -> anyhow::Result<()> {
-        let (Some((raster, size)), Some(field), Some((scene, image_size))) = (scene_view.renderer.rasterizer(), scene_view.renderer.field(), scene_view.rendered()) else {
+    fn update_segments(
+        &mut self,
+        ctx: &GpuContext,
+        scene_view: &SceneView,
+        egui_ctx: &egui::Context,
+    ) -> anyhow::Result<()> {
+        let (Some((raster, size)), Some(field), Some((scene, image_size))) =
+            (scene_view.renderer.rasterizer(), scene_view.renderer.field(), scene_view.rendered())
+        else {
             self.segments = None;
             return Ok(());
         };
@@ -211,13 +254,23 @@ impl DebugViews {
             self.segments = None;
             return Ok(());
         };
-        let read = |buffer: &wgpu::Buffer, bytes: u64| cumulus::gpu::readback::read_buffer(&ctx.device, &ctx.queue, buffer, 0, bytes);
+        let read = |buffer: &wgpu::Buffer, bytes: u64| {
+            cumulus::gpu::readback::read_buffer(&ctx.device, &ctx.queue, buffer, 0, bytes)
+        };
         let counts: Vec<u32> = bytemuck::pod_collect_to_vec(&read(&field.counts, 8)?);
         let kept = u64::from(counts[0]);
-        let particles: Vec<cumulus_core::field::Particle> = if kept == 0 { Vec::new() } else { bytemuck::pod_collect_to_vec(&read(&field.particles, kept * cumulus::field::PARTICLE_BYTES)?) };
+        let particles: Vec<cumulus_core::field::Particle> = if kept == 0 {
+            Vec::new()
+        } else {
+            bytemuck::pod_collect_to_vec(&read(&field.particles, kept * cumulus::field::PARTICLE_BYTES)?)
+        };
         let ranges: Vec<[u32; 2]> = bytemuck::pod_collect_to_vec(&read(&bins.ranges, 8 * u64::from(bins.tiles))?);
         let keys = ranges.iter().map(|r| r[1]).max().unwrap_or(0).min(bins.capacity);
-        let values: Vec<u32> = if keys == 0 { Vec::new() } else { bytemuck::pod_collect_to_vec(&read(&bins.values, 4 * u64::from(keys))?) };
+        let values: Vec<u32> = if keys == 0 {
+            Vec::new()
+        } else {
+            bytemuck::pod_collect_to_vec(&read(&bins.values, 4 * u64::from(keys))?)
+        };
         // The tile pass's camera: the field's eye, the image's field of view (camera_view in
         // the renderer, camera_ray in raster_common.wgsl).
         let params = cumulus_core::field::FieldParams::new(scene, image_size[0] as f32 / image_size[1] as f32);
@@ -231,19 +284,26 @@ impl DebugViews {
         let mut count = vec![0u32; (size[0] * size[1]) as usize];
         for y in 0..size[1] {
             for x in 0..size[0] {
-                let ndc = (2.0 * (x as f32 + 0.5) / size[0] as f32 - 1.0, 1.0 - 2.0 * (y as f32 + 0.5) / size[1] as f32);
+                let ndc =
+                    (2.0 * (x as f32 + 0.5) / size[0] as f32 - 1.0, 1.0 - 2.0 * (y as f32 + 0.5) / size[1] as f32);
                 let dir = (forward + ndc.0 * tan_x * right + ndc.1 * tan_y * up).normalize();
                 let ground = ray_sphere_near(params.eye - centre, dir, planet).unwrap_or(f32::INFINITY);
                 let [first, end] = ranges[((y / t) * tiles_x + x / t) as usize];
                 let crossing = (first..end.min(keys))
                     .filter_map(|k| particles.get(values[k as usize] as usize))
-                    .filter(|p| cumulus_core::field::occlusion::ray_ellipsoid(p, params.eye, dir).is_some_and(|(t0, t1)| t1.min(ground) > t0.max(0.0)))
+                    .filter(|p| {
+                        cumulus_core::field::occlusion::ray_ellipsoid(p, params.eye, dir)
+                            .is_some_and(|(t0, t1)| t1.min(ground) > t0.max(0.0))
+                    })
                     .count();
                 count[(y * size[0] + x) as usize] = crossing as u32;
             }
         }
         let max = count.iter().copied().max().unwrap_or(0);
-        let pixels = count.iter().map(|&n| if n == 0 { Color32::TRANSPARENT } else { heat(n as f32 / max.max(1) as f32) }).collect();
+        let pixels = count
+            .iter()
+            .map(|&n| if n == 0 { Color32::TRANSPARENT } else { heat(n as f32 / max.max(1) as f32) })
+            .collect();
         let image = ColorImage::new([size[0] as usize, size[1] as usize], pixels);
         self.segments = Some((egui_ctx.load_texture("cumulus.debug.segments", image, TextureOptions::NEAREST), max));
         Ok(())
@@ -253,7 +313,13 @@ impl DebugViews {
         let Some((texture, max)) = &self.segments else { return };
         let uv = Rect::from_min_max(Pos2::new(0.0, 0.0), Pos2::new(1.0, 1.0));
         painter.image(texture.id(), rect, uv, Color32::WHITE);
-        painter.text(rect.right_bottom() - egui::vec2(8.0, 8.0), egui::Align2::RIGHT_BOTTOM, format!("segments per pixel: 0 (clear) to {max} (red)"), egui::FontId::proportional(13.0), Color32::WHITE);
+        painter.text(
+            rect.right_bottom() - egui::vec2(8.0, 8.0),
+            egui::Align2::RIGHT_BOTTOM,
+            format!("segments per pixel: 0 (clear) to {max} (red)"),
+            egui::FontId::proportional(13.0),
+            Color32::WHITE,
+        );
     }
 
     /// Draws the selected view: overlays on `image_rect` (where the scene image is shown) or a
@@ -262,7 +328,13 @@ impl DebugViews {
         // The scene image's own layer: shapes added after the image are drawn over it.
         let painter = egui_ctx.layer_painter(egui::LayerId::background());
         if let Some(error) = &self.error {
-            painter.text(image_rect.center_top() + egui::vec2(0.0, 20.0), egui::Align2::CENTER_TOP, error, egui::FontId::proportional(14.0), Color32::LIGHT_RED);
+            painter.text(
+                image_rect.center_top() + egui::vec2(0.0, 20.0),
+                egui::Align2::CENTER_TOP,
+                error,
+                egui::FontId::proportional(14.0),
+                Color32::LIGHT_RED,
+            );
         }
         match view {
             DebugView::None => {}
@@ -295,7 +367,11 @@ impl DebugViews {
                 ui.selectable_value(&mut slice.table, 1, "multiple");
                 ui.selectable_value(&mut slice.table, 2, "optical depth");
             });
-            ui.add(egui::Slider::new(&mut slice.level, 0..=63).text(if slice.table == 2 { "view zenith bin" } else { "level" }));
+            ui.add(egui::Slider::new(&mut slice.level, 0..=63).text(if slice.table == 2 {
+                "view zenith bin"
+            } else {
+                "level"
+            }));
             ui.add(egui::Slider::new(&mut slice.phi, 0..=63).text("azimuth"));
             if let Some((_, texture, caption)) = &self.lut_image {
                 ui.label(egui::RichText::new(caption.as_str()).small());
@@ -326,7 +402,13 @@ impl DebugViews {
                 painter.circle_stroke(center, radius.max(1.0), stroke);
             }
         }
-        painter.text(rect.right_bottom() - egui::vec2(8.0, 8.0), egui::Align2::RIGHT_BOTTOM, format!("{} particles (outlined: density × morph ≥ {MIN_OUTLINED_DENSITY})", self.particles.len()), egui::FontId::proportional(13.0), Color32::WHITE);
+        painter.text(
+            rect.right_bottom() - egui::vec2(8.0, 8.0),
+            egui::Align2::RIGHT_BOTTOM,
+            format!("{} particles (outlined: density × morph ≥ {MIN_OUTLINED_DENSITY})", self.particles.len()),
+            egui::FontId::proportional(13.0),
+            Color32::WHITE,
+        );
     }
 
     fn draw_tiles(&self, painter: &egui::Painter, rect: Rect) {
@@ -345,7 +427,13 @@ impl DebugViews {
                 painter.rect_filled(tile, 0.0, heat(n as f32 / max as f32));
             }
         }
-        painter.text(rect.right_bottom() - egui::vec2(8.0, 8.0), egui::Align2::RIGHT_BOTTOM, format!("particles per {0}x{0} tile: 0 (clear) to {max} (red)", cumulus::raster::TILE_SIZE), egui::FontId::proportional(13.0), Color32::WHITE);
+        painter.text(
+            rect.right_bottom() - egui::vec2(8.0, 8.0),
+            egui::Align2::RIGHT_BOTTOM,
+            format!("particles per {0}x{0} tile: 0 (clear) to {max} (red)", cumulus::raster::TILE_SIZE),
+            egui::FontId::proportional(13.0),
+            Color32::WHITE,
+        );
     }
 }
 

@@ -28,8 +28,10 @@ pub enum Acquired {
 
 impl WindowGpu {
     pub fn new(window: Arc<Window>, display: winit::event_loop::OwnedDisplayHandle) -> anyhow::Result<Self> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_with_display_handle_from_env(Box::new(display)));
-        let surface = instance.create_surface(Arc::clone(&window)).context("cannot create a drawing surface for the window")?;
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_with_display_handle_from_env(Box::new(display)));
+        let surface =
+            instance.create_surface(Arc::clone(&window)).context("cannot create a drawing surface for the window")?;
         let ctx = pollster::block_on(GpuContext::from_instance(&instance, Some(&surface)))?;
         let lost = Arc::new(AtomicBool::new(false));
         let flag = Arc::clone(&lost);
@@ -57,7 +59,11 @@ impl WindowGpu {
             .find(|f| matches!(f, wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Rgba8Unorm))
             .or_else(|| caps.formats.first().copied())
             .context("the window's surface supports no format on this adapter")?;
-        let present_mode = if caps.present_modes.contains(&wgpu::PresentMode::Fifo) { wgpu::PresentMode::Fifo } else { caps.present_modes[0] };
+        let present_mode = if caps.present_modes.contains(&wgpu::PresentMode::Fifo) {
+            wgpu::PresentMode::Fifo
+        } else {
+            caps.present_modes[0]
+        };
         let config = wgpu::SurfaceConfiguration {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
             format,
@@ -106,7 +112,10 @@ impl WindowGpu {
                 Ok(Acquired::Skip)
             }
             C::Lost => {
-                self.surface = self.instance.create_surface(Arc::clone(window)).context("cannot recreate the lost window surface")?;
+                self.surface = self
+                    .instance
+                    .create_surface(Arc::clone(window))
+                    .context("cannot recreate the lost window surface")?;
                 self.surface.configure(&self.ctx.device, &self.config);
                 Ok(Acquired::Skip)
             }

@@ -17,7 +17,10 @@ use std::thread::JoinHandle;
 pub enum Readiness {
     Ready,
     /// Being computed: the stage and its fraction done, in 0..=1.
-    Building { stage: String, fraction: f32 },
+    Building {
+        stage: String,
+        fraction: f32,
+    },
     /// The build failed; the message says why.
     Failed(String),
 }
@@ -62,7 +65,9 @@ impl LutBuilds {
             return Readiness::Failed(why.clone());
         }
         // Without a cache file to load, the renderer builds the LUTs itself, in memory.
-        if cumulus::renderer::lut_cache_path(&settings).is_none_or(|path| path.exists() || cumulus::lut::cache::writable(&path).is_err()) {
+        if cumulus::renderer::lut_cache_path(&settings)
+            .is_none_or(|path| path.exists() || cumulus::lut::cache::writable(&path).is_err())
+        {
             return Readiness::Ready;
         }
         match &self.job {
@@ -93,20 +98,25 @@ impl LutBuilds {
     fn start(&mut self, settings: LutSettings) {
         let progress = Arc::new(Mutex::new(("opening a GPU device".to_string(), 0.0)));
         let report = Arc::clone(&progress);
-        let handle = std::thread::Builder::new()
-            .name("cumulus-lut-build".into())
-            .spawn(move || {
-                let ctx = GpuContext::new().map_err(|e| e.to_string())?;
-                let path = cumulus::renderer::lut_cache_path(&settings);
-                let mut on_progress = |stage: &str, fraction: f32| {
-                    if let Ok(mut p) = report.lock() {
-                        *p = (stage.to_string(), fraction);
-                    }
-                };
-                ParticleLuts::load_or_compute(&ctx.device, &ctx.queue, &settings, path.as_deref(), &mut Timer::disabled(), &mut on_progress)
-                    .map(|_| ())
-                    .map_err(|e| e.to_string())
-            });
+        let handle = std::thread::Builder::new().name("cumulus-lut-build".into()).spawn(move || {
+            let ctx = GpuContext::new().map_err(|e| e.to_string())?;
+            let path = cumulus::renderer::lut_cache_path(&settings);
+            let mut on_progress = |stage: &str, fraction: f32| {
+                if let Ok(mut p) = report.lock() {
+                    *p = (stage.to_string(), fraction);
+                }
+            };
+            ParticleLuts::load_or_compute(
+                &ctx.device,
+                &ctx.queue,
+                &settings,
+                path.as_deref(),
+                &mut Timer::disabled(),
+                &mut on_progress,
+            )
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+        });
         match handle {
             Ok(handle) => self.job = Some(Job { settings, progress, handle }),
             Err(e) => self.failed = Some((settings, format!("cannot start the LUT build thread: {e}"))),
@@ -123,7 +133,15 @@ mod tests {
     /// it too, or the stand-in clouds shown during a build would ask for the new LUTs.
     #[test]
     fn copying_the_lut_inputs_gives_the_same_lut_settings() {
-        let from = Clouds { density_model: DensityModel::Pyroclastic, seed: 7, phase: PhaseModel::Hg, phase_g: 0.5, droplet_diameter_um: 10.0, lut_quality: LutQuality::Low, ..Clouds::default() };
+        let from = Clouds {
+            density_model: DensityModel::Pyroclastic,
+            seed: 7,
+            phase: PhaseModel::Hg,
+            phase_g: 0.5,
+            droplet_diameter_um: 10.0,
+            lut_quality: LutQuality::Low,
+            ..Clouds::default()
+        };
         let mut to = Clouds { coverage: 0.9, rings: 2, ..Clouds::default() };
         assert_ne!(settings_of(&from), settings_of(&to));
         copy_lut_inputs(&from, &mut to);

@@ -44,7 +44,11 @@ pub fn destination(path: &Path) -> anyhow::Result<PathBuf> {
             format!("cannot write {}: it is a symbolic link to {to}, which does not exist", path.display())
         })?;
         if !target.is_file() {
-            bail!("cannot write {}: it is a symbolic link to {}, which is not a regular file", path.display(), target.display());
+            bail!(
+                "cannot write {}: it is a symbolic link to {}, which is not a regular file",
+                path.display(),
+                target.display()
+            );
         }
         return Ok(target);
     }
@@ -52,7 +56,10 @@ pub fn destination(path: &Path) -> anyhow::Result<PathBuf> {
         bail!("cannot write {}: it is a folder", path.display());
     }
     if !meta.is_file() {
-        bail!("cannot write {}: it is not a regular file (a FIFO, device or socket), which an output never replaces", path.display());
+        bail!(
+            "cannot write {}: it is not a regular file (a FIFO, device or socket), which an output never replaces",
+            path.display()
+        );
     }
     Ok(path.to_path_buf())
 }
@@ -95,7 +102,10 @@ fn remove_stale_temporaries(dest: &Path) {
     let Ok(entries) = std::fs::read_dir(folder) else { return };
     for entry in entries.flatten() {
         let file = entry.file_name().to_string_lossy().into_owned();
-        let pid = file.strip_prefix(&prefix).and_then(|rest| rest.strip_suffix(".tmp")).and_then(|pid| pid.parse::<u32>().ok());
+        let pid = file
+            .strip_prefix(&prefix)
+            .and_then(|rest| rest.strip_suffix(".tmp"))
+            .and_then(|pid| pid.parse::<u32>().ok());
         if let Some(pid) = pid
             && pid != std::process::id()
             && !Path::new(&format!("/proc/{pid}")).exists()
@@ -123,7 +133,8 @@ pub fn atomically(path: &Path, write: impl FnOnce(&Path) -> anyhow::Result<()>) 
     let lock = || TEMPORARIES.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     lock().push(tmp.clone());
     let result = write(&tmp).and_then(|()| {
-        std::fs::rename(&tmp, &dest).with_context(|| format!("could not move the output into place at {}", path.display()))
+        std::fs::rename(&tmp, &dest)
+            .with_context(|| format!("could not move the output into place at {}", path.display()))
     });
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
@@ -140,8 +151,15 @@ pub fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
 /// Writes 8-bit sRGB RGBA pixels (row-major, top row first) as PNG.
 pub fn write_png(path: &Path, size: [u32; 2], pixels: &[[u8; 4]]) -> anyhow::Result<()> {
     atomically(path, |tmp| {
-        image::save_buffer_with_format(tmp, pixels.as_flattened(), size[0], size[1], image::ExtendedColorType::Rgba8, image::ImageFormat::Png)
-            .with_context(|| format!("cannot write PNG {}", path.display()))
+        image::save_buffer_with_format(
+            tmp,
+            pixels.as_flattened(),
+            size[0],
+            size[1],
+            image::ExtendedColorType::Rgba8,
+            image::ImageFormat::Png,
+        )
+        .with_context(|| format!("cannot write PNG {}", path.display()))
     })
 }
 

@@ -4,8 +4,8 @@
 //! space), so the copy keeps that format; it is a copy so that the texture egui holds does not
 //! change when the renderer recreates its targets.
 
-use cumulus::gpu::{GpuContext, PassTiming, Timer, TimingMode};
 use cumulus::Renderer;
+use cumulus::gpu::{GpuContext, PassTiming, Timer, TimingMode};
 use cumulus_core::Scene;
 use std::time::Instant;
 
@@ -42,7 +42,11 @@ pub fn timer_for(ctx: &GpuContext, mode: TimingMode) -> Timer {
 /// Timestamps where they mean something; software adapters write them at record time, so
 /// their per-pass numbers would be noise: those are timed by the wall clock.
 pub fn default_timing(ctx: &GpuContext) -> TimingMode {
-    if !ctx.has_timestamps() || ctx.info.device_type == wgpu::DeviceType::Cpu { TimingMode::Wall } else { TimingMode::Timestamps }
+    if !ctx.has_timestamps() || ctx.info.device_type == wgpu::DeviceType::Cpu {
+        TimingMode::Wall
+    } else {
+        TimingMode::Timestamps
+    }
 }
 
 impl SceneView {
@@ -79,7 +83,14 @@ impl SceneView {
     ///
     /// Like `cumulus render`, a frame whose tile lists overflowed is rendered again after they
     /// grow, so the image is the same as the command line's.
-    pub fn render(&mut self, ctx: &GpuContext, egui: &mut egui_wgpu::Renderer, scene: &Scene, size: [u32; 2], force: bool) -> cumulus::Result<bool> {
+    pub fn render(
+        &mut self,
+        ctx: &GpuContext,
+        egui: &mut egui_wgpu::Renderer,
+        scene: &Scene,
+        size: [u32; 2],
+        force: bool,
+    ) -> cumulus::Result<bool> {
         if !force && self.rendered.as_ref().is_some_and(|(s, at)| s == scene && *at == size) {
             return Ok(false);
         }
@@ -90,7 +101,8 @@ impl SceneView {
         self.renderer.prepare(device, queue, scene, size)?;
         loop {
             self.timer.begin_frame();
-            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.viewer.frame") });
+            let mut encoder =
+                device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.viewer.frame") });
             self.renderer.render(device, &mut encoder, &mut self.timer);
             self.copy_to_display(device, egui, &mut encoder, size);
             queue.submit([encoder.finish()]);
@@ -114,7 +126,13 @@ impl SceneView {
 
     /// Records the copy of the LDR image into the display texture, (re)creating it and its
     /// egui registration when the size changes.
-    fn copy_to_display(&mut self, device: &wgpu::Device, egui: &mut egui_wgpu::Renderer, encoder: &mut wgpu::CommandEncoder, size: [u32; 2]) {
+    fn copy_to_display(
+        &mut self,
+        device: &wgpu::Device,
+        egui: &mut egui_wgpu::Renderer,
+        encoder: &mut wgpu::CommandEncoder,
+        size: [u32; 2],
+    ) {
         let Some(ldr) = self.renderer.ldr_texture() else { return };
         let extent = wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 };
         if self.display.as_ref().is_none_or(|d| d.texture.size() != extent) {
@@ -149,7 +167,9 @@ impl SceneView {
 
     /// The tonemapped sRGB pixels of the image on screen, read back.
     pub fn read_ldr(&self, ctx: &GpuContext) -> anyhow::Result<([u32; 2], Vec<[u8; 4]>)> {
-        let (Some((_, size)), Some(ldr)) = (&self.rendered, self.renderer.ldr_texture()) else { anyhow::bail!("no frame has been rendered yet") };
+        let (Some((_, size)), Some(ldr)) = (&self.rendered, self.renderer.ldr_texture()) else {
+            anyhow::bail!("no frame has been rendered yet")
+        };
         let bytes = cumulus::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, ldr)?;
         Ok((*size, bytemuck::pod_collect_to_vec(&bytes)))
     }
@@ -157,7 +177,11 @@ impl SceneView {
     /// The linear radiance (cd/m^2) of the image on screen, read back. The renderer keeps it
     /// only on request (16 bytes a pixel), so the first call turns that on and renders the
     /// frame again.
-    pub fn read_hdr(&mut self, ctx: &GpuContext, egui: &mut egui_wgpu::Renderer) -> anyhow::Result<([u32; 2], Vec<[f32; 4]>)> {
+    pub fn read_hdr(
+        &mut self,
+        ctx: &GpuContext,
+        egui: &mut egui_wgpu::Renderer,
+    ) -> anyhow::Result<([u32; 2], Vec<[f32; 4]>)> {
         let Some((scene, size)) = self.rendered.clone() else { anyhow::bail!("no frame has been rendered yet") };
         if self.renderer.hdr_texture().is_none() {
             self.renderer.set_hdr_output(true);

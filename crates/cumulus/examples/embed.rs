@@ -41,7 +41,13 @@ struct Vertex {
 /// The 36 vertices of an axis-aligned box standing on the ground at (x, z), `size` metres.
 fn cuboid(x: f32, z: f32, size: [f32; 3], albedo: [f32; 3], out: &mut Vec<Vertex>) {
     let (lo, hi) = ([x - size[0] / 2.0, 0.0, z - size[2] / 2.0], [x + size[0] / 2.0, size[1], z + size[2] / 2.0]);
-    let corner = |i: usize| [if i & 1 == 0 { lo[0] } else { hi[0] }, if i & 2 == 0 { lo[1] } else { hi[1] }, if i & 4 == 0 { lo[2] } else { hi[2] }];
+    let corner = |i: usize| {
+        [
+            if i & 1 == 0 { lo[0] } else { hi[0] },
+            if i & 2 == 0 { lo[1] } else { hi[1] },
+            if i & 4 == 0 { lo[2] } else { hi[2] },
+        ]
+    };
     // Faces as corner indices (counter-clockwise seen from outside) and their normals.
     let faces: [([usize; 4], [f32; 3]); 6] = [
         ([0, 4, 6, 2], [-1.0, 0.0, 0.0]),
@@ -63,7 +69,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let ctx = GpuContext::new()?;
     let (device, queue) = (&ctx.device, &ctx.queue);
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/default.toml");
-    let scene = Scene::load(std::path::Path::new(path), &["camera.size=[640,360]".into(), "clouds.lut_quality=\"low\"".into()])?;
+    let scene = Scene::load(
+        std::path::Path::new(path),
+        &["camera.size=[640,360]".into(), "clouds.lut_quality=\"low\"".into()],
+    )?;
     let size = scene.camera.size;
 
     // The application's targets.
@@ -92,12 +101,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     cuboid(-700.0, -1500.0, [150.0, 250.0, 150.0], [0.5, 0.5, 0.55], &mut vertices);
     cuboid(-300.0, -1200.0, [120.0, 160.0, 120.0], [0.6, 0.55, 0.45], &mut vertices);
     cuboid(900.0, -2500.0, [250.0, 500.0, 250.0], [0.35, 0.45, 0.6], &mut vertices);
-    let vertex_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("app vertices"), contents: bytemuck::cast_slice(&vertices), usage: wgpu::BufferUsages::VERTEX });
+    let vertex_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("app vertices"),
+        contents: bytemuck::cast_slice(&vertices),
+        usage: wgpu::BufferUsages::VERTEX,
+    });
     let sun = scene.sun.direction();
     let mut uniforms = view_proj.to_cols_array().to_vec();
     uniforms.extend([sun.x, sun.y, sun.z, 0.0]);
-    let uniform_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("app uniforms"), contents: bytemuck::cast_slice(&uniforms), usage: wgpu::BufferUsages::UNIFORM });
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("app geometry"), source: wgpu::ShaderSource::Wgsl(GEOMETRY_WGSL.into()) });
+    let uniform_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("app uniforms"),
+        contents: bytemuck::cast_slice(&uniforms),
+        usage: wgpu::BufferUsages::UNIFORM,
+    });
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("app geometry"),
+        source: wgpu::ShaderSource::Wgsl(GEOMETRY_WGSL.into()),
+    });
     let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some("app geometry"),
         layout: None,
@@ -120,7 +140,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             bias: Default::default(),
         }),
         multisample: Default::default(),
-        fragment: Some(wgpu::FragmentState { module: &module, entry_point: Some("fs_main"), compilation_options: Default::default(), targets: &[Some(COLOR_FORMAT.into())] }),
+        fragment: Some(wgpu::FragmentState {
+            module: &module,
+            entry_point: Some("fs_main"),
+            compilation_options: Default::default(),
+            targets: &[Some(COLOR_FORMAT.into())],
+        }),
         multiview_mask: None,
         cache: None,
     });
@@ -143,7 +168,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     view: &color_view,
                     depth_slice: None,
                     resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &depth_view,

@@ -3,9 +3,9 @@
 //!
 //! `cargo run --release -p cumulus --example headless -- [out.png]`
 
+use cumulus::Renderer;
 use cumulus::gpu::{GpuContext, Timer};
 use cumulus::model::Scene;
-use cumulus::Renderer;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = std::env::args().nth(1).unwrap_or_else(|| "headless.png".into());

@@ -21,7 +21,9 @@ pub enum Error {
     #[error("GPU error in {context}: {message}")]
     Gpu { context: String, message: String },
     /// The device could not allocate what a frame of this size needs.
-    #[error("not enough GPU memory for {what}: {message}; try a smaller image (--size), render.cloud_scale = 2 or 4, or fewer particles (clouds.rings, cells_per_ring, layers)")]
+    #[error(
+        "not enough GPU memory for {what}: {message}; try a smaller image (--size), render.cloud_scale = 2 or 4, or fewer particles (clouds.rings, cells_per_ring, layers)"
+    )]
     OutOfMemory { what: String, message: String },
     /// A file could not be written (the LUT cache).
     #[error("cannot write {path}: {message}")]

@@ -19,6 +19,6 @@ pub mod renderer;
 pub mod sky;
 
 pub use cumulus_core as model;
-pub use error::{Error, Result};
 pub use embed::{CallerDepth, DepthProjection, FrameTarget};
-pub use renderer::{render_image, render_image_observed, Image, LutEvent, Renderer};
+pub use error::{Error, Result};
+pub use renderer::{Image, LutEvent, Renderer, render_image, render_image_observed};

@@ -6,12 +6,12 @@ use crate::atmosphere::{Atmosphere, AtmosphereUniform, FrameUniform};
 use crate::compose::EmbedPass;
 use crate::embed::{CallerDepthUniform, DepthProjection, FrameTarget};
 use crate::field::CloudField;
-use crate::light::{LightOcclusion, LightSettings, NoShadows};
-use cumulus_core::field::{CoverageMaps, FieldParams};
 use crate::gpu::{GpuContext, Timer};
+use crate::light::{LightOcclusion, LightSettings, NoShadows};
 use crate::sky::SkyPass;
 use crate::{Error, Result};
 use cumulus_core::Scene;
+use cumulus_core::field::{CoverageMaps, FieldParams};
 use cumulus_core::scene::BlendMode;
 
 /// Linear HDR radiance target (kept only with [`Renderer::set_hdr_output`]): f32, because the
@@ -51,7 +51,9 @@ struct StandIns {
 impl StandIns {
     fn new(device: &wgpu::Device) -> Self {
         use wgpu::util::DeviceExt;
-        let view = |format| crate::gpu::storage_texture_2d(device, "cumulus.stand_in", [1, 1], format).create_view(&Default::default());
+        let view = |format| {
+            crate::gpu::storage_texture_2d(device, "cumulus.stand_in", [1, 1], format).create_view(&Default::default())
+        };
         let depth = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("cumulus.stand_in.depth"),
             size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
@@ -68,7 +70,14 @@ impl StandIns {
             usage: wgpu::BufferUsages::UNIFORM,
         });
         let bytes = 4 + 16 + 8 + 4 + no_caller.size();
-        Self { ldr: view(LDR_FORMAT), hdr: view(HDR_FORMAT), linear: view(LINEAR_FORMAT), depth: depth.create_view(&Default::default()), no_caller, bytes }
+        Self {
+            ldr: view(LDR_FORMAT),
+            hdr: view(HDR_FORMAT),
+            linear: view(LINEAR_FORMAT),
+            depth: depth.create_view(&Default::default()),
+            no_caller,
+            bytes,
+        }
     }
 }
 
@@ -133,11 +142,9 @@ fn blending(render: &cumulus_core::scene::Render, shell_m: [f32; 2]) -> crate::r
     match render.mode {
         BlendMode::Volume => Blending::Volume(render.blend_segments),
         BlendMode::Alpha => Blending::Alpha,
-        BlendMode::Raymarch => Blending::Raymarch {
-            view_steps: render.raymarch_steps,
-            shadow_steps: render.shadow_steps,
-            shell_m,
-        },
+        BlendMode::Raymarch => {
+            Blending::Raymarch { view_steps: render.raymarch_steps, shadow_steps: render.shadow_steps, shell_m }
+        }
     }
 }
 
@@ -146,7 +153,14 @@ fn blending(render: &cumulus_core::scene::Render, shell_m: [f32; 2]) -> crate::r
 fn camera_view(scene: &Scene, params: &FieldParams, size: [u32; 2]) -> crate::raster::CameraView {
     let (forward, right, up) = scene.camera.basis();
     let tan_y = scene.camera.tan_half_fov_y();
-    crate::raster::CameraView { eye: params.eye, forward, right, up, tan_half: [tan_y * size[0] as f32 / size[1] as f32, tan_y], far: params.far }
+    crate::raster::CameraView {
+        eye: params.eye,
+        forward,
+        right,
+        up,
+        tan_half: [tan_y * size[0] as f32 / size[1] as f32, tan_y],
+        far: params.far,
+    }
 }
 
 /// Where the particle LUTs are cached: `CUMULUS_CACHE_DIR`, else the user's cache folder
@@ -223,7 +237,8 @@ impl Renderer {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let sky_clouds = sky.bind_clouds(device, &no_shadows.inputs(), (&no_shadows.no_cloud, &no_shadows.no_depth), &shafts);
+        let sky_clouds =
+            sky.bind_clouds(device, &no_shadows.inputs(), (&no_shadows.no_cloud, &no_shadows.no_depth), &shafts);
         Self {
             atmosphere,
             sky,
@@ -258,7 +273,11 @@ impl Renderer {
     /// allocation the device cannot make ([`Error::OutOfMemory`], naming the size); the renderer
     /// then drops its size-dependent state, and a later `prepare` starts afresh.
     pub fn prepare(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<()> {
-        let result = crate::gpu::scoped(device, || format!("a {}x{} frame", size[0], size[1]), || self.prepare_unscoped(device, queue, scene, size));
+        let result = crate::gpu::scoped(
+            device,
+            || format!("a {}x{} frame", size[0], size[1]),
+            || self.prepare_unscoped(device, queue, scene, size),
+        );
         if result.is_err() {
             self.forget_resources(device);
         }
@@ -273,7 +292,13 @@ impl Renderer {
         self.bind_sky_clouds(device);
     }
 
-    fn prepare_unscoped(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<()> {
+    fn prepare_unscoped(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        scene: &Scene,
+        size: [u32; 2],
+    ) -> Result<()> {
         let max = device.limits().max_texture_dimension_2d;
         if size[0] == 0 || size[1] == 0 || size[0] > max || size[1] > max {
             return Err(Error::InvalidParam {
@@ -300,7 +325,8 @@ impl Renderer {
         self.atmosphere.resources.upload(queue, &self.atmosphere_uniform, &self.frame_uniform);
         self.fixed_shell_m = None;
         let top_m = scene.clouds.altitude_m + scene.clouds.thickness_m;
-        let shafts = [scene.clouds.altitude_m.to_bits(), u32::from(scene.render.light_shafts), SHAFT_STEPS, top_m.to_bits()];
+        let shafts =
+            [scene.clouds.altitude_m.to_bits(), u32::from(scene.render.light_shafts), SHAFT_STEPS, top_m.to_bits()];
         queue.write_buffer(&self.shafts, 0, bytemuck::cast_slice(&shafts));
         self.prepare_field(device, queue, scene, size)
     }
@@ -308,10 +334,21 @@ impl Renderer {
     /// [`Renderer::prepare`], but the frame renders `particles` (world metres; at most the
     /// scene lattice's slot count) instead of generating the cloud field: for tests and for
     /// comparing with ground truth on a chosen particle set.
-    pub fn prepare_with_particles(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2], particles: &[cumulus_core::field::Particle]) -> Result<()> {
+    pub fn prepare_with_particles(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        scene: &Scene,
+        size: [u32; 2],
+        particles: &[cumulus_core::field::Particle],
+    ) -> Result<()> {
         self.prepare(device, queue, scene, size)?;
         let Some(clouds) = &self.clouds else {
-            return Err(Error::InvalidParam { name: "clouds.enabled".into(), value: "false".into(), allowed: "true to render particles".into() });
+            return Err(Error::InvalidParam {
+                name: "clouds.enabled".into(),
+                value: "false".into(),
+                allowed: "true to render particles".into(),
+            });
         };
         clouds.field.load(queue, particles)?;
         // The ray march covers the altitudes of the given particles, wherever they are.
@@ -323,7 +360,11 @@ impl Renderer {
         let low = particles.iter().map(|p| altitude(p) - p.radius()).fold(f32::INFINITY, f32::min);
         let high = particles.iter().map(|p| altitude(p) + p.radius()).fold(f32::NEG_INFINITY, f32::max);
         self.fixed_shell_m = Some(if low <= high { [low, high] } else { [0.0, 0.0] });
-        let result = crate::gpu::scoped(device, || format!("a {}x{} frame", size[0], size[1]), || self.prepare_field(device, queue, scene, size));
+        let result = crate::gpu::scoped(
+            device,
+            || format!("a {}x{} frame", size[0], size[1]),
+            || self.prepare_field(device, queue, scene, size),
+        );
         if result.is_err() {
             self.forget_resources(device);
         }
@@ -337,7 +378,13 @@ impl Renderer {
 
     /// (Re)builds the cloud layer when its settings changed, and uploads the frame's generation
     /// and light-view parameters.
-    fn prepare_field(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<()> {
+    fn prepare_field(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        scene: &Scene,
+        size: [u32; 2],
+    ) -> Result<()> {
         if !scene.clouds.enabled {
             if self.clouds.take().is_some() {
                 self.bind_sky_clouds(device);
@@ -359,9 +406,18 @@ impl Renderer {
         clouds.field.prepare(queue, &params);
         let max_radius = cumulus_core::field::generate::max_semi_axis(&clouds.field.lattice);
         let mean_cosine = cumulus_core::phase::PhaseFunction::from_clouds(&scene.clouds).mean_cosine() as f32;
-        clouds.light.prepare(queue, params.toward_sun, extinction * clouds.mean_fill, max_radius, mean_cosine, scene.clouds.thickness_m, self.occlusion);
+        clouds.light.prepare(
+            queue,
+            params.toward_sun,
+            extinction * clouds.mean_fill,
+            max_radius,
+            mean_cosine,
+            scene.clouds.thickness_m,
+            self.occlusion,
+        );
         if let Some((_, _, raster, _)) = &mut clouds.raster {
-            let shell_m = self.fixed_shell_m.unwrap_or_else(|| cumulus_core::field::generate::layer_shell(&scene.clouds));
+            let shell_m =
+                self.fixed_shell_m.unwrap_or_else(|| cumulus_core::field::generate::layer_shell(&scene.clouds));
             raster.set_blending(blending(&scene.render, shell_m));
             raster.prepare(queue, &camera_view(scene, &params, size), extinction);
         }
@@ -370,7 +426,13 @@ impl Renderer {
 
     /// Loads (or computes and caches) the particle LUTs the scene's clouds need and sets the
     /// rasterizer up for them, the field and the image size.
-    fn prepare_raster(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<()> {
+    fn prepare_raster(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        scene: &Scene,
+        size: [u32; 2],
+    ) -> Result<()> {
         let settings = crate::lut::LutSettings::new(&scene.clouds, scene.clouds.lut_quality);
         // The clouds' own resolution.
         let scale = scene.render.cloud_scale;
@@ -392,7 +454,14 @@ impl Renderer {
                         observe(LutEvent::Progress { stage, fraction });
                     }
                 };
-                let (luts, source) = crate::lut::ParticleLuts::load_or_compute(device, queue, &settings, cache.as_deref(), &mut Timer::disabled(), &mut progress)?;
+                let (luts, source) = crate::lut::ParticleLuts::load_or_compute(
+                    device,
+                    queue,
+                    &settings,
+                    cache.as_deref(),
+                    &mut Timer::disabled(),
+                    &mut progress,
+                )?;
                 if let Some(observe) = self.lut_observer.as_mut() {
                     observe(LutEvent::Ready(&source));
                 }
@@ -400,14 +469,23 @@ impl Renderer {
             }
         };
         let phase = cumulus_core::phase::PhaseFunction::from_clouds(&scene.clouds);
-        let mut raster = crate::raster::Rasterizer::new(device, &self.atmosphere.resources, &luts, &phase, clouds.mean_fill);
+        let mut raster =
+            crate::raster::Rasterizer::new(device, &self.atmosphere.resources, &luts, &phase, clouds.mean_fill);
         raster.resize(device, queue, size, &clouds.field, &clouds.light, &luts, 0)?;
         clouds.raster = Some((settings, luts, raster, size));
         self.bind_sky_clouds(device);
         Ok(())
     }
 
-    fn build_light(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, field: CloudField, key: FieldKey, clouds: &cumulus_core::scene::Clouds, capacity: u32) -> Result<()> {
+    fn build_light(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        field: CloudField,
+        key: FieldKey,
+        clouds: &cumulus_core::scene::Clouds,
+        capacity: u32,
+    ) -> Result<()> {
         let light = LightOcclusion::new(device, queue, &field, LightSettings::default(), capacity)?;
         let noise = cumulus_core::noise::NoiseVolume::new(clouds.seed);
         let mean_fill = cumulus_core::field::occlusion::mean_fill(clouds.density_model, &noise, 24);
@@ -445,15 +523,31 @@ impl Renderer {
     /// After a frame: if the light view's or the camera's tile lists overflowed their buffers
     /// (some keys were dropped), grows them so the next frame fits, and returns true: the frame
     /// should be rendered again. Reads back one counter, so interactive use calls it now and then.
-    pub fn grow_if_overflowed(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<bool> {
-        let result = crate::gpu::scoped(device, || format!("the tile lists of a {}x{} frame", size[0], size[1]), || self.grow_unscoped(device, queue, scene, size));
+    pub fn grow_if_overflowed(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        scene: &Scene,
+        size: [u32; 2],
+    ) -> Result<bool> {
+        let result = crate::gpu::scoped(
+            device,
+            || format!("the tile lists of a {}x{} frame", size[0], size[1]),
+            || self.grow_unscoped(device, queue, scene, size),
+        );
         if result.is_err() {
             self.forget_resources(device);
         }
         result
     }
 
-    fn grow_unscoped(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &Scene, size: [u32; 2]) -> Result<bool> {
+    fn grow_unscoped(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        scene: &Scene,
+        size: [u32; 2],
+    ) -> Result<bool> {
         let Some(clouds) = &mut self.clouds else { return Ok(false) };
         // The camera's bins first: they only need the rasterizer rebuilt.
         if let Some((_, luts, raster, at)) = &mut clouds.raster
@@ -518,9 +612,19 @@ impl Renderer {
     /// Errors: a target whose size is not the prepared image size, an unsupported colour format,
     /// a depth texture that is not a depth format or cannot be bound, an invalid projection;
     /// also calling it before [`Renderer::prepare`].
-    pub fn render_to(&mut self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, target: &FrameTarget<'_>) -> Result<()> {
+    pub fn render_to(
+        &mut self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut Timer,
+        target: &FrameTarget<'_>,
+    ) -> Result<()> {
         let Some(size) = self.targets.as_ref().map(|t| t.size) else {
-            return Err(Error::InvalidParam { name: "Renderer::render_to".into(), value: "called before prepare".into(), allowed: "after Renderer::prepare".into() });
+            return Err(Error::InvalidParam {
+                name: "Renderer::render_to".into(),
+                value: "called before prepare".into(),
+                allowed: "after Renderer::prepare".into(),
+            });
         };
         let format = crate::embed::check_color(target.color, size)?;
         let depth_view = target.depth.as_ref().map(|d| crate::embed::check_depth(d, size)).transpose()?;
@@ -564,7 +668,15 @@ impl Renderer {
     }
 
     /// The frame's passes up to the sky pass, which writes the outputs `sky_output` binds.
-    fn encode_frame(&mut self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, caller: (&wgpu::Buffer, &wgpu::TextureView), sky_output: &wgpu::BindGroup, size: [u32; 2]) {
+    fn encode_frame(
+        &mut self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut Timer,
+        caller: (&wgpu::Buffer, &wgpu::TextureView),
+        sky_output: &wgpu::BindGroup,
+        size: [u32; 2],
+    ) {
         // Transmittance, multiple scattering and sky irradiance depend on the atmosphere alone.
         if self.built_for != Some(self.atmosphere_uniform) {
             self.atmosphere.encode_precompute(encoder, timer);
@@ -610,9 +722,13 @@ impl Renderer {
     pub fn gpu_bytes(&self) -> Vec<(&'static str, u64)> {
         let mut parts = vec![("atmosphere", self.atmosphere.resources.bytes())];
         if let Some(t) = &self.targets {
-            let optional = [&t.hdr, &t.linear].into_iter().flatten().map(|(t, _)| crate::gpu::texture_bytes(t)).sum::<u64>();
+            let optional =
+                [&t.hdr, &t.linear].into_iter().flatten().map(|(t, _)| crate::gpu::texture_bytes(t)).sum::<u64>();
             let caller = self.caller_uniform.as_ref().map_or(0, |(_, b)| b.size());
-            parts.push(("image targets", crate::gpu::texture_bytes(&t.ldr.0) + optional + self.stand_ins.bytes + caller));
+            parts.push((
+                "image targets",
+                crate::gpu::texture_bytes(&t.ldr.0) + optional + self.stand_ins.bytes + caller,
+            ));
         }
         if let Some(c) = &self.clouds {
             parts.push(("cloud field", c.field.bytes_allocated()));
@@ -665,7 +781,12 @@ pub fn render_image(ctx: &GpuContext, scene: &Scene, size: [u32; 2]) -> Result<I
 }
 
 /// [`render_image`], telling `observe` about the particle LUTs' build.
-pub fn render_image_observed(ctx: &GpuContext, scene: &Scene, size: [u32; 2], observe: impl FnMut(LutEvent<'_>) + Send + 'static) -> Result<Image> {
+pub fn render_image_observed(
+    ctx: &GpuContext,
+    scene: &Scene,
+    size: [u32; 2],
+    observe: impl FnMut(LutEvent<'_>) + Send + 'static,
+) -> Result<Image> {
     let mut renderer = Renderer::new(&ctx.device);
     renderer.set_lut_observer(observe);
     renderer.set_hdr_output(true);
@@ -673,7 +794,8 @@ pub fn render_image_observed(ctx: &GpuContext, scene: &Scene, size: [u32; 2], ob
     let frame = || format!("a {}x{} frame", size[0], size[1]);
     loop {
         crate::gpu::scoped(&ctx.device, frame, || {
-            let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.frame") });
+            let mut encoder =
+                ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.frame") });
             renderer.render(&ctx.device, &mut encoder, &mut Timer::disabled());
             ctx.queue.submit([encoder.finish()]);
             Ok(())
@@ -683,7 +805,11 @@ pub fn render_image_observed(ctx: &GpuContext, scene: &Scene, size: [u32; 2], ob
         }
     }
     let what = || format!("reading back a {}x{} image", size[0], size[1]);
-    let hdr = crate::gpu::scoped(&ctx.device, what, || crate::gpu::read_texture_rgba32f(&ctx.device, &ctx.queue, renderer.hdr_texture().expect("prepared")))?;
-    let ldr_bytes = crate::gpu::scoped(&ctx.device, what, || crate::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, renderer.ldr_texture().expect("prepared")))?;
+    let hdr = crate::gpu::scoped(&ctx.device, what, || {
+        crate::gpu::read_texture_rgba32f(&ctx.device, &ctx.queue, renderer.hdr_texture().expect("prepared"))
+    })?;
+    let ldr_bytes = crate::gpu::scoped(&ctx.device, what, || {
+        crate::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, renderer.ldr_texture().expect("prepared"))
+    })?;
     Ok(Image { size, hdr, ldr: bytemuck::pod_collect_to_vec(&ldr_bytes) })
 }

@@ -55,7 +55,13 @@ fn stacks(n: usize, seed: u64) -> Vec<Vec<Seg>> {
                 .map(|_| {
                     entry += 150.0 * rng.next_f32() * rng.next_f32();
                     let length = 20.0 + 280.0 * rng.next_f32();
-                    Seg { entry, exit: entry + length, sigma: 0.01 * rng.next_f32(), pad: 0.0, source: [rng.next_f32(), rng.next_f32(), rng.next_f32(), 0.0] }
+                    Seg {
+                        entry,
+                        exit: entry + length,
+                        sigma: 0.01 * rng.next_f32(),
+                        pad: 0.0,
+                        source: [rng.next_f32(), rng.next_f32(), rng.next_f32(), 0.0],
+                    }
                 })
                 .collect();
             v.sort_by(|a, b| a.entry.total_cmp(&b.entry));
@@ -109,15 +115,39 @@ fn overlap(stack: &[Seg]) -> usize {
 fn blend_gpu(ctx: &GpuContext, stacks: &[Vec<Seg>], pending: u32) -> Vec<[f32; 4]> {
     let device = &ctx.device;
     let src = cumulus::gpu::shaders::assemble(HARNESS);
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("blend test"), source: wgpu::ShaderSource::Wgsl(src.into()) });
-    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor { label: None, layout: None, module: &module, entry_point: Some("main"), compilation_options: Default::default(), cache: None });
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("blend test"),
+        source: wgpu::ShaderSource::Wgsl(src.into()),
+    });
+    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: None,
+        layout: None,
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
     let segs: Vec<Seg> = stacks.iter().flatten().copied().collect();
     let mut first = 0u32;
-    let ranges: Vec<[u32; 2]> = stacks.iter().map(|s| { let r = [first, s.len() as u32]; first += s.len() as u32; r }).collect();
-    let buffer = |contents: &[u8], usage| device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: None, contents, usage });
+    let ranges: Vec<[u32; 2]> = stacks
+        .iter()
+        .map(|s| {
+            let r = [first, s.len() as u32];
+            first += s.len() as u32;
+            r
+        })
+        .collect();
+    let buffer = |contents: &[u8], usage| {
+        device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: None, contents, usage })
+    };
     let segs_buf = buffer(bytemuck::cast_slice(&segs), wgpu::BufferUsages::STORAGE);
     let ranges_buf = buffer(bytemuck::cast_slice(&ranges), wgpu::BufferUsages::STORAGE);
-    let out = device.create_buffer(&wgpu::BufferDescriptor { label: None, size: 16 * stacks.len() as u64, usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC, mapped_at_creation: false });
+    let out = device.create_buffer(&wgpu::BufferDescriptor {
+        label: None,
+        size: 16 * stacks.len() as u64,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
     let pending_buf = buffer(bytemuck::cast_slice(&[pending, 0, 0, 0]), wgpu::BufferUsages::UNIFORM);
     let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: None,
@@ -137,7 +167,9 @@ fn blend_gpu(ctx: &GpuContext, stacks: &[Vec<Seg>], pending: u32) -> Vec<[f32; 4
         pass.dispatch_workgroups((stacks.len() as u32).div_ceil(64), 1, 1);
     }
     ctx.queue.submit([encoder.finish()]);
-    bytemuck::pod_collect_to_vec(&cumulus::gpu::readback::read_buffer(device, &ctx.queue, &out, 0, 16 * stacks.len() as u64).unwrap())
+    bytemuck::pod_collect_to_vec(
+        &cumulus::gpu::readback::read_buffer(device, &ctx.queue, &out, 0, 16 * stacks.len() as u64).unwrap(),
+    )
 }
 
 fn error(a: [f32; 4], b: [f64; 4]) -> f64 {
@@ -197,12 +229,22 @@ fn equal_depth_particles_blend_the_same_in_any_order() {
             let n = 1 + (rng.next_f32() * 2.0) as usize;
             let entry = 50.0 + 100.0 * rng.next_f32();
             (0..n)
-                .map(|_| Seg { entry, exit: entry + 20.0 + 300.0 * rng.next_f32(), sigma: 0.01 * rng.next_f32(), pad: 0.0, source: [rng.next_f32(), rng.next_f32(), rng.next_f32(), 0.0] })
+                .map(|_| Seg {
+                    entry,
+                    exit: entry + 20.0 + 300.0 * rng.next_f32(),
+                    sigma: 0.01 * rng.next_f32(),
+                    pad: 0.0,
+                    source: [rng.next_f32(), rng.next_f32(), rng.next_f32(), 0.0],
+                })
                 .collect()
         })
         .collect();
     let reversed: Vec<Vec<Seg>> = forward.iter().map(|s| s.iter().rev().copied().collect()).collect();
     let (a, b) = (blend_gpu(&ctx, &forward, 2), blend_gpu(&ctx, &reversed, 2));
-    let worst = a.iter().zip(&b).map(|(x, y)| (0..4).map(|k| (x[k] - y[k]).abs()).fold(0.0f32, f32::max)).fold(0.0f32, f32::max);
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (0..4).map(|k| (x[k] - y[k]).abs()).fold(0.0f32, f32::max))
+        .fold(0.0f32, f32::max);
     assert!(worst <= 1e-4, "order changes the result by {worst}");
 }

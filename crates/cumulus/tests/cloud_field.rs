@@ -5,17 +5,23 @@ mod common;
 
 use cumulus::field::CloudField;
 use cumulus::gpu::{GpuContext, Timer};
+use cumulus::model::Scene;
 use cumulus::model::field::{CoverageMaps, FieldParams, Lattice, Particle};
 use cumulus::model::noise::NoiseVolume;
-use cumulus::model::Scene;
 use glam::{Vec2, Vec3};
 
 /// A small lattice: 3 rings of 24 + 8 cells, 2 layers.
 fn scene(extra: &[&str]) -> Scene {
-    let mut sets: Vec<String> = ["clouds.rings=3", "clouds.cells_per_ring=24", "clouds.layers=2", "clouds.cell_size_m=250", "clouds.coverage=0.6"]
-        .iter()
-        .map(|s| (*s).to_owned())
-        .collect();
+    let mut sets: Vec<String> = [
+        "clouds.rings=3",
+        "clouds.cells_per_ring=24",
+        "clouds.layers=2",
+        "clouds.cell_size_m=250",
+        "clouds.coverage=0.6",
+    ]
+    .iter()
+    .map(|s| (*s).to_owned())
+    .collect();
     sets.extend(extra.iter().map(|s| (*s).to_owned()));
     Scene::parse("", "test", &sets).expect("valid scene")
 }
@@ -88,8 +94,15 @@ fn gpu_generation_equals_its_cpu_twin() {
         let (gpu, visible) = generate_gpu(&ctx, &scene, &culled);
         let cpu = generate_cpu(&scene, &culled);
         assert!(!cpu.is_empty() && cpu.len() < all.lattice.slots() as usize, "culling keeps some: {}", cpu.len());
-        let common: Vec<(&Particle, &Particle)> = gpu.iter().filter_map(|g| cpu.iter().find(|c| c.id == g.id).map(|c| (g, c))).collect();
-        assert!(gpu.len().abs_diff(common.len()) + cpu.len().abs_diff(common.len()) <= cpu.len() / 500, "{} GPU, {} CPU, {} common", gpu.len(), cpu.len(), common.len());
+        let common: Vec<(&Particle, &Particle)> =
+            gpu.iter().filter_map(|g| cpu.iter().find(|c| c.id == g.id).map(|c| (g, c))).collect();
+        assert!(
+            gpu.len().abs_diff(common.len()) + cpu.len().abs_diff(common.len()) <= cpu.len() / 500,
+            "{} GPU, {} CPU, {} common",
+            gpu.len(),
+            cpu.len(),
+            common.len()
+        );
         let (g, c): (Vec<Particle>, Vec<Particle>) = common.into_iter().map(|(g, c)| (*g, *c)).unzip();
         assert_particles_match(&g, &c);
         assert_eq!(visible as usize, gpu.iter().filter(|q| q.flags & 1 != 0).count());
@@ -108,7 +121,11 @@ fn generation_is_deterministic_for_a_seed() {
 }
 
 /// Particles of the same world cell (ring, layer and cell centre), for matching across frames.
-fn by_cell(particles: &[Particle], lattice: &Lattice, camera: Vec2) -> std::collections::HashMap<(u32, u32, i32, i32), Particle> {
+fn by_cell(
+    particles: &[Particle],
+    lattice: &Lattice,
+    camera: Vec2,
+) -> std::collections::HashMap<(u32, u32, i32, i32), Particle> {
     particles
         .iter()
         .map(|q| {
@@ -133,7 +150,13 @@ fn camera_motion_within_a_cell_changes_only_morph_weights() {
     for (key, x) in &a {
         let Some(y) = b.get(key) else { continue };
         shared += 1;
-        assert!(close(&x.center, &y.center, 1e-6) && close(&x.semi_axes, &y.semi_axes, 1e-6) && x.density == y.density && x.rotation == y.rotation, "{x:?} vs {y:?}");
+        assert!(
+            close(&x.center, &y.center, 1e-6)
+                && close(&x.semi_axes, &y.semi_axes, 1e-6)
+                && x.density == y.density
+                && x.rotation == y.rotation,
+            "{x:?} vs {y:?}"
+        );
         if x.morph != y.morph {
             morph_changed += 1;
         }
@@ -177,7 +200,10 @@ fn sizes_and_densities_change_smoothly_with_time() {
     // crosses a particle in a few seconds, so 0.02 s changes it by a few thousandths.
     assert!(d_large > 0.0 && s_large > 0.0, "the clouds evolve");
     assert!(d_small < 0.02 && s_small < 0.02, "0.02 s changes density by {d_small}, size by {s_small}");
-    assert!(d_small <= 0.2 * d_large + 1e-4 && s_small <= 0.2 * s_large + 1e-4, "0.02 s: {d_small}, {s_small}; 0.2 s: {d_large}, {s_large}");
+    assert!(
+        d_small <= 0.2 * d_large + 1e-4 && s_small <= 0.2 * s_large + 1e-4,
+        "0.02 s: {d_small}, {s_small}; 0.2 s: {d_large}, {s_large}"
+    );
 }
 
 #[test]

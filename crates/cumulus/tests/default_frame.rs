@@ -13,7 +13,8 @@ const SIZE: [u32; 2] = [160, 90];
 /// The default scene's sky, sun and ground: clouds off, so the atmosphere is what is checked.
 fn default_scene(overrides: &[&str]) -> Scene {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/default.toml");
-    let overrides: Vec<String> = std::iter::once("clouds.enabled=false").chain(overrides.iter().copied()).map(|s| s.to_string()).collect();
+    let overrides: Vec<String> =
+        std::iter::once("clouds.enabled=false").chain(overrides.iter().copied()).map(|s| s.to_string()).collect();
     Scene::load(std::path::Path::new(path), &overrides).expect("default scene loads")
 }
 
@@ -53,7 +54,11 @@ fn default_scene_is_finite_and_sky_is_bluer_at_the_zenith() {
     let top = row_mean(&img, 0);
     let near_horizon = row_mean(&img, horizon_y as u32 - 2);
     let blueness = |c: Vec3| c.z / c.x;
-    eprintln!("zenith {top} (b/r {:.2}), near horizon {near_horizon} (b/r {:.2})", blueness(top), blueness(near_horizon));
+    eprintln!(
+        "zenith {top} (b/r {:.2}), near horizon {near_horizon} (b/r {:.2})",
+        blueness(top),
+        blueness(near_horizon)
+    );
     assert!(
         blueness(top) > 1.3 * blueness(near_horizon),
         "zenith blue/red {:.2} should exceed the horizon's {:.2}",
@@ -99,7 +104,9 @@ fn sun_disk_is_where_the_camera_sees_it() {
         }
     }
     let ratio = energy / scene.sun.illuminance_lux;
-    eprintln!("sun at ({bx}, {by}) vs projected ({sx:.1}, {sy:.1}); {best:.3e} vs sky {sky:.3e}; energy ratio {ratio:.3}");
+    eprintln!(
+        "sun at ({bx}, {by}) vs projected ({sx:.1}, {sy:.1}); {best:.3e} vs sky {sky:.3e}; energy ratio {ratio:.3}"
+    );
     assert!((0.6..1.0).contains(&ratio), "sun disk carries {ratio:.3} of the top-of-atmosphere illuminance");
 }
 
@@ -129,7 +136,8 @@ fn ground_lies_below_the_horizon() {
 fn default_scene_with_clouds_is_finite_and_has_clouds() {
     let Some(ctx) = context() else { return };
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/default.toml");
-    let cloudy = Scene::load(std::path::Path::new(path), &["clouds.lut_quality=low".to_owned()]).expect("default scene loads");
+    let cloudy =
+        Scene::load(std::path::Path::new(path), &["clouds.lut_quality=low".to_owned()]).expect("default scene loads");
     let clear = default_scene(&[]);
     let with = cumulus::render_image(&ctx, &cloudy, SIZE).unwrap();
     let without = cumulus::render_image(&ctx, &clear, SIZE).unwrap();
@@ -150,7 +158,11 @@ fn half_resolution_clouds_upsample_close_to_full_resolution() {
     let Some(ctx) = context() else { return };
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/default.toml");
     let at = |scale: u32| {
-        let s = Scene::load(std::path::Path::new(path), &["clouds.lut_quality=low".to_owned(), format!("render.cloud_scale={scale}")]).unwrap();
+        let s = Scene::load(
+            std::path::Path::new(path),
+            &["clouds.lut_quality=low".to_owned(), format!("render.cloud_scale={scale}")],
+        )
+        .unwrap();
         cumulus::render_image(&ctx, &s, SIZE).unwrap()
     };
     let (full, half) = (at(1), at(2));
@@ -173,7 +185,12 @@ fn occlusion_none_removes_the_cloud_shadows() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/default.toml");
     // From above, looking down at the ground under the clouds.
     let at = |occlusion: &str| {
-        let sets = ["clouds.lut_quality=low".to_owned(), "camera.position_m=[0, 6000, 0]".to_owned(), "camera.pitch_deg=-60".to_owned(), format!("render.occlusion=\"{occlusion}\"")];
+        let sets = [
+            "clouds.lut_quality=low".to_owned(),
+            "camera.position_m=[0, 6000, 0]".to_owned(),
+            "camera.pitch_deg=-60".to_owned(),
+            format!("render.occlusion=\"{occlusion}\""),
+        ];
         let s = Scene::load(std::path::Path::new(path), &sets).unwrap();
         let img = cumulus::render_image(&ctx, &s, SIZE).unwrap();
         // The darkest tenth of the view: the ground in the clouds' shadows. (The clouds
@@ -194,7 +211,11 @@ fn light_shafts_darken_the_air_in_cloud_shadow_only() {
     let Some(ctx) = context() else { return };
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/default.toml");
     let mean = |sets: &[&str]| {
-        let mut all = vec!["clouds.lut_quality=low".to_owned(), "sun.elevation_deg=12".to_owned(), "sun.azimuth_deg=20".to_owned()];
+        let mut all = vec![
+            "clouds.lut_quality=low".to_owned(),
+            "sun.elevation_deg=12".to_owned(),
+            "sun.azimuth_deg=20".to_owned(),
+        ];
         all.extend(sets.iter().map(|s| (*s).to_owned()));
         let img = cumulus::render_image(&ctx, &Scene::load(std::path::Path::new(path), &all).unwrap(), SIZE).unwrap();
         assert!(img.hdr.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)));
@@ -204,6 +225,7 @@ fn light_shafts_darken_the_air_in_cloud_shadow_only() {
     eprintln!("mean radiance with shafts {on:.1}, without {off:.1}");
     assert!(on < off, "shadowed air scatters less: {on} vs {off}");
     // Without occlusion there are no shadows, so shafts change nothing.
-    let (on, off) = (mean(&["render.occlusion=\"none\""]), mean(&["render.occlusion=\"none\"", "render.light_shafts=false"]));
+    let (on, off) =
+        (mean(&["render.occlusion=\"none\""]), mean(&["render.occlusion=\"none\"", "render.light_shafts=false"]));
     assert!((on - off).abs() <= 1e-6 * off, "{on} vs {off}");
 }

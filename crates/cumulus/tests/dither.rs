@@ -44,7 +44,10 @@ const SPAN: f64 = 0.03;
 fn dithered_gradient(ctx: &GpuContext) -> Vec<u8> {
     let src = format!("{}\n{ENTRY_POINT}", include_str!("../src/compose/tonemap.wgsl"));
     let device = &ctx.device;
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("cumulus.test.dither"), source: wgpu::ShaderSource::Wgsl(src.into()) });
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("cumulus.test.dither"),
+        source: wgpu::ShaderSource::Wgsl(src.into()),
+    });
     let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some("cumulus.test.dither"),
         layout: None,
@@ -94,7 +97,10 @@ fn a_dithered_gradient_has_no_bands_and_keeps_its_mean() {
     let Some(ctx) = common::context() else { return };
     let bytes = dithered_gradient(&ctx);
     let run = longest_row_run(&bytes, 0);
-    eprintln!("longest run of equal codes: {run} pixels (undithered: about {:.0})", f64::from(SIZE[0]) / (SPAN * 255.0));
+    eprintln!(
+        "longest run of equal codes: {run} pixels (undithered: about {:.0})",
+        f64::from(SIZE[0]) / (SPAN * 255.0)
+    );
     assert!(run <= MAX_RUN, "a run of {run} equal pixels: banding");
     // Unbiased: over each 64-column strip (4096 pixels, standard error ~0.008 code) the mean code
     // is the gradient's mean value.
@@ -136,7 +142,8 @@ fn the_clear_sky_shows_no_bands_in_8_bit_outputs() {
         let mut r = Renderer::new(&ctx.device);
         r.prepare(&ctx.device, &ctx.queue, &scene, SIZE).unwrap();
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), &FrameTarget { color: &color, depth: None }).unwrap();
+        r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), &FrameTarget { color: &color, depth: None })
+            .unwrap();
         ctx.queue.submit([encoder.finish()]);
         cumulus::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, &color).unwrap()
     };

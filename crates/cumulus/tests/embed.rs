@@ -3,8 +3,8 @@
 //! caller's colour there under the clouds in front of it).
 
 use cumulus::gpu::{GpuContext, Timer};
-use cumulus::model::field::Particle;
 use cumulus::model::Scene;
+use cumulus::model::field::Particle;
 use cumulus::{CallerDepth, DepthProjection, FrameTarget, Renderer};
 use glam::{Quat, Vec3};
 
@@ -51,13 +51,21 @@ fn depth_of(p: &DepthProjection, z: f32) -> f32 {
 fn caller_depth(ctx: &GpuContext, depth: impl Fn(u32, u32) -> f32) -> wgpu::Texture {
     use wgpu::TextureUsages as U;
     let t = texture(ctx, wgpu::TextureFormat::Depth16Unorm, U::TEXTURE_BINDING | U::COPY_DST, SIZE);
-    let values: Vec<u16> = (0..SIZE[1]).flat_map(|y| (0..SIZE[0]).map(move |x| (x, y))).map(|(x, y)| (depth(x, y).clamp(0.0, 1.0) * 65535.0).round() as u16).collect();
+    let values: Vec<u16> = (0..SIZE[1])
+        .flat_map(|y| (0..SIZE[0]).map(move |x| (x, y)))
+        .map(|(x, y)| (depth(x, y).clamp(0.0, 1.0) * 65535.0).round() as u16)
+        .collect();
     write(ctx, &t, bytemuck::cast_slice(&values), 2);
     t
 }
 
 /// Renders `scene` (or `particles` in it) into a fresh caller target with `depth`; the bytes.
-fn render_into(ctx: &GpuContext, scene: &Scene, particles: Option<&[Particle]>, depth: Option<(&wgpu::Texture, DepthProjection)>) -> Vec<u8> {
+fn render_into(
+    ctx: &GpuContext,
+    scene: &Scene,
+    particles: Option<&[Particle]>,
+    depth: Option<(&wgpu::Texture, DepthProjection)>,
+) -> Vec<u8> {
     let mut r = Renderer::new(&ctx.device);
     match particles {
         Some(p) => r.prepare_with_particles(&ctx.device, &ctx.queue, scene, SIZE, p).unwrap(),
@@ -66,7 +74,10 @@ fn render_into(ctx: &GpuContext, scene: &Scene, particles: Option<&[Particle]>, 
     let color = caller_colour(ctx);
     loop {
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        let target = FrameTarget { color: &color, depth: depth.map(|(texture, projection)| CallerDepth { texture, projection }) };
+        let target = FrameTarget {
+            color: &color,
+            depth: depth.map(|(texture, projection)| CallerDepth { texture, projection }),
+        };
         r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), &target).unwrap();
         ctx.queue.submit([encoder.finish()]);
         if particles.is_some() || !r.grow_if_overflowed(&ctx.device, &ctx.queue, scene, SIZE).unwrap() {
@@ -109,9 +120,17 @@ fn without_caller_geometry_the_frame_is_the_renderers_own() {
     let far_reversed = caller_depth(&ctx, |_, _| 0.0);
     let cleared_reversed = render_into(&ctx, &s, None, Some((&far_reversed, reversed)));
     // sRGB decode in the shader and encode by the target round-trip 8-bit values.
-    assert!(max_diff(&own, &plain, |_, _| true) <= 1, "render_to differs from render: {}", max_diff(&own, &plain, |_, _| true));
+    assert!(
+        max_diff(&own, &plain, |_, _| true) <= 1,
+        "render_to differs from render: {}",
+        max_diff(&own, &plain, |_, _| true)
+    );
     assert_eq!(max_diff(&plain, &cleared, |_, _| true), 0, "a cleared depth buffer changes the image");
-    assert_eq!(max_diff(&plain, &cleared_reversed, |_, _| true), 0, "a cleared reversed-z depth buffer changes the image");
+    assert_eq!(
+        max_diff(&plain, &cleared_reversed, |_, _| true),
+        0,
+        "a cleared reversed-z depth buffer changes the image"
+    );
     // A BGRA surface format gets the same colours.
     let bgra = {
         let mut r = Renderer::new(&ctx.device);
@@ -119,13 +138,18 @@ fn without_caller_geometry_the_frame_is_the_renderers_own() {
         use wgpu::TextureUsages as U;
         let color = texture(&ctx, wgpu::TextureFormat::Bgra8UnormSrgb, U::RENDER_ATTACHMENT | U::COPY_SRC, SIZE);
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), &FrameTarget { color: &color, depth: None }).unwrap();
+        r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), &FrameTarget { color: &color, depth: None })
+            .unwrap();
         ctx.queue.submit([encoder.finish()]);
         let mut bytes = cumulus::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, &color).unwrap();
         bytes.chunks_mut(4).for_each(|p| p.swap(0, 2));
         bytes
     };
-    assert!(max_diff(&plain, &bgra, |_, _| true) <= 1, "Bgra8UnormSrgb differs by {}", max_diff(&plain, &bgra, |_, _| true));
+    assert!(
+        max_diff(&plain, &bgra, |_, _| true) <= 1,
+        "Bgra8UnormSrgb differs by {}",
+        max_diff(&plain, &bgra, |_, _| true)
+    );
     // And the caller's colour is gone: sky and ground replace it.
     assert!((0..SIZE[0]).all(|x| px(&plain, x, SIZE[1] / 4) != CALLER));
 }
@@ -152,7 +176,16 @@ fn a_near_occluder_keeps_the_callers_colour_and_nothing_else_changes() {
 }
 
 fn sphere(c: Vec3, r: f32) -> Particle {
-    Particle { center: c.to_array(), density: 1.0, semi_axes: [r; 3], morph: 1.0, rotation: Quat::IDENTITY.to_array(), id: 0, flags: 1, sun_optical_depth: [0.0; 2] }
+    Particle {
+        center: c.to_array(),
+        density: 1.0,
+        semi_axes: [r; 3],
+        morph: 1.0,
+        rotation: Quat::IDENTITY.to_array(),
+        id: 0,
+        flags: 1,
+        sun_optical_depth: [0.0; 2],
+    }
 }
 
 /// Where world point `p` lands in the image of `s`'s camera, pixels.
@@ -184,7 +217,12 @@ fn geometry_between_two_clouds_hides_the_farther_only() {
     let free = render_into(&ctx, &s, Some(&[near, far]), None);
     let (nx, ny) = project(&s, near_c);
     let (fx, fy) = project(&s, far_c);
-    eprintln!("near cloud at ({nx}, {ny}): {:?}; far cloud at ({fx}, {fy}): {:?}, without the wall {:?}", px(&both, nx, ny), px(&both, fx, fy), px(&free, fx, fy));
+    eprintln!(
+        "near cloud at ({nx}, {ny}): {:?}; far cloud at ({fx}, {fy}): {:?}, without the wall {:?}",
+        px(&both, nx, ny),
+        px(&both, fx, fy),
+        px(&free, fx, fy)
+    );
     // The nearer cloud stays in front of the wall: opaque at its centre, as without the wall.
     assert_ne!(px(&both, nx, ny), CALLER);
     let centre = px(&both, nx, ny);
@@ -194,7 +232,10 @@ fn geometry_between_two_clouds_hides_the_farther_only() {
     // without it, while without the wall it is there.
     assert_eq!(px(&both, fx, fy), CALLER);
     assert_eq!(max_diff(&both, &near_only, |_, _| true), 0, "the hidden cloud changed the frame");
-    assert!(max_diff(&free, &both, |x, y| x.abs_diff(fx) < 3 && y.abs_diff(fy) < 3) > 20, "the far cloud should show without the wall");
+    assert!(
+        max_diff(&free, &both, |x, y| x.abs_diff(fx) < 3 && y.abs_diff(fy) < 3) > 20,
+        "the far cloud should show without the wall"
+    );
 }
 
 #[test]
@@ -232,7 +273,8 @@ fn an_hdr_target_holds_exposed_linear_radiance() {
     use wgpu::TextureUsages as U;
     let color = texture(&ctx, wgpu::TextureFormat::Rgba16Float, U::RENDER_ATTACHMENT | U::COPY_SRC, SIZE);
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
-    r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), &FrameTarget { color: &color, depth: None }).unwrap();
+    r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), &FrameTarget { color: &color, depth: None })
+        .unwrap();
     ctx.queue.submit([encoder.finish()]);
     let got = cumulus::gpu::read_texture_rgba16f(&ctx.device, &ctx.queue, &color).unwrap();
     let exposure = cumulus::atmosphere::uniforms::exposure_from_ev100(s.render.exposure_ev100);
@@ -256,7 +298,9 @@ fn bad_targets_are_named_errors() {
     let mut r = Renderer::new(&ctx.device);
     let color = caller_colour(&ctx);
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
-    let mut try_render = |r: &mut Renderer, target: &FrameTarget| r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), target).unwrap_err().to_string();
+    let mut try_render = |r: &mut Renderer, target: &FrameTarget| {
+        r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), target).unwrap_err().to_string()
+    };
     assert!(try_render(&mut r, &FrameTarget { color: &color, depth: None }).contains("before prepare"));
     r.prepare(&ctx.device, &ctx.queue, &s, [SIZE[0] / 2, SIZE[1]]).unwrap();
     let e = try_render(&mut r, &FrameTarget { color: &color, depth: None });
@@ -268,11 +312,15 @@ fn bad_targets_are_named_errors() {
     assert!(e.contains("colour format") && e.contains("Rgba32Float") && e.contains("Rgba8UnormSrgb"), "{e}");
     let unbound = texture(&ctx, wgpu::TextureFormat::Depth32Float, U::RENDER_ATTACHMENT, SIZE);
     let projection = DepthProjection { near_m: 1.0, far_m: 100.0, reversed_z: false };
-    let e = try_render(&mut r, &FrameTarget { color: &color, depth: Some(CallerDepth { texture: &unbound, projection }) });
+    let e =
+        try_render(&mut r, &FrameTarget { color: &color, depth: Some(CallerDepth { texture: &unbound, projection }) });
     assert!(e.contains("caller depth usage") && e.contains("TEXTURE_BINDING"), "{e}");
     let depth = caller_depth(&ctx, |_, _| 1.0);
     let bad = DepthProjection { near_m: 0.0, ..projection };
-    let e = try_render(&mut r, &FrameTarget { color: &color, depth: Some(CallerDepth { texture: &depth, projection: bad }) });
+    let e = try_render(
+        &mut r,
+        &FrameTarget { color: &color, depth: Some(CallerDepth { texture: &depth, projection: bad }) },
+    );
     assert!(e.contains("caller depth projection"), "{e}");
     let e = try_render(&mut r, &FrameTarget { color: &depth, depth: None });
     assert!(e.contains("colour format") && e.contains("Depth16Unorm"), "{e}");

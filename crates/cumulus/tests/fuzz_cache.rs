@@ -4,7 +4,7 @@
 //! beyond the file, every section inside it). `CUMULUS_FUZZ_CASES` sets the cases (a long run:
 //! `CUMULUS_FUZZ_CASES=200000 cargo test -p cumulus --test fuzz_cache --release`).
 
-use cumulus::lut::cache::{decode, encode, Section};
+use cumulus::lut::cache::{Section, decode, encode};
 use proptest::prelude::*;
 
 fn cases(default: u32) -> u32 {
@@ -12,7 +12,8 @@ fn cases(default: u32) -> u32 {
 }
 
 fn sections() -> impl Strategy<Value = Vec<Section>> {
-    let section = ("[a-z_]{0,12}", any::<[u32; 4]>(), prop::collection::vec(any::<u8>(), 0..64)).prop_map(|(name, dims, data)| Section { name, dims, data });
+    let section = ("[a-z_]{0,12}", any::<[u32; 4]>(), prop::collection::vec(any::<u8>(), 0..64))
+        .prop_map(|(name, dims, data)| Section { name, dims, data });
     prop::collection::vec(section, 0..4)
 }
 
@@ -29,8 +30,10 @@ fn damage() -> impl Strategy<Value = Damage> {
     prop_oneof![
         (any::<prop::sample::Index>(), 1..=255u8).prop_map(|(i, b)| Damage::Flip(i, b)),
         any::<prop::sample::Index>().prop_map(Damage::Cut),
-        (any::<prop::sample::Index>(), prop::collection::vec(any::<u8>(), 1..16)).prop_map(|(i, b)| Damage::Insert(i, b)),
-        (any::<prop::sample::Index>(), prop::sample::select(vec![u32::MAX, u32::MAX / 2, 1 << 31, 1 << 20, 0])).prop_map(|(i, v)| Damage::Huge(i, v)),
+        (any::<prop::sample::Index>(), prop::collection::vec(any::<u8>(), 1..16))
+            .prop_map(|(i, b)| Damage::Insert(i, b)),
+        (any::<prop::sample::Index>(), prop::sample::select(vec![u32::MAX, u32::MAX / 2, 1 << 31, 1 << 20, 0]))
+            .prop_map(|(i, v)| Damage::Huge(i, v)),
     ]
 }
 

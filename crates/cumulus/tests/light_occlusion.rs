@@ -6,10 +6,12 @@ mod common;
 
 use cumulus::field::CloudField;
 use cumulus::gpu::{GpuContext, Timer};
-use cumulus::light::{light_basis, LightOcclusion, LightSettings};
-use cumulus::model::field::occlusion::{optical_depth_toward_sun, particle_sun_optical_depth, unpack_near, MIN_TRANSMITTANCE};
-use cumulus::model::field::{CoverageMaps, Particle};
+use cumulus::light::{LightOcclusion, LightSettings, light_basis};
 use cumulus::model::Scene;
+use cumulus::model::field::occlusion::{
+    MIN_TRANSMITTANCE, optical_depth_toward_sun, particle_sun_optical_depth, unpack_near,
+};
+use cumulus::model::field::{CoverageMaps, Particle};
 use cumulus::model::rng::SplitMix64;
 use glam::{Quat, Vec3};
 
@@ -25,7 +27,11 @@ fn random_field(n: usize, seed: u64) -> Vec<Particle> {
     let mut rng = SplitMix64(seed);
     (0..n)
         .map(|i| {
-            let c = Vec3::new(4000.0 * rng.next_f32() - 2000.0, 1500.0 + 1000.0 * rng.next_f32(), 4000.0 * rng.next_f32() - 2000.0);
+            let c = Vec3::new(
+                4000.0 * rng.next_f32() - 2000.0,
+                1500.0 + 1000.0 * rng.next_f32(),
+                4000.0 * rng.next_f32() - 2000.0,
+            );
             let a = 80.0 + 220.0 * rng.next_f32();
             Particle {
                 center: c.to_array(),
@@ -42,14 +48,30 @@ fn random_field(n: usize, seed: u64) -> Vec<Particle> {
 }
 
 /// A field with room for `particles`, loaded with them, and its light view, run once.
-fn run(ctx: &GpuContext, particles: &[Particle], toward_sun: Vec3, settings: LightSettings) -> (CloudField, LightOcclusion) {
+fn run(
+    ctx: &GpuContext,
+    particles: &[Particle],
+    toward_sun: Vec3,
+    settings: LightSettings,
+) -> (CloudField, LightOcclusion) {
     let (field, light) = run_with_capacity(ctx, particles, toward_sun, settings, 1 << 16);
     assert!(light.bins.needed(&ctx.device, &ctx.queue).unwrap() <= light.bins.capacity);
     (field, light)
 }
 
-fn run_with_capacity(ctx: &GpuContext, particles: &[Particle], toward_sun: Vec3, settings: LightSettings, capacity: u32) -> (CloudField, LightOcclusion) {
-    let scene = Scene::parse("", "test", &["clouds.rings=1".into(), "clouds.cells_per_ring=32".into(), "clouds.layers=2".into()]).unwrap();
+fn run_with_capacity(
+    ctx: &GpuContext,
+    particles: &[Particle],
+    toward_sun: Vec3,
+    settings: LightSettings,
+    capacity: u32,
+) -> (CloudField, LightOcclusion) {
+    let scene = Scene::parse(
+        "",
+        "test",
+        &["clouds.rings=1".into(), "clouds.cells_per_ring=32".into(), "clouds.layers=2".into()],
+    )
+    .unwrap();
     let maps = CoverageMaps::new(&scene.clouds).unwrap();
     let field = CloudField::new(&ctx.device, &ctx.queue, &scene.clouds, &maps).unwrap();
     field.load(&ctx.queue, particles).unwrap();
@@ -87,7 +109,8 @@ fn particle_optical_depths_match_brute_force_ray_casting() {
         for (i, p) in particles.iter().enumerate() {
             let g = gpu.iter().find(|q| q.id == p.id).unwrap().sun_optical_depth;
             let [above_near, below_near] = unpack_near(g[1]);
-            let [above, c_above_near, c_below_near] = particle_sun_optical_depth(&particles, i, toward_sun, SIGMA, DIFFUSION_LENGTH_M);
+            let [above, c_above_near, c_below_near] =
+                particle_sun_optical_depth(&particles, i, toward_sun, SIGMA, DIFFUSION_LENGTH_M);
             // Relative to the depth, with a floor where it is small; the near depths are f16
             // (relative precision 2^-11) on the GPU.
             let error = |g: f32, c: f32| (g - c).abs() / c.max(1.0);
@@ -103,11 +126,18 @@ fn particle_optical_depths_match_brute_force_ray_casting() {
                 worst = worst.max(error(below_near, c_below_near) - 1e-3);
                 below_seen += usize::from(c_below_near > 0.0);
             } else {
-                assert!((1.0 - MEAN_COSINE) * below_near > 0.99 * DEEP_BELOW, "particle {i}: GPU {below_near}, CPU {c_below_near}");
+                assert!(
+                    (1.0 - MEAN_COSINE) * below_near > 0.99 * DEEP_BELOW,
+                    "particle {i}: GPU {below_near}, CPU {c_below_near}"
+                );
             }
         }
     }
-    eprintln!("optical depths vs brute force: mean relative error {:.2e}, max {:.2e} over {count} particles ({below_seen} with cloud below)", sum / f64::from(count), worst);
+    eprintln!(
+        "optical depths vs brute force: mean relative error {:.2e}, max {:.2e} over {count} particles ({below_seen} with cloud below)",
+        sum / f64::from(count),
+        worst
+    );
     assert!(count > 500 && below_seen > 300, "{count} {below_seen}");
     assert!(worst < 1e-3, "max relative error {worst}");
 }
@@ -126,7 +156,8 @@ fn an_unoccluded_particle_sees_the_sun_and_one_behind_a_dense_row_does_not() {
         sun_optical_depth: [0.0; 2],
     };
     // The sun straight up: a row of dense particles above particle 0, nothing above particle 1.
-    let mut particles = vec![sphere(Vec3::new(0.0, 1500.0, 0.0), 100.0, 1.0, 0), sphere(Vec3::new(3000.0, 1500.0, 0.0), 100.0, 1.0, 1)];
+    let mut particles =
+        vec![sphere(Vec3::new(0.0, 1500.0, 0.0), 100.0, 1.0, 0), sphere(Vec3::new(3000.0, 1500.0, 0.0), 100.0, 1.0, 1)];
     for k in 0..5 {
         particles.push(sphere(Vec3::new(0.0, 1800.0 + 250.0 * k as f32, 0.0), 120.0, 1.0, 2 + k));
     }
@@ -140,7 +171,11 @@ fn an_unoccluded_particle_sees_the_sun_and_one_behind_a_dense_row_does_not() {
     // Under the top of the row: four chords of 240 m and particle 0's 200 m, nearness-weighted
     // over 1 km (the nearest chord counts almost whole, the farthest about half).
     let [above_near, below_near] = unpack_near(tau(6)[1]);
-    assert!(above_near == 0.0 && below_near > 12.0 && below_near < 23.2, "the cloud under the top of the row: {:?}", tau(6));
+    assert!(
+        above_near == 0.0 && below_near > 12.0 && below_near < 23.2,
+        "the cloud under the top of the row: {:?}",
+        tau(6)
+    );
 }
 
 #[test]
@@ -150,7 +185,9 @@ fn the_map_matches_brute_force_ray_casting_at_random_texels() {
     let particles = random_field(300, 9);
     let settings = LightSettings { tiles: 48, map_size: 96 };
     let (_, light) = run(&ctx, &particles, toward_sun, settings);
-    let map: Vec<f32> = bytemuck::pod_collect_to_vec(&cumulus::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, &light.map).unwrap());
+    let map: Vec<f32> = bytemuck::pod_collect_to_vec(
+        &cumulus::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, &light.map).unwrap(),
+    );
     let (lo, hi) = light.read_bounds(&ctx.device, &ctx.queue).unwrap();
     let (right, up) = light_basis(toward_sun);
     let mut rng = SplitMix64(5);
@@ -180,10 +217,15 @@ fn the_map_matches_brute_force_ray_casting_at_random_texels() {
 fn tile_ranges_hold_their_tiles_keys_sorted_from_the_sun() {
     let Some(ctx) = common::context() else { return };
     let particles = random_field(200, 4);
-    let (_, light) = run(&ctx, &particles, Vec3::new(0.1, 0.7, 0.5).normalize(), LightSettings { tiles: 16, map_size: 16 });
+    let (_, light) =
+        run(&ctx, &particles, Vec3::new(0.1, 0.7, 0.5).normalize(), LightSettings { tiles: 16, map_size: 16 });
     let bins = &light.bins;
     let n = bins.needed(&ctx.device, &ctx.queue).unwrap();
-    let read = |b: &wgpu::Buffer, bytes: u64| -> Vec<u32> { bytemuck::pod_collect_to_vec(&cumulus::gpu::readback::read_buffer(&ctx.device, &ctx.queue, b, 0, bytes).unwrap()) };
+    let read = |b: &wgpu::Buffer, bytes: u64| -> Vec<u32> {
+        bytemuck::pod_collect_to_vec(
+            &cumulus::gpu::readback::read_buffer(&ctx.device, &ctx.queue, b, 0, bytes).unwrap(),
+        )
+    };
     let keys = read(&bins.keys, 4 * u64::from(n));
     let ranges = read(&bins.ranges, 8 * u64::from(bins.tiles));
     assert!(keys.windows(2).all(|w| w[0] <= w[1]), "keys sorted");

@@ -11,7 +11,8 @@ mod common;
 use common::context;
 
 fn load_or_compute(ctx: &GpuContext, settings: &LutSettings, path: &Path) -> (ParticleLuts, LutSource) {
-    ParticleLuts::load_or_compute(&ctx.device, &ctx.queue, settings, Some(path), &mut Timer::disabled(), &mut |_, _| {}).unwrap()
+    ParticleLuts::load_or_compute(&ctx.device, &ctx.queue, settings, Some(path), &mut Timer::disabled(), &mut |_, _| {})
+        .unwrap()
 }
 
 /// A damaged cache file: what was done to it, its bytes, and the reason it must be refused for.
@@ -37,8 +38,24 @@ fn cache_is_used_only_when_it_matches() {
     let good = std::fs::read(&path).unwrap();
     let cases: [DamagedCache; 4] = [
         ("truncated", good[..good.len() / 3].to_vec(), |m| matches!(m, CacheMiss::Truncated)),
-        ("bit flip", { let mut b = good.clone(); b[good.len() / 2] ^= 4; b }, |m| matches!(m, CacheMiss::ChecksumMismatch)),
-        ("wrong version", { let mut b = good.clone(); b[8] = b[8].wrapping_add(1); b }, |m| matches!(m, CacheMiss::WrongVersion { .. })),
+        (
+            "bit flip",
+            {
+                let mut b = good.clone();
+                b[good.len() / 2] ^= 4;
+                b
+            },
+            |m| matches!(m, CacheMiss::ChecksumMismatch),
+        ),
+        (
+            "wrong version",
+            {
+                let mut b = good.clone();
+                b[8] = b[8].wrapping_add(1);
+                b
+            },
+            |m| matches!(m, CacheMiss::WrongVersion { .. }),
+        ),
         ("not a cache", b"PNG...".to_vec(), |m| matches!(m, CacheMiss::NotACache)),
     ];
     for (what, bytes, expected) in cases {

@@ -53,10 +53,8 @@ fn shader_source() -> String {
 /// The phase functions of the table: HG across its range (the forward peak at g = 0.9999 is
 /// 3e7 per steradian) and the Jendersie–d'Eon fit across its diameter range.
 fn phase_functions() -> Vec<PhaseFunction> {
-    let mut out: Vec<PhaseFunction> = [-0.9, -0.3, 0.0, 0.5, 0.85, 0.99, 0.9999]
-        .into_iter()
-        .map(PhaseFunction::henyey_greenstein)
-        .collect();
+    let mut out: Vec<PhaseFunction> =
+        [-0.9, -0.3, 0.0, 0.5, 0.85, 0.99, 0.9999].into_iter().map(PhaseFunction::henyey_greenstein).collect();
     out.extend([5.0, 10.0, 20.0, 40.0, 50.0].into_iter().map(PhaseFunction::hg_draine));
     out
 }
@@ -72,7 +70,8 @@ fn cosines() -> Vec<f32> {
 
 #[test]
 fn phase_wgsl_validates_with_naga() {
-    let module = naga::front::wgsl::parse_str(&shader_source()).unwrap_or_else(|e| panic!("{}", e.emit_to_string(&shader_source())));
+    let module = naga::front::wgsl::parse_str(&shader_source())
+        .unwrap_or_else(|e| panic!("{}", e.emit_to_string(&shader_source())));
     naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
         .validate(&module)
         .unwrap_or_else(|e| panic!("{}", e.emit_to_string(&shader_source())));
@@ -128,9 +127,13 @@ fn phase_wgsl_matches_cpu_twin() {
             wgpu::BindGroupEntry { binding: 1, resource: output.as_entire_binding() },
         ],
     });
-    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.test.phase") });
+    let mut encoder =
+        device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.test.phase") });
     {
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("cumulus.test.phase"), timestamp_writes: None });
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("cumulus.test.phase"),
+            timestamp_writes: None,
+        });
         pass.set_pipeline(&pipeline);
         pass.set_bind_group(0, Some(&bind_group), &[]);
         pass.dispatch_workgroups(count.div_ceil(WORKGROUP_SIZE), 1, 1);

@@ -12,7 +12,12 @@ use wgpu::util::DeviceExt;
 
 /// `n` random keys: all 32 bits, or below `range`.
 fn random_keys(rng: &mut SplitMix64, n: usize, range: Option<u32>) -> Vec<u32> {
-    (0..n).map(|_| { let x = rng.next_u64() as u32; range.map_or(x, |r| x % r) }).collect()
+    (0..n)
+        .map(|_| {
+            let x = rng.next_u64() as u32;
+            range.map_or(x, |r| x % r)
+        })
+        .collect()
 }
 
 /// A sort input on the GPU: `keys` and `values` buffers of `len` elements and a count buffer.
@@ -37,7 +42,11 @@ fn upload(ctx: &GpuContext, keys: &[u32], count: u32, count_offset: u64) -> Inpu
     let values: Vec<u32> = (0..keys.len() as u32).collect();
     let mut counts = vec![0xdead_beefu32; (count_offset / 4 + 2) as usize];
     counts[(count_offset / 4) as usize] = count;
-    Input { keys: storage(ctx, "test.keys", keys), values: storage(ctx, "test.values", &values), count: storage(ctx, "test.count", &counts) }
+    Input {
+        keys: storage(ctx, "test.keys", keys),
+        values: storage(ctx, "test.values", &values),
+        count: storage(ctx, "test.count", &counts),
+    }
 }
 
 fn read_u32(ctx: &GpuContext, buffer: &wgpu::Buffer) -> Vec<u32> {
@@ -73,14 +82,31 @@ fn check(ctx: &GpuContext, input: &Input, keys: &[u32], count: u32, capacity: u3
 
 /// Sorts `keys` on the GPU with count `count`, and checks. Buffers must hold the capacity:
 /// shorter `keys` are padded with a pattern that must stay in place.
-fn sort_and_check(ctx: &GpuContext, sort: &RadixSort, keys: &[u32], count: u32, count_offset: u64, key_bits: u32, what: &str) {
+fn sort_and_check(
+    ctx: &GpuContext,
+    sort: &RadixSort,
+    keys: &[u32],
+    count: u32,
+    count_offset: u64,
+    key_bits: u32,
+    what: &str,
+) {
     let mut keys = keys.to_vec();
     let len = keys.len();
     keys.extend((len as u32..sort.capacity()).map(|i| i.wrapping_mul(0x9e37_79b9)));
     let keys = &keys[..];
     let input = upload(ctx, keys, count, count_offset);
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
-    sort.encode(&ctx.device, &mut encoder, &mut Timer::disabled(), &input.keys, &input.values, &input.count, count_offset, key_bits);
+    sort.encode(
+        &ctx.device,
+        &mut encoder,
+        &mut Timer::disabled(),
+        &input.keys,
+        &input.values,
+        &input.count,
+        count_offset,
+        key_bits,
+    );
     ctx.queue.submit([encoder.finish()]);
     check(ctx, &input, keys, count, sort.capacity(), key_bits, what);
 }
@@ -111,7 +137,8 @@ fn many_duplicates_stay_in_input_order() {
     let reversed: Vec<u32> = sorted.iter().rev().copied().collect();
     sort_and_check(&ctx, &sort, &reversed, 20_000, 0, 32, "reversed keys");
     // Extreme keys.
-    let extremes: Vec<u32> = (0..5000u32).map(|i| [u32::MAX, 0, 0x8000_0000, 0x7fff_ffff][(i * 7 % 4) as usize]).collect();
+    let extremes: Vec<u32> =
+        (0..5000u32).map(|i| [u32::MAX, 0, 0x8000_0000, 0x7fff_ffff][(i * 7 % 4) as usize]).collect();
     sort_and_check(&ctx, &sort, &extremes, 5000, 0, 32, "extreme keys");
 }
 
@@ -167,11 +194,28 @@ fn several_sorts_in_one_submission() {
         .collect();
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
     for ((_, input), &(_, bits)) in data.iter().zip(&cases) {
-        sort.encode(&ctx.device, &mut encoder, &mut Timer::disabled(), &input.keys, &input.values, &input.count, 8, bits);
+        sort.encode(
+            &ctx.device,
+            &mut encoder,
+            &mut Timer::disabled(),
+            &input.keys,
+            &input.values,
+            &input.count,
+            8,
+            bits,
+        );
     }
     ctx.queue.submit([encoder.finish()]);
     for ((keys, input), &(count, bits)) in data.iter().zip(&cases) {
-        check(&ctx, input, keys, count, sort.capacity(), bits, &format!("sort of {count} pairs, {bits} bits, in a batch"));
+        check(
+            &ctx,
+            input,
+            keys,
+            count,
+            sort.capacity(),
+            bits,
+            &format!("sort of {count} pairs, {bits} bits, in a batch"),
+        );
     }
 }
 

@@ -2,25 +2,41 @@
 
 mod common;
 
-use cumulus::gpu::{GpuContext, Timer};
-use cumulus::model::field::Particle;
-use cumulus::model::Scene;
 use cumulus::Renderer;
+use cumulus::gpu::{GpuContext, Timer};
+use cumulus::model::Scene;
+use cumulus::model::field::Particle;
 use glam::{Quat, Vec3};
 
 const SIZE: [u32; 2] = [96, 64];
 
 fn scene(extra: &[&str]) -> Scene {
-    let mut sets: Vec<String> = ["clouds.lut_quality=low", "render.cloud_scale=1", "clouds.rings=1", "clouds.cells_per_ring=16", "camera.position_m=[0, 300, 0]", "camera.pitch_deg=10"]
-        .iter()
-        .map(|s| (*s).to_owned())
-        .collect();
+    let mut sets: Vec<String> = [
+        "clouds.lut_quality=low",
+        "render.cloud_scale=1",
+        "clouds.rings=1",
+        "clouds.cells_per_ring=16",
+        "camera.position_m=[0, 300, 0]",
+        "camera.pitch_deg=10",
+    ]
+    .iter()
+    .map(|s| (*s).to_owned())
+    .collect();
     sets.extend(extra.iter().map(|s| (*s).to_owned()));
     Scene::parse("", "test", &sets).unwrap()
 }
 
 fn sphere(c: Vec3, r: f32, density: f32) -> Particle {
-    Particle { center: c.to_array(), density, semi_axes: [r; 3], morph: 1.0, rotation: Quat::IDENTITY.to_array(), id: 0, flags: 1, sun_optical_depth: [0.0; 2] }
+    Particle {
+        center: c.to_array(),
+        density,
+        semi_axes: [r; 3],
+        morph: 1.0,
+        rotation: Quat::IDENTITY.to_array(),
+        id: 0,
+        flags: 1,
+        sun_optical_depth: [0.0; 2],
+    }
 }
 
 /// Cloud radiance + transmittance per pixel.
@@ -95,7 +111,11 @@ fn the_ray_march_converges_to_the_lut_transmittance_of_a_particle() {
     let p = sphere(eye + s.camera.forward() * 2500.0, 350.0, 0.3);
     let volume = render(&ctx, &scene(&["render.mode=\"volume\""]), &[p]);
     let error = |steps: u32| {
-        let marched = render(&ctx, &scene(&["render.mode=\"raymarch\"", &format!("render.raymarch_steps={steps}"), "render.shadow_steps=2"]), &[p]);
+        let marched = render(
+            &ctx,
+            &scene(&["render.mode=\"raymarch\"", &format!("render.raymarch_steps={steps}"), "render.shadow_steps=2"]),
+            &[p],
+        );
         let (mut sum, mut n) = (0.0f64, 0);
         for (v, m) in volume.iter().zip(&marched) {
             if v[3] < 0.999 || m[3] < 0.999 {

@@ -31,8 +31,12 @@ fn ground(scene: &Scene, size: [u32; 2]) -> Vec<bool> {
     let mut out = Vec::new();
     for y in 0..size[1] {
         for x in 0..size[0] {
-            let ndc = [2.0 * (f64::from(x) + 0.5) / f64::from(size[0]) - 1.0, 1.0 - 2.0 * (f64::from(y) + 0.5) / f64::from(size[1])];
-            let dir = (forward.as_dvec3() + ndc[0] * tan_x * right.as_dvec3() + ndc[1] * tan_y * up.as_dvec3()).normalize();
+            let ndc = [
+                2.0 * (f64::from(x) + 0.5) / f64::from(size[0]) - 1.0,
+                1.0 - 2.0 * (f64::from(y) + 0.5) / f64::from(size[1]),
+            ];
+            let dir =
+                (forward.as_dvec3() + ndc[0] * tan_x * right.as_dvec3() + ndc[1] * tan_y * up.as_dvec3()).normalize();
             let t = -eye.dot(dir);
             out.push(t > 0.0 && (eye + dir * t).length() < radius * 0.998);
         }
@@ -42,7 +46,8 @@ fn ground(scene: &Scene, size: [u32; 2]) -> Vec<bool> {
 
 fn scene(overrides: &[&str]) -> Scene {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/default.toml");
-    let overrides: Vec<String> = std::iter::once("clouds.lut_quality=low").chain(overrides.iter().copied()).map(str::to_owned).collect();
+    let overrides: Vec<String> =
+        std::iter::once("clouds.lut_quality=low").chain(overrides.iter().copied()).map(str::to_owned).collect();
     Scene::load(std::path::Path::new(path), &overrides).expect("scene loads")
 }
 
@@ -61,11 +66,17 @@ fn check(ctx: &cumulus::gpu::GpuContext, overrides: &[&str], size: [u32; 2], lit
     let black_shaded = a.iter().zip(&b).filter(|(a, b)| **a && !**b).count();
     let black_plain = b.iter().filter(|b| **b).count();
     let pixels = size[0] * size[1];
-    eprintln!("{overrides:?} at {}x{}: {black_shaded} of {pixels} black with occlusion only, {black_plain} black without occlusion", size[0], size[1]);
+    eprintln!(
+        "{overrides:?} at {}x{}: {black_shaded} of {pixels} black with occlusion only, {black_plain} black without occlusion",
+        size[0], size[1]
+    );
     assert_eq!(non_finite(&shaded), 0, "{overrides:?}: NaN or Inf with occlusion");
     assert_eq!(non_finite(&plain), 0, "{overrides:?}: NaN or Inf without occlusion");
     assert_eq!(black_ground, 0, "{overrides:?}: {black_ground} pixels of sunlit ground exactly black");
-    assert!(!lit || black_plain == 0, "{overrides:?}: {black_plain} of {pixels} pixels exactly black without occlusion");
+    assert!(
+        !lit || black_plain == 0,
+        "{overrides:?}: {black_plain} of {pixels} pixels exactly black without occlusion"
+    );
     assert_eq!(black_shaded, 0, "{overrides:?}: {black_shaded} of {pixels} pixels exactly black with occlusion only");
     (black_shaded, black_plain)
 }
@@ -154,35 +165,47 @@ struct Counts {
 /// pixels, pixels black with occlusion that are not black without it, black sunlit ground
 /// (sun above the horizon), and, in daylight from within the lower atmosphere (where every
 /// view ray ends on lit sky, ground or cloud), any black pixel.
-fn grid_case(ctx: &cumulus::gpu::GpuContext, overrides: &[String], size: [u32; 2], sun_deg: f32, altitude_m: f32, counts: &mut Counts) {
+fn grid_case(
+    ctx: &cumulus::gpu::GpuContext,
+    overrides: &[String],
+    size: [u32; 2],
+    sun_deg: f32,
+    altitude_m: f32,
+    counts: &mut Counts,
+) {
     let overrides: Vec<&str> = overrides.iter().map(String::as_str).collect();
     let mut unshadowed = overrides.clone();
     unshadowed.push("render.occlusion=\"none\"");
     let (shaded_scene, plain_scene) = (scene(&overrides), scene(&unshadowed));
-    let (shaded, plain) = match (cumulus::render_image(ctx, &shaded_scene, size), cumulus::render_image(ctx, &plain_scene, size)) {
-        (Ok(a), Ok(b)) => (a, b),
-        (a, b) => {
-            for e in [a.err(), b.err()].into_iter().flatten() {
-                eprintln!("{overrides:?} at {size:?}: error: {e}");
+    let (shaded, plain) =
+        match (cumulus::render_image(ctx, &shaded_scene, size), cumulus::render_image(ctx, &plain_scene, size)) {
+            (Ok(a), Ok(b)) => (a, b),
+            (a, b) => {
+                for e in [a.err(), b.err()].into_iter().flatten() {
+                    eprintln!("{overrides:?} at {size:?}: error: {e}");
+                }
+                counts.errors += 1;
+                return;
             }
-            counts.errors += 1;
-            return;
-        }
-    };
+        };
     let (a, b) = (black(&shaded), black(&plain));
     let on_ground = ground(&shaded_scene, size);
-    let before = (counts.non_finite, counts.black_with_occlusion_only, counts.black_sunlit_ground, counts.black_daylight);
+    let before =
+        (counts.non_finite, counts.black_with_occlusion_only, counts.black_sunlit_ground, counts.black_daylight);
     counts.scenes += 1;
     counts.pixels += a.len();
     counts.non_finite += non_finite(&shaded) + non_finite(&plain);
     counts.black_with_occlusion_only += a.iter().zip(&b).filter(|(a, b)| **a && !**b).count();
     if sun_deg > 0.0 {
-        counts.black_sunlit_ground += a.iter().zip(&b).zip(&on_ground).filter(|((a, b), g)| **g && (**a || **b)).count();
+        counts.black_sunlit_ground +=
+            a.iter().zip(&b).zip(&on_ground).filter(|((a, b), g)| **g && (**a || **b)).count();
     }
     if sun_deg > 0.0 && altitude_m <= 10_000.0 {
         counts.black_daylight += b.iter().filter(|b| **b).count();
     }
-    if before != (counts.non_finite, counts.black_with_occlusion_only, counts.black_sunlit_ground, counts.black_daylight) {
+    if before
+        != (counts.non_finite, counts.black_with_occlusion_only, counts.black_sunlit_ground, counts.black_daylight)
+    {
         eprintln!("{overrides:?} at {size:?}: {counts:?}");
     }
 }
@@ -244,12 +267,20 @@ fn extreme_scenes_grid() {
         }
     }
     // The lattice at its limits (the largest in CI is a quarter of the particle buffer's).
-    let lattices: &[&str] = if full { &["clouds.rings=8", "clouds.cells_per_ring=256", "clouds.layers=4"] } else { &["clouds.rings=8", "clouds.cells_per_ring=64", "clouds.layers=8"] };
+    let lattices: &[&str] = if full {
+        &["clouds.rings=8", "clouds.cells_per_ring=256", "clouds.layers=4"]
+    } else {
+        &["clouds.rings=8", "clouds.cells_per_ring=64", "clouds.layers=8"]
+    };
     let mut dense: Vec<String> = base.overrides();
     dense.extend(lattices.iter().map(|s| s.to_string()));
     dense.push("clouds.coverage=1".to_owned());
     grid_case(&ctx, &dense, size, base.sun_deg, base.altitude_m, &mut counts);
-    let smallest: Vec<String> = ["clouds.rings=1", "clouds.cells_per_ring=8", "clouds.layers=1"].iter().map(|s| s.to_string()).chain(base.overrides()).collect();
+    let smallest: Vec<String> = ["clouds.rings=1", "clouds.cells_per_ring=8", "clouds.layers=1"]
+        .iter()
+        .map(|s| s.to_string())
+        .chain(base.overrides())
+        .collect();
     grid_case(&ctx, &smallest, size, base.sun_deg, base.altitude_m, &mut counts);
     // Sizes from one pixel to the device's limit (one row of it).
     let limit = ctx.device.limits().max_texture_dimension_2d;
@@ -290,5 +321,16 @@ fn a_frame_too_large_for_the_device_memory_is_an_error() {
 #[test]
 fn the_brightest_cloud_glow_stays_finite() {
     let Some(ctx) = context() else { return };
-    check(&ctx, &["camera.position_m=[0,0.5,0]", "camera.pitch_deg=0", "camera.fov_y_deg=170", "sun.elevation_deg=90", "clouds.coverage=1"], [32, 18], true);
+    check(
+        &ctx,
+        &[
+            "camera.position_m=[0,0.5,0]",
+            "camera.pitch_deg=0",
+            "camera.fov_y_deg=170",
+            "sun.elevation_deg=90",
+            "clouds.coverage=1",
+        ],
+        [32, 18],
+        true,
+    );
 }

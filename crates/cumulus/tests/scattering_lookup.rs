@@ -2,7 +2,7 @@
 //! random configurations, on the GPU.
 
 use cumulus::gpu::Timer;
-use cumulus::lut::scattering::{compute, ScatteringSettings};
+use cumulus::lut::scattering::{ScatteringSettings, compute};
 use cumulus::model::phase::PhaseFunction;
 use cumulus::model::scene::LutQuality;
 use glam::DVec3;
@@ -74,7 +74,10 @@ fn gpu_lookup_matches_cpu_twin() {
 
     let src = format!("{}\n{ENTRY}", include_str!("../src/lut/scattering_lookup.wgsl"));
     let device = &ctx.device;
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: None, source: wgpu::ShaderSource::Wgsl(src.into()) });
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: None,
+        source: wgpu::ShaderSource::Wgsl(src.into()),
+    });
     let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: None,
         layout: None,
@@ -87,7 +90,9 @@ fn gpu_lookup_matches_cpu_twin() {
     let mut info = [0u8; 32];
     info[..16].copy_from_slice(bytemuck::cast_slice(&[ns, np, nv, settings.levels]));
     info[16..20].copy_from_slice(&settings.tau_min.to_le_bytes());
-    let buffer = |contents: &[u8], usage| device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: None, contents, usage });
+    let buffer = |contents: &[u8], usage| {
+        device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: None, contents, usage })
+    };
     let info_buf = buffer(&info, wgpu::BufferUsages::UNIFORM);
     let cases_buf = buffer(bytemuck::cast_slice(&cases), wgpu::BufferUsages::STORAGE);
     let results_bytes = (expected.len() * 32) as u64;
@@ -128,7 +133,8 @@ fn gpu_lookup_matches_cpu_twin() {
     }
     encoder.copy_buffer_to_buffer(&results, 0, &readback, 0, results_bytes);
     ctx.queue.submit([encoder.finish()]);
-    let got: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&cumulus::gpu::readback::map_blocking(device, &readback).unwrap());
+    let got: Vec<[f32; 4]> =
+        bytemuck::pod_collect_to_vec(&cumulus::gpu::readback::map_blocking(device, &readback).unwrap());
 
     let (mut worst_node, mut worst_value) = (0.0f64, 0.0f64);
     for (i, (c, value)) in expected.iter().enumerate() {

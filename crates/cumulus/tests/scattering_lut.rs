@@ -1,7 +1,7 @@
 //! The scattering LUTs of the homogeneous particle: energy balance and order convergence.
 
 use cumulus::gpu::Timer;
-use cumulus::lut::scattering::{compute, ScatteringSettings};
+use cumulus::lut::scattering::{ScatteringSettings, compute};
 use cumulus::model::phase::PhaseFunction;
 use cumulus::model::scene::LutQuality;
 
@@ -20,7 +20,14 @@ fn isotropic_particle_conserves_energy() {
     for l in &lut.levels {
         eprintln!(
             "tau {:7.3}: orders {:3} converged {} single {:.4} multiple {:.4} tail {:.4} transmitted {:.4} -> {:.4}",
-            l.tau, l.orders, l.converged, l.single, l.multiple, l.tail, l.transmitted, l.energy_ratio()
+            l.tau,
+            l.orders,
+            l.converged,
+            l.single,
+            l.multiple,
+            l.tail,
+            l.transmitted,
+            l.energy_ratio()
         );
         assert!((l.energy_ratio() - 1.0).abs() < 0.02, "tau {}: energy ratio {}", l.tau, l.energy_ratio());
         if l.converged {

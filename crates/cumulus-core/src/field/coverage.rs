@@ -151,8 +151,10 @@ pub enum WeatherMapError {
 /// When the file is missing or unreadable, is not a PNG, does not decode, or has a side of 0 or
 /// more than [`MAX_WEATHER_MAP_SIDE`] pixels.
 pub fn load_weather_map(path: &Path) -> Result<Map2, WeatherMapError> {
-    let bytes = read_bytes_capped(path, MAX_WEATHER_MAP_BYTES).map_err(|error| WeatherMapError::Read { path: path.to_path_buf(), error })?;
-    let format = image::guess_format(&bytes).map_err(|_| WeatherMapError::NotPng { path: path.to_path_buf(), found: "unrecognised data".into() })?;
+    let bytes = read_bytes_capped(path, MAX_WEATHER_MAP_BYTES)
+        .map_err(|error| WeatherMapError::Read { path: path.to_path_buf(), error })?;
+    let format = image::guess_format(&bytes)
+        .map_err(|_| WeatherMapError::NotPng { path: path.to_path_buf(), found: "unrecognised data".into() })?;
     if format != image::ImageFormat::Png {
         return Err(WeatherMapError::NotPng { path: path.to_path_buf(), found: format!("{format:?} data") });
     }
@@ -162,7 +164,8 @@ pub fn load_weather_map(path: &Path) -> Result<Map2, WeatherMapError> {
     if !(1..=MAX_WEATHER_MAP_SIDE).contains(&width) || !(1..=MAX_WEATHER_MAP_SIDE).contains(&height) {
         return Err(WeatherMapError::Size { path: path.to_path_buf(), width, height });
     }
-    let image = image::DynamicImage::from_decoder(decoder).map_err(|e| WeatherMapError::Decode { path: path.to_path_buf(), message: e.to_string() })?;
+    let image = image::DynamicImage::from_decoder(decoder)
+        .map_err(|e| WeatherMapError::Decode { path: path.to_path_buf(), message: e.to_string() })?;
     Ok(Map2 { size: [width, height], data: red_channel(&image) })
 }
 
@@ -177,7 +180,10 @@ fn read_bytes_capped(path: &Path, cap: u64) -> std::io::Result<Vec<u8>> {
     let mut bytes = Vec::new();
     std::fs::File::open(path)?.take(cap + 1).read_to_end(&mut bytes)?;
     if bytes.len() as u64 > cap {
-        return Err(std::io::Error::new(std::io::ErrorKind::InvalidData, format!("larger than {cap} bytes, more than a weather map holds")));
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("larger than {cap} bytes, more than a weather map holds"),
+        ));
     }
     Ok(bytes)
 }

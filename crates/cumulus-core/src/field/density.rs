@@ -38,7 +38,13 @@ pub struct Bounds {
 
 /// The field sampled at voxel centres of `res` voxels over `bounds`, x fastest, then y, then z.
 #[must_use]
-pub fn voxelise(particles: &[Particle], model: DensityModel, noise: &NoiseVolume, bounds: Bounds, res: [u32; 3]) -> Vec<f32> {
+pub fn voxelise(
+    particles: &[Particle],
+    model: DensityModel,
+    noise: &NoiseVolume,
+    bounds: Bounds,
+    res: [u32; 3],
+) -> Vec<f32> {
     let [nx, ny, nz] = res.map(|n| n as usize);
     let voxel = (bounds.max - bounds.min) / Vec3::new(nx as f32, ny as f32, nz as f32);
     let centre = |i: usize, j: usize, k: usize| bounds.min + (Vec3::new(i as f32, j as f32, k as f32) + 0.5) * voxel;

@@ -13,7 +13,7 @@
 //! - size, jitter and rotation about the local vertical (the random azimuth of the
 //!   optical-depth lookup) come from a hash of the world cell, layer and seed.
 
-use super::coverage::{pcg_hash, unit, CoverageMaps, DETAIL_PERIOD_M, WEATHER_AMPLITUDE, WEATHER_PERIOD_M};
+use super::coverage::{CoverageMaps, DETAIL_PERIOD_M, WEATHER_AMPLITUDE, WEATHER_PERIOD_M, pcg_hash, unit};
 use super::lattice::Lattice;
 use crate::noise::NoiseVolume;
 use crate::scene::{Clouds, Scene};
@@ -228,7 +228,11 @@ impl FieldParams {
             seed: clouds.seed,
             weather_extent: clouds.weather_map_extent_m,
             detail_offset: drift(f64::from(DETAIL_PERIOD_M)),
-            weather_offset: drift(f64::from(if clouds.weather_map.is_some() { clouds.weather_map_extent_m } else { WEATHER_PERIOD_M })),
+            weather_offset: drift(f64::from(if clouds.weather_map.is_some() {
+                clouds.weather_map_extent_m
+            } else {
+                WEATHER_PERIOD_M
+            })),
             shape_offset: Vec3::new(shape.x, phase, shape.y),
             eye,
             far,
@@ -244,18 +248,30 @@ impl FieldParams {
         let local = if maps.user_weather {
             saturate(maps.weather.sample(p / self.weather_extent - self.weather_offset) * 2.0 * self.coverage)
         } else {
-            saturate(self.coverage + WEATHER_AMPLITUDE * (maps.weather.sample(p / WEATHER_PERIOD_M - self.weather_offset) - 0.5))
+            saturate(
+                self.coverage
+                    + WEATHER_AMPLITUDE * (maps.weather.sample(p / WEATHER_PERIOD_M - self.weather_offset) - 0.5),
+            )
         };
         let q = p / SHAPE_PERIOD_M;
         let evolving = noise.sample_trilinear(Vec3::new(q.x, 0.0, q.y) - self.shape_offset);
-        let detail = maps.detail.sample(p / DETAIL_PERIOD_M - self.detail_offset) + EVOLUTION_AMPLITUDE * (evolving - 0.5);
+        let detail =
+            maps.detail.sample(p / DETAIL_PERIOD_M - self.detail_offset) + EVOLUTION_AMPLITUDE * (evolving - 0.5);
         saturate((local - detail) / COVER_SOFTNESS)
     }
 
     /// The particle of slot (ring, i, j, layer), or `None` where there is none (in the ring's
     /// hole, too light, or culled).
     #[must_use]
-    pub fn particle(&self, maps: &CoverageMaps, noise: &NoiseVolume, ring: u32, i: u32, j: u32, layer: u32) -> Option<Particle> {
+    pub fn particle(
+        &self,
+        maps: &CoverageMaps,
+        noise: &NoiseVolume,
+        ring: u32,
+        i: u32,
+        j: u32,
+        layer: u32,
+    ) -> Option<Particle> {
         let l = &self.lattice;
         if l.in_hole(ring, i, j) {
             return None;
@@ -289,7 +305,13 @@ impl FieldParams {
         }
         // Per-slot random numbers from the world cell, ring, layer and seed.
         let key = pcg_hash(self.seed ^ pcg_hash(cell.x as u32 ^ pcg_hash(cell.y as u32 ^ pcg_hash(ring | layer << 8))));
-        let u = [unit(pcg_hash(key)), unit(pcg_hash(key ^ 1)), unit(pcg_hash(key ^ 2)), unit(pcg_hash(key ^ 3)), unit(pcg_hash(key ^ 4))];
+        let u = [
+            unit(pcg_hash(key)),
+            unit(pcg_hash(key ^ 1)),
+            unit(pcg_hash(key ^ 2)),
+            unit(pcg_hash(key ^ 3)),
+            unit(pcg_hash(key ^ 4)),
+        ];
         let layer_height = self.thickness / layers;
         let height = (layer as f32 + 0.5) * layer_height + (u[1] - 0.5) * 0.25 * layer_height;
         let q = centre / SHAPE_PERIOD_M;
@@ -308,7 +330,10 @@ impl FieldParams {
         let rotation = arc_from_y(up) * Quat::from_rotation_y(std::f32::consts::TAU * u[4]);
         let radius = horizontal.max(vertical);
         let visible = self.frustum.meets_sphere(center, radius);
-        if !self.keep_all && (density * morph < MIN_DENSITY || !(visible || self.frustum.meets_swept_sphere(center, radius, self.toward_sun, self.shadow_reach))) {
+        if !self.keep_all
+            && (density * morph < MIN_DENSITY
+                || !(visible || self.frustum.meets_swept_sphere(center, radius, self.toward_sun, self.shadow_reach)))
+        {
             return None;
         }
         Some(Particle {

@@ -142,7 +142,9 @@ mod tests {
         assert_eq!(l.cells_in_ring(1), 14_400);
         assert_eq!(l.cells(), 61_696);
         assert_eq!(l.slots(), 246_784);
-        let counted: u32 = (0..l.dim()).flat_map(|i| (0..l.dim()).map(move |j| (i, j))).filter(|&(i, j)| !l.in_hole(2, i, j)).count() as u32;
+        let counted: u32 =
+            (0..l.dim()).flat_map(|i| (0..l.dim()).map(move |j| (i, j))).filter(|&(i, j)| !l.in_hole(2, i, j)).count()
+                as u32;
         assert_eq!(counted, l.cells_in_ring(2));
     }
 

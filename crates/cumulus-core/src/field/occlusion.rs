@@ -56,18 +56,33 @@ pub fn mean_fill(model: DensityModel, noise: &NoiseVolume, n: u32) -> f32 {
 /// the parts of chords on the sun's side (t > 0). `sigma` is extinction per unit density
 /// (`extinction · mean_fill`).
 #[must_use]
-pub fn optical_depth_toward_sun(particles: &[Particle], skip: Option<usize>, origin: Vec3, toward_sun: Vec3, sigma: f32) -> f32 {
+pub fn optical_depth_toward_sun(
+    particles: &[Particle],
+    skip: Option<usize>,
+    origin: Vec3,
+    toward_sun: Vec3,
+    sigma: f32,
+) -> f32 {
     weighted_optical_depth(particles, skip, origin, toward_sun, sigma, |t0, t1| (t1 - t0).max(0.0))
 }
 
 /// [`optical_depth_toward_sun`] with each chord `[t0, t1]` (clipped to `t ≥ 0`) measured by
 /// `chord` instead of its length.
-fn weighted_optical_depth(particles: &[Particle], skip: Option<usize>, origin: Vec3, dir: Vec3, sigma: f32, chord: impl Fn(f32, f32) -> f32) -> f32 {
+fn weighted_optical_depth(
+    particles: &[Particle],
+    skip: Option<usize>,
+    origin: Vec3,
+    dir: Vec3,
+    sigma: f32,
+    chord: impl Fn(f32, f32) -> f32,
+) -> f32 {
     particles
         .iter()
         .enumerate()
         .filter(|(i, _)| Some(*i) != skip)
-        .filter_map(|(_, p)| ray_ellipsoid(p, origin, dir).map(|(t0, t1)| chord(t0.max(0.0), t1.max(0.0)) * p.density * p.morph * sigma))
+        .filter_map(|(_, p)| {
+            ray_ellipsoid(p, origin, dir).map(|(t0, t1)| chord(t0.max(0.0), t1.max(0.0)) * p.density * p.morph * sigma)
+        })
         .sum()
 }
 
@@ -92,11 +107,21 @@ pub const SUN_POINT_DEPTH: f32 = 0.8;
 /// ([`near_chord`]), as `[above, above_near, below_near]` (`field::transport` turns them into
 /// the particle's light).
 #[must_use]
-pub fn particle_sun_optical_depth(particles: &[Particle], index: usize, toward_sun: Vec3, sigma: f32, diffusion_length: f32) -> [f32; 3] {
+pub fn particle_sun_optical_depth(
+    particles: &[Particle],
+    index: usize,
+    toward_sun: Vec3,
+    sigma: f32,
+    diffusion_length: f32,
+) -> [f32; 3] {
     let p = &particles[index];
     let (entry, exit) = (sun_point(p, toward_sun), sun_point(p, -toward_sun));
     let above = optical_depth_toward_sun(particles, Some(index), entry, toward_sun, sigma);
-    let near = |origin: Vec3, dir: Vec3| weighted_optical_depth(particles, Some(index), origin, dir, sigma, |t0, t1| near_chord(t0, t1, diffusion_length));
+    let near = |origin: Vec3, dir: Vec3| {
+        weighted_optical_depth(particles, Some(index), origin, dir, sigma, |t0, t1| {
+            near_chord(t0, t1, diffusion_length)
+        })
+    };
     [above, near(entry, toward_sun), near(exit, -toward_sun)]
 }
 

@@ -174,7 +174,10 @@ mod tests {
         // Deep under a thick cloud the diffuse light is the transmitted radiance, ~1/S.
         let deep = particle_light(Column { above: 500.0, above_near: 500.0, ..Column::alone(5.0) }, p);
         let s = (1.0 - G) * 505.0;
-        assert!((deep.sun_diffuse * std::f32::consts::PI * (s + 4.0 / 3.0) - (2.0 / 3.0 + 0.375)).abs() < 0.05, "{deep:?}");
+        assert!(
+            (deep.sun_diffuse * std::f32::consts::PI * (s + 4.0 / 3.0) - (2.0 / 3.0 + 0.375)).abs() < 0.05,
+            "{deep:?}"
+        );
         // The same cloud far toward the sun only screens the particle: its diffuse transmittance
         // lights the particle's own (empty) surroundings, and the sky above it stays open.
         let screened = particle_light(Column { above: 500.0, ..Column::alone(5.0) }, p);

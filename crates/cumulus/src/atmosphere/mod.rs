@@ -79,8 +79,11 @@ pub struct AtmosphereResources {
 impl AtmosphereResources {
     /// GPU bytes of the LUTs and uniforms.
     pub fn bytes(&self) -> u64 {
-        let luts = [&self.transmittance, &self.multiscattering, &self.irradiance, &self.sky_view, &self.aerial_perspective];
-        luts.iter().map(|l| crate::gpu::texture_bytes(&l.texture)).sum::<u64>() + self.atmosphere_buffer.size() + self.frame_buffer.size()
+        let luts =
+            [&self.transmittance, &self.multiscattering, &self.irradiance, &self.sky_view, &self.aerial_perspective];
+        luts.iter().map(|l| crate::gpu::texture_bytes(&l.texture)).sum::<u64>()
+            + self.atmosphere_buffer.size()
+            + self.frame_buffer.size()
     }
 
     fn new(device: &wgpu::Device) -> Self {
@@ -215,7 +218,11 @@ impl Atmosphere {
 }
 
 /// Group 1 of a LUT pass: its storage-texture output at binding 0.
-pub(crate) fn output_bind_group(device: &wgpu::Device, shader: &ComputeShader, view: &wgpu::TextureView) -> wgpu::BindGroup {
+pub(crate) fn output_bind_group(
+    device: &wgpu::Device,
+    shader: &ComputeShader,
+    view: &wgpu::TextureView,
+) -> wgpu::BindGroup {
     device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some(shader.name),
         layout: &shader.pipeline.get_bind_group_layout(1),

@@ -141,19 +141,47 @@ mod tests {
 
     #[test]
     fn atmosphere_layout_matches_wgsl() {
-        assert_layout!(AtmosphereUniform, "Atmosphere", [
-            rayleigh_scattering, mie_scattering, mie_extinction, ozone_absorption, ground_albedo,
-            bottom_radius, top_radius, rayleigh_scale_height, mie_scale_height, ozone_center,
-            ozone_half_width, mie_g, _pad,
-        ]);
+        assert_layout!(
+            AtmosphereUniform,
+            "Atmosphere",
+            [
+                rayleigh_scattering,
+                mie_scattering,
+                mie_extinction,
+                ozone_absorption,
+                ground_albedo,
+                bottom_radius,
+                top_radius,
+                rayleigh_scale_height,
+                mie_scale_height,
+                ozone_center,
+                ozone_half_width,
+                mie_g,
+                _pad,
+            ]
+        );
     }
 
     #[test]
     fn frame_layout_matches_wgsl() {
-        assert_layout!(FrameUniform, "Frame", [
-            camera_position, camera_forward, camera_right, camera_up, sun_direction, sun_illuminance,
-            size, exposure, tonemapper, sun_angular_radius, sun_limb_darkening, _pad,
-        ]);
+        assert_layout!(
+            FrameUniform,
+            "Frame",
+            [
+                camera_position,
+                camera_forward,
+                camera_right,
+                camera_up,
+                sun_direction,
+                sun_illuminance,
+                size,
+                exposure,
+                tonemapper,
+                sun_angular_radius,
+                sun_limb_darkening,
+                _pad,
+            ]
+        );
     }
 
     #[test]

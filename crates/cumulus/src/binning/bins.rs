@@ -4,8 +4,8 @@
 //! into [`TileBins::keys`], [`TileBins::values`] and [`TileBins::key_count`].
 
 use super::sort::RadixSort;
-use crate::gpu::{ComputeShader, Timer};
 use crate::Result;
+use crate::gpu::{ComputeShader, Timer};
 
 /// Keys, values, counts and ranges of one view's tiles.
 pub struct TileBins {
@@ -49,7 +49,9 @@ impl TileBins {
         let depth_bits = (32 - tile_bits).min(DEPTH_BITS);
         let sort = RadixSort::new(device, capacity)?;
         use wgpu::BufferUsages as U;
-        let buffer = |label, size: u64, usage| device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage, mapped_at_creation: false });
+        let buffer = |label, size: u64, usage| {
+            device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage, mapped_at_creation: false })
+        };
         let n = u64::from(capacity.max(1));
         let keys = buffer("cumulus.bins.keys", 4 * n, U::STORAGE | U::COPY_SRC | U::COPY_DST);
         let values = buffer("cumulus.bins.values", 4 * n, U::STORAGE | U::COPY_SRC | U::COPY_DST);
@@ -62,17 +64,23 @@ impl TileBins {
         queue.write_buffer(&shift_uniform, 0, bytemuck::cast_slice(&[depth_bits, 0, 0, 0]));
         let args_pass = ComputeShader::new(device, "bin_args");
         let ranges_pass = ComputeShader::new(device, "bin_ranges");
-        let args_group = args_pass.bind_group0(device, &[
-            (0, key_count.as_entire_binding()),
-            (1, args.as_entire_binding()),
-            (2, capacity_uniform.as_entire_binding()),
-        ]);
-        let ranges_group = ranges_pass.bind_group0(device, &[
-            (0, keys.as_entire_binding()),
-            (1, args.as_entire_binding()),
-            (2, shift_uniform.as_entire_binding()),
-            (3, ranges.as_entire_binding()),
-        ]);
+        let args_group = args_pass.bind_group0(
+            device,
+            &[
+                (0, key_count.as_entire_binding()),
+                (1, args.as_entire_binding()),
+                (2, capacity_uniform.as_entire_binding()),
+            ],
+        );
+        let ranges_group = ranges_pass.bind_group0(
+            device,
+            &[
+                (0, keys.as_entire_binding()),
+                (1, args.as_entire_binding()),
+                (2, shift_uniform.as_entire_binding()),
+                (3, ranges.as_entire_binding()),
+            ],
+        );
         Ok(Self {
             tiles,
             depth_bits,
@@ -114,6 +122,12 @@ impl TileBins {
 
     /// GPU bytes of the bins (the sort's scratch included).
     pub fn bytes(&self) -> u64 {
-        self.keys.size() + self.values.size() + self.key_count.size() + self.args.size() + self.ranges.size() + 32 + self.sort.bytes()
+        self.keys.size()
+            + self.values.size()
+            + self.key_count.size()
+            + self.args.size()
+            + self.ranges.size()
+            + 32
+            + self.sort.bytes()
     }
 }

@@ -1,4 +1,4 @@
 //! Binning: particle → tile keys, GPU sort, per-tile ranges (shared by light occlusion and the screen rasterizer).
 
-pub mod sort;
 pub mod bins;
+pub mod sort;

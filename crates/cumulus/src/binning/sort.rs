@@ -112,7 +112,11 @@ fn entries<'a>(shader: &ComputeShader, all: &[(u32, wgpu::BindingResource<'a>)])
         .collect()
 }
 
-fn bind_group(device: &wgpu::Device, shader: &ComputeShader, all: &[(u32, wgpu::BindingResource<'_>)]) -> wgpu::BindGroup {
+fn bind_group(
+    device: &wgpu::Device,
+    shader: &ComputeShader,
+    all: &[(u32, wgpu::BindingResource<'_>)],
+) -> wgpu::BindGroup {
     device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some(shader.name),
         layout: &shader.pipeline.get_bind_group_layout(0),
@@ -133,7 +137,9 @@ impl RadixSort {
                 value: format!("{capacity} pairs"),
                 allowed: format!(
                     "at most {most} pairs on this device (max_storage_buffer_binding_size {} B, max_buffer_size {} B, max_compute_workgroups_per_dimension {})",
-                    limits.max_storage_buffer_binding_size, limits.max_buffer_size, limits.max_compute_workgroups_per_dimension
+                    limits.max_storage_buffer_binding_size,
+                    limits.max_buffer_size,
+                    limits.max_compute_workgroups_per_dimension
                 ),
             });
         }
@@ -160,19 +166,23 @@ impl RadixSort {
             contents: &slot_bytes,
             usage: U::UNIFORM,
         });
-        let buffer = |label, size: u64, usage| device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage, mapped_at_creation: false });
+        let buffer = |label, size: u64, usage| {
+            device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage, mapped_at_creation: false })
+        };
         let max_blocks = capacity.div_ceil(BLOCK).max(1);
         let info = buffer("cumulus.sort.info", 16, U::STORAGE);
         let args = buffer("cumulus.sort.args", 24, U::STORAGE | U::INDIRECT);
         let hist = buffer("cumulus.sort.hist", u64::from(max_blocks * RADIX) * 4, U::STORAGE);
-        let partials = buffer("cumulus.sort.partials", u64::from((max_blocks * RADIX).div_ceil(SCAN_BLOCK)) * 4, U::STORAGE);
+        let partials =
+            buffer("cumulus.sort.partials", u64::from((max_blocks * RADIX).div_ceil(SCAN_BLOCK)) * 4, U::STORAGE);
         let pairs = u64::from(capacity.max(1)) * 4;
         let keys = buffer("cumulus.sort.keys", pairs, U::STORAGE);
         let values = buffer("cumulus.sort.values", pairs, U::STORAGE);
 
         let scan_blocks = ComputeShader::new(device, "sort_scan_blocks");
         let scan_partials = ComputeShader::new(device, "sort_scan_partials");
-        let internal = [(1, info.as_entire_binding()), (3, hist.as_entire_binding()), (4, partials.as_entire_binding())];
+        let internal =
+            [(1, info.as_entire_binding()), (3, hist.as_entire_binding()), (4, partials.as_entire_binding())];
         let scan_blocks_group = bind_group(device, &scan_blocks, &internal);
         let scan_partials_group = bind_group(device, &scan_partials, &internal);
         Ok(Self {
@@ -234,9 +244,16 @@ impl RadixSort {
         key_bits: u32,
     ) {
         assert!((1..=32).contains(&key_bits), "radix sort key_bits = {key_bits}, allowed 1..=32");
-        assert!(count_offset.is_multiple_of(4) && count_offset + 4 <= count.size(), "radix sort count_offset = {count_offset} is not a u32 of the count buffer");
+        assert!(
+            count_offset.is_multiple_of(4) && count_offset + 4 <= count.size(),
+            "radix sort count_offset = {count_offset} is not a u32 of the count buffer"
+        );
         let pairs = u64::from(self.capacity) * 4;
-        assert!(keys.size() >= pairs && values.size() >= pairs, "radix sort buffers smaller than its capacity of {} pairs", self.capacity);
+        assert!(
+            keys.size() >= pairs && values.size() >= pairs,
+            "radix sort buffers smaller than its capacity of {} pairs",
+            self.capacity
+        );
         if self.capacity == 0 {
             return;
         }
@@ -244,20 +261,31 @@ impl RadixSort {
         let pairs_of = |buffer| first_bytes(buffer, pairs);
 
         let bound_at = count_offset - count_offset % self.count_align;
-        let count_binding =
-            wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: count, offset: bound_at, size: NonZeroU64::new(count_offset + 4 - bound_at) });
+        let count_binding = wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+            buffer: count,
+            offset: bound_at,
+            size: NonZeroU64::new(count_offset + 4 - bound_at),
+        });
         let count_slot = u64::from(DIGIT_SLOTS) + (count_offset - bound_at) / 4;
         let args_group = bind_group(
             device,
             &self.args_pass,
-            &[(0, self.slot(count_slot)), (1, self.info.as_entire_binding()), (2, count_binding), (3, self.args.as_entire_binding())],
+            &[
+                (0, self.slot(count_slot)),
+                (1, self.info.as_entire_binding()),
+                (2, count_binding),
+                (3, self.args.as_entire_binding()),
+            ],
         );
         self.args_pass.dispatch(encoder, timer, &[&args_group], [1, 1, 1]);
 
         let passes = key_bits.div_ceil(DIGIT_BITS);
         for pass in 0..passes {
-            let (keys_in, values_in, keys_out, values_out) =
-                if pass % 2 == 0 { (keys, values, &self.keys, &self.values) } else { (&self.keys, &self.values, keys, values) };
+            let (keys_in, values_in, keys_out, values_out) = if pass % 2 == 0 {
+                (keys, values, &self.keys, &self.values)
+            } else {
+                (&self.keys, &self.values, keys, values)
+            };
             let width = (key_bits - pass * DIGIT_BITS).min(DIGIT_BITS);
             let resources = [
                 (0, self.slot(u64::from(pass * DIGIT_BITS + width - 1))),
@@ -272,7 +300,13 @@ impl RadixSort {
             let histogram_group = bind_group(device, &self.histogram, &resources);
             let scatter_group = bind_group(device, &self.scatter, &resources);
             self.histogram.dispatch_indirect(encoder, timer, &[&histogram_group], &self.args, 0);
-            self.scan_blocks.dispatch_indirect(encoder, timer, &[&self.scan_blocks_group], &self.args, SCAN_ARGS_OFFSET);
+            self.scan_blocks.dispatch_indirect(
+                encoder,
+                timer,
+                &[&self.scan_blocks_group],
+                &self.args,
+                SCAN_ARGS_OFFSET,
+            );
             self.scan_partials.dispatch(encoder, timer, &[&self.scan_partials_group], [1, 1, 1]);
             self.scatter.dispatch_indirect(encoder, timer, &[&scatter_group], &self.args, 0);
         }
@@ -294,7 +328,10 @@ impl RadixSort {
 
     /// Bytes of GPU memory the sort allocates.
     pub fn bytes(&self) -> u64 {
-        [&self.slots, &self.info, &self.args, &self.hist, &self.partials, &self.keys, &self.values].iter().map(|b| b.size()).sum()
+        [&self.slots, &self.info, &self.args, &self.hist, &self.partials, &self.keys, &self.values]
+            .iter()
+            .map(|b| b.size())
+            .sum()
     }
 }
 

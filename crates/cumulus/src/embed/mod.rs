@@ -74,7 +74,8 @@ pub struct CallerDepthUniform {
 
 impl CallerDepthUniform {
     /// No caller depth: nothing hides the clouds.
-    pub const NONE: Self = Self { enabled: 0, reversed: 0, infinite: 0, _pad: 0, near_m: 1.0, far_m: 2.0, _pad2: [0.0; 2] };
+    pub const NONE: Self =
+        Self { enabled: 0, reversed: 0, infinite: 0, _pad: 0, near_m: 1.0, far_m: 2.0, _pad2: [0.0; 2] };
 
     pub fn new(projection: &DepthProjection) -> Self {
         Self {
@@ -136,7 +137,11 @@ pub(crate) fn check_depth(depth: &CallerDepth<'_>, size: [u32; 2]) -> Result<wgp
             allowed: "0 < near < far (far may be infinite), finite near".into(),
         });
     }
-    Ok(t.create_view(&wgpu::TextureViewDescriptor { label: Some("cumulus.caller_depth"), aspect: wgpu::TextureAspect::DepthOnly, ..Default::default() }))
+    Ok(t.create_view(&wgpu::TextureViewDescriptor {
+        label: Some("cumulus.caller_depth"),
+        aspect: wgpu::TextureAspect::DepthOnly,
+        ..Default::default()
+    }))
 }
 
 fn check_size(name: &str, t: &wgpu::Texture, size: [u32; 2]) -> Result<()> {
@@ -178,6 +183,11 @@ mod tests {
     #[test]
     fn uniform_matches_wgsl() {
         let src = crate::gpu::shaders::assemble("#import caller_depth\n");
-        crate::gpu::shaders::assert_wgsl_layout!(&src, CallerDepthUniform, "CallerDepth", [enabled, reversed, infinite, _pad, near_m, far_m, _pad2]);
+        crate::gpu::shaders::assert_wgsl_layout!(
+            &src,
+            CallerDepthUniform,
+            "CallerDepth",
+            [enabled, reversed, infinite, _pad, near_m, far_m, _pad2]
+        );
     }
 }

@@ -109,7 +109,11 @@ fn map_texture(device: &wgpu::Device, queue: &wgpu::Queue, label: &str, map: &Ma
     queue.write_texture(
         texture.as_image_copy(),
         bytemuck::cast_slice(&map.data),
-        wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(4 * map.size[0]), rows_per_image: Some(map.size[1]) },
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(4 * map.size[0]),
+            rows_per_image: Some(map.size[1]),
+        },
         texture.size(),
     );
     Ok(texture.create_view(&Default::default()))
@@ -149,7 +153,9 @@ pub fn checked_lattice(clouds: &Clouds, limits: &wgpu::Limits) -> Result<Lattice
             value: format!("{} x {} x {} ({slots} particle slots)", clouds.rings, clouds.cells_per_ring, clouds.layers),
             allowed: format!(
                 "at most {most} particle slots ({PARTICLE_BYTES} bytes each) on this device: max_storage_buffer_binding_size {} B, max_buffer_size {} B, max_compute_workgroups_per_dimension {}",
-                limits.max_storage_buffer_binding_size, limits.max_buffer_size, limits.max_compute_workgroups_per_dimension
+                limits.max_storage_buffer_binding_size,
+                limits.max_buffer_size,
+                limits.max_compute_workgroups_per_dimension
             ),
         });
     }
@@ -162,12 +168,20 @@ impl CloudField {
         let lattice = checked_lattice(clouds, &device.limits())?;
         let generate = ComputeShader::new(device, "field_generate");
         let args_pass = ComputeShader::new(device, "field_args");
-        let buffer = |label, size: u64, usage| device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage, mapped_at_creation: false });
+        let buffer = |label, size: u64, usage| {
+            device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage, mapped_at_creation: false })
+        };
         use wgpu::BufferUsages as U;
-        let uniform = buffer("cumulus.field.uniform", std::mem::size_of::<FieldUniform>() as u64, U::UNIFORM | U::COPY_DST);
-        let particles = buffer("cumulus.field.particles", u64::from(lattice.slots()).max(1) * PARTICLE_BYTES, U::STORAGE | U::COPY_SRC | U::COPY_DST);
+        let uniform =
+            buffer("cumulus.field.uniform", std::mem::size_of::<FieldUniform>() as u64, U::UNIFORM | U::COPY_DST);
+        let particles = buffer(
+            "cumulus.field.particles",
+            u64::from(lattice.slots()).max(1) * PARTICLE_BYTES,
+            U::STORAGE | U::COPY_SRC | U::COPY_DST,
+        );
         let counts = buffer("cumulus.field.counts", 8, U::STORAGE | U::COPY_SRC | U::COPY_DST);
-        let dispatch_args = buffer("cumulus.field.dispatch_args", 16, U::STORAGE | U::INDIRECT | U::COPY_SRC | U::COPY_DST);
+        let dispatch_args =
+            buffer("cumulus.field.dispatch_args", 16, U::STORAGE | U::INDIRECT | U::COPY_SRC | U::COPY_DST);
         let detail = map_texture(device, queue, "cumulus.field.detail", &maps.detail)?;
         let weather = map_texture(device, queue, "cumulus.field.weather", &maps.weather)?;
         let noise = noise_texture(device, queue, &NoiseVolume::new(clouds.seed));
@@ -191,8 +205,21 @@ impl CloudField {
                 wgpu::BindGroupEntry { binding: 1, resource: dispatch_args.as_entire_binding() },
             ],
         });
-        let map_bytes = [&maps.detail, &maps.weather].iter().map(|m| 4 * u64::from(m.size[0]) * u64::from(m.size[1])).sum();
-        Ok(Self { lattice, generate, args_pass, uniform, particles, counts, dispatch_args, generate_group, args_group, user_weather: maps.user_weather, map_bytes })
+        let map_bytes =
+            [&maps.detail, &maps.weather].iter().map(|m| 4 * u64::from(m.size[0]) * u64::from(m.size[1])).sum();
+        Ok(Self {
+            lattice,
+            generate,
+            args_pass,
+            uniform,
+            particles,
+            counts,
+            dispatch_args,
+            generate_group,
+            args_group,
+            user_weather: maps.user_weather,
+            map_bytes,
+        })
     }
 
     /// Uploads the frame's generation parameters (their lattice must be this field's).
@@ -205,7 +232,12 @@ impl CloudField {
     pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
         encoder.clear_buffer(&self.counts, 0, None);
         let dim = self.lattice.dim();
-        self.generate.dispatch(encoder, timer, &[&self.generate_group], [(dim * dim).div_ceil(WORKGROUP), self.lattice.rings, 1]);
+        self.generate.dispatch(
+            encoder,
+            timer,
+            &[&self.generate_group],
+            [(dim * dim).div_ceil(WORKGROUP), self.lattice.rings, 1],
+        );
         self.args_pass.dispatch(encoder, timer, &[&self.args_group], [1, 1, 1]);
     }
 
@@ -215,9 +247,14 @@ impl CloudField {
     pub fn load(&self, queue: &wgpu::Queue, particles: &[Particle]) -> Result<()> {
         let n = particles.len() as u32;
         if n > self.lattice.slots() {
-            return Err(Error::InvalidParam { name: "particles".into(), value: n.to_string(), allowed: format!("at most {} for this lattice", self.lattice.slots()) });
+            return Err(Error::InvalidParam {
+                name: "particles".into(),
+                value: n.to_string(),
+                allowed: format!("at most {} for this lattice", self.lattice.slots()),
+            });
         }
-        let visible = particles.iter().filter(|p| p.flags & cumulus_core::field::generate::FLAG_VISIBLE != 0).count() as u32;
+        let visible =
+            particles.iter().filter(|p| p.flags & cumulus_core::field::generate::FLAG_VISIBLE != 0).count() as u32;
         if n > 0 {
             queue.write_buffer(&self.particles, 0, bytemuck::cast_slice(particles));
         }
@@ -229,18 +266,30 @@ impl CloudField {
     /// Bytes of GPU memory the field allocates (buffers and textures).
     pub fn bytes_allocated(&self) -> u64 {
         let noise = u64::from(cumulus_core::noise::NOISE_SIZE).pow(3);
-        self.particles.size() + self.uniform.size() + self.counts.size() + self.dispatch_args.size() + noise + self.map_bytes
+        self.particles.size()
+            + self.uniform.size()
+            + self.counts.size()
+            + self.dispatch_args.size()
+            + noise
+            + self.map_bytes
     }
 
     /// Reads the last generation's particles back, by id (for tests and `cumulus export`; the
     /// frame itself never reads back).
     pub fn read_particles(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<(Vec<Particle>, u32)> {
-        let counts: Vec<u32> = bytemuck::pod_collect_to_vec(&crate::gpu::readback::read_buffer(device, queue, &self.counts, 0, 8)?);
+        let counts: Vec<u32> =
+            bytemuck::pod_collect_to_vec(&crate::gpu::readback::read_buffer(device, queue, &self.counts, 0, 8)?);
         let n = u64::from(counts[0]);
         let mut particles: Vec<Particle> = if n == 0 {
             Vec::new()
         } else {
-            bytemuck::pod_collect_to_vec(&crate::gpu::readback::read_buffer(device, queue, &self.particles, 0, n * PARTICLE_BYTES)?)
+            bytemuck::pod_collect_to_vec(&crate::gpu::readback::read_buffer(
+                device,
+                queue,
+                &self.particles,
+                0,
+                n * PARTICLE_BYTES,
+            )?)
         };
         particles.sort_by_key(|p| p.id);
         Ok((particles, counts[1]))
@@ -249,7 +298,11 @@ impl CloudField {
 
 /// The particles of one frame of `scene` (image aspect from `size`), generated on the GPU and
 /// read back, by id, with the parameters they were generated from and the visible count.
-pub fn generate_frame(ctx: &crate::gpu::GpuContext, scene: &cumulus_core::Scene, size: [u32; 2]) -> Result<(Vec<Particle>, u32, FieldParams)> {
+pub fn generate_frame(
+    ctx: &crate::gpu::GpuContext,
+    scene: &cumulus_core::Scene,
+    size: [u32; 2],
+) -> Result<(Vec<Particle>, u32, FieldParams)> {
     let maps = CoverageMaps::new(&scene.clouds)?;
     let field = CloudField::new(&ctx.device, &ctx.queue, &scene.clouds, &maps)?;
     let params = FieldParams::new(scene, size[0] as f32 / size[1] as f32);
@@ -272,7 +325,10 @@ mod tests {
         let slots = cumulus_core::field::generate::lattice_of(&clouds).slots();
         assert!(checked_lattice(&clouds, &wgpu::Limits::default()).is_ok());
         // A device whose storage bindings hold half the particles.
-        let limits = wgpu::Limits { max_storage_buffer_binding_size: u64::from(slots) * PARTICLE_BYTES / 2, ..wgpu::Limits::default() };
+        let limits = wgpu::Limits {
+            max_storage_buffer_binding_size: u64::from(slots) * PARTICLE_BYTES / 2,
+            ..wgpu::Limits::default()
+        };
         let e = checked_lattice(&clouds, &limits).unwrap_err().to_string();
         assert!(e.contains(&format!("{slots} particle slots")) && e.contains("max_storage_buffer_binding_size"), "{e}");
         let limits = wgpu::Limits { max_buffer_size: u64::from(slots) * PARTICLE_BYTES / 2, ..wgpu::Limits::default() };
@@ -283,10 +339,36 @@ mod tests {
     #[test]
     fn layouts_match_wgsl() {
         let src = include_str!("field_types.wgsl");
-        assert_wgsl_layout!(src, Particle, "Particle", [center, density, semi_axes, morph, rotation, id, flags, sun_optical_depth]);
-        assert_wgsl_layout!(src, FieldUniform, "FieldUniform", [
-            camera_ground, planet_radius, altitude, thickness, coverage, seed, weather_extent, detail_offset,
-            weather_offset, shape_offset, shadow_reach, toward_sun, cell_size, rings, inner, layers, flags, planes,
-        ]);
+        assert_wgsl_layout!(
+            src,
+            Particle,
+            "Particle",
+            [center, density, semi_axes, morph, rotation, id, flags, sun_optical_depth]
+        );
+        assert_wgsl_layout!(
+            src,
+            FieldUniform,
+            "FieldUniform",
+            [
+                camera_ground,
+                planet_radius,
+                altitude,
+                thickness,
+                coverage,
+                seed,
+                weather_extent,
+                detail_offset,
+                weather_offset,
+                shape_offset,
+                shadow_reach,
+                toward_sun,
+                cell_size,
+                rings,
+                inner,
+                layers,
+                flags,
+                planes,
+            ]
+        );
     }
 }

@@ -58,19 +58,22 @@ impl GpuContext {
 
     /// As [`GpuContext::new`], on `instance`, among the adapters that can present to
     /// `compatible_surface` when one is given (for a window).
-    pub async fn from_instance(instance: &wgpu::Instance, compatible_surface: Option<&wgpu::Surface<'_>>) -> Result<Self> {
+    pub async fn from_instance(
+        instance: &wgpu::Instance,
+        compatible_surface: Option<&wgpu::Surface<'_>>,
+    ) -> Result<Self> {
         let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
         let mut adapters = instance.enumerate_adapters(backends).await;
         if let Some(surface) = compatible_surface {
             adapters.retain(|a| a.is_surface_supported(surface));
             if adapters.is_empty() {
-                return Err(Error::NoAdapter(format!("no GPU adapter for backends {backends:?} can present to this window; {NO_ADAPTER_HELP}")));
+                return Err(Error::NoAdapter(format!(
+                    "no GPU adapter for backends {backends:?} can present to this window; {NO_ADAPTER_HELP}"
+                )));
             }
         }
         if adapters.is_empty() {
-            return Err(Error::NoAdapter(format!(
-                "no GPU adapter found for backends {backends:?}; {NO_ADAPTER_HELP}"
-            )));
+            return Err(Error::NoAdapter(format!("no GPU adapter found for backends {backends:?}; {NO_ADAPTER_HELP}")));
         }
         let (adapter, choice) = match std::env::var("WGPU_ADAPTER_NAME") {
             Ok(wanted) => {
@@ -82,9 +85,7 @@ impl GpuContext {
                         format!("{} ({:?})", i.name, i.backend)
                     })
                     .collect();
-                let found = adapters
-                    .into_iter()
-                    .find(|a| a.get_info().name.to_lowercase().contains(&wanted_lc));
+                let found = adapters.into_iter().find(|a| a.get_info().name.to_lowercase().contains(&wanted_lc));
                 match found {
                     Some(a) => (a, AdapterChoice::ByName),
                     None => {

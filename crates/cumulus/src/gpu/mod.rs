@@ -6,9 +6,9 @@ pub mod shaders;
 mod timer;
 
 pub use context::{AdapterChoice, GpuContext};
-pub use shaders::ComputeShader;
-pub use readback::read_texture_rgba32f;
 pub use readback::read_texture_rgba16f;
+pub use readback::read_texture_rgba32f;
+pub use shaders::ComputeShader;
 pub use timer::{PassTiming, Timer, TimingMode};
 
 /// Runs `create` (resource creation, or work that uses what it created) inside out-of-memory
@@ -16,7 +16,11 @@ pub use timer::{PassTiming, Timer, TimingMode};
 /// (with the image size the caller puts in it) instead of the device's uncaptured-error panic.
 /// A validation error there (an allocation beyond a limit the checks did not foresee, or the
 /// use of a resource that failed) is reported as [`crate::Error::Gpu`].
-pub fn scoped<T>(device: &wgpu::Device, what: impl FnOnce() -> String, create: impl FnOnce() -> crate::Result<T>) -> crate::Result<T> {
+pub fn scoped<T>(
+    device: &wgpu::Device,
+    what: impl FnOnce() -> String,
+    create: impl FnOnce() -> crate::Result<T>,
+) -> crate::Result<T> {
     let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
     let out_of_memory = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
     let result = create();
@@ -40,7 +44,12 @@ pub fn texture_bytes(texture: &wgpu::Texture) -> u64 {
 
 /// A 2D render target written by compute passes and read by later ones (and by readback):
 /// one mip, storage + texture binding + copy source.
-pub fn storage_texture_2d(device: &wgpu::Device, label: &str, size: [u32; 2], format: wgpu::TextureFormat) -> wgpu::Texture {
+pub fn storage_texture_2d(
+    device: &wgpu::Device,
+    label: &str,
+    size: [u32; 2],
+    format: wgpu::TextureFormat,
+) -> wgpu::Texture {
     device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
         size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 },
@@ -48,7 +57,9 @@ pub fn storage_texture_2d(device: &wgpu::Device, label: &str, size: [u32; 2], fo
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
         format,
-        usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
+        usage: wgpu::TextureUsages::STORAGE_BINDING
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC,
         view_formats: &[],
     })
 }

@@ -4,7 +4,8 @@ use crate::Result;
 
 /// Reads mip 0 of a 2D or 3D texture into tightly packed rows (all depth slices, in order).
 pub fn read_texture_bytes(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> Result<Vec<u8>> {
-    let depth = if texture.dimension() == wgpu::TextureDimension::D3 { texture.size().depth_or_array_layers } else { 1 };
+    let depth =
+        if texture.dimension() == wgpu::TextureDimension::D3 { texture.size().depth_or_array_layers } else { 1 };
     read_texture_slices(device, queue, texture, 0..depth)
 }
 
@@ -17,10 +18,7 @@ pub fn read_texture_slices(
 ) -> Result<Vec<u8>> {
     let size = texture.size();
     let depth = slices.end - slices.start;
-    let texel = texture
-        .format()
-        .block_copy_size(None)
-        .expect("readback of colour formats only");
+    let texel = texture.format().block_copy_size(None).expect("readback of colour formats only");
     let row = size.width * texel;
     let padded_row = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
     let bytes = u64::from(padded_row) * u64::from(size.height) * u64::from(depth);
@@ -38,7 +36,8 @@ pub fn read_texture_slices(
         usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
         mapped_at_creation: false,
     });
-    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.readback") });
+    let mut encoder =
+        device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.readback") });
     encoder.copy_texture_to_buffer(
         wgpu::TexelCopyTextureInfo {
             origin: wgpu::Origin3d { x: 0, y: 0, z: slices.start },
@@ -84,13 +83,21 @@ pub fn map_blocking(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<
 }
 
 /// Reads an `Rgba32Float` texture as RGBA texels.
-pub fn read_texture_rgba32f(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> Result<Vec<[f32; 4]>> {
+pub fn read_texture_rgba32f(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+) -> Result<Vec<[f32; 4]>> {
     let bytes = read_texture_bytes(device, queue, texture)?;
     Ok(bytemuck::pod_collect_to_vec(&bytes))
 }
 
 /// Reads an `Rgba16Float` texture as RGBA texels, widened to f32.
-pub fn read_texture_rgba16f(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> Result<Vec<[f32; 4]>> {
+pub fn read_texture_rgba16f(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+) -> Result<Vec<[f32; 4]>> {
     Ok(rgba16f_texels(&read_texture_bytes(device, queue, texture)?))
 }
 
@@ -101,7 +108,13 @@ pub fn rgba16f_texels(bytes: &[u8]) -> Vec<[f32; 4]> {
 }
 
 /// Copies `size` bytes of `buffer` from `offset` (a `COPY_SRC` buffer) and reads them back.
-pub fn read_buffer(device: &wgpu::Device, queue: &wgpu::Queue, buffer: &wgpu::Buffer, offset: u64, size: u64) -> Result<Vec<u8>> {
+pub fn read_buffer(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    buffer: &wgpu::Buffer,
+    offset: u64,
+    size: u64,
+) -> Result<Vec<u8>> {
     let staging = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("cumulus.readback.buffer"),
         size,

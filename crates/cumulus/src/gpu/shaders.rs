@@ -94,10 +94,7 @@ pub fn assemble(src: &str) -> String {
 }
 
 fn flatten(name: &str) -> String {
-    let (_, src) = PASSES
-        .iter()
-        .find(|(n, _)| *n == name)
-        .unwrap_or_else(|| panic!("no WGSL pass named {name}"));
+    let (_, src) = PASSES.iter().find(|(n, _)| *n == name).unwrap_or_else(|| panic!("no WGSL pass named {name}"));
     let mut out = String::new();
     let mut included = Vec::new();
     append(src, &mut out, &mut included);
@@ -108,10 +105,8 @@ fn append(src: &str, out: &mut String, included: &mut Vec<&'static str>) {
     for line in src.lines() {
         if let Some(module) = line.trim().strip_prefix("#import ") {
             let module = module.trim();
-            let (key, text) = MODULES
-                .iter()
-                .find(|(n, _)| *n == module)
-                .unwrap_or_else(|| panic!("no WGSL module named {module}"));
+            let (key, text) =
+                MODULES.iter().find(|(n, _)| *n == module).unwrap_or_else(|| panic!("no WGSL module named {module}"));
             if !included.contains(key) {
                 included.push(key);
                 append(text, out, included);
@@ -166,19 +161,32 @@ impl ComputeShader {
 
     /// A group-0 bind group from a table of (binding, resource) shared by several passes: only
     /// the bindings this pass uses are taken.
-    pub fn bind_group0(&self, device: &wgpu::Device, resources: &[(u32, wgpu::BindingResource<'_>)]) -> wgpu::BindGroup {
+    pub fn bind_group0(
+        &self,
+        device: &wgpu::Device,
+        resources: &[(u32, wgpu::BindingResource<'_>)],
+    ) -> wgpu::BindGroup {
         self.bind_group(device, 0, resources)
     }
 
     /// [`ComputeShader::bind_group0`] for any `group`.
-    pub fn bind_group(&self, device: &wgpu::Device, group: u32, resources: &[(u32, wgpu::BindingResource<'_>)]) -> wgpu::BindGroup {
+    pub fn bind_group(
+        &self,
+        device: &wgpu::Device,
+        group: u32,
+        resources: &[(u32, wgpu::BindingResource<'_>)],
+    ) -> wgpu::BindGroup {
         let used = &self.used[group as usize];
         let entries: Vec<wgpu::BindGroupEntry<'_>> = resources
             .iter()
             .filter(|(binding, _)| used.contains(binding))
             .map(|(binding, resource)| wgpu::BindGroupEntry { binding: *binding, resource: resource.clone() })
             .collect();
-        device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(self.name), layout: &self.pipeline.get_bind_group_layout(group), entries: &entries })
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(self.name),
+            layout: &self.pipeline.get_bind_group_layout(group),
+            entries: &entries,
+        })
     }
 
     /// Records one timed compute pass of this shader.
@@ -189,7 +197,9 @@ impl ComputeShader {
         bind_groups: &[&wgpu::BindGroup],
         workgroups: [u32; 3],
     ) {
-        self.record(encoder, timer, bind_groups, |pass| pass.dispatch_workgroups(workgroups[0], workgroups[1], workgroups[2]));
+        self.record(encoder, timer, bind_groups, |pass| {
+            pass.dispatch_workgroups(workgroups[0], workgroups[1], workgroups[2])
+        });
     }
 
     /// Records one timed compute pass of this shader whose workgroup counts the GPU reads from
@@ -214,7 +224,8 @@ impl ComputeShader {
     ) {
         {
             let timestamp_writes = timer.begin_pass(self.name, encoder);
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(self.name), timestamp_writes });
+            let mut pass =
+                encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(self.name), timestamp_writes });
             pass.set_pipeline(&self.pipeline);
             for (i, group) in bind_groups.iter().enumerate() {
                 pass.set_bind_group(i as u32, Some(*group), &[]);
@@ -269,7 +280,11 @@ fn used_bindings(src: &str) -> [Vec<u32>; MAX_GROUPS] {
         .expect("pass WGSL validates (checked by unit test)");
     let entry = info.get_entry_point(0);
     let mut used: [Vec<u32>; MAX_GROUPS] = Default::default();
-    let bindings = module.global_variables.iter().filter(|(handle, _)| !entry[*handle].is_empty()).filter_map(|(_, var)| var.binding.as_ref());
+    let bindings = module
+        .global_variables
+        .iter()
+        .filter(|(handle, _)| !entry[*handle].is_empty())
+        .filter_map(|(_, var)| var.binding.as_ref());
     for b in bindings {
         used[b.group as usize].push(b.binding);
     }
@@ -286,8 +301,8 @@ mod tests {
     /// Parses and validates one flattened shader, reporting naga's message with the pass name.
     pub(crate) fn validate(name: &str) -> naga::Module {
         let src = source(name);
-        let module = naga::front::wgsl::parse_str(&src)
-            .unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(&src)));
+        let module =
+            naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(&src)));
         // pack2x16float / unpack2x16float (the particles' two f16 near depths) are core WGSL:
         // wgpu grants the capability wherever downlevel SHADER_F16_IN_F32 holds, which WebGPU,
         // Vulkan, Metal and DX12 adapters all do.

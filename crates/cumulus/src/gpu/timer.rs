@@ -49,7 +49,14 @@ struct Queries {
 impl Timer {
     /// Times nothing.
     pub fn disabled() -> Self {
-        Self { mode: TimingMode::Off, queries: None, submit: None, names: Vec::new(), wall_ms: Vec::new(), started: None }
+        Self {
+            mode: TimingMode::Off,
+            queries: None,
+            submit: None,
+            names: Vec::new(),
+            wall_ms: Vec::new(),
+            started: None,
+        }
     }
 
     /// Timestamp queries for up to `max_passes` passes per frame; falls back to
@@ -61,7 +68,12 @@ impl Timer {
         let capacity = 2 * max_passes;
         let bytes = u64::from(capacity) * 8;
         let buffer = |label, usage| {
-            device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size: bytes, usage, mapped_at_creation: false })
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: bytes,
+                usage,
+                mapped_at_creation: false,
+            })
         };
         let queries = Queries {
             set: device.create_query_set(&wgpu::QuerySetDescriptor {
@@ -94,17 +106,33 @@ impl Timer {
 
     /// Called before recording compute pass `name`; returns its timestamp writes, if any.
     /// In wall-clock mode it first flushes (untimed) whatever the encoder holds.
-    pub fn begin_pass(&mut self, name: &'static str, encoder: &mut wgpu::CommandEncoder) -> Option<wgpu::ComputePassTimestampWrites<'_>> {
+    pub fn begin_pass(
+        &mut self,
+        name: &'static str,
+        encoder: &mut wgpu::CommandEncoder,
+    ) -> Option<wgpu::ComputePassTimestampWrites<'_>> {
         let index = self.begin(name, encoder)?;
         let q = self.queries.as_ref()?;
-        Some(wgpu::ComputePassTimestampWrites { query_set: &q.set, beginning_of_pass_write_index: Some(index), end_of_pass_write_index: Some(index + 1) })
+        Some(wgpu::ComputePassTimestampWrites {
+            query_set: &q.set,
+            beginning_of_pass_write_index: Some(index),
+            end_of_pass_write_index: Some(index + 1),
+        })
     }
 
     /// [`Timer::begin_pass`] for a render pass.
-    pub fn begin_render_pass(&mut self, name: &'static str, encoder: &mut wgpu::CommandEncoder) -> Option<wgpu::RenderPassTimestampWrites<'_>> {
+    pub fn begin_render_pass(
+        &mut self,
+        name: &'static str,
+        encoder: &mut wgpu::CommandEncoder,
+    ) -> Option<wgpu::RenderPassTimestampWrites<'_>> {
         let index = self.begin(name, encoder)?;
         let q = self.queries.as_ref()?;
-        Some(wgpu::RenderPassTimestampWrites { query_set: &q.set, beginning_of_pass_write_index: Some(index), end_of_pass_write_index: Some(index + 1) })
+        Some(wgpu::RenderPassTimestampWrites {
+            query_set: &q.set,
+            beginning_of_pass_write_index: Some(index),
+            end_of_pass_write_index: Some(index + 1),
+        })
     }
 
     /// Starts timing pass `name`: its first query index in timestamp mode.

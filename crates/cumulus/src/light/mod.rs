@@ -7,10 +7,10 @@
 //! the lists; here they are compute passes and a GPU sort. `cumulus_core::field::occlusion` is the
 //! brute-force CPU twin.
 
+use crate::Result;
 use crate::binning::bins::TileBins;
 use crate::field::CloudField;
 use crate::gpu::{ComputeShader, Timer};
-use crate::Result;
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 
@@ -84,7 +84,13 @@ pub struct LightOcclusion {
 
 impl LightOcclusion {
     /// The light view of `field`'s particles, with room for `capacity` tile keys.
-    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, field: &CloudField, settings: LightSettings, capacity: u32) -> Result<Self> {
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        field: &CloudField,
+        settings: LightSettings,
+        capacity: u32,
+    ) -> Result<Self> {
         let max_side = device.limits().max_texture_dimension_2d;
         if settings.map_size == 0 || settings.map_size > max_side {
             return Err(crate::Error::InvalidParam {
@@ -94,7 +100,11 @@ impl LightOcclusion {
             });
         }
         if !(1..=1024).contains(&settings.tiles) {
-            return Err(crate::Error::InvalidParam { name: "light tiles".into(), value: settings.tiles.to_string(), allowed: "1..=1024 per side".into() });
+            return Err(crate::Error::InvalidParam {
+                name: "light tiles".into(),
+                value: settings.tiles.to_string(),
+                allowed: "1..=1024 per side".into(),
+            });
         }
         let bins = TileBins::new(device, queue, settings.tiles * settings.tiles, capacity)?;
         use wgpu::BufferUsages as U;
@@ -104,13 +114,27 @@ impl LightOcclusion {
             usage: U::UNIFORM | U::COPY_DST,
             mapped_at_creation: false,
         });
-        let bounds = device.create_buffer(&wgpu::BufferDescriptor { label: Some("cumulus.light.bounds"), size: 32, usage: U::STORAGE | U::COPY_SRC | U::COPY_DST, mapped_at_creation: false });
+        let bounds = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cumulus.light.bounds"),
+            size: 32,
+            usage: U::STORAGE | U::COPY_SRC | U::COPY_DST,
+            mapped_at_creation: false,
+        });
         let empty_bounds = {
             use wgpu::util::DeviceExt;
             let words = [EMPTY_BOUND, EMPTY_BOUND, EMPTY_BOUND, EMPTY_BOUND, EMPTY_BOUND, EMPTY_BOUND, 0, 0];
-            device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("cumulus.light.empty_bounds"), contents: bytemuck::cast_slice(&words), usage: U::COPY_SRC })
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("cumulus.light.empty_bounds"),
+                contents: bytemuck::cast_slice(&words),
+                usage: U::COPY_SRC,
+            })
         };
-        let map = crate::gpu::storage_texture_2d(device, "cumulus.light.map", [settings.map_size; 2], wgpu::TextureFormat::R32Float);
+        let map = crate::gpu::storage_texture_2d(
+            device,
+            "cumulus.light.map",
+            [settings.map_size; 2],
+            wgpu::TextureFormat::R32Float,
+        );
         let map_view = map.create_view(&Default::default());
         let bounds_pass = ComputeShader::new(device, "light_bounds");
         let bin_pass = ComputeShader::new(device, "light_bin");
@@ -128,7 +152,20 @@ impl LightOcclusion {
             (8, wgpu::BindingResource::TextureView(&map_view)),
         ];
         let groups = [&bounds_pass, &bin_pass, &occlusion_pass, &map_pass].map(|p| p.bind_group0(device, &resources));
-        Ok(Self { settings, bins, uniform, bounds, map, map_view, empty_bounds, bounds_pass, bin_pass, occlusion_pass, map_pass, groups })
+        Ok(Self {
+            settings,
+            bins,
+            uniform,
+            bounds,
+            map,
+            map_view,
+            empty_bounds,
+            bounds_pass,
+            bin_pass,
+            occlusion_pass,
+            map_pass,
+            groups,
+        })
     }
 
     /// Uploads the frame's light view: the sun direction, the layer's extinction per unit
@@ -137,7 +174,16 @@ impl LightOcclusion {
     /// distance over which neighbours exchange diffused light (the layer's thickness). Without `occlusion` the map reads as "no
     /// shadows" (and the caller skips [`LightOcclusion::encode`]).
     #[allow(clippy::too_many_arguments)]
-    pub fn prepare(&self, queue: &wgpu::Queue, toward_sun: Vec3, sigma: f32, max_radius: f32, mean_cosine: f32, diffusion_length_m: f32, occlusion: bool) {
+    pub fn prepare(
+        &self,
+        queue: &wgpu::Queue,
+        toward_sun: Vec3,
+        sigma: f32,
+        max_radius: f32,
+        mean_cosine: f32,
+        diffusion_length_m: f32,
+        occlusion: bool,
+    ) {
         let (right, up) = light_basis(toward_sun);
         let u = LightUniform {
             right: right.to_array(),
@@ -158,7 +204,13 @@ impl LightOcclusion {
 
     /// Records the frame's light occlusion after the field's generation: fit, bin, sort, ranges,
     /// per-particle transmittance, map.
-    pub fn encode(&self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, field: &CloudField) {
+    pub fn encode(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut Timer,
+        field: &CloudField,
+    ) {
         encoder.copy_buffer_to_buffer(&self.empty_bounds, 0, &self.bounds, 0, 32);
         self.bins.clear(encoder);
         let [bounds, bin, occlusion, map] = &self.groups;
@@ -172,7 +224,8 @@ impl LightOcclusion {
 
     /// The light-space bounds of the last frame, read back: (min, max) of (x, y, depth).
     pub fn read_bounds(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<(Vec3, Vec3)> {
-        let raw: Vec<u32> = bytemuck::pod_collect_to_vec(&crate::gpu::readback::read_buffer(device, queue, &self.bounds, 0, 32)?);
+        let raw: Vec<u32> =
+            bytemuck::pod_collect_to_vec(&crate::gpu::readback::read_buffer(device, queue, &self.bounds, 0, 32)?);
         let unordered = |u: u32| f32::from_bits(if u & 0x8000_0000 != 0 { u & 0x7fff_ffff } else { !u });
         let lo = -Vec3::new(unordered(raw[0]), unordered(raw[1]), unordered(raw[2]));
         let hi = Vec3::new(unordered(raw[3]), unordered(raw[4]), unordered(raw[5]));

@@ -122,11 +122,7 @@ pub fn decode(bytes: &[u8], expected_params: &str) -> Result<Vec<Section>, Cache
     let (body, crc) = bytes.split_at(bytes.len() - 4);
     if crc32fast::hash(body) != u32::from_le_bytes(crc.try_into().expect("4 bytes")) {
         // A cut-off file fails here too; tell the two apart by the declared lengths.
-        return Err(if is_truncated(bytes) {
-            CacheMiss::Truncated
-        } else {
-            CacheMiss::ChecksumMismatch
-        });
+        return Err(if is_truncated(bytes) { CacheMiss::Truncated } else { CacheMiss::ChecksumMismatch });
     }
     let mut r = Reader { bytes: body, at: r.at };
     let params = r.string()?;
@@ -245,10 +241,7 @@ mod tests {
         let bytes = encode(&params, &sections);
         for cut in [4, 12, 20, bytes.len() / 2, bytes.len() - 1] {
             let miss = decode(&bytes[..cut], &params).unwrap_err();
-            assert!(
-                matches!(miss, CacheMiss::Truncated | CacheMiss::NotACache),
-                "cut at {cut}: {miss}"
-            );
+            assert!(matches!(miss, CacheMiss::Truncated | CacheMiss::NotACache), "cut at {cut}: {miss}");
         }
     }
 

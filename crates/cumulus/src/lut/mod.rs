@@ -56,7 +56,10 @@ pub enum LutSource {
     Computed(CacheMiss),
     /// Computed and kept in memory only: no cache file could be written (why), so the next run
     /// computes them again.
-    InMemory { miss: CacheMiss, why: String },
+    InMemory {
+        miss: CacheMiss,
+        why: String,
+    },
 }
 
 const OPTICAL_DEPTH_SECTION: &str = "optical_depth";
@@ -66,7 +69,15 @@ const LEVELS_SECTION: &str = "levels";
 const LEVEL_VALUES: usize = 7;
 
 fn level_values(l: &LevelReport) -> [f64; LEVEL_VALUES] {
-    [f64::from(l.tau), f64::from(l.orders), f64::from(u8::from(l.converged)), l.single, l.multiple, l.tail, l.transmitted]
+    [
+        f64::from(l.tau),
+        f64::from(l.orders),
+        f64::from(u8::from(l.converged)),
+        l.single,
+        l.multiple,
+        l.tail,
+        l.transmitted,
+    ]
 }
 
 impl ParticleLuts {
@@ -99,23 +110,36 @@ impl ParticleLuts {
                 dims: [s.surface[0], s.surface[1], s.surface[2], s.levels],
                 data: bytemuck::cast_slice(&self.scattering.data).to_vec(),
             },
-            Section { name: LEVELS_SECTION.into(), dims: [s.levels, LEVEL_VALUES as u32, 1, 1], data: bytemuck::cast_slice(&levels).to_vec() },
+            Section {
+                name: LEVELS_SECTION.into(),
+                dims: [s.levels, LEVEL_VALUES as u32, 1, 1],
+                data: bytemuck::cast_slice(&levels).to_vec(),
+            },
         ];
         cache::write(path, &settings.params_text(), &sections)
             .map_err(|e| Error::Write { path: path.display().to_string(), message: e.to_string() })
     }
 
     /// Loads the LUTs from a cache file made for exactly these settings.
-    pub fn load(device: &wgpu::Device, queue: &wgpu::Queue, settings: &LutSettings, path: &Path) -> std::result::Result<Self, CacheMiss> {
+    pub fn load(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        settings: &LutSettings,
+        path: &Path,
+    ) -> std::result::Result<Self, CacheMiss> {
         let sections = cache::read(path, &settings.params_text())?;
         let find = |name: &str| sections.iter().find(|s| s.name == name).ok_or(CacheMiss::ChecksumMismatch);
         let (od, sc, lv) = (find(OPTICAL_DEPTH_SECTION)?, find(SCATTERING_SECTION)?, find(LEVELS_SECTION)?);
-        let optical_depth = OpticalDepthLut::new(device, queue, &settings.optical_depth).map_err(|e| CacheMiss::Unreadable(e.to_string()))?;
+        let optical_depth = OpticalDepthLut::new(device, queue, &settings.optical_depth)
+            .map_err(|e| CacheMiss::Unreadable(e.to_string()))?;
         let s = &settings.scattering;
         let texels = (s.surface[0] * s.surface[1] * s.surface[2] * s.levels) as usize;
         // The parameters match, so a size mismatch means a damaged file whose checksum was forged
         // or a writer bug: either way, not usable.
-        if od.data.len() as u64 != optical_depth.texel_bytes() || sc.data.len() != texels * 8 || lv.data.len() != s.levels as usize * LEVEL_VALUES * 8 {
+        if od.data.len() as u64 != optical_depth.texel_bytes()
+            || sc.data.len() != texels * 8
+            || lv.data.len() != s.levels as usize * LEVEL_VALUES * 8
+        {
             return Err(CacheMiss::ChecksumMismatch);
         }
         optical_depth.upload(queue, &od.data);
@@ -151,7 +175,13 @@ impl ParticleLuts {
     ) -> Result<(Self, LutSource)> {
         let Some(cache) = cache else {
             let luts = Self::compute(device, queue, settings, timer, progress)?;
-            return Ok((luts, LutSource::InMemory { miss: CacheMiss::Missing, why: "caching is off (CUMULUS_CACHE_DIR is empty)".into() }));
+            return Ok((
+                luts,
+                LutSource::InMemory {
+                    miss: CacheMiss::Missing,
+                    why: "caching is off (CUMULUS_CACHE_DIR is empty)".into(),
+                },
+            ));
         };
         match Self::load(device, queue, settings, cache) {
             Ok(luts) => Ok((luts, LutSource::Cache)),
@@ -163,7 +193,9 @@ impl ParticleLuts {
                 }
                 match luts.save(device, queue, settings, cache) {
                     Ok(()) => Ok((luts, LutSource::Computed(miss))),
-                    Err(Error::Write { path, message }) => Ok((luts, LutSource::InMemory { miss, why: format!("cannot write {path}: {message}") })),
+                    Err(Error::Write { path, message }) => {
+                        Ok((luts, LutSource::InMemory { miss, why: format!("cannot write {path}: {message}") }))
+                    }
                     Err(e) => Err(e),
                 }
             }

@@ -407,7 +407,12 @@ fn volume_texture(device: &wgpu::Device, label: &str, size: [u32; 3]) -> (wgpu::
     (texture, view)
 }
 
-fn bind_group(device: &wgpu::Device, shader: &ComputeShader, group: u32, views: &[&wgpu::TextureView]) -> wgpu::BindGroup {
+fn bind_group(
+    device: &wgpu::Device,
+    shader: &ComputeShader,
+    group: u32,
+    views: &[&wgpu::TextureView],
+) -> wgpu::BindGroup {
     let entries: Vec<_> = views
         .iter()
         .enumerate()
@@ -442,7 +447,8 @@ pub fn compute(
     // every store, which compounds into percents of energy for thick particles. So the volume
     // tables are f32 where the adapter can filter them (FLOAT32_FILTERABLE), f16 otherwise.
     let format = volume_format(device);
-    let defines = [("VOLUME_FORMAT", if format == wgpu::TextureFormat::Rgba32Float { "rgba32float" } else { "rgba16float" })];
+    let defines =
+        [("VOLUME_FORMAT", if format == wgpu::TextureFormat::Rgba32Float { "rgba32float" } else { "rgba16float" })];
     let single_pass = ComputeShader::with_defines(device, "scattering_single", &defines);
     let gather_pass = ComputeShader::with_defines(device, "scattering_gather", &defines);
     let integrate_pass = ComputeShader::with_defines(device, "scattering_integrate", &defines);
@@ -579,7 +585,9 @@ pub fn compute(
             // series (thick particles), whose many small orders add up to a lot.
             let shell = read_shell(device, queue, &l_next_tex, settings)?;
             for c in 0..active {
-                let flux = surface_flux([vs, vp, vv], PI, |i, k, j| f64::from(shell[((j * vp + k) * vs + i) as usize][c])) / PI;
+                let flux =
+                    surface_flux([vs, vp, vv], PI, |i, k, j| f64::from(shell[((j * vp + k) * vs + i) as usize][c]))
+                        / PI;
                 // The ratio needs two orders; until then nothing has converged.
                 let q = if previous_flux[c].is_finite() { (flux / previous_flux[c]).min(1.0) } else { 1.0 };
                 let remaining = if q < 1.0 { flux * q / (1.0 - q) } else { f64::INFINITY };
@@ -624,7 +632,8 @@ pub fn compute(
         report.single = single_scattering_flux(&ms_phase, |p, v| {
             (1.0 - truncated) * interpolate(settings, &parts, &settings.surface_coords(tau, p, v, glam::DVec3::Z))[0]
         });
-        let flux = |channel: usize| surface_flux(n, 0.5 * PI, |i, k, j| f64::from(parts[index(level, i, k, j)][channel])) / PI;
+        let flux =
+            |channel: usize| surface_flux(n, 0.5 * PI, |i, k, j| f64::from(parts[index(level, i, k, j)][channel])) / PI;
         report.multiple = flux(1);
         let last = flux(2);
         let scale = if report.converged || last <= 0.0 {
@@ -650,7 +659,13 @@ pub fn compute(
 impl ScatteringLut {
     /// The runtime table from its texels (computed, or read from a cache file), which are kept
     /// rounded to f16 so that [`ScatteringLut::lookup`] reads what the shaders read.
-    pub fn from_data(device: &wgpu::Device, queue: &wgpu::Queue, settings: ScatteringSettings, data: Vec<[f32; 2]>, levels: Vec<LevelReport>) -> Self {
+    pub fn from_data(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        settings: ScatteringSettings,
+        data: Vec<[f32; 2]>,
+        levels: Vec<LevelReport>,
+    ) -> Self {
         let data: Vec<[f32; 2]> = data.iter().map(|t| t.map(|v| half::f16::from_f32(v).to_f32())).collect();
         let [ss, sp, sv] = settings.surface;
         let size = [ss, sp, sv * settings.levels];
@@ -682,7 +697,12 @@ fn upload_rg16f(queue: &wgpu::Queue, texture: &wgpu::Texture, data: &[[f32; 2]],
 }
 
 /// Depth slices of a volume table (either format) as f32 texels.
-fn read_volume(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture, slices: std::ops::Range<u32>) -> Result<Vec<[f32; 4]>> {
+fn read_volume(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+    slices: std::ops::Range<u32>,
+) -> Result<Vec<[f32; 4]>> {
     let bytes = crate::gpu::readback::read_texture_slices(device, queue, texture, slices)?;
     Ok(match texture.format() {
         wgpu::TextureFormat::Rgba32Float => bytemuck::pod_collect_to_vec(&bytes),
@@ -691,7 +711,12 @@ fn read_volume(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Textu
 }
 
 /// The outermost radius block (r = 1) of a volume table, as (theta_s, phi, theta_v) texels.
-fn read_shell(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture, s: &ScatteringSettings) -> Result<Vec<[f32; 4]>> {
+fn read_shell(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+    s: &ScatteringSettings,
+) -> Result<Vec<[f32; 4]>> {
     let [_, _, vv, vr] = s.volume;
     read_volume(device, queue, texture, vv * (vr - 1)..vv * vr)
 }

@@ -6,11 +6,11 @@
 //! sun, where it is clamped there, and 8-bit display needs no more) and a
 //! representative cloud depth (R32F) per pixel, which the sky pass composes.
 
+use crate::Result;
 use crate::binning::bins::TileBins;
 use crate::field::CloudField;
 use crate::gpu::{ComputeShader, Timer};
 use crate::lut::ParticleLuts;
-use crate::Result;
 use bytemuck::{Pod, Zeroable};
 use cumulus_core::phase::PhaseFunction;
 use glam::Vec3;
@@ -163,7 +163,13 @@ pub struct Rasterizer {
 const KEYS_PER_SLOT: u32 = 1;
 
 impl Rasterizer {
-    pub fn new(device: &wgpu::Device, atmosphere: &crate::atmosphere::AtmosphereResources, luts: &ParticleLuts, phase: &PhaseFunction, mean_fill: f32) -> Self {
+    pub fn new(
+        device: &wgpu::Device,
+        atmosphere: &crate::atmosphere::AtmosphereResources,
+        luts: &ParticleLuts,
+        phase: &PhaseFunction,
+        mean_fill: f32,
+    ) -> Self {
         let bin_pass = ComputeShader::new(device, "camera_bin");
         let raster_pass = ComputeShader::new(device, "raster");
         let slices_pass = ComputeShader::new(device, "raster_slices");
@@ -222,9 +228,19 @@ impl Rasterizer {
     /// (Re)creates the targets and camera bins for `size`, binding `field`'s particles and
     /// `luts`; `capacity` tile keys (0: the default for the field).
     #[allow(clippy::too_many_arguments)]
-    pub fn resize(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, size: [u32; 2], field: &CloudField, light: &crate::light::LightOcclusion, luts: &ParticleLuts, capacity: u32) -> Result<()> {
+    pub fn resize(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        size: [u32; 2],
+        field: &CloudField,
+        light: &crate::light::LightOcclusion,
+        luts: &ParticleLuts,
+        capacity: u32,
+    ) -> Result<()> {
         let tiles = [size[0].div_ceil(TILE_SIZE), size[1].div_ceil(TILE_SIZE)];
-        let capacity = if capacity == 0 { field.lattice.slots().saturating_mul(KEYS_PER_SLOT).max(1 << 16) } else { capacity };
+        let capacity =
+            if capacity == 0 { field.lattice.slots().saturating_mul(KEYS_PER_SLOT).max(1 << 16) } else { capacity };
         let bins = TileBins::new(device, queue, tiles[0] * tiles[1], capacity)?;
         let cloud = crate::gpu::storage_texture_2d(device, "cumulus.raster.cloud", size, CLOUD_FORMAT);
         let depth = crate::gpu::storage_texture_2d(device, "cumulus.raster.depth", size, wgpu::TextureFormat::R32Float);
@@ -269,31 +285,82 @@ impl Rasterizer {
         let slice_len = slice_particles(device);
         let slice_count = capacity.div_ceil(slice_len).max(1);
         let stride = u64::from(device.limits().min_uniform_buffer_offset_alignment).max(16);
-        let slice_uniforms = device.create_buffer(&wgpu::BufferDescriptor { label: Some("cumulus.raster.slices"), size: stride * u64::from(slice_count), usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+        let slice_uniforms = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cumulus.raster.slices"),
+            size: stride * u64::from(slice_count),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         for s in 0..slice_count {
-            let slice = RasterSlice { first: s * slice_len, count: slice_len, carry_in: u32::from(s > 0), carry_out: u32::from(s + 1 < slice_count) };
+            let slice = RasterSlice {
+                first: s * slice_len,
+                count: slice_len,
+                carry_in: u32::from(s > 0),
+                carry_out: u32::from(s + 1 < slice_count),
+            };
             queue.write_buffer(&slice_uniforms, stride * u64::from(s), bytemuck::bytes_of(&slice));
         }
-        let slice_args = device.create_buffer(&wgpu::BufferDescriptor { label: Some("cumulus.raster.slice_args"), size: 12 * u64::from(slice_count), usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT, mapped_at_creation: false });
-        let slice_params = device.create_buffer(&wgpu::BufferDescriptor { label: Some("cumulus.raster.slice_params"), size: 16, usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+        let slice_args = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cumulus.raster.slice_args"),
+            size: 12 * u64::from(slice_count),
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT,
+            mapped_at_creation: false,
+        });
+        let slice_params = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cumulus.raster.slice_params"),
+            size: 16,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         queue.write_buffer(&slice_params, 0, bytemuck::cast_slice(&[tiles[0], tiles[1], slice_len, slice_count]));
-        let slices_group = self.slices_pass.bind_group0(device, &[(0, bins.ranges.as_entire_binding()), (1, slice_params.as_entire_binding()), (2, slice_args.as_entire_binding())]);
+        let slices_group = self.slices_pass.bind_group0(
+            device,
+            &[
+                (0, bins.ranges.as_entire_binding()),
+                (1, slice_params.as_entire_binding()),
+                (2, slice_args.as_entire_binding()),
+            ],
+        );
         let carry_words = if slice_count > 1 { 3 * u64::from(size[0]) * u64::from(size[1]) } else { 1 };
-        let carry = device.create_buffer(&wgpu::BufferDescriptor { label: Some("cumulus.raster.carry"), size: 4 * carry_words, usage: wgpu::BufferUsages::STORAGE, mapped_at_creation: false });
+        let carry = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cumulus.raster.carry"),
+            size: 4 * carry_words,
+            usage: wgpu::BufferUsages::STORAGE,
+            mapped_at_creation: false,
+        });
         let mut resources = resources.to_vec();
         resources.push((22, carry.as_entire_binding()));
         let bin_group = self.bin_pass.bind_group0(device, &resources);
         // Group 1 of the tile passes (group 0 is the atmosphere's).
         let raster_groups = (0..slice_count)
             .map(|s| {
-                let slice = wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: &slice_uniforms, offset: stride * u64::from(s), size: std::num::NonZeroU64::new(16) });
+                let slice = wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &slice_uniforms,
+                    offset: stride * u64::from(s),
+                    size: std::num::NonZeroU64::new(16),
+                });
                 let mut with_slice = resources.clone();
                 with_slice.push((23, slice));
                 self.raster_pass.bind_group(device, 1, &with_slice)
             })
             .collect();
         let raymarch_group = self.raymarch_pass.bind_group(device, 1, &resources);
-        self.targets = Some(Targets { size, cloud, depth, cloud_view, depth_view, bins, bin_group, raymarch_group, raster_groups, _slice_uniforms: slice_uniforms, slice_args, slice_params, slices_group, carry });
+        self.targets = Some(Targets {
+            size,
+            cloud,
+            depth,
+            cloud_view,
+            depth_view,
+            bins,
+            bin_group,
+            raymarch_group,
+            raster_groups,
+            _slice_uniforms: slice_uniforms,
+            slice_args,
+            slice_params,
+            slices_group,
+            carry,
+        });
         Ok(())
     }
 
@@ -309,7 +376,15 @@ impl Rasterizer {
             Blending::Alpha | Blending::Raymarch { .. } => 0,
         };
         if let Blending::Raymarch { view_steps, shadow_steps, shell_m } = self.blending {
-            let p = RaymarchParams { view_steps, shadow_steps, density_model: self.density_model, _pad: 0, phase: self.phase, shell_m, _pad2: [0; 2] };
+            let p = RaymarchParams {
+                view_steps,
+                shadow_steps,
+                density_model: self.density_model,
+                _pad: 0,
+                phase: self.phase,
+                shell_m,
+                _pad2: [0; 2],
+            };
             queue.write_buffer(&self.raymarch_params, 0, bytemuck::bytes_of(&p));
         }
         let u = RasterUniform {
@@ -334,7 +409,14 @@ impl Rasterizer {
     /// Records the camera binning, the sort and the tile pass (after the field and the light
     /// occlusion of the frame); the tile pass stops at the caller's depth (`caller`: the
     /// `CallerDepth` uniform and the caller's depth view, or a stand-in the uniform disables).
-    pub fn encode(&self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, field: &CloudField, caller: (&wgpu::Buffer, &wgpu::TextureView)) {
+    pub fn encode(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut Timer,
+        field: &CloudField,
+        caller: (&wgpu::Buffer, &wgpu::TextureView),
+    ) {
         let t = self.targets.as_ref().expect("Rasterizer::resize before encode");
         t.bins.clear(encoder);
         self.bin_pass.dispatch_indirect(encoder, timer, &[&t.bin_group], &field.dispatch_args, 0);
@@ -345,16 +427,35 @@ impl Rasterizer {
             _ => &self.raster_pass,
         };
         if let Blending::Raymarch { .. } = self.blending {
-            let caller_group = pass.bind_group(device, 2, &[(0, caller.0.as_entire_binding()), (1, wgpu::BindingResource::TextureView(caller.1))]);
-            self.raymarch_pass.dispatch(encoder, timer, &[&self.raymarch_atmosphere_group, &t.raymarch_group, &caller_group], tiles);
+            let caller_group = pass.bind_group(
+                device,
+                2,
+                &[(0, caller.0.as_entire_binding()), (1, wgpu::BindingResource::TextureView(caller.1))],
+            );
+            self.raymarch_pass.dispatch(
+                encoder,
+                timer,
+                &[&self.raymarch_atmosphere_group, &t.raymarch_group, &caller_group],
+                tiles,
+            );
             return;
         }
         // One dispatch per slice of the tile lists, each as many workgroups as
         // raster_slices.wgsl finds the longest list needs (none past its end).
-        let caller_group = pass.bind_group(device, 2, &[(0, caller.0.as_entire_binding()), (1, wgpu::BindingResource::TextureView(caller.1))]);
+        let caller_group = pass.bind_group(
+            device,
+            2,
+            &[(0, caller.0.as_entire_binding()), (1, wgpu::BindingResource::TextureView(caller.1))],
+        );
         self.slices_pass.dispatch(encoder, timer, &[&t.slices_group], [1, 1, 1]);
         for (s, group) in t.raster_groups.iter().enumerate() {
-            self.raster_pass.dispatch_indirect(encoder, timer, &[&self.atmosphere_group, group, &caller_group], &t.slice_args, 12 * s as u64);
+            self.raster_pass.dispatch_indirect(
+                encoder,
+                timer,
+                &[&self.atmosphere_group, group, &caller_group],
+                &t.slice_args,
+                12 * s as u64,
+            );
         }
     }
 
@@ -375,7 +476,15 @@ impl Rasterizer {
 
     /// GPU bytes of the rasterizer's buffers and targets.
     pub fn bytes(&self) -> u64 {
-        let targets = self.targets.as_ref().map_or(0, |t| t.bins.bytes() + crate::gpu::texture_bytes(&t.cloud) + crate::gpu::texture_bytes(&t.depth) + t.carry.size() + t._slice_uniforms.size() + t.slice_args.size() + t.slice_params.size());
+        let targets = self.targets.as_ref().map_or(0, |t| {
+            t.bins.bytes()
+                + crate::gpu::texture_bytes(&t.cloud)
+                + crate::gpu::texture_bytes(&t.depth)
+                + t.carry.size()
+                + t._slice_uniforms.size()
+                + t.slice_args.size()
+                + t.slice_params.size()
+        });
         targets + self.uniform.size() + self.luts_uniform.size() + self.raymarch_params.size()
     }
 }

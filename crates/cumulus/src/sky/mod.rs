@@ -19,7 +19,13 @@ impl SkyPass {
     /// Output bind group (sky.wgsl group 1): the display-encoded `Rgba8Unorm`, absolute
     /// `Rgba32Float` and exposed `Rgba16Float` targets (each written when it has the image's
     /// size), the caller-depth uniform and the caller's depth view.
-    pub fn bind_outputs(&self, device: &wgpu::Device, outputs: [&wgpu::TextureView; 3], caller: &wgpu::Buffer, caller_depth: &wgpu::TextureView) -> wgpu::BindGroup {
+    pub fn bind_outputs(
+        &self,
+        device: &wgpu::Device,
+        outputs: [&wgpu::TextureView; 3],
+        caller: &wgpu::Buffer,
+        caller_depth: &wgpu::TextureView,
+    ) -> wgpu::BindGroup {
         let [ldr, hdr, linear] = outputs;
         device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("cumulus.sky.outputs"),
@@ -37,7 +43,13 @@ impl SkyPass {
     /// Cloud bind group: a light uniform, its bounds buffer and transmittance map (see
     /// `light::ShadowInputs`), and the clouds' radiance + transmittance and depth targets (any
     /// size other than the image's: no clouds).
-    pub fn bind_clouds(&self, device: &wgpu::Device, shadows: &crate::light::ShadowInputs<'_>, clouds: (&wgpu::TextureView, &wgpu::TextureView), shafts: &wgpu::Buffer) -> wgpu::BindGroup {
+    pub fn bind_clouds(
+        &self,
+        device: &wgpu::Device,
+        shadows: &crate::light::ShadowInputs<'_>,
+        clouds: (&wgpu::TextureView, &wgpu::TextureView),
+        shafts: &wgpu::Buffer,
+    ) -> wgpu::BindGroup {
         device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("cumulus.sky.shadows"),
             layout: &self.shader.pipeline.get_bind_group_layout(2),
@@ -52,7 +64,19 @@ impl SkyPass {
         })
     }
 
-    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, target: &wgpu::BindGroup, shadows: &wgpu::BindGroup, size: [u32; 2]) {
-        self.shader.dispatch(encoder, timer, &[&self.inputs, target, shadows], [size[0].div_ceil(8), size[1].div_ceil(8), 1]);
+    pub fn encode(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut Timer,
+        target: &wgpu::BindGroup,
+        shadows: &wgpu::BindGroup,
+        size: [u32; 2],
+    ) {
+        self.shader.dispatch(
+            encoder,
+            timer,
+            &[&self.inputs, target, shadows],
+            [size[0].div_ceil(8), size[1].div_ceil(8), 1],
+        );
     }
 }

@@ -17,7 +17,12 @@ pub fn context() -> Option<GpuContext> {
 /// A `size` texture of `format` for a test's targets. Not every test binary that shares this
 /// module draws into its own targets.
 #[allow(dead_code)]
-pub fn texture(ctx: &GpuContext, format: wgpu::TextureFormat, usage: wgpu::TextureUsages, size: [u32; 2]) -> wgpu::Texture {
+pub fn texture(
+    ctx: &GpuContext,
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+    size: [u32; 2],
+) -> wgpu::Texture {
     ctx.device.create_texture(&wgpu::TextureDescriptor {
         label: Some("cumulus.test.target"),
         size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 },
