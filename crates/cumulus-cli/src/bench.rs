@@ -122,14 +122,15 @@ pub(crate) fn time_raster(
     size: [u32; 2],
     frames: u32,
     timer: &mut Timer,
+    luts: &mut cumulus::LutStore,
 ) -> anyhow::Result<(f64, f64, u32)> {
     let mut renderer = Renderer::new(&ctx.device);
-    renderer.prepare(&ctx.device, &ctx.queue, scene, size)?;
+    renderer.prepare(&ctx.device, &ctx.queue, scene, size, luts)?;
     let (mut raster, mut frame) = (Vec::new(), Vec::new());
     for i in 0..=frames {
         timer.begin_frame();
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        renderer.render(&ctx.device, &mut encoder, timer);
+        renderer.render(&mut encoder, timer);
         ctx.queue.submit([encoder.finish()]);
         let timings = timer.read(&ctx.device)?;
         if i > 0 {
@@ -196,8 +197,9 @@ pub fn run(
 ) -> anyhow::Result<()> {
     let (scene, size) = args.load()?;
     let ctx = GpuContext::new()?;
+    let mut luts = crate::render::lut_store();
     let mut renderer = Renderer::new(&ctx.device);
-    renderer.prepare(&ctx.device, &ctx.queue, &scene, size)?;
+    renderer.prepare(&ctx.device, &ctx.queue, &scene, size, &mut luts)?;
     let mut timer = match timing {
         TimerChoice::Timestamps => Timer::timestamps(&ctx.device, &ctx.queue, MAX_PASSES),
         TimerChoice::Wall => Timer::wall(&ctx.device, &ctx.queue),
@@ -213,7 +215,7 @@ pub fn run(
         timer.begin_frame();
         let start = Instant::now();
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        renderer.render(&ctx.device, &mut encoder, &mut timer);
+        renderer.render(&mut encoder, &mut timer);
         ctx.queue.submit([encoder.finish()]);
         let timings = timer.read(&ctx.device)?;
         ctx.device.poll(wgpu::PollType::wait_indefinitely())?;
@@ -289,15 +291,8 @@ pub fn run(
         // the view needs, so memory after `prepare` alone would understate it.
         let size = [1920, 1080];
         let mut r = Renderer::new(&ctx.device);
-        r.prepare(&ctx.device, &ctx.queue, &scene, size)?;
-        for _ in 0..8 {
-            let mut encoder = ctx.device.create_command_encoder(&Default::default());
-            r.render(&ctx.device, &mut encoder, &mut Timer::disabled());
-            ctx.queue.submit([encoder.finish()]);
-            if !r.grow_if_overflowed(&ctx.device, &ctx.queue, &scene, size)? {
-                break;
-            }
-        }
+        r.prepare(&ctx.device, &ctx.queue, &scene, size, &mut luts)?;
+        r.render_still(&ctx.device, &ctx.queue, &mut Timer::disabled())?;
         let parts: Vec<MemoryPart> =
             r.gpu_bytes().into_iter().map(|(name, bytes)| MemoryPart { name, bytes }).collect();
         let total_bytes = parts.iter().map(|p| p.bytes).sum();
@@ -318,7 +313,7 @@ pub fn run(
                     s.clouds.coverage = coverage;
                     s.render.mode = mode;
                     let (raster_ms_median, frame_ms_median, visible) =
-                        time_raster(&ctx, &s, size, frames.min(5), &mut timer)?;
+                        time_raster(&ctx, &s, size, frames.min(5), &mut timer, &mut luts)?;
                     raster_rows.push(RasterSweepRow {
                         mode: name,
                         size,

@@ -17,7 +17,8 @@ pub fn run(args: &SceneArgs, output: &Path, exr: Option<&Path>) -> anyhow::Resul
     outputs.extend(exr.map(|e| ("--exr", e)));
     crate::output::check_outputs(&outputs)?;
     let ctx = cumulus::gpu::GpuContext::new()?;
-    let image = cumulus::render_image_observed(&ctx, &scene, size, lut_progress()).context("rendering failed")?;
+    let mut luts = lut_store();
+    let image = cumulus::render_image(&ctx, &scene, size, &mut luts).context("rendering failed")?;
     match format {
         ImageFormat::Png => crate::output::write_png(output, size, &image.ldr)?,
         ImageFormat::Exr => crate::output::write_exr(output, size, &image.hdr)?,
@@ -29,6 +30,12 @@ pub fn run(args: &SceneArgs, output: &Path, exr: Option<&Path>) -> anyhow::Resul
         eprintln!("wrote {} (linear radiance)", exr.display());
     }
     Ok(())
+}
+
+/// The front end's LUT store: cached where the environment says ([`cumulus_viewer::lut_cache`]),
+/// with [`lut_progress`] on stderr.
+pub fn lut_store() -> cumulus::LutStore {
+    cumulus_viewer::lut_cache::store().with_observer(lut_progress())
 }
 
 /// A progress bar on stderr while particle LUTs are built (seconds to minutes on a software

@@ -99,6 +99,7 @@ fn time_at_error(rows: &[(f64, f64)], target: f64) -> Option<f64> {
 pub fn run(opts: &Options) -> anyhow::Result<()> {
     std::fs::create_dir_all(opts.out).with_context(|| format!("cannot create {}", opts.out.display()))?;
     let ctx = GpuContext::new()?;
+    let mut luts = crate::render::lut_store();
     let mut report = Report { adapter: ctx.info.name.clone(), size: opts.size, spp: opts.spp, presets: Vec::new() };
     let mut sheet_rows: Vec<Vec<Vec<[u8; 4]>>> = Vec::new();
     for preset in opts.presets {
@@ -125,7 +126,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         for (mode, steps) in runs {
             let s = mode_scene(&scene, mode, steps);
             let name = mode_name(mode, steps);
-            let image = cumulus::render_image(&ctx, &s, opts.size)
+            let image = cumulus::render_image(&ctx, &s, opts.size, &mut luts)
                 .with_context(|| format!("{preset}: rendering {name} failed"))?;
             let rgb: Vec<[f32; 3]> = image.hdr.iter().map(|p| [p[0], p[1], p[2]]).collect();
             let test = ExrImage { size: opts.size, rgb, alpha: None, ground: None };
@@ -133,7 +134,8 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             let names = [Path::new(&name), Path::new("reference"), Path::new("")];
             let (c, flip) = comparison(&test, &reference, None, Mask::Clouds, DEFAULT_BLOCK, names, false)?;
             let mut timer = Timer::wall(&ctx.device, &ctx.queue);
-            let (raster_ms, frame_ms, _) = crate::bench::time_raster(&ctx, &s, opts.size, opts.frames, &mut timer)?;
+            let (raster_ms, frame_ms, _) =
+                crate::bench::time_raster(&ctx, &s, opts.size, opts.frames, &mut timer, &mut luts)?;
             let metrics = c.errors.pixel;
             let clouds = c.lighting.clouds.map_or(f64::NAN, |l| l.mean_luminance_ratio);
             eprintln!(

@@ -4,7 +4,7 @@
 //!
 //! Modules, one job each: [`gpu`] (window surface and device, their loss), [`scene_view`] (the
 //! renderer and the image egui shows), [`camera`] (fly camera), [`controls`] (the panel),
-//! [`lut_builds`] (particle LUTs computed off the frame loop), [`debug_views`], [`output`]
+//! [`lut_builds`] (particle LUTs computed off the frame loop), [`lut_cache`] (where they are cached), [`debug_views`], [`output`]
 //! (files), and `app` (the event loop tying them together).
 
 mod app;
@@ -13,6 +13,7 @@ pub mod controls;
 pub mod debug_views;
 pub mod gpu;
 pub mod lut_builds;
+pub mod lut_cache;
 pub mod output;
 pub mod scene_view;
 

@@ -1,11 +1,12 @@
 //! Particle-LUT builds off the frame loop.
 //!
 //! Computing the LUTs takes from seconds to about a minute on a software GPU, so the window
-//! never waits for it: a worker thread opens its own GPU device, runs
-//! `ParticleLuts::load_or_compute` (which writes the cache file) and reports its progress. The
-//! renderer keeps drawing the clouds with the LUTs it has; once the cache file exists, the next
-//! `Renderer::prepare` with the new settings loads it, which is quick.
+//! never waits for it: a worker thread runs `ParticleLuts::load_or_compute` on the window's own
+//! device (which writes the cache file when it can) and reports its progress. The renderer keeps
+//! drawing the clouds with the LUTs it has; once the build is done its LUTs go into the
+//! [`LutStore`] the renderer is configured from.
 
+use cumulus::LutStore;
 use cumulus::gpu::{GpuContext, Timer};
 use cumulus::lut::{LutSettings, ParticleLuts};
 use cumulus_core::scene::Clouds;
@@ -28,14 +29,21 @@ pub enum Readiness {
 struct Job {
     settings: LutSettings,
     progress: Arc<Mutex<(String, f32)>>,
-    handle: JoinHandle<Result<(), String>>,
+    handle: JoinHandle<Result<ParticleLuts, String>>,
 }
 
-#[derive(Default)]
 pub struct LutBuilds {
+    /// The LUTs the renderer is configured from: in memory once built, else the cache files.
+    store: LutStore,
     job: Option<Job>,
     /// Settings whose build failed, with the reason (not retried until they change).
     failed: Option<(LutSettings, String)>,
+}
+
+impl Default for LutBuilds {
+    fn default() -> Self {
+        Self { store: crate::lut_cache::store(), job: None, failed: None }
+    }
 }
 
 /// The LUT settings a cloud layer needs.
@@ -54,9 +62,15 @@ pub fn copy_lut_inputs(from: &Clouds, to: &mut Clouds) {
 }
 
 impl LutBuilds {
-    /// Whether `clouds`' LUTs are ready to load; starts building them when they are not and no
-    /// other build runs (one at a time: the builds share the CPU with the frame loop).
-    pub fn ensure(&mut self, clouds: &Clouds) -> Readiness {
+    /// The store the renderer takes its LUTs from.
+    pub fn store(&mut self) -> &mut LutStore {
+        &mut self.store
+    }
+
+    /// Whether `clouds`' LUTs are ready to load; starts building them on `ctx`'s device when
+    /// they are not and no other build runs (one at a time: the builds share the GPU with the
+    /// frame loop).
+    pub fn ensure(&mut self, ctx: &GpuContext, clouds: &Clouds) -> Readiness {
         let settings = settings_of(clouds);
         self.reap();
         if let Some((failed, why)) = &self.failed
@@ -64,10 +78,7 @@ impl LutBuilds {
         {
             return Readiness::Failed(why.clone());
         }
-        // Without a cache file to load, the renderer builds the LUTs itself, in memory.
-        if cumulus::renderer::lut_cache_path(&settings)
-            .is_none_or(|path| path.exists() || cumulus::lut::cache::writable(&path).is_err())
-        {
+        if self.store.has(&settings) {
             return Readiness::Ready;
         }
         match &self.job {
@@ -77,44 +88,44 @@ impl LutBuilds {
             }
             Some(_) => Readiness::Building { stage: "waiting for the previous build".into(), fraction: 0.0 },
             None => {
-                self.start(settings);
+                self.start(ctx, settings);
                 Readiness::Building { stage: "starting".into(), fraction: 0.0 }
             }
         }
     }
 
-    /// Collects a finished job.
+    /// Collects a finished job: its LUTs go into the store.
     fn reap(&mut self) {
         if !self.job.as_ref().is_some_and(|j| j.handle.is_finished()) {
             return;
         }
         let job = self.job.take().expect("checked above");
-        let result = job.handle.join().unwrap_or_else(|_| Err("the LUT build thread panicked".into()));
-        if let Err(why) = result {
-            self.failed = Some((job.settings, why));
+        match job.handle.join().unwrap_or_else(|_| Err("the LUT build thread panicked".into())) {
+            Ok(luts) => self.store.insert(job.settings, Arc::new(luts)),
+            Err(why) => self.failed = Some((job.settings, why)),
         }
     }
 
-    fn start(&mut self, settings: LutSettings) {
-        let progress = Arc::new(Mutex::new(("opening a GPU device".to_string(), 0.0)));
+    fn start(&mut self, ctx: &GpuContext, settings: LutSettings) {
+        let progress = Arc::new(Mutex::new(("starting".to_string(), 0.0)));
         let report = Arc::clone(&progress);
+        let (device, queue) = (ctx.device.clone(), ctx.queue.clone());
+        let path = self.store.cache_path(&settings);
         let handle = std::thread::Builder::new().name("cumulus-lut-build".into()).spawn(move || {
-            let ctx = GpuContext::new().map_err(|e| e.to_string())?;
-            let path = cumulus::renderer::lut_cache_path(&settings);
             let mut on_progress = |stage: &str, fraction: f32| {
                 if let Ok(mut p) = report.lock() {
                     *p = (stage.to_string(), fraction);
                 }
             };
             ParticleLuts::load_or_compute(
-                &ctx.device,
-                &ctx.queue,
+                &device,
+                &queue,
                 &settings,
                 path.as_deref(),
                 &mut Timer::disabled(),
                 &mut on_progress,
             )
-            .map(|_| ())
+            .map(|(luts, _)| luts)
             .map_err(|e| e.to_string())
         });
         match handle {

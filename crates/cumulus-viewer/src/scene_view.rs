@@ -81,8 +81,8 @@ impl SceneView {
     /// Renders `scene` at `size` unless that is what the view already shows (or `force`), and
     /// updates the texture egui draws. Returns whether a frame was rendered.
     ///
-    /// Like `cumulus render`, a frame whose tile lists overflowed is rendered again after they
-    /// grow, so the image is the same as the command line's.
+    /// Like `cumulus render`, the frame is an exact still (`Renderer::render_still`), so the
+    /// image is the same as the command line's.
     pub fn render(
         &mut self,
         ctx: &GpuContext,
@@ -90,6 +90,7 @@ impl SceneView {
         scene: &Scene,
         size: [u32; 2],
         force: bool,
+        luts: &mut cumulus::LutStore,
     ) -> cumulus::Result<bool> {
         if !force && self.rendered.as_ref().is_some_and(|(s, at)| s == scene && *at == size) {
             return Ok(false);
@@ -98,18 +99,12 @@ impl SceneView {
         let start = Instant::now();
         // Forget the old image first: if this frame fails, nothing claims to show `scene`.
         self.rendered = None;
-        self.renderer.prepare(device, queue, scene, size)?;
-        loop {
-            self.timer.begin_frame();
-            let mut encoder =
-                device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.viewer.frame") });
-            self.renderer.render(device, &mut encoder, &mut self.timer);
-            self.copy_to_display(device, egui, &mut encoder, size);
-            queue.submit([encoder.finish()]);
-            if !self.renderer.grow_if_overflowed(device, queue, scene, size)? {
-                break;
-            }
-        }
+        self.renderer.prepare(device, queue, scene, size, luts)?;
+        self.renderer.render_still(device, queue, &mut self.timer)?;
+        let mut encoder =
+            device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.viewer.display") });
+        self.copy_to_display(device, egui, &mut encoder, size);
+        queue.submit([encoder.finish()]);
         self.passes = self.timer.read(device)?;
         self.particles = match self.renderer.field() {
             Some(field) => {
@@ -181,11 +176,12 @@ impl SceneView {
         &mut self,
         ctx: &GpuContext,
         egui: &mut egui_wgpu::Renderer,
+        luts: &mut cumulus::LutStore,
     ) -> anyhow::Result<([u32; 2], Vec<[f32; 4]>)> {
         let Some((scene, size)) = self.rendered.clone() else { anyhow::bail!("no frame has been rendered yet") };
         if self.renderer.hdr_texture().is_none() {
             self.renderer.set_hdr_output(true);
-            self.render(ctx, egui, &scene, size, true)?;
+            self.render(ctx, egui, &scene, size, true, luts)?;
         }
         let hdr = self.renderer.hdr_texture().ok_or_else(|| anyhow::anyhow!("the renderer kept no radiance image"))?;
         Ok((size, cumulus::gpu::read_texture_rgba32f(&ctx.device, &ctx.queue, hdr)?))

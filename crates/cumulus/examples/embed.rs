@@ -8,7 +8,7 @@
 
 use cumulus::gpu::{GpuContext, Timer};
 use cumulus::model::Scene;
-use cumulus::{CallerDepth, DepthProjection, FrameTarget, Renderer};
+use cumulus::{CallerDepth, DepthProjection, FrameTarget, LutStore, Renderer};
 use wgpu::util::DeviceExt;
 
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -156,7 +156,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     });
 
     let mut renderer = Renderer::new(device);
-    renderer.prepare(device, queue, &scene, size)?;
+    renderer.prepare(device, queue, &scene, size, &mut LutStore::new(None))?;
     loop {
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("app frame") });
         {
@@ -191,8 +191,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let target = FrameTarget { color: &color, depth: Some(CallerDepth { texture: &depth, projection }) };
         renderer.render_to(device, &mut encoder, &mut Timer::disabled(), &target)?;
         queue.submit([encoder.finish()]);
-        // The first frame may find the tile lists too small; they grow and the frame is redrawn.
-        if !renderer.grow_if_overflowed(device, queue, &scene, size)? {
+        // The first frame may find the tile lists too small; for this one exact image they grow
+        // and the frame is redrawn (a frame loop calls `configure` each frame instead, which
+        // grows them from counts read back late, without waiting).
+        if !renderer.grow_overflowed(device, queue)? {
             break;
         }
     }

@@ -3,9 +3,9 @@
 //!
 //! `cargo run --release -p cumulus --example headless -- [out.png]`
 
-use cumulus::Renderer;
 use cumulus::gpu::{GpuContext, Timer};
 use cumulus::model::Scene;
+use cumulus::{LutStore, Renderer};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = std::env::args().nth(1).unwrap_or_else(|| "headless.png".into());
@@ -13,11 +13,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // Any scene: the defaults, a little smaller, with quick LUTs.
     let scene = Scene::parse("", "example", &["camera.size=[480,270]".into(), "clouds.lut_quality=\"low\"".into()])?;
     let size = scene.camera.size;
+    // The application says where particle LUTs are cached (here: in memory only).
+    let mut luts = LutStore::new(None);
     let mut renderer = Renderer::new(&ctx.device);
-    renderer.prepare(&ctx.device, &ctx.queue, &scene, size)?;
+    // Configuration (targets, cloud lattice, LUTs: may take long), then the frame's uniforms.
+    renderer.configure(&ctx.device, &ctx.queue, &scene, size, &mut luts)?;
+    renderer.update(&ctx.queue, &scene);
     // The application owns the encoder and the submission.
     let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("app frame") });
-    renderer.render(&ctx.device, &mut encoder, &mut Timer::disabled());
+    renderer.render(&mut encoder, &mut Timer::disabled());
     ctx.queue.submit([encoder.finish()]);
     let ldr = renderer.ldr_texture().expect("prepared");
     let pixels = cumulus::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, ldr)?;

@@ -21,4 +21,5 @@ pub mod sky;
 pub use cumulus_core as model;
 pub use embed::{CallerDepth, DepthProjection, FrameTarget};
 pub use error::{Error, Result};
-pub use renderer::{Image, LutEvent, Renderer, render_image, render_image_observed};
+pub use lut::{LutEvent, LutStore};
+pub use renderer::{Image, Renderer, render_image};

@@ -95,10 +95,10 @@ fn render_luts(ctx: &GpuContext, scenes: &[Scene]) -> Vec<Luts> {
     scenes
         .iter()
         .map(|scene| {
-            renderer.prepare(&ctx.device, &ctx.queue, scene, IMAGE_SIZE).expect("prepare");
+            renderer.prepare(&ctx.device, &ctx.queue, scene, IMAGE_SIZE, &mut common::luts()).expect("prepare");
             let mut encoder =
                 ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("test") });
-            renderer.render(&ctx.device, &mut encoder, &mut Timer::disabled());
+            renderer.render(&mut encoder, &mut Timer::disabled());
             ctx.queue.submit([encoder.finish()]);
             let a = renderer.atmosphere();
             let read = |texture: &wgpu::Texture| {

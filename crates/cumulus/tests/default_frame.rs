@@ -47,7 +47,7 @@ fn default_scene_is_finite_and_sky_is_bluer_at_the_zenith() {
     let Some(ctx) = context() else { return };
     // Look up steeply so the top rows are near the zenith and the horizon is in view.
     let scene = default_scene(&["camera.pitch_deg=30", "camera.fov_y_deg=70"]);
-    let img = cumulus::render_image(&ctx, &scene, SIZE).unwrap();
+    let img = cumulus::render_image(&ctx, &scene, SIZE, &mut common::luts()).unwrap();
     assert!(img.hdr.iter().flatten().all(|v| v.is_finite()), "NaN or Inf in the HDR image");
     assert!(img.hdr.iter().all(|p| p[..3].iter().all(|&v| v >= 0.0)), "negative radiance");
     let (_, horizon_y) = project(&scene, Vec3::new(0.0, 0.0, -1.0)).unwrap();
@@ -74,7 +74,7 @@ fn sun_disk_is_where_the_camera_sees_it() {
     let Some(ctx) = context() else { return };
     // Turn the camera toward the default sun (elevation 40, azimuth 150) and offset it in view.
     let scene = default_scene(&["camera.yaw_deg=140", "camera.pitch_deg=35"]);
-    let img = cumulus::render_image(&ctx, &scene, SIZE).unwrap();
+    let img = cumulus::render_image(&ctx, &scene, SIZE, &mut common::luts()).unwrap();
     let (sx, sy) = project(&scene, scene.sun.direction()).expect("sun in front of the camera");
     let (mut best, mut best_at) = (0.0f32, (0, 0));
     for y in 0..SIZE[1] {
@@ -114,7 +114,7 @@ fn sun_disk_is_where_the_camera_sees_it() {
 fn ground_lies_below_the_horizon() {
     let Some(ctx) = context() else { return };
     let scene = default_scene(&["camera.pitch_deg=0"]);
-    let img = cumulus::render_image(&ctx, &scene, SIZE).unwrap();
+    let img = cumulus::render_image(&ctx, &scene, SIZE, &mut common::luts()).unwrap();
     // Pitch 0 puts the horizon at mid-height (dipped by a fraction of a pixel at 300 m).
     let (_, horizon_y) = project(&scene, Vec3::new(0.0, 0.0, -1.0)).unwrap();
     let ground = row_mean(&img, SIZE[1] - 1);
@@ -139,8 +139,8 @@ fn default_scene_with_clouds_is_finite_and_has_clouds() {
     let cloudy =
         Scene::load(std::path::Path::new(path), &["clouds.lut_quality=low".to_owned()]).expect("default scene loads");
     let clear = default_scene(&[]);
-    let with = cumulus::render_image(&ctx, &cloudy, SIZE).unwrap();
-    let without = cumulus::render_image(&ctx, &clear, SIZE).unwrap();
+    let with = cumulus::render_image(&ctx, &cloudy, SIZE, &mut common::luts()).unwrap();
+    let without = cumulus::render_image(&ctx, &clear, SIZE, &mut common::luts()).unwrap();
     assert!(with.hdr.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)), "no NaN, Inf or negative radiance");
     // Clouds change a good part of the sky above the horizon.
     let changed = (0..SIZE[1] / 3)
@@ -163,7 +163,7 @@ fn half_resolution_clouds_upsample_close_to_full_resolution() {
             &["clouds.lut_quality=low".to_owned(), format!("render.cloud_scale={scale}")],
         )
         .unwrap();
-        cumulus::render_image(&ctx, &s, SIZE).unwrap()
+        cumulus::render_image(&ctx, &s, SIZE, &mut common::luts()).unwrap()
     };
     let (full, half) = (at(1), at(2));
     let (mut diff, mut total) = (0.0f64, 0.0f64);
@@ -192,7 +192,7 @@ fn occlusion_none_removes_the_cloud_shadows() {
             format!("render.occlusion=\"{occlusion}\""),
         ];
         let s = Scene::load(std::path::Path::new(path), &sets).unwrap();
-        let img = cumulus::render_image(&ctx, &s, SIZE).unwrap();
+        let img = cumulus::render_image(&ctx, &s, SIZE, &mut common::luts()).unwrap();
         // The darkest tenth of the view: the ground in the clouds' shadows. (The clouds
         // themselves are brighter with occlusion on: the cloud under a particle reflects light
         // back up to it, field::transport.)
@@ -217,7 +217,13 @@ fn light_shafts_darken_the_air_in_cloud_shadow_only() {
             "sun.azimuth_deg=20".to_owned(),
         ];
         all.extend(sets.iter().map(|s| (*s).to_owned()));
-        let img = cumulus::render_image(&ctx, &Scene::load(std::path::Path::new(path), &all).unwrap(), SIZE).unwrap();
+        let img = cumulus::render_image(
+            &ctx,
+            &Scene::load(std::path::Path::new(path), &all).unwrap(),
+            SIZE,
+            &mut common::luts(),
+        )
+        .unwrap();
         assert!(img.hdr.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)));
         img.hdr.iter().map(|p| f64::from(p[0] + p[1] + p[2])).sum::<f64>() / img.hdr.len() as f64
     };

@@ -133,14 +133,14 @@ fn clear_sky() -> Scene {
 fn the_clear_sky_shows_no_bands_in_8_bit_outputs() {
     let Some(ctx) = common::context() else { return };
     let scene = clear_sky();
-    let own = cumulus::render_image(&ctx, &scene, SIZE).expect("renders");
+    let own = cumulus::render_image(&ctx, &scene, SIZE, &mut common::luts()).expect("renders");
     let own: Vec<u8> = own.ldr.iter().flatten().copied().collect();
     // Into a caller's sRGB target: decoded by the embedding pass, re-encoded by the hardware.
     let srgb = {
         use wgpu::TextureUsages as U;
         let color = texture(&ctx, wgpu::TextureFormat::Rgba8UnormSrgb, U::RENDER_ATTACHMENT | U::COPY_SRC, SIZE);
         let mut r = Renderer::new(&ctx.device);
-        r.prepare(&ctx.device, &ctx.queue, &scene, SIZE).unwrap();
+        r.prepare(&ctx.device, &ctx.queue, &scene, SIZE, &mut common::luts()).unwrap();
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
         r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), &FrameTarget { color: &color, depth: None })
             .unwrap();

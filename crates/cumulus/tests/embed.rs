@@ -68,8 +68,8 @@ fn render_into(
 ) -> Vec<u8> {
     let mut r = Renderer::new(&ctx.device);
     match particles {
-        Some(p) => r.prepare_with_particles(&ctx.device, &ctx.queue, scene, SIZE, p).unwrap(),
-        None => r.prepare(&ctx.device, &ctx.queue, scene, SIZE).unwrap(),
+        Some(p) => r.prepare_with_particles(&ctx.device, &ctx.queue, scene, SIZE, &mut common::luts(), p).unwrap(),
+        None => r.prepare(&ctx.device, &ctx.queue, scene, SIZE, &mut common::luts()).unwrap(),
     }
     let color = caller_colour(ctx);
     loop {
@@ -80,7 +80,7 @@ fn render_into(
         };
         r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), &target).unwrap();
         ctx.queue.submit([encoder.finish()]);
-        if particles.is_some() || !r.grow_if_overflowed(&ctx.device, &ctx.queue, scene, SIZE).unwrap() {
+        if particles.is_some() || !r.grow_overflowed(&ctx.device, &ctx.queue).unwrap() {
             break;
         }
     }
@@ -110,7 +110,7 @@ fn without_caller_geometry_the_frame_is_the_renderers_own() {
     let s = scene(&[]);
     // The renderer's own 8-bit image (render()), and render_to with no depth and with a depth
     // buffer cleared to the far plane (no geometry anywhere).
-    let own = cumulus::render_image(&ctx, &s, SIZE).unwrap();
+    let own = cumulus::render_image(&ctx, &s, SIZE, &mut common::luts()).unwrap();
     let own: Vec<u8> = own.ldr.iter().flatten().copied().collect();
     let plain = render_into(&ctx, &s, None, None);
     let projection = DepthProjection { near_m: 1.0, far_m: 1000.0, reversed_z: false };
@@ -134,7 +134,7 @@ fn without_caller_geometry_the_frame_is_the_renderers_own() {
     // A BGRA surface format gets the same colours.
     let bgra = {
         let mut r = Renderer::new(&ctx.device);
-        r.prepare(&ctx.device, &ctx.queue, &s, SIZE).unwrap();
+        r.prepare(&ctx.device, &ctx.queue, &s, SIZE, &mut common::luts()).unwrap();
         use wgpu::TextureUsages as U;
         let color = texture(&ctx, wgpu::TextureFormat::Bgra8UnormSrgb, U::RENDER_ATTACHMENT | U::COPY_SRC, SIZE);
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
@@ -267,9 +267,9 @@ fn geometry_inside_a_cloud_keeps_the_part_in_front() {
 fn an_hdr_target_holds_exposed_linear_radiance() {
     let Some(ctx) = common::context() else { return };
     let s = scene(&["render.tonemapper=\"linear\""]);
-    let own = cumulus::render_image(&ctx, &s, SIZE).unwrap();
+    let own = cumulus::render_image(&ctx, &s, SIZE, &mut common::luts()).unwrap();
     let mut r = Renderer::new(&ctx.device);
-    r.prepare(&ctx.device, &ctx.queue, &s, SIZE).unwrap();
+    r.prepare(&ctx.device, &ctx.queue, &s, SIZE, &mut common::luts()).unwrap();
     use wgpu::TextureUsages as U;
     let color = texture(&ctx, wgpu::TextureFormat::Rgba16Float, U::RENDER_ATTACHMENT | U::COPY_SRC, SIZE);
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
@@ -302,10 +302,10 @@ fn bad_targets_are_named_errors() {
         r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), target).unwrap_err().to_string()
     };
     assert!(try_render(&mut r, &FrameTarget { color: &color, depth: None }).contains("before prepare"));
-    r.prepare(&ctx.device, &ctx.queue, &s, [SIZE[0] / 2, SIZE[1]]).unwrap();
+    r.prepare(&ctx.device, &ctx.queue, &s, [SIZE[0] / 2, SIZE[1]], &mut common::luts()).unwrap();
     let e = try_render(&mut r, &FrameTarget { color: &color, depth: None });
     assert!(e.contains("frame target colour size") && e.contains("160x90x1") && e.contains("80x90x1"), "{e}");
-    r.prepare(&ctx.device, &ctx.queue, &s, SIZE).unwrap();
+    r.prepare(&ctx.device, &ctx.queue, &s, SIZE, &mut common::luts()).unwrap();
     use wgpu::TextureUsages as U;
     let float = texture(&ctx, wgpu::TextureFormat::Rgba32Float, U::RENDER_ATTACHMENT, SIZE);
     let e = try_render(&mut r, &FrameTarget { color: &float, depth: None });

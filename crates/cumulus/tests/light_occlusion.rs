@@ -79,7 +79,7 @@ fn run_with_capacity(
     let max_radius = particles.iter().map(Particle::radius).fold(0.0, f32::max);
     light.prepare(&ctx.queue, toward_sun, SIGMA, max_radius, MEAN_COSINE, DIFFUSION_LENGTH_M, true);
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
-    light.encode(&ctx.device, &mut encoder, &mut Timer::disabled(), &field);
+    light.encode(&mut encoder, &mut Timer::disabled(), &field);
     ctx.queue.submit([encoder.finish()]);
     (field, light)
 }

@@ -97,16 +97,8 @@ fn sort_and_check(
     let keys = &keys[..];
     let input = upload(ctx, keys, count, count_offset);
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
-    sort.encode(
-        &ctx.device,
-        &mut encoder,
-        &mut Timer::disabled(),
-        &input.keys,
-        &input.values,
-        &input.count,
-        count_offset,
-        key_bits,
-    );
+    let bindings = sort.bind(&ctx.device, &input.keys, &input.values, &input.count, count_offset, key_bits);
+    sort.encode(&mut encoder, &mut Timer::disabled(), &bindings);
     ctx.queue.submit([encoder.finish()]);
     check(ctx, &input, keys, count, sort.capacity(), key_bits, what);
 }
@@ -194,16 +186,8 @@ fn several_sorts_in_one_submission() {
         .collect();
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
     for ((_, input), &(_, bits)) in data.iter().zip(&cases) {
-        sort.encode(
-            &ctx.device,
-            &mut encoder,
-            &mut Timer::disabled(),
-            &input.keys,
-            &input.values,
-            &input.count,
-            8,
-            bits,
-        );
+        let bindings = sort.bind(&ctx.device, &input.keys, &input.values, &input.count, 8, bits);
+        sort.encode(&mut encoder, &mut Timer::disabled(), &bindings);
     }
     ctx.queue.submit([encoder.finish()]);
     for ((keys, input), &(count, bits)) in data.iter().zip(&cases) {
@@ -227,7 +211,8 @@ fn wall_clock_timing_records_every_pass() {
     let input = upload(&ctx, &keys, 2000, 0);
     let mut timer = Timer::wall(&ctx.device, &ctx.queue);
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
-    sort.encode(&ctx.device, &mut encoder, &mut timer, &input.keys, &input.values, &input.count, 0, 12);
+    let bindings = sort.bind(&ctx.device, &input.keys, &input.values, &input.count, 0, 12);
+    sort.encode(&mut encoder, &mut timer, &bindings);
     ctx.queue.submit([encoder.finish()]);
     check(&ctx, &input, &keys, 2000, 2000, 12, "timed sort");
     let passes: Vec<&str> = timer.read(&ctx.device).expect("timings").iter().map(|p| p.name).collect();

@@ -42,9 +42,9 @@ fn sphere(c: Vec3, r: f32, density: f32) -> Particle {
 /// Cloud radiance + transmittance per pixel.
 fn render(ctx: &GpuContext, scene: &Scene, particles: &[Particle]) -> Vec<[f32; 4]> {
     let mut r = Renderer::new(&ctx.device);
-    r.prepare_with_particles(&ctx.device, &ctx.queue, scene, SIZE, particles).unwrap();
+    r.prepare_with_particles(&ctx.device, &ctx.queue, scene, SIZE, &mut common::luts(), particles).unwrap();
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
-    r.render(&ctx.device, &mut encoder, &mut Timer::disabled());
+    r.render(&mut encoder, &mut Timer::disabled());
     ctx.queue.submit([encoder.finish()]);
     let (cloud, _) = r.cloud_targets().unwrap();
     cumulus::gpu::read_texture_rgba16f(&ctx.device, &ctx.queue, cloud).unwrap()

@@ -56,10 +56,10 @@ fn scene(overrides: &[&str]) -> Scene {
 /// either (the frame sees only sky, ground and clouds in daylight, no empty space above the
 /// atmosphere). Returns the black counts (with occlusion only, without).
 fn check(ctx: &cumulus::gpu::GpuContext, overrides: &[&str], size: [u32; 2], lit: bool) -> (usize, usize) {
-    let shaded = cumulus::render_image(ctx, &scene(overrides), size).unwrap();
+    let shaded = cumulus::render_image(ctx, &scene(overrides), size, &mut common::luts()).unwrap();
     let mut unshadowed = overrides.to_vec();
     unshadowed.push("render.occlusion=\"none\"");
-    let plain = cumulus::render_image(ctx, &scene(&unshadowed), size).unwrap();
+    let plain = cumulus::render_image(ctx, &scene(&unshadowed), size, &mut common::luts()).unwrap();
     let (a, b) = (black(&shaded), black(&plain));
     let on_ground = ground(&scene(overrides), size);
     let black_ground = a.iter().zip(&b).zip(&on_ground).filter(|((a, b), g)| **g && (**a || **b)).count();
@@ -177,17 +177,19 @@ fn grid_case(
     let mut unshadowed = overrides.clone();
     unshadowed.push("render.occlusion=\"none\"");
     let (shaded_scene, plain_scene) = (scene(&overrides), scene(&unshadowed));
-    let (shaded, plain) =
-        match (cumulus::render_image(ctx, &shaded_scene, size), cumulus::render_image(ctx, &plain_scene, size)) {
-            (Ok(a), Ok(b)) => (a, b),
-            (a, b) => {
-                for e in [a.err(), b.err()].into_iter().flatten() {
-                    eprintln!("{overrides:?} at {size:?}: error: {e}");
-                }
-                counts.errors += 1;
-                return;
+    let (shaded, plain) = match (
+        cumulus::render_image(ctx, &shaded_scene, size, &mut common::luts()),
+        cumulus::render_image(ctx, &plain_scene, size, &mut common::luts()),
+    ) {
+        (Ok(a), Ok(b)) => (a, b),
+        (a, b) => {
+            for e in [a.err(), b.err()].into_iter().flatten() {
+                eprintln!("{overrides:?} at {size:?}: error: {e}");
             }
-        };
+            counts.errors += 1;
+            return;
+        }
+    };
     let (a, b) = (black(&shaded), black(&plain));
     let on_ground = ground(&shaded_scene, size);
     let before =
@@ -288,7 +290,7 @@ fn extreme_scenes_grid() {
         grid_case(&ctx, &base.overrides(), size, base.sun_deg, base.altitude_m, &mut counts);
     }
     // One pixel past it is refused with an error naming the limit, never a panic.
-    let past = cumulus::render_image(&ctx, &scene(&[]), [limit + 1, 1]);
+    let past = cumulus::render_image(&ctx, &scene(&[]), [limit + 1, 1], &mut common::luts());
     let message = past.err().map(|e| e.to_string()).unwrap_or_default();
     assert!(message.contains("max_texture_dimension_2d"), "a size past the device limit gives: {message:?}");
     eprintln!("extreme scenes grid ({}): {counts:?}", if full { "full" } else { "CI sample" });
@@ -306,7 +308,7 @@ fn extreme_scenes_grid() {
 fn a_frame_too_large_for_the_device_memory_is_an_error() {
     let Some(ctx) = context() else { return };
     let side = ctx.device.limits().max_texture_dimension_2d;
-    match cumulus::render_image(&ctx, &scene(&[]), [side, side]) {
+    match cumulus::render_image(&ctx, &scene(&[]), [side, side], &mut common::luts()) {
         Ok(image) => assert_eq!(image.ldr.len(), (side * side) as usize),
         Err(e) => {
             let message = e.to_string();

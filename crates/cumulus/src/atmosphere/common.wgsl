@@ -9,9 +9,9 @@
 // CPU twin: cumulus-core/src/atmosphere.rs (same names, same sample counts).
 
 #import bindings
+#import math
 
 
-const PI: f32 = 3.14159265358979;
 
 // LUT sizes (Hillaire 2020 Table 1, transmittance and sky-view raised for accuracy).
 const TRANSMITTANCE_LUT_SIZE: vec2<u32> = vec2<u32>(256u, 64u);

@@ -3,7 +3,7 @@
 //! the camera view (the tile rasterizer); the view-specific pass that emits the keys writes
 //! into [`TileBins::keys`], [`TileBins::values`] and [`TileBins::key_count`].
 
-use super::sort::RadixSort;
+use super::sort::{RadixSort, SortBindings};
 use crate::Result;
 use crate::gpu::{ComputeShader, Timer};
 
@@ -26,6 +26,7 @@ pub struct TileBins {
     /// Capacity and depth-bit shift, read by the passes.
     _uniforms: [wgpu::Buffer; 2],
     sort: RadixSort,
+    sort_bindings: SortBindings,
     args_pass: ComputeShader,
     ranges_pass: ComputeShader,
     args_group: wgpu::BindGroup,
@@ -81,6 +82,8 @@ impl TileBins {
                 (3, ranges.as_entire_binding()),
             ],
         );
+        let key_bits = (tile_bits + depth_bits).min(32);
+        let sort_bindings = sort.bind(device, &keys, &values, &key_count, 0, key_bits);
         Ok(Self {
             tiles,
             depth_bits,
@@ -92,6 +95,7 @@ impl TileBins {
             ranges,
             _uniforms: [capacity_uniform, shift_uniform],
             sort,
+            sort_bindings,
             args_pass,
             ranges_pass,
             args_group,
@@ -106,10 +110,9 @@ impl TileBins {
 
     /// Records, after the emitting pass: the dispatch arguments, the sort by (tile, depth), and
     /// the per-tile ranges.
-    pub fn encode_sort_and_ranges(&self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
+    pub fn encode_sort_and_ranges(&self, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
         self.args_pass.dispatch(encoder, timer, &[&self.args_group], [1, 1, 1]);
-        let key_bits = (bits_for(self.tiles).max(1) + self.depth_bits).min(32);
-        self.sort.encode(device, encoder, timer, &self.keys, &self.values, &self.key_count, 0, key_bits);
+        self.sort.encode(encoder, timer, &self.sort_bindings);
         encoder.clear_buffer(&self.ranges, 0, None);
         self.ranges_pass.dispatch_indirect(encoder, timer, &[&self.ranges_group], &self.args, 0);
     }

@@ -86,6 +86,20 @@ pub struct RadixSort {
     scan_partials_group: wgpu::BindGroup,
 }
 
+/// The bind groups of one sort of one pair of buffers ([`RadixSort::bind`]).
+pub struct SortBindings {
+    args: wgpu::BindGroup,
+    /// Per digit pass: its histogram and scatter groups (ping-ponging with the scratch).
+    digits: Vec<DigitGroups>,
+    /// The copy back from the scratch after an odd number of passes.
+    copy: Option<wgpu::BindGroup>,
+}
+
+struct DigitGroups {
+    histogram: wgpu::BindGroup,
+    scatter: wgpu::BindGroup,
+}
+
 /// Byte offset of indirect arguments for the scan-block pass in `args`.
 const SCAN_ARGS_OFFSET: u64 = 12;
 
@@ -219,30 +233,25 @@ impl RadixSort {
         })
     }
 
-    /// Records a stable ascending sort by key of the first `n` (key, value) pairs of `keys` and
-    /// `values` (u32 storage buffers with STORAGE|COPY_SRC|COPY_DST usage, at least `capacity`
-    /// elements), where n = min(count[count_offset/4], capacity) is read on the GPU from `count`
-    /// (a STORAGE buffer holding a u32): no CPU readback, dispatch sizes come from indirect
-    /// arguments written by a tiny pass. Only the low `key_bits` bits (1..=32) of each key are
-    /// sorted on, 4 per pass; the keys keep all their bits. The result ends up in
-    /// `keys`/`values`; their elements past n are left as they were. With capacity 0 nothing is
-    /// recorded.
+    /// The bind groups of a stable ascending sort by key of the first `n` (key, value) pairs of
+    /// `keys` and `values` (u32 storage buffers with STORAGE|COPY_SRC|COPY_DST usage, at least
+    /// `capacity` elements), where n = min(count[count_offset/4], capacity) is read on the GPU
+    /// from `count` (a STORAGE buffer holding a u32): built once with the buffers, recorded by
+    /// [`RadixSort::encode`] every frame. Only the low `key_bits` bits (1..=32) of each key are
+    /// sorted on, 4 per pass; the keys keep all their bits.
     ///
     /// # Panics
     /// If `key_bits` is not in 1..=32, `count_offset` is not a multiple of 4, or `keys` or
     /// `values` is smaller than `capacity` elements: programming errors of the caller.
-    #[allow(clippy::too_many_arguments)]
-    pub fn encode(
+    pub fn bind(
         &self,
         device: &wgpu::Device,
-        encoder: &mut wgpu::CommandEncoder,
-        timer: &mut Timer,
         keys: &wgpu::Buffer,
         values: &wgpu::Buffer,
         count: &wgpu::Buffer,
         count_offset: u64,
         key_bits: u32,
-    ) {
+    ) -> SortBindings {
         assert!((1..=32).contains(&key_bits), "radix sort key_bits = {key_bits}, allowed 1..=32");
         assert!(
             count_offset.is_multiple_of(4) && count_offset + 4 <= count.size(),
@@ -254,12 +263,8 @@ impl RadixSort {
             "radix sort buffers smaller than its capacity of {} pairs",
             self.capacity
         );
-        if self.capacity == 0 {
-            return;
-        }
         // Only the sorted range is bound, so the caller's buffers may exceed the binding limit.
         let pairs_of = |buffer| first_bytes(buffer, pairs);
-
         let bound_at = count_offset - count_offset % self.count_align;
         let count_binding = wgpu::BindingResource::Buffer(wgpu::BufferBinding {
             buffer: count,
@@ -267,7 +272,7 @@ impl RadixSort {
             size: NonZeroU64::new(count_offset + 4 - bound_at),
         });
         let count_slot = u64::from(DIGIT_SLOTS) + (count_offset - bound_at) / 4;
-        let args_group = bind_group(
+        let args = bind_group(
             device,
             &self.args_pass,
             &[
@@ -277,41 +282,34 @@ impl RadixSort {
                 (3, self.args.as_entire_binding()),
             ],
         );
-        self.args_pass.dispatch(encoder, timer, &[&args_group], [1, 1, 1]);
-
-        let passes = key_bits.div_ceil(DIGIT_BITS);
-        for pass in 0..passes {
-            let (keys_in, values_in, keys_out, values_out) = if pass % 2 == 0 {
-                (keys, values, &self.keys, &self.values)
-            } else {
-                (&self.keys, &self.values, keys, values)
-            };
-            let width = (key_bits - pass * DIGIT_BITS).min(DIGIT_BITS);
-            let resources = [
-                (0, self.slot(u64::from(pass * DIGIT_BITS + width - 1))),
-                (1, self.info.as_entire_binding()),
-                (2, pairs_of(keys_in)),
-                (3, self.hist.as_entire_binding()),
-                (4, self.partials.as_entire_binding()),
-                (5, pairs_of(values_in)),
-                (6, pairs_of(keys_out)),
-                (7, pairs_of(values_out)),
-            ];
-            let histogram_group = bind_group(device, &self.histogram, &resources);
-            let scatter_group = bind_group(device, &self.scatter, &resources);
-            self.histogram.dispatch_indirect(encoder, timer, &[&histogram_group], &self.args, 0);
-            self.scan_blocks.dispatch_indirect(
-                encoder,
-                timer,
-                &[&self.scan_blocks_group],
-                &self.args,
-                SCAN_ARGS_OFFSET,
-            );
-            self.scan_partials.dispatch(encoder, timer, &[&self.scan_partials_group], [1, 1, 1]);
-            self.scatter.dispatch_indirect(encoder, timer, &[&scatter_group], &self.args, 0);
-        }
-        if passes % 2 == 1 {
-            let copy_group = bind_group(
+        let passes = if self.capacity == 0 { 0 } else { key_bits.div_ceil(DIGIT_BITS) };
+        let digits = (0..passes)
+            .map(|pass| {
+                let (keys_in, values_in, keys_out, values_out) = if pass % 2 == 0 {
+                    (keys, values, &self.keys, &self.values)
+                } else {
+                    (&self.keys, &self.values, keys, values)
+                };
+                let width = (key_bits - pass * DIGIT_BITS).min(DIGIT_BITS);
+                let resources = [
+                    (0, self.slot(u64::from(pass * DIGIT_BITS + width - 1))),
+                    (1, self.info.as_entire_binding()),
+                    (2, pairs_of(keys_in)),
+                    (3, self.hist.as_entire_binding()),
+                    (4, self.partials.as_entire_binding()),
+                    (5, pairs_of(values_in)),
+                    (6, pairs_of(keys_out)),
+                    (7, pairs_of(values_out)),
+                ];
+                DigitGroups {
+                    histogram: bind_group(device, &self.histogram, &resources),
+                    scatter: bind_group(device, &self.scatter, &resources),
+                }
+            })
+            .collect();
+        // After an odd number of passes the sorted pairs sit in the scratch buffers.
+        let copy = (passes % 2 == 1).then(|| {
+            bind_group(
                 device,
                 &self.copy,
                 &[
@@ -321,8 +319,34 @@ impl RadixSort {
                     (6, pairs_of(keys)),
                     (7, pairs_of(values)),
                 ],
+            )
+        });
+        SortBindings { args, digits, copy }
+    }
+
+    /// Records the sort `bindings` describe (see [`RadixSort::bind`]): no CPU readback, dispatch
+    /// sizes come from indirect arguments written by a tiny pass. The result ends up in the bound
+    /// keys and values; their elements past n are left as they were. With capacity 0 nothing is
+    /// recorded.
+    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, bindings: &SortBindings) {
+        if self.capacity == 0 {
+            return;
+        }
+        self.args_pass.dispatch(encoder, timer, &[&bindings.args], [1, 1, 1]);
+        for digit in &bindings.digits {
+            self.histogram.dispatch_indirect(encoder, timer, &[&digit.histogram], &self.args, 0);
+            self.scan_blocks.dispatch_indirect(
+                encoder,
+                timer,
+                &[&self.scan_blocks_group],
+                &self.args,
+                SCAN_ARGS_OFFSET,
             );
-            self.copy.dispatch_indirect(encoder, timer, &[&copy_group], &self.args, 0);
+            self.scan_partials.dispatch(encoder, timer, &[&self.scan_partials_group], [1, 1, 1]);
+            self.scatter.dispatch_indirect(encoder, timer, &[&digit.scatter], &self.args, 0);
+        }
+        if let Some(copy) = &bindings.copy {
+            self.copy.dispatch_indirect(encoder, timer, &[copy], &self.args, 0);
         }
     }
 

@@ -5,20 +5,45 @@
 
 use crate::gpu::Timer;
 
-/// Render pipelines of the embedding pass, one per colour-target format (built when first used).
+/// Render pipelines of the embedding pass, one per colour-target format (built when first used),
+/// sharing one bind-group layout: the finished frame it draws.
 pub struct EmbedPass {
+    layout: wgpu::BindGroupLayout,
+    pipeline_layout: wgpu::PipelineLayout,
     pipelines: Vec<(wgpu::TextureFormat, wgpu::RenderPipeline)>,
 }
 
-impl Default for EmbedPass {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
 impl EmbedPass {
-    pub fn new() -> Self {
-        Self { pipelines: Vec::new() }
+    pub fn new(device: &wgpu::Device) -> Self {
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("embed"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            }],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("embed"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        Self { layout, pipeline_layout, pipelines: Vec::new() }
+    }
+
+    /// The pass's input group for `source` (the sky pass's output, the target's size): built
+    /// with the image targets, whatever colour target it is drawn into.
+    pub fn bind_source(&self, device: &wgpu::Device, source: &wgpu::TextureView) -> wgpu::BindGroup {
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("embed"),
+            layout: &self.layout,
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(source) }],
+        })
     }
 
     fn pipeline(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat) -> &wgpu::RenderPipeline {
@@ -46,7 +71,7 @@ impl EmbedPass {
         };
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("embed"),
-            layout: None,
+            layout: Some(&self.pipeline_layout),
             vertex: wgpu::VertexState {
                 module: &module,
                 entry_point: Some("vs_main"),
@@ -73,22 +98,17 @@ impl EmbedPass {
         &self.pipelines.last().expect("just pushed").1
     }
 
-    /// Records the pass: `source` (the sky pass's output, the target's size) drawn into `color`.
+    /// Records the pass: the frame `source` binds ([`EmbedPass::bind_source`]) drawn into `color`.
     pub fn encode(
         &mut self,
         device: &wgpu::Device,
         encoder: &mut wgpu::CommandEncoder,
         timer: &mut Timer,
-        source: &wgpu::TextureView,
+        source: &wgpu::BindGroup,
         color: &wgpu::Texture,
     ) {
         let format = color.format();
         let pipeline = self.pipeline(device, format).clone();
-        let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("embed"),
-            layout: &pipeline.get_bind_group_layout(0),
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(source) }],
-        });
         let view = color.create_view(&Default::default());
         let timestamp_writes = timer.begin_render_pass("embed", encoder);
         {
@@ -106,7 +126,7 @@ impl EmbedPass {
                 multiview_mask: None,
             });
             pass.set_pipeline(&pipeline);
-            pass.set_bind_group(0, Some(&group), &[]);
+            pass.set_bind_group(0, Some(source), &[]);
             pass.draw(0..3, 0..1);
         }
         timer.end_pass(encoder);

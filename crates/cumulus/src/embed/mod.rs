@@ -111,8 +111,8 @@ pub(crate) fn check_color(color: &wgpu::Texture, size: [u32; 2]) -> Result<wgpu:
     Ok(format)
 }
 
-/// The caller depth texture and projection, checked; returns a depth-only view of it.
-pub(crate) fn check_depth(depth: &CallerDepth<'_>, size: [u32; 2]) -> Result<wgpu::TextureView> {
+/// The caller depth texture and projection, checked.
+pub(crate) fn check_depth(depth: &CallerDepth<'_>, size: [u32; 2]) -> Result<()> {
     let t = depth.texture;
     if !t.format().is_depth_stencil_format() || !t.format().has_depth_aspect() {
         return Err(Error::InvalidParam {
@@ -137,11 +137,16 @@ pub(crate) fn check_depth(depth: &CallerDepth<'_>, size: [u32; 2]) -> Result<wgp
             allowed: "0 < near < far (far may be infinite), finite near".into(),
         });
     }
-    Ok(t.create_view(&wgpu::TextureViewDescriptor {
+    Ok(())
+}
+
+/// A depth-only view of a (checked) caller depth texture, for the passes that read it.
+pub(crate) fn depth_view(texture: &wgpu::Texture) -> wgpu::TextureView {
+    texture.create_view(&wgpu::TextureViewDescriptor {
         label: Some("cumulus.caller_depth"),
         aspect: wgpu::TextureAspect::DepthOnly,
         ..Default::default()
-    }))
+    })
 }
 
 fn check_size(name: &str, t: &wgpu::Texture, size: [u32; 2]) -> Result<()> {

@@ -4,6 +4,7 @@
 // model.
 
 #import field_types
+#import math
 
 @group(0) @binding(0) var<uniform> field: FieldUniform;
 @group(0) @binding(1) var detail_map: texture_2d<f32>;
@@ -25,7 +26,6 @@ const VERTICAL_SPREAD: f32 = 0.75;
 const JITTER: f32 = 0.5;
 const MIN_DENSITY: f32 = 1e-3;
 const MIN_AREA: f32 = 0.1;
-const TAU: f32 = 6.283185307179586;
 
 fn pcg_hash(v: u32) -> u32 {
     let state = v * 747796405u + 2891336453u;
@@ -118,10 +118,6 @@ fn curved_position(ground: vec2f, h: f32) -> vec3f {
     let scale = (r + h) / len;
     let y = h * r / len - r * rho2 / (len * (len + r));
     return vec3f(ground.x * scale, y, ground.y * scale);
-}
-
-fn quat_mul(a: vec4f, b: vec4f) -> vec4f {
-    return vec4f(a.w * b.xyz + b.w * a.xyz + cross(a.xyz, b.xyz), a.w * b.w - dot(a.xyz, b.xyz));
 }
 
 fn meets_sphere(c: vec3f, r: f32) -> bool {

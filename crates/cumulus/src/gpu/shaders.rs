@@ -5,6 +5,8 @@
 
 /// Shared WGSL modules, by import name.
 const MODULES: &[(&str, &str)] = &[
+    ("math", include_str!("../common/math.wgsl")),
+    ("particle_geometry", include_str!("../common/particle_geometry.wgsl")),
     ("atmosphere_types", include_str!("../atmosphere/types.wgsl")),
     ("bindings", include_str!("../atmosphere/bindings.wgsl")),
     ("common", include_str!("../atmosphere/common.wgsl")),
@@ -270,6 +272,23 @@ macro_rules! assert_wgsl_layout {
 }
 #[cfg(test)]
 pub(crate) use assert_wgsl_layout;
+
+/// Asserts that `Pod` type `$ty` has the size of WGSL struct `$name` in `$src` and that each
+/// listed Rust field sits at the offset of the WGSL member paired with it (for mirrors whose
+/// padding or nesting is spelled differently on the two sides).
+#[cfg(test)]
+macro_rules! assert_wgsl_offsets {
+    ($src:expr, $ty:ty, $name:literal, [$($field:ident => $member:literal),* $(,)?]) => {{
+        let (size, members) = crate::gpu::shaders::wgsl_struct_layout($src, $name);
+        assert_eq!(size as usize, std::mem::size_of::<$ty>(), "size of {}", $name);
+        $(
+            let offset = members.iter().find(|(n, _)| n == $member).unwrap_or_else(|| panic!("no {}.{}", $name, $member)).1;
+            assert_eq!(offset as usize, std::mem::offset_of!($ty, $field), "offset of {}.{}", $name, $member);
+        )*
+    }};
+}
+#[cfg(test)]
+pub(crate) use assert_wgsl_offsets;
 
 /// Reflects the flattened WGSL with naga: the bindings of each group used by the first entry
 /// point.

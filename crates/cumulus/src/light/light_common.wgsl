@@ -3,6 +3,7 @@
 // field::occlusion is the CPU twin).
 
 #import field_types
+#import particle_geometry
 
 struct LightUniform {
     // Light-space basis: x = right, y = up, depth = toward_sun (larger is nearer the sun).
@@ -31,16 +32,6 @@ struct LightUniform {
 
 const MIN_TRANSMITTANCE: f32 = 0.01;
 
-// Order-preserving map of f32 to u32, so atomicMax on it is a max on the floats.
-fn ordered(f: f32) -> u32 {
-    let b = bitcast<u32>(f);
-    return select(b | 0x80000000u, ~b, (b & 0x80000000u) != 0u);
-}
-
-fn unordered(u: u32) -> f32 {
-    return bitcast<f32>(select(~u, u & 0x7fffffffu, (u & 0x80000000u) != 0u));
-}
-
 struct LightBounds {
     lo: vec3f,
     hi: vec3f,
@@ -58,36 +49,11 @@ fn light_space(light: LightUniform, p: vec3f) -> vec3f {
     return vec3f(dot(p, light.right), dot(p, light.up), dot(p, light.toward_sun));
 }
 
-fn quat_rotate(q: vec4f, v: vec3f) -> vec3f {
-    let t = 2.0 * cross(q.xyz, v);
-    return v + q.w * t + cross(q.xyz, t);
-}
-
-fn quat_conjugate(q: vec4f) -> vec4f {
-    return vec4f(-q.xyz, q.w);
-}
-
 // Half-extents of the particle's ellipsoid along the light's x and y axes (exact for an
 // orthographic view: the support function |diag(axes) R^T v|).
 fn light_extent(light: LightUniform, p: Particle) -> vec2f {
     let inverse = quat_conjugate(p.rotation);
     return vec2f(length(p.semi_axes * quat_rotate(inverse, light.right)), length(p.semi_axes * quat_rotate(inverse, light.up)));
-}
-
-// Entry and exit distances of origin + t dir (unit dir) through the ellipsoid; x > y if missed.
-fn ray_ellipsoid(p: Particle, origin: vec3f, dir: vec3f) -> vec2f {
-    let inverse = quat_conjugate(p.rotation);
-    let o = quat_rotate(inverse, origin - p.center) / p.semi_axes;
-    let d = quat_rotate(inverse, dir) / p.semi_axes;
-    let a = dot(d, d);
-    let b = dot(o, d);
-    let c = dot(o, o) - 1.0;
-    let disc = b * b - a * c;
-    if disc <= 0.0 {
-        return vec2f(1.0, 0.0);
-    }
-    let root = sqrt(disc);
-    return vec2f((-b - root) / a, (-b + root) / a);
 }
 
 // Tile of light-space point (x, y) in the N x N grid over the bounds.

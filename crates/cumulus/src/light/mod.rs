@@ -204,19 +204,13 @@ impl LightOcclusion {
 
     /// Records the frame's light occlusion after the field's generation: fit, bin, sort, ranges,
     /// per-particle transmittance, map.
-    pub fn encode(
-        &self,
-        device: &wgpu::Device,
-        encoder: &mut wgpu::CommandEncoder,
-        timer: &mut Timer,
-        field: &CloudField,
-    ) {
+    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer, field: &CloudField) {
         encoder.copy_buffer_to_buffer(&self.empty_bounds, 0, &self.bounds, 0, 32);
         self.bins.clear(encoder);
         let [bounds, bin, occlusion, map] = &self.groups;
         self.bounds_pass.dispatch_indirect(encoder, timer, &[bounds], &field.dispatch_args, 0);
         self.bin_pass.dispatch_indirect(encoder, timer, &[bin], &field.dispatch_args, 0);
-        self.bins.encode_sort_and_ranges(device, encoder, timer);
+        self.bins.encode_sort_and_ranges(encoder, timer);
         self.occlusion_pass.dispatch_indirect(encoder, timer, &[occlusion], &field.dispatch_args, 0);
         let n = self.settings.map_size.div_ceil(8);
         self.map_pass.dispatch(encoder, timer, &[map], [n, n, 1]);
@@ -250,50 +244,18 @@ pub struct ShadowInputs<'a> {
     pub map: &'a wgpu::TextureView,
 }
 
-/// Shadow inputs meaning "no clouds": a light uniform with map size 0, zero bounds, a 1 x 1 map.
-pub struct NoShadows {
-    uniform: wgpu::Buffer,
-    bounds: wgpu::Buffer,
-    map: wgpu::TextureView,
-    /// 1 x 1 cloud radiance and depth targets: no clouds.
-    pub no_cloud: wgpu::TextureView,
-    pub no_depth: wgpu::TextureView,
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::shaders::assert_wgsl_offsets;
 
-impl NoShadows {
-    pub fn new(device: &wgpu::Device) -> Self {
-        use wgpu::util::DeviceExt;
-        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("cumulus.no_shadows.uniform"),
-            contents: bytemuck::bytes_of(&LightUniform::zeroed()),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        let bounds = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("cumulus.no_shadows.bounds"),
-            contents: &[0; 32],
-            usage: wgpu::BufferUsages::STORAGE,
-        });
-        let one = |label, format| {
-            device
-                .create_texture(&wgpu::TextureDescriptor {
-                    label: Some(label),
-                    size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format,
-                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                    view_formats: &[],
-                })
-                .create_view(&Default::default())
-        };
-        let map = one("cumulus.no_shadows.map", wgpu::TextureFormat::R32Float);
-        let no_cloud = one("cumulus.no_clouds.radiance", wgpu::TextureFormat::Rgba32Float);
-        let no_depth = one("cumulus.no_clouds.depth", wgpu::TextureFormat::R32Float);
-        Self { uniform, bounds, map, no_cloud, no_depth }
-    }
-
-    pub fn inputs(&self) -> ShadowInputs<'_> {
-        ShadowInputs { uniform: &self.uniform, bounds: &self.bounds, map: &self.map }
+    #[test]
+    fn light_uniform_matches_wgsl() {
+        assert_wgsl_offsets!(&crate::gpu::shaders::source("light_occlusion"), LightUniform, "LightUniform", [
+            right => "right", tiles => "tiles", up => "up", depth_bits => "depth_bits",
+            toward_sun => "toward_sun", max_radius => "max_radius", sigma => "sigma",
+            mean_cosine => "mean_cosine", map_size => "map_size", capacity => "capacity",
+            diffusion_length => "diffusion_length", _pad => "_pad0",
+        ]);
     }
 }

@@ -2,7 +2,8 @@
 // the column of cloud along the sun's ray through a particle, as a conservative two-stream
 // (Eddington) slab in scaled optical depth s = (1 - g) tau.
 
-const INV_PI_LIGHT: f32 = 0.31830988618;
+#import math
+
 // Lowest sun elevation sine the vertical column uses (transport::MIN_SUN_SINE).
 const MIN_SUN_SINE: f32 = 0.1;
 
@@ -41,11 +42,11 @@ fn particle_light(above: f32, near: vec2f, own: f32, g: f32, f: f32, sun_sine: f
     // diffuse, lights it.
     let incident = slab_transmittance(k * max(above - near.x, 0.0), 1.0);
     let self_radiance = slab_mean_radiance(half, half);
-    let sun_diffuse = max(incident * slab_mean_radiance(k * near.x + half, k * near.y + half) - beam * self_radiance, 0.0) * INV_PI_LIGHT;
+    let sun_diffuse = max(incident * slab_mean_radiance(k * near.x + half, k * near.y + half) - beam * self_radiance, 0.0) * INV_PI;
     let mu = max(sun_sine, MIN_SUN_SINE);
     let up = k * near.x * mu + half;
     let down = k * near.y * mu + half;
-    return ParticleLight(beam, sun_diffuse, slab_mean_radiance(up, down) * INV_PI_LIGHT, slab_mean_radiance(down, up) * INV_PI_LIGHT);
+    return ParticleLight(beam, sun_diffuse, slab_mean_radiance(up, down) * INV_PI, slab_mean_radiance(down, up) * INV_PI);
 }
 
 // Ground irradiance under a column of optical depth tau along the sun: (sun, sky) per unit sun

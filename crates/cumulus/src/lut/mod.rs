@@ -5,6 +5,9 @@
 pub mod cache;
 pub mod optical_depth;
 pub mod scattering;
+pub mod store;
+
+pub use store::{LutEvent, LutObserver, LutStore};
 
 use crate::gpu::Timer;
 use crate::{Error, Result};
@@ -177,10 +180,7 @@ impl ParticleLuts {
             let luts = Self::compute(device, queue, settings, timer, progress)?;
             return Ok((
                 luts,
-                LutSource::InMemory {
-                    miss: CacheMiss::Missing,
-                    why: "caching is off (CUMULUS_CACHE_DIR is empty)".into(),
-                },
+                LutSource::InMemory { miss: CacheMiss::Missing, why: "caching is off (no cache folder)".into() },
             ));
         };
         match Self::load(device, queue, settings, cache) {

@@ -11,7 +11,8 @@
 //   the packed w axis and repeats v (`OpticalDepthLut::sampler`); q wraps by hand, see
 //   `optical_depth_lookup`.
 
-const PARTICLE_PI: f32 = 3.141592653589793;
+#import math
+
 /// Frequency ratio of successive noise octaves (method.md §1; `OCTAVE_LACUNARITY` in noise.rs).
 const NOISE_LACUNARITY: f32 = 1.7;
 
@@ -119,7 +120,7 @@ fn optical_depth_coords(entry: vec3f, dir: vec3f) -> vec4f {
     let theta_d = atan2(sqrt(tangential2), max(local.z, 0.0));
     let phi_d = select(0.0, atan2(local.y, local.x), tangential2 > POLE_EPSILON_SQ);
     let angles = vec4f(theta_s, phi_s, theta_d, phi_d);
-    return angles / vec4f(PARTICLE_PI, 2.0 * PARTICLE_PI, 0.5 * PARTICLE_PI, 2.0 * PARTICLE_PI) + vec4f(0.0, 0.5, 0.0, 0.5);
+    return angles / vec4f(PI, 2.0 * PI, 0.5 * PI, 2.0 * PI) + vec4f(0.0, 0.5, 0.0, 0.5);
 }
 
 /// A ray into the particle: entry point on the unit sphere and unit direction.
@@ -132,10 +133,10 @@ struct ParticleRay {
 /// `OpticalDepthLUTCoordsToWorldParams`; `optical_depth_ray` in particle.rs). The frame comes from
 /// phi_s directly, so it is defined at the poles too.
 fn optical_depth_ray(coords: vec4f) -> ParticleRay {
-    let theta_s = coords.x * PARTICLE_PI;
-    let phi_s = (coords.y - 0.5) * 2.0 * PARTICLE_PI;
-    let theta_d = coords.z * 0.5 * PARTICLE_PI;
-    let phi_d = (coords.w - 0.5) * 2.0 * PARTICLE_PI;
+    let theta_s = coords.x * PI;
+    let phi_s = (coords.y - 0.5) * 2.0 * PI;
+    let theta_d = coords.z * 0.5 * PI;
+    let phi_d = (coords.w - 0.5) * 2.0 * PI;
     let cos_sin_phi = vec2f(cos(phi_s), sin(phi_s));
     let entry = vec3f(sin(theta_s) * cos_sin_phi.x, cos(theta_s), sin(theta_s) * cos_sin_phi.y);
     let frame = frame_on_meridian(entry, cos_sin_phi);

@@ -18,6 +18,7 @@
 // CPU twin of the coordinate maps: lut/scattering.rs (tests hold them together).
 
 #import phase
+#import math
 
 struct ScatteringParams {
     volume_size: vec4<u32>,  // n_theta_s, n_phi, n_theta_v, n_r of the volume (iteration) tables
@@ -34,7 +35,6 @@ struct ScatteringParams {
 @group(0) @binding(0) var<uniform> params: ScatteringParams;
 @group(0) @binding(1) var volume_sampler: sampler;
 
-const PI: f32 = 3.14159265358979;
 const LIGHT: vec3<f32> = vec3<f32>(0.0, 0.0, 1.0);
 
 fn phase_params() -> PhaseParams {

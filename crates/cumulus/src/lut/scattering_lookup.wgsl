@@ -7,6 +7,8 @@
 // see `scattering_mix_levels`). The LUT's texture and sampler are arguments, so
 // a pass binds only what it reads.
 
+#import math
+
 struct ScatteringLutInfo {
     size: vec4<u32>,  // n_theta_s, n_phi, n_theta_v, levels
     tau_min: f32,     // optical radius of level 0; level k is tau_min 2^k
@@ -20,7 +22,6 @@ struct ScatteringCoords {
     thin_scale: vec2<f32>, // below tau_min: (tau / tau_min, (tau / tau_min)^2)
 }
 
-const SCATTERING_LOOKUP_PI: f32 = 3.14159265358979;
 
 fn scattering_lut_coords(info: ScatteringLutInfo, tau: f32, p: vec3<f32>, v: vec3<f32>, light: vec3<f32>) -> ScatteringCoords {
     let p_hat = normalize(p);
@@ -33,15 +34,15 @@ fn scattering_lut_coords(info: ScatteringLutInfo, tau: f32, p: vec3<f32>, v: vec
     let x = normalize(t);
     let y = cross(z, x);
     let theta_s = acos(clamp(dot(p_hat, light), -1.0, 1.0));
-    let theta_v = min(acos(clamp(dot(v, z), -1.0, 1.0)), 0.5 * SCATTERING_LOOKUP_PI);
+    let theta_v = min(acos(clamp(dot(v, z), -1.0, 1.0)), 0.5 * PI);
     let phi = abs(atan2(dot(v, y), dot(v, x)));
     let n = vec4<f32>(info.size - vec4<u32>(1u));
     let ratio = min(tau / info.tau_min, 1.0);
     var c: ScatteringCoords;
     c.nodes = vec4<f32>(
-        theta_s / SCATTERING_LOOKUP_PI * n.x,
-        phi / SCATTERING_LOOKUP_PI * n.y,
-        theta_v / (0.5 * SCATTERING_LOOKUP_PI) * n.z,
+        theta_s / PI * n.x,
+        phi / PI * n.y,
+        theta_v / (0.5 * PI) * n.z,
         clamp(log2(tau / info.tau_min), 0.0, n.w),
     );
     c.thin_scale = vec2<f32>(ratio, ratio * ratio);

@@ -140,6 +140,13 @@ pub fn slice_particles(device: &wgpu::Device) -> u32 {
     if device.adapter_info().device_type == wgpu::DeviceType::Cpu { 1 << 11 } else { 1 << 16 }
 }
 
+/// The caller-depth groups of the tile pass and the ray march ([`Rasterizer::bind_caller`]).
+#[derive(Clone)]
+pub struct CallerGroups {
+    raster: wgpu::BindGroup,
+    raymarch: wgpu::BindGroup,
+}
+
 pub struct Rasterizer {
     uniform: wgpu::Buffer,
     luts_uniform: wgpu::Buffer,
@@ -406,53 +413,53 @@ impl Rasterizer {
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&u));
     }
 
-    /// Records the camera binning, the sort and the tile pass (after the field and the light
-    /// occlusion of the frame); the tile pass stops at the caller's depth (`caller`: the
-    /// `CallerDepth` uniform and the caller's depth view, or a stand-in the uniform disables).
-    pub fn encode(
+    /// Group 2 of the tile pass and of the ray march: the caller's depth (`uniform`: the
+    /// `CallerDepth` uniform, `depth`: the caller's depth view, or a stand-in the uniform
+    /// disables). Built when the caller's depth buffer or projection changes, not per frame.
+    pub fn bind_caller(
         &self,
         device: &wgpu::Device,
+        uniform: &wgpu::Buffer,
+        depth: &wgpu::TextureView,
+    ) -> CallerGroups {
+        let resources = [(0, uniform.as_entire_binding()), (1, wgpu::BindingResource::TextureView(depth))];
+        CallerGroups {
+            raster: self.raster_pass.bind_group(device, 2, &resources),
+            raymarch: self.raymarch_pass.bind_group(device, 2, &resources),
+        }
+    }
+
+    /// Records the camera binning, the sort and the tile pass (after the field and the light
+    /// occlusion of the frame); the tile pass stops at the caller's depth `caller` binds.
+    pub fn encode(
+        &self,
         encoder: &mut wgpu::CommandEncoder,
         timer: &mut Timer,
         field: &CloudField,
-        caller: (&wgpu::Buffer, &wgpu::TextureView),
+        caller: &CallerGroups,
     ) {
         let t = self.targets.as_ref().expect("Rasterizer::resize before encode");
         t.bins.clear(encoder);
         self.bin_pass.dispatch_indirect(encoder, timer, &[&t.bin_group], &field.dispatch_args, 0);
-        t.bins.encode_sort_and_ranges(device, encoder, timer);
+        t.bins.encode_sort_and_ranges(encoder, timer);
         let tiles = [t.size[0].div_ceil(TILE_SIZE), t.size[1].div_ceil(TILE_SIZE), 1];
-        let pass = match self.blending {
-            Blending::Raymarch { .. } => &self.raymarch_pass,
-            _ => &self.raster_pass,
-        };
         if let Blending::Raymarch { .. } = self.blending {
-            let caller_group = pass.bind_group(
-                device,
-                2,
-                &[(0, caller.0.as_entire_binding()), (1, wgpu::BindingResource::TextureView(caller.1))],
-            );
             self.raymarch_pass.dispatch(
                 encoder,
                 timer,
-                &[&self.raymarch_atmosphere_group, &t.raymarch_group, &caller_group],
+                &[&self.raymarch_atmosphere_group, &t.raymarch_group, &caller.raymarch],
                 tiles,
             );
             return;
         }
         // One dispatch per slice of the tile lists, each as many workgroups as
         // raster_slices.wgsl finds the longest list needs (none past its end).
-        let caller_group = pass.bind_group(
-            device,
-            2,
-            &[(0, caller.0.as_entire_binding()), (1, wgpu::BindingResource::TextureView(caller.1))],
-        );
         self.slices_pass.dispatch(encoder, timer, &[&t.slices_group], [1, 1, 1]);
         for (s, group) in t.raster_groups.iter().enumerate() {
             self.raster_pass.dispatch_indirect(
                 encoder,
                 timer,
-                &[&self.atmosphere_group, group, &caller_group],
+                &[&self.atmosphere_group, group, &caller.raster],
                 &t.slice_args,
                 12 * s as u64,
             );
@@ -486,5 +493,43 @@ impl Rasterizer {
                 + t.slice_params.size()
         });
         targets + self.uniform.size() + self.luts_uniform.size() + self.raymarch_params.size()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::shaders::{assert_wgsl_layout, assert_wgsl_offsets, source};
+
+    #[test]
+    fn uniforms_match_wgsl() {
+        let raster = source("raster");
+        assert_wgsl_layout!(
+            &raster,
+            RasterUniform,
+            "RasterUniform",
+            [
+                eye, tile_size, right, tiles_x, up, tiles_y, forward, depth_bits, tan_half, size, far, capacity,
+                extinction, pending,
+            ]
+        );
+        assert_wgsl_layout!(&raster, RasterSlice, "RasterSlice", [first, count, carry_in, carry_out]);
+        assert_wgsl_offsets!(&raster, RasterLuts, "RasterLuts", [
+            od_dim => "od_dim", phase => "phase", mean_fill => "mean_fill", mean_cosine => "mean_cosine",
+            forward_fraction => "forward_fraction", scattering_size => "scattering",
+        ]);
+        // The LUT description's tau_min follows its size vector (ScatteringLutInfo).
+        let (_, info) = crate::gpu::shaders::wgsl_struct_layout(&raster, "ScatteringLutInfo");
+        let tau_min = info.iter().find(|(n, _)| n == "tau_min").expect("tau_min").1 as usize;
+        assert_eq!(
+            std::mem::offset_of!(RasterLuts, tau_min),
+            std::mem::offset_of!(RasterLuts, scattering_size) + tau_min
+        );
+        assert_wgsl_layout!(
+            &source("raymarch"),
+            RaymarchParams,
+            "RaymarchParams",
+            [view_steps, shadow_steps, density_model, _pad, phase, shell_m, _pad2,]
+        );
     }
 }

@@ -12,6 +12,7 @@
 #import bindings
 #import functions
 #import raster_common
+#import light_common
 #import particle
 #import phase
 #import scattering_lookup

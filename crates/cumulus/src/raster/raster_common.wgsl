@@ -1,6 +1,6 @@
 // The tile rasterizer's shared declarations: the camera view and its screen tiles.
 
-#import light_common
+#import particle_geometry
 
 struct RasterUniform {
     eye: vec3f,

@@ -9,6 +9,7 @@
 #import bindings
 #import functions
 #import raster_common
+#import light_common
 #import particle
 #import phase
 #import caller_depth
@@ -158,7 +159,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_id) lid: vec
                 let km = planet_km_from_world(x);
                 let sun = sun_illuminance_at(km) * exp(-sun_optical_depth(x, bounds));
                 // Single scattering (albedo 1) plus the sky's light as a diffuse source.
-                let source = sun * phase_value + sky_ambient_at(km) / 3.14159265;
+                let source = sun * phase_value + sky_ambient_at(km) / PI;
                 let opacity = 1.0 - exp(-sigma * dt);
                 let w = transmittance * opacity;
                 colour += w * source;

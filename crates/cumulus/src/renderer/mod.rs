@@ -1,0 +1,548 @@
+//! The renderer: owns the passes and runs a frame, in three steps that say what they cost.
+//!
+//! 1. [`Renderer::configure`]: (re)builds the GPU state the scene's settings and the image size
+//!    need (targets, the cloud lattice, the light view, the rasterizer and its particle LUTs from
+//!    a [`LutStore`]), and grows tile bins that recent frames overflowed. Cheap when nothing
+//!    changed: call it every frame.
+//! 2. [`Renderer::update`]: uploads the frame's uniforms (camera, sun, time, exposure). Never
+//!    allocates.
+//! 3. [`Renderer::render`] / [`Renderer::render_to`]: record the frame's passes, top to bottom in
+//!    `encode_frame`. Every bind group they use was built with its resources.
+//!
+//! Stills that must be exact use [`Renderer::render_still`], which waits for the frame's tile
+//! counts and renders again after growing overflowed bins.
+
+mod cloud_layer;
+mod key_counts;
+mod stand_ins;
+mod still;
+mod targets;
+
+pub use key_counts::Needed as TileKeys;
+pub use still::{Image, render_image};
+
+use crate::atmosphere::{Atmosphere, AtmosphereUniform, FrameUniform};
+use crate::compose::EmbedPass;
+use crate::embed::FrameTarget;
+use crate::field::CloudField;
+use crate::gpu::Timer;
+use crate::light::LightOcclusion;
+use crate::lut::LutStore;
+use crate::raster::CallerGroups;
+use crate::sky::SkyPass;
+use crate::{Error, Result};
+use cloud_layer::CloudLayer;
+use cumulus_core::Scene;
+use key_counts::KeyCounts;
+use stand_ins::StandIns;
+use targets::{CallerBindings, CallerKey, CallerParts, ImageTargets};
+
+/// Linear HDR radiance target (kept only with [`Renderer::set_hdr_output`]): f32, because the
+/// sun disk (about 1e9 cd/m^2) exceeds f16.
+pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+/// Display-referred output, sRGB-encoded by the sky pass.
+pub const LDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+/// Exposed linear radiance, for callers' `Rgba16Float` targets (allocated when first needed).
+pub const LINEAR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+
+/// The most passes a frame records (precompute and every digit pass of the two sorts included),
+/// for the timer's query set (two timestamps each; WebGPU allows 4096 queries).
+pub const MAX_PASSES: u32 = 256;
+
+/// Steps of the light-shaft march per pixel.
+const SHAFT_STEPS: u32 = 24;
+
+/// The per-frame input as last uploaded.
+struct FrameInput {
+    scene: Scene,
+    atmosphere: AtmosphereUniform,
+    /// Light occlusion runs (render.occlusion = "tiling").
+    occlusion: bool,
+    /// The frame renders a given particle set instead of generating the field; it lies between
+    /// these altitudes (m), the shell the ray march covers.
+    fixed_shell_m: Option<[f32; 2]>,
+}
+
+pub struct Renderer {
+    atmosphere: Atmosphere,
+    /// Sky, ground and clouds composed, exposed and tonemapped.
+    sky: SkyPass,
+    /// Draws a finished frame into a caller's colour target.
+    embed: EmbedPass,
+    stand_ins: StandIns,
+    targets: Option<ImageTargets>,
+    /// The cloud layer's GPU state; `None` without clouds.
+    clouds: Option<CloudLayer>,
+    /// Bind groups for the caller's frame target of the last `render_to`.
+    caller: Option<CallerBindings>,
+    /// Tile keys recent frames needed, read back late.
+    key_counts: KeyCounts,
+    /// Cloud inputs of the sky pass (shadows, cloud targets, shafts); see `bind_sky_clouds`.
+    sky_clouds: wgpu::BindGroup,
+    /// The sky pass's light-shaft settings (WGSL `Shafts` in sky.wgsl).
+    shafts: wgpu::Buffer,
+    /// Keep each frame's absolute radiance in an f32 target (`hdr_texture`).
+    hdr_output: bool,
+    frame: Option<FrameInput>,
+    /// The atmosphere the precomputed LUTs were built for; `None` until the first build.
+    built_for: Option<AtmosphereUniform>,
+}
+
+impl Renderer {
+    pub fn new(device: &wgpu::Device) -> Self {
+        let atmosphere = Atmosphere::new(device);
+        let sky = SkyPass::new(device, &atmosphere.resources);
+        let stand_ins = StandIns::new(device);
+        let shafts = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cumulus.sky.shafts"),
+            size: 16,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let none = (&stand_ins.no_cloud, &stand_ins.no_cloud_depth);
+        let sky_clouds = sky.bind_clouds(device, &stand_ins.no_shadows(), none, &shafts);
+        Self {
+            atmosphere,
+            sky,
+            embed: EmbedPass::new(device),
+            stand_ins,
+            targets: None,
+            clouds: None,
+            caller: None,
+            key_counts: KeyCounts::new(device),
+            sky_clouds,
+            shafts,
+            hdr_output: false,
+            frame: None,
+            built_for: None,
+        }
+    }
+
+    /// (Re)builds what `scene`'s settings and `size` (which overrides the scene's image size)
+    /// need and what changed since the last call: the image targets, the cloud field and light
+    /// view (lattice, seed, weather map), the rasterizer and its particle LUTs (taken from
+    /// `luts`, which may compute them: the one step that can take long). Also grows tile bins
+    /// that frames read back since the last call overflowed.
+    ///
+    /// Errors: a size beyond the device's limits, a weather map that cannot be read, LUTs that
+    /// cannot be built, and any allocation the device cannot make ([`Error::OutOfMemory`],
+    /// naming the size); the renderer then drops its size-dependent state, and a later call
+    /// starts afresh.
+    pub fn configure(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        scene: &Scene,
+        size: [u32; 2],
+        luts: &mut LutStore,
+    ) -> Result<()> {
+        let what = || format!("a {}x{} frame", size[0], size[1]);
+        let result = crate::gpu::scoped(device, what, || self.configure_unscoped(device, queue, scene, size, luts));
+        if result.is_err() {
+            self.forget_resources(device);
+        }
+        result
+    }
+
+    fn configure_unscoped(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        scene: &Scene,
+        size: [u32; 2],
+        luts: &mut LutStore,
+    ) -> Result<()> {
+        let max = device.limits().max_texture_dimension_2d;
+        if size[0] == 0 || size[1] == 0 || size[0] > max || size[1] > max {
+            return Err(Error::InvalidParam {
+                name: "image size".into(),
+                value: format!("{}x{}", size[0], size[1]),
+                allowed: format!("1..={max} pixels per side on this device (its max_texture_dimension_2d)"),
+            });
+        }
+        let mut rebound = false;
+        if self.targets.as_ref().map(|t| (t.size, t.hdr.is_some())) != Some((size, self.hdr_output)) {
+            self.targets = Some(ImageTargets::new(device, size, self.hdr_output, &self.sky, &self.stand_ins));
+            rebound = true;
+        }
+        if !scene.clouds.enabled {
+            rebound |= self.clouds.take().is_some();
+        } else {
+            if self.clouds.as_ref().map(|c| &c.key) != Some(&cloud_layer::FieldKey::of(&scene.clouds)) {
+                self.clouds = None;
+                self.key_counts.forget(device);
+                self.clouds = Some(CloudLayer::new(device, queue, &scene.clouds)?);
+                rebound = true;
+            }
+            let clouds = self.clouds.as_mut().expect("built above");
+            rebound |= clouds.configure_raster(device, queue, scene, size, luts, &self.atmosphere, &self.stand_ins)?;
+        }
+        let needed = self.key_counts.latest(device);
+        rebound |= self.grow(device, queue, needed)?;
+        if rebound {
+            self.caller = None;
+            self.bind_sky_clouds(device);
+        }
+        Ok(())
+    }
+
+    /// Uploads the frame's uniforms for `scene` (camera, sun, time, exposure, light shafts, the
+    /// mode of the clouds) at the configured size; allocates nothing.
+    ///
+    /// # Panics
+    /// If called before [`Renderer::configure`].
+    pub fn update(&mut self, queue: &wgpu::Queue, scene: &Scene) {
+        let size = self.targets.as_ref().expect("Renderer::configure before update").size;
+        let atmosphere = AtmosphereUniform::new(&scene.atmosphere, &scene.ground);
+        self.atmosphere.resources.upload(queue, &atmosphere, &FrameUniform::new(scene, size));
+        let top_m = scene.clouds.altitude_m + scene.clouds.thickness_m;
+        let shafts =
+            [scene.clouds.altitude_m.to_bits(), u32::from(scene.render.light_shafts), SHAFT_STEPS, top_m.to_bits()];
+        queue.write_buffer(&self.shafts, 0, bytemuck::cast_slice(&shafts));
+        let occlusion = scene.render.occlusion == cumulus_core::scene::OcclusionMode::Tiling;
+        let fixed_shell_m = self.frame.as_ref().and_then(|f| f.fixed_shell_m);
+        if let Some(clouds) = &mut self.clouds {
+            clouds.update(queue, scene, size, occlusion, fixed_shell_m);
+        }
+        self.frame = Some(FrameInput { scene: scene.clone(), atmosphere, occlusion, fixed_shell_m });
+    }
+
+    /// [`Renderer::configure`] then [`Renderer::update`], for a frame that generates its cloud
+    /// field (forgetting a particle set given by [`Renderer::prepare_with_particles`]).
+    pub fn prepare(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        scene: &Scene,
+        size: [u32; 2],
+        luts: &mut LutStore,
+    ) -> Result<()> {
+        self.configure(device, queue, scene, size, luts)?;
+        if let Some(frame) = &mut self.frame {
+            frame.fixed_shell_m = None;
+        }
+        self.update(queue, scene);
+        Ok(())
+    }
+
+    /// [`Renderer::prepare`], but the frame renders `particles` (world metres; at most the
+    /// scene lattice's slot count) instead of generating the cloud field: for tests and for
+    /// comparing with ground truth on a chosen particle set.
+    pub fn prepare_with_particles(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        scene: &Scene,
+        size: [u32; 2],
+        luts: &mut LutStore,
+        particles: &[cumulus_core::field::Particle],
+    ) -> Result<()> {
+        self.prepare(device, queue, scene, size, luts)?;
+        let Some(clouds) = &self.clouds else {
+            return Err(Error::InvalidParam {
+                name: "clouds.enabled".into(),
+                value: "false".into(),
+                allowed: "true to render particles".into(),
+            });
+        };
+        clouds.field.load(queue, particles)?;
+        // The ray march covers the altitudes of the given particles, wherever they are.
+        let radius = f64::from(scene.atmosphere.planet_radius_m);
+        let altitude = |p: &cumulus_core::field::Particle| {
+            let c = glam::Vec3::from(p.center).as_dvec3() + glam::DVec3::new(0.0, radius, 0.0);
+            (c.length() - radius) as f32
+        };
+        let low = particles.iter().map(|p| altitude(p) - p.radius()).fold(f32::INFINITY, f32::min);
+        let high = particles.iter().map(|p| altitude(p) + p.radius()).fold(f32::NEG_INFINITY, f32::max);
+        if let Some(frame) = &mut self.frame {
+            frame.fixed_shell_m = Some(if low <= high { [low, high] } else { [0.0, 0.0] });
+        }
+        self.update(queue, scene);
+        Ok(())
+    }
+
+    /// Whether each frame also keeps its absolute linear radiance (cd/m^2) in an f32 target,
+    /// [`Renderer::hdr_texture`], for export and measurement (16 bytes a pixel: off by default).
+    /// Takes effect at the next [`Renderer::configure`].
+    pub fn set_hdr_output(&mut self, keep: bool) {
+        self.hdr_output = keep;
+    }
+
+    /// Forces the atmosphere-only LUTs to be rebuilt on the next frame (benchmarks time them).
+    pub fn invalidate_luts(&mut self) {
+        self.built_for = None;
+    }
+
+    /// Records one frame into the renderer's own targets ([`Renderer::ldr_texture`], and
+    /// [`Renderer::hdr_texture`] with [`Renderer::set_hdr_output`]): LUTs that changed, cloud
+    /// particles, per-frame LUTs, then sky and clouds exposed and tonemapped.
+    ///
+    /// # Panics
+    /// If called before [`Renderer::configure`] and [`Renderer::update`].
+    pub fn render(&mut self, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
+        let targets = self.targets.as_ref().expect("Renderer::configure before render");
+        let outputs = targets.own_outputs.clone();
+        let raster_caller = self.clouds.as_ref().and_then(|c| c.raster.as_ref()).map(|r| r.no_caller.clone());
+        self.encode_frame(encoder, timer, &outputs, raster_caller.as_ref());
+        timer.resolve(encoder);
+    }
+
+    /// Records one frame into the caller's colour target, honouring the caller's depth buffer:
+    /// the caller's geometry (drawn with the scene's camera, see [`crate::embed::view_projection`])
+    /// hides sky, ground and the clouds behind it, and its colour stays there with the clouds in
+    /// front of it blended over it. The rasterizer stops integrating each pixel's clouds at the
+    /// caller's depth, so a cloud the geometry cuts through keeps exactly its part in front
+    /// (at `render.cloud_scale` > 1, up to the farthest geometry under each cloud pixel; each
+    /// image pixel then drops cloud texels whose depth lies behind its own geometry). See
+    /// [`FrameTarget`] for the formats and what they hold.
+    ///
+    /// The bind groups for the target are built when its depth texture, projection or kind of
+    /// colour format (linear or display-referred) differ from the last call's, and kept.
+    ///
+    /// Errors: a target whose size is not the configured image size, an unsupported colour
+    /// format, a depth texture that is not a depth format or cannot be bound, an invalid
+    /// projection; also calling it before [`Renderer::configure`].
+    pub fn render_to(
+        &mut self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut Timer,
+        target: &FrameTarget<'_>,
+    ) -> Result<()> {
+        let Some(size) = self.targets.as_ref().map(|t| t.size) else {
+            return Err(Error::InvalidParam {
+                name: "Renderer::render_to".into(),
+                value: "called before configure".into(),
+                allowed: "after Renderer::configure".into(),
+            });
+        };
+        let format = crate::embed::check_color(target.color, size)?;
+        if let Some(d) = &target.depth {
+            crate::embed::check_depth(d, size)?;
+        }
+        let key = CallerKey {
+            depth: target.depth.as_ref().map(|d| (d.texture.clone(), d.projection)),
+            linear: format == LINEAR_FORMAT,
+        };
+        if self.caller.as_ref().map(|c| &c.key) != Some(&key) {
+            let parts = CallerParts {
+                sky: &self.sky,
+                embed: &self.embed,
+                stand_ins: &self.stand_ins,
+                rasterizer: self.clouds.as_ref().and_then(|c| c.raster.as_ref()).map(|r| &r.rasterizer),
+            };
+            let targets = self.targets.as_mut().expect("checked above");
+            self.caller = Some(CallerBindings::new(device, key, targets, parts));
+        }
+        let caller = self.caller.as_ref().expect("built above");
+        let (outputs, raster_caller, embed) = (caller.sky_outputs.clone(), caller.raster.clone(), caller.embed.clone());
+        self.encode_frame(encoder, timer, &outputs, raster_caller.as_ref());
+        self.embed.encode(device, encoder, timer, &embed, target.color);
+        timer.resolve(encoder);
+        Ok(())
+    }
+
+    /// The frame's passes up to the sky pass, which writes the outputs `outputs` binds; the tile
+    /// pass reads the caller's depth through `raster_caller`.
+    fn encode_frame(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut Timer,
+        outputs: &wgpu::BindGroup,
+        raster_caller: Option<&CallerGroups>,
+    ) {
+        let frame = self.frame.as_ref().expect("Renderer::update before render");
+        let size = self.targets.as_ref().expect("Renderer::configure before render").size;
+        // Transmittance, multiple scattering and sky irradiance depend on the atmosphere alone.
+        if self.built_for != Some(frame.atmosphere) {
+            encoder.push_debug_group("atmosphere LUTs");
+            self.atmosphere.encode_precompute(encoder, timer);
+            encoder.pop_debug_group();
+            self.built_for = Some(frame.atmosphere);
+        }
+        if let Some(clouds) = &self.clouds {
+            // The frame's cloud particles, from the ring lattice around the camera (unless a
+            // fixed set was given).
+            if frame.fixed_shell_m.is_none() {
+                encoder.push_debug_group("cloud field");
+                clouds.field.encode(encoder, timer);
+                encoder.pop_debug_group();
+            }
+            // Their sun transmittance and the light-space transmittance map, by light-space tiles.
+            if frame.occlusion {
+                encoder.push_debug_group("light occlusion");
+                clouds.light.encode(encoder, timer, &clouds.field);
+                encoder.pop_debug_group();
+            }
+            // Per pixel: the particles shaded from the LUTs and blended as volumes, up to the
+            // caller's depth.
+            if let (Some(r), Some(caller)) = (&clouds.raster, raster_caller) {
+                encoder.push_debug_group("clouds");
+                r.rasterizer.encode(encoder, timer, &clouds.field, caller);
+                encoder.pop_debug_group();
+            }
+            // The keys the tile lists needed, read back a frame or two later.
+            let camera = clouds.raster.as_ref().and_then(|r| r.rasterizer.bins()).map(|b| &b.key_count);
+            self.key_counts.record(encoder, &clouds.light.bins.key_count, camera);
+        }
+        // Sky view and aerial perspective follow the camera and the sun.
+        encoder.push_debug_group("sky view and aerial perspective");
+        self.atmosphere.encode_frame(encoder, timer);
+        encoder.pop_debug_group();
+        // Sky, sun and ground radiance, the clouds over them; exposure, tonemap, sRGB.
+        encoder.push_debug_group("compose");
+        self.sky.encode(encoder, timer, outputs, &self.sky_clouds, size);
+        encoder.pop_debug_group();
+    }
+
+    /// Renders one frame into the renderer's own targets and submits it, then
+    /// [`Renderer::grow_overflowed`]; again while a tile list overflowed: the still is exact. The
+    /// blocking frame path, for stills and measurements.
+    pub fn render_still(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, timer: &mut Timer) -> Result<()> {
+        let size = self.targets.as_ref().map_or([0, 0], |t| t.size);
+        loop {
+            timer.begin_frame();
+            crate::gpu::scoped(
+                device,
+                || format!("a {}x{} frame", size[0], size[1]),
+                || {
+                    let mut encoder =
+                        device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.frame") });
+                    self.render(&mut encoder, timer);
+                    queue.submit([encoder.finish()]);
+                    Ok(())
+                },
+            )?;
+            if !self.grow_overflowed(device, queue)? {
+                return Ok(());
+            }
+        }
+    }
+
+    /// Waits for the tile counts of the frames submitted so far; if a tile list overflowed
+    /// (keys were dropped), grows the bins, uploads the frame's uniforms again and returns true:
+    /// the frame should be rendered again to be exact. Interactive use needs none of this:
+    /// [`Renderer::configure`] grows the bins from counts read back late.
+    pub fn grow_overflowed(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<bool> {
+        let size = self.targets.as_ref().map_or([0, 0], |t| t.size);
+        let needed = self.key_counts.wait(device);
+        let what = || format!("the tile lists of a {}x{} frame", size[0], size[1]);
+        match crate::gpu::scoped(device, what, || self.grow(device, queue, needed)) {
+            Ok(false) => Ok(false),
+            Ok(true) => {
+                self.caller = None;
+                self.bind_sky_clouds(device);
+                if let Some(scene) = self.frame.as_ref().map(|f| f.scene.clone()) {
+                    self.update(queue, &scene);
+                }
+                Ok(true)
+            }
+            Err(e) => {
+                self.forget_resources(device);
+                Err(e)
+            }
+        }
+    }
+
+    /// Grows the tile bins `needed` shows overflowed; whether anything grew.
+    fn grow(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, needed: Option<TileKeys>) -> Result<bool> {
+        match (&mut self.clouds, needed) {
+            (Some(clouds), Some(needed)) => clouds.grow(device, queue, needed),
+            _ => Ok(false),
+        }
+    }
+
+    /// After a failed allocation: drops every resource that may be invalid.
+    fn forget_resources(&mut self, device: &wgpu::Device) {
+        self.targets = None;
+        self.clouds = None;
+        self.caller = None;
+        self.key_counts.forget(device);
+        self.bind_sky_clouds(device);
+    }
+
+    /// Rebinds the sky pass's cloud inputs to what the renderer holds now: the light view's
+    /// shadows and the rasterizer's targets, or the "no clouds" stand-ins for what is missing.
+    fn bind_sky_clouds(&mut self, device: &wgpu::Device) {
+        let s = &self.stand_ins;
+        let none = (&s.no_cloud, &s.no_cloud_depth);
+        self.sky_clouds = match &self.clouds {
+            None => self.sky.bind_clouds(device, &s.no_shadows(), none, &self.shafts),
+            Some(c) => {
+                let targets = c.raster.as_ref().and_then(|r| r.rasterizer.output_views()).unwrap_or(none);
+                self.sky.bind_clouds(device, &c.light.shadow_inputs(), targets, &self.shafts)
+            }
+        };
+    }
+
+    /// The last frame's tile keys: (view, keys it needed, keys its bins hold) for the light view
+    /// and the camera. Reads back two counters (for benchmarks and tests).
+    pub fn tile_keys(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Vec<(&'static str, u32, u32)>> {
+        let mut out = Vec::new();
+        if let Some(c) = &self.clouds {
+            out.push(("light view", c.light.bins.needed(device, queue)?, c.light.bins.capacity));
+            if let Some(bins) = c.raster.as_ref().and_then(|r| r.rasterizer.bins()) {
+                out.push(("camera", bins.needed(device, queue)?, bins.capacity));
+            }
+        }
+        Ok(out)
+    }
+
+    /// The linear HDR radiance of the last frame (cd/m^2 per channel), when kept
+    /// ([`Renderer::set_hdr_output`]); `None` otherwise.
+    pub fn hdr_texture(&self) -> Option<&wgpu::Texture> {
+        self.targets.as_ref().and_then(|t| t.hdr.as_ref()).map(|t| &t.texture)
+    }
+
+    /// The tonemapped sRGB image of the last frame rendered with `render`, or with `render_to`
+    /// into an 8-bit target (then with the alpha it blended with: 1 - cloud transmittance in
+    /// front of the caller's geometry, 1 elsewhere).
+    pub fn ldr_texture(&self) -> Option<&wgpu::Texture> {
+        self.targets.as_ref().map(|t| &t.ldr.texture)
+    }
+
+    /// The clouds' radiance + transmittance and depth targets of the last frame.
+    pub fn cloud_targets(&self) -> Option<(&wgpu::Texture, &wgpu::Texture)> {
+        self.clouds.as_ref().and_then(|c| c.raster.as_ref()).and_then(|r| r.rasterizer.outputs())
+    }
+
+    /// GPU memory the renderer holds, bytes, by part: every buffer and texture it allocated
+    /// (image targets, atmosphere, cloud field, light view, particle LUTs, rasterizer).
+    pub fn gpu_bytes(&self) -> Vec<(&'static str, u64)> {
+        let mut parts = vec![("atmosphere", self.atmosphere.resources.bytes())];
+        if let Some(t) = &self.targets {
+            let caller = self.caller.as_ref().map_or(0, CallerBindings::bytes);
+            parts.push(("image targets", t.bytes() + self.stand_ins.bytes + caller + self.key_counts.bytes()));
+        }
+        if let Some(c) = &self.clouds {
+            parts.extend(c.bytes());
+        }
+        parts
+    }
+
+    /// The cloud field of the last configured frame (`None` when clouds are disabled).
+    pub fn field(&self) -> Option<&CloudField> {
+        self.clouds.as_ref().map(|c| &c.field)
+    }
+
+    /// The light view of the last configured frame (`None` when clouds are disabled).
+    pub fn light(&self) -> Option<&LightOcclusion> {
+        self.clouds.as_ref().map(|c| &c.light)
+    }
+
+    /// The camera view's rasterizer and the cloud image size it is set up for (`None` without
+    /// clouds): its tile bins feed debug views.
+    pub fn rasterizer(&self) -> Option<(&crate::raster::Rasterizer, [u32; 2])> {
+        self.clouds.as_ref().and_then(|c| c.raster.as_ref()).map(|r| (&r.rasterizer, r.size))
+    }
+
+    /// The particle LUTs in use (`None` without clouds), for debug views.
+    pub fn particle_luts(&self) -> Option<&crate::lut::ParticleLuts> {
+        self.clouds.as_ref().and_then(|c| c.raster.as_ref()).map(|r| &*r.luts)
+    }
+
+    /// The atmosphere's resources (LUTs), for tests and debug views.
+    pub fn atmosphere(&self) -> &crate::atmosphere::AtmosphereResources {
+        &self.atmosphere.resources
+    }
+}
