@@ -11,7 +11,7 @@
 
 #import bindings
 #import functions
-#import raster_common
+#import tile_bindings
 #import light_common
 #import particle
 #import phase
@@ -33,12 +33,6 @@ struct RasterLuts {
     scattering: ScatteringLutInfo,
 }
 
-@group(1) @binding(0) var<uniform> raster: RasterUniform;
-@group(1) @binding(1) var<storage, read> particles: array<Particle>;
-@group(1) @binding(4) var<storage, read> values: array<u32>;
-@group(1) @binding(7) var<storage, read> ranges: array<vec2u>;
-@group(1) @binding(8) var cloud_out: texture_storage_2d<rgba16float, write>;
-@group(1) @binding(9) var depth_out: texture_storage_2d<r32float, write>;
 @group(1) @binding(10) var<uniform> luts: RasterLuts;
 @group(1) @binding(11) var od_lut: texture_3d<f32>;
 @group(1) @binding(12) var od_sampler: sampler;
@@ -49,9 +43,6 @@ struct RasterLuts {
 @group(1) @binding(22) var<storage, read_write> carry: array<u32>;
 // The slice of every tile's list this dispatch walks.
 @group(1) @binding(23) var<uniform> slice: RasterSlice;
-// The caller's depth buffer (library API): clouds end at the caller's geometry.
-@group(2) @binding(0) var<uniform> caller: CallerDepth;
-@group(2) @binding(1) var caller_depth: texture_depth_2d;
 
 // A tile's list is walked in slices of at most `count` particles, one dispatch each, so that no
 // invocation runs unboundedly long (the software GPU cuts an invocation off after 65,535 loop

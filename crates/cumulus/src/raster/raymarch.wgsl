@@ -8,7 +8,7 @@
 
 #import bindings
 #import functions
-#import raster_common
+#import tile_bindings
 #import light_common
 #import particle
 #import phase
@@ -25,12 +25,6 @@ struct RaymarchParams {
     _pad2: vec2u,
 }
 
-@group(1) @binding(0) var<uniform> raster: RasterUniform;
-@group(1) @binding(1) var<storage, read> particles: array<Particle>;
-@group(1) @binding(4) var<storage, read> values: array<u32>;
-@group(1) @binding(7) var<storage, read> ranges: array<vec2u>;
-@group(1) @binding(8) var cloud_out: texture_storage_2d<rgba16float, write>;
-@group(1) @binding(9) var depth_out: texture_storage_2d<r32float, write>;
 @group(1) @binding(15) var<uniform> light: LightUniform;
 @group(1) @binding(16) var<storage, read> light_bounds: array<u32, 8>;
 @group(1) @binding(17) var<storage, read> light_values: array<u32>;
@@ -38,9 +32,6 @@ struct RaymarchParams {
 @group(1) @binding(19) var noise: texture_3d<f32>;
 @group(1) @binding(20) var noise_sampler: sampler;
 @group(1) @binding(21) var<uniform> params: RaymarchParams;
-// The caller's depth buffer (library API): clouds end at the caller's geometry.
-@group(2) @binding(0) var<uniform> caller: CallerDepth;
-@group(2) @binding(1) var caller_depth: texture_depth_2d;
 
 // Extinction of particle q at world point x (0 outside it).
 fn particle_extinction(q: Particle, x: vec3f) -> f32 {

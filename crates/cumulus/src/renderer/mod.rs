@@ -86,6 +86,25 @@ pub struct Renderer {
     frame: Option<FrameInput>,
     /// The atmosphere the precomputed LUTs were built for; `None` until the first build.
     built_for: Option<AtmosphereUniform>,
+    /// Debug groups around each stage (GPU captures read like `encode_frame`); off on CPU
+    /// adapters: Mesa lavapipe 22.3 crashes in vkCmdBeginDebugUtilsLabelEXT outside a pass.
+    debug_groups: bool,
+}
+
+/// Records `record` inside a debug group named `label` when `on`.
+fn debug_group(
+    encoder: &mut wgpu::CommandEncoder,
+    on: bool,
+    label: &str,
+    record: impl FnOnce(&mut wgpu::CommandEncoder),
+) {
+    if on {
+        encoder.push_debug_group(label);
+    }
+    record(encoder);
+    if on {
+        encoder.pop_debug_group();
+    }
 }
 
 impl Renderer {
@@ -115,6 +134,7 @@ impl Renderer {
             hdr_output: false,
             frame: None,
             built_for: None,
+            debug_groups: device.adapter_info().device_type != wgpu::DeviceType::Cpu,
         }
     }
 
@@ -355,44 +375,44 @@ impl Renderer {
         let size = self.targets.as_ref().expect("Renderer::configure before render").size;
         // Transmittance, multiple scattering and sky irradiance depend on the atmosphere alone.
         if self.built_for != Some(frame.atmosphere) {
-            encoder.push_debug_group("atmosphere LUTs");
-            self.atmosphere.encode_precompute(encoder, timer);
-            encoder.pop_debug_group();
+            debug_group(encoder, self.debug_groups, "atmosphere LUTs", |encoder| {
+                self.atmosphere.encode_precompute(encoder, timer);
+            });
             self.built_for = Some(frame.atmosphere);
         }
         if let Some(clouds) = &self.clouds {
             // The frame's cloud particles, from the ring lattice around the camera (unless a
             // fixed set was given).
             if frame.fixed_shell_m.is_none() {
-                encoder.push_debug_group("cloud field");
-                clouds.field.encode(encoder, timer);
-                encoder.pop_debug_group();
+                debug_group(encoder, self.debug_groups, "cloud field", |encoder| {
+                    clouds.field.encode(encoder, timer);
+                });
             }
             // Their sun transmittance and the light-space transmittance map, by light-space tiles.
             if frame.occlusion {
-                encoder.push_debug_group("light occlusion");
-                clouds.light.encode(encoder, timer, &clouds.field);
-                encoder.pop_debug_group();
+                debug_group(encoder, self.debug_groups, "light occlusion", |encoder| {
+                    clouds.light.encode(encoder, timer, &clouds.field);
+                });
             }
             // Per pixel: the particles shaded from the LUTs and blended as volumes, up to the
             // caller's depth.
             if let (Some(r), Some(caller)) = (&clouds.raster, raster_caller) {
-                encoder.push_debug_group("clouds");
-                r.rasterizer.encode(encoder, timer, &clouds.field, caller);
-                encoder.pop_debug_group();
+                debug_group(encoder, self.debug_groups, "clouds", |encoder| {
+                    r.rasterizer.encode(encoder, timer, &clouds.field, caller);
+                });
             }
             // The keys the tile lists needed, read back a frame or two later.
             let camera = clouds.raster.as_ref().and_then(|r| r.rasterizer.bins()).map(|b| &b.key_count);
             self.key_counts.record(encoder, &clouds.light.bins.key_count, camera);
         }
         // Sky view and aerial perspective follow the camera and the sun.
-        encoder.push_debug_group("sky view and aerial perspective");
-        self.atmosphere.encode_frame(encoder, timer);
-        encoder.pop_debug_group();
+        debug_group(encoder, self.debug_groups, "sky view and aerial perspective", |encoder| {
+            self.atmosphere.encode_frame(encoder, timer);
+        });
         // Sky, sun and ground radiance, the clouds over them; exposure, tonemap, sRGB.
-        encoder.push_debug_group("compose");
-        self.sky.encode(encoder, timer, outputs, &self.sky_clouds, size);
-        encoder.pop_debug_group();
+        debug_group(encoder, self.debug_groups, "compose", |encoder| {
+            self.sky.encode(encoder, timer, outputs, &self.sky_clouds, size);
+        });
     }
 
     /// Renders one frame into the renderer's own targets and submits it, then

@@ -1,0 +1,68 @@
+// The WGSL sources by name, as paths under `src/`: shared modules (pulled in with `#import
+// name`) and one entry-point shader per pass. Read by `build.rs`, which flattens and validates
+// every pass, and by `gpu/shaders.rs` through the table it generates.
+
+/// Shared WGSL modules, by import name.
+pub const MODULE_FILES: &[(&str, &str)] = &[
+    ("math", "common/math.wgsl"),
+    ("particle_geometry", "common/particle_geometry.wgsl"),
+    ("atmosphere_types", "atmosphere/types.wgsl"),
+    ("bindings", "atmosphere/bindings.wgsl"),
+    ("common", "atmosphere/common.wgsl"),
+    ("functions", "atmosphere/functions.wgsl"),
+    ("particle", "lut/particle.wgsl"),
+    ("phase", "lut/phase.wgsl"),
+    ("scattering", "lut/scattering_common.wgsl"),
+    ("scattering_lookup", "lut/scattering_lookup.wgsl"),
+    ("field_types", "field/field_types.wgsl"),
+    ("sort_common", "binning/sort_common.wgsl"),
+    ("sort_scan_common", "binning/sort_scan_common.wgsl"),
+    ("light_common", "light/light_common.wgsl"),
+    ("cloud_shadow", "light/cloud_shadow.wgsl"),
+    ("particle_light", "light/particle_light.wgsl"),
+    ("raster_common", "raster/raster_common.wgsl"),
+    ("tile_bindings", "raster/tile_bindings.wgsl"),
+    ("raster_blend", "raster/raster_blend.wgsl"),
+    ("tonemap", "compose/tonemap.wgsl"),
+    ("caller_depth", "embed/caller_depth.wgsl"),
+];
+
+/// Entry-point shaders, one per pass, by pass name.
+pub const PASS_FILES: &[(&str, &str)] = &[
+    ("transmittance_lut", "atmosphere/transmittance_lut.wgsl"),
+    ("multiscattering_lut", "atmosphere/multiscattering_lut.wgsl"),
+    ("irradiance_lut", "atmosphere/irradiance_lut.wgsl"),
+    ("sky_view_lut", "atmosphere/sky_view_lut.wgsl"),
+    ("aerial_perspective", "atmosphere/aerial_perspective.wgsl"),
+    ("sky", "sky/sky.wgsl"),
+    ("embed", "compose/embed.wgsl"),
+    ("optical_depth_lut", "lut/optical_depth.wgsl"),
+    ("scattering_single", "lut/scattering_single.wgsl"),
+    ("scattering_gather", "lut/scattering_gather.wgsl"),
+    ("scattering_integrate", "lut/scattering_integrate.wgsl"),
+    ("scattering_surface", "lut/scattering_surface.wgsl"),
+    ("field_generate", "field/field_generate.wgsl"),
+    ("field_args", "field/field_args.wgsl"),
+    ("sort_args", "binning/sort_args.wgsl"),
+    ("sort_histogram", "binning/sort_histogram.wgsl"),
+    ("sort_scan_blocks", "binning/sort_scan_blocks.wgsl"),
+    ("sort_scan_partials", "binning/sort_scan_partials.wgsl"),
+    ("sort_scatter", "binning/sort_scatter.wgsl"),
+    ("sort_copy", "binning/sort_copy.wgsl"),
+    ("bin_args", "binning/bin_args.wgsl"),
+    ("bin_ranges", "binning/bin_ranges.wgsl"),
+    ("light_bounds", "light/light_bounds.wgsl"),
+    ("light_bin", "light/light_bin.wgsl"),
+    ("light_occlusion", "light/light_occlusion.wgsl"),
+    ("light_map", "light/light_map.wgsl"),
+    ("camera_bin", "raster/camera_bin.wgsl"),
+    ("raster", "raster/raster.wgsl"),
+    ("raster_slices", "raster/raster_slices.wgsl"),
+    ("raymarch", "raster/raymarch.wgsl"),
+];
+
+/// Words a pass may leave for its Rust side to choose, with the value used when it does not (and
+/// by the build's validation): the storage format of the scattering passes' volume tables
+/// (`rgba16float` where the adapter cannot filter 32-bit floats); whether the embedding pass
+/// decodes sRGB (for sRGB colour targets).
+pub const DEFAULT_DEFINES: &[(&str, &str)] = &[("VOLUME_FORMAT", "rgba32float"), ("DECODE_SRGB_VALUE", "false")];

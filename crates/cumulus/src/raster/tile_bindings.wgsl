@@ -1,0 +1,16 @@
+// Bindings the tile passes share (raster.wgsl, raymarch.wgsl): group 1's camera view, particles,
+// sorted tile lists and cloud targets, and group 2's caller depth. Each pass adds its own
+// group-1 entries; a pass's layout holds only the bindings its entry point reads.
+
+#import raster_common
+#import caller_depth
+
+@group(1) @binding(0) var<uniform> raster: RasterUniform;
+@group(1) @binding(1) var<storage, read> particles: array<Particle>;
+@group(1) @binding(4) var<storage, read> values: array<u32>;
+@group(1) @binding(7) var<storage, read> ranges: array<vec2u>;
+@group(1) @binding(8) var cloud_out: texture_storage_2d<rgba16float, write>;
+@group(1) @binding(9) var depth_out: texture_storage_2d<r32float, write>;
+// The caller's depth buffer (library API): clouds end at the caller's geometry.
+@group(2) @binding(0) var<uniform> caller: CallerDepth;
+@group(2) @binding(1) var caller_depth: texture_depth_2d;
