@@ -118,7 +118,7 @@ const RASTER_SWEEP_COVERAGE: &[f32] = &[0.3, 0.5, 0.7];
 /// tile pass and of the frame, and the visible particle count.
 pub(crate) fn time_raster(
     ctx: &GpuContext,
-    scene: &cumulus::model::Scene,
+    scene: &cumulus_core::Scene,
     size: [u32; 2],
     frames: u32,
     timer: &mut Timer,
@@ -152,12 +152,12 @@ const FIELD_SWEEP: &[(u32, u32)] = &[(2, 32), (3, 32), (4, 32), (4, 64), (5, 64)
 /// particles kept, visible, bytes).
 fn time_field(
     ctx: &GpuContext,
-    scene: &cumulus::model::Scene,
+    scene: &cumulus_core::Scene,
     size: [u32; 2],
     frames: u32,
     timer: &mut Timer,
 ) -> anyhow::Result<(f64, u32, u32, u64)> {
-    use cumulus::model::field::{CoverageMaps, FieldParams};
+    use cumulus_core::field::{CoverageMaps, FieldParams};
     let maps = CoverageMaps::new(&scene.clouds)?;
     let field = cumulus::field::CloudField::new(&ctx.device, &ctx.queue, &scene.clouds, &maps)?;
     field.prepare(&ctx.queue, &FieldParams::new(scene, size[0] as f32 / size[1] as f32));
@@ -264,7 +264,7 @@ pub fn run(
                 s.clouds.rings = rings;
                 s.clouds.cells_per_ring = cells;
                 let (ms, kept, _, _) = time_field(&ctx, &s, size, frames.min(20), &mut timer)?;
-                let slots = cumulus::model::field::generate::lattice_of(&s.clouds).slots();
+                let slots = cumulus_core::field::generate::lattice_of(&s.clouds).slots();
                 sweep.push(FieldSweepRow {
                     rings,
                     cells_per_ring: cells,
@@ -277,7 +277,7 @@ pub fn run(
         }
         Some(FieldReport {
             bytes_per_particle: cumulus::field::PARTICLE_BYTES,
-            slots: cumulus::model::field::generate::lattice_of(&scene.clouds).slots(),
+            slots: cumulus_core::field::generate::lattice_of(&scene.clouds).slots(),
             particles,
             visible,
             bytes,
@@ -305,7 +305,7 @@ pub fn run(
     };
     let mut raster_rows = Vec::new();
     if raster_sweep && scene.clouds.enabled {
-        use cumulus::model::scene::BlendMode;
+        use cumulus_core::scene::BlendMode;
         for &size in RASTER_SWEEP_SIZES {
             for &coverage in RASTER_SWEEP_COVERAGE {
                 for (mode, name) in [(BlendMode::Volume, "volume"), (BlendMode::Alpha, "alpha")] {

@@ -3,7 +3,7 @@
 //! the CPU, so every image of a comparison is shown the same way.
 
 /// sRGB RGBA8 pixels of linear radiance `rgb` under `scene`'s exposure.
-pub fn tonemap(rgb: &[[f32; 3]], scene: &cumulus::model::Scene) -> Vec<[u8; 4]> {
+pub fn tonemap(rgb: &[[f32; 3]], scene: &cumulus_core::Scene) -> Vec<[u8; 4]> {
     let exposure = cumulus::atmosphere::uniforms::exposure_from_ev100(scene.render.exposure_ev100);
     rgb.iter()
         .map(|p| {

@@ -4,10 +4,10 @@
 
 use crate::SceneArgs;
 use anyhow::{Context, bail};
-use cumulus::model::Scene;
-use cumulus::model::field::density::{Bounds, encode_mitsuba_vol, voxelise};
-use cumulus::model::field::{FieldParams, Lattice, Particle};
-use cumulus::model::noise::NoiseVolume;
+use cumulus_core::Scene;
+use cumulus_core::field::density::{Bounds, encode_mitsuba_vol, voxelise};
+use cumulus_core::field::{FieldParams, Lattice, Particle};
+use cumulus_core::noise::NoiseVolume;
 use glam::Vec3;
 use serde::Serialize;
 use std::path::Path;
@@ -182,7 +182,7 @@ fn record(p: &Particle) -> ParticleRecord {
         rotation: p.rotation,
         density: p.density,
         morph: p.morph,
-        visible: p.flags & cumulus::model::field::generate::FLAG_VISIBLE != 0,
+        visible: p.flags & cumulus_core::field::generate::FLAG_VISIBLE != 0,
     }
 }
 

@@ -377,25 +377,25 @@ fn main() -> ExitCode {
 impl SceneArgs {
     /// Loads the scene (or the default preset) with the overrides applied; returns it with the
     /// image size to render.
-    pub fn load(&self) -> anyhow::Result<(cumulus::model::Scene, [u32; 2])> {
+    pub fn load(&self) -> anyhow::Result<(cumulus_core::Scene, [u32; 2])> {
         let scene = match &self.scene {
-            Some(path) => cumulus::model::Scene::load(path, &self.overrides)?,
+            Some(path) => cumulus_core::Scene::load(path, &self.overrides)?,
             None => {
                 let default = PathBuf::from("scenes/default.toml");
                 if default.exists() {
-                    cumulus::model::Scene::load(&default, &self.overrides)?
+                    cumulus_core::Scene::load(&default, &self.overrides)?
                 } else {
                     // Run from outside the repository: the same preset, built in.
-                    cumulus::model::Scene::parse(DEFAULT_SCENE, "scenes/default.toml (built in)", &self.overrides)?
+                    cumulus_core::Scene::parse(DEFAULT_SCENE, "scenes/default.toml (built in)", &self.overrides)?
                 }
             }
         };
         let mut scene = scene;
         if let Some(mode) = self.mode {
             scene.render.mode = match mode {
-                ModeArg::Volume => cumulus::model::scene::BlendMode::Volume,
-                ModeArg::Alpha => cumulus::model::scene::BlendMode::Alpha,
-                ModeArg::Raymarch => cumulus::model::scene::BlendMode::Raymarch,
+                ModeArg::Volume => cumulus_core::scene::BlendMode::Volume,
+                ModeArg::Alpha => cumulus_core::scene::BlendMode::Alpha,
+                ModeArg::Raymarch => cumulus_core::scene::BlendMode::Raymarch,
             };
         }
         let size = self.size.unwrap_or(scene.camera.size);

@@ -6,7 +6,7 @@ use anyhow::Context;
 use cumulus::gpu::{GpuContext, Timer};
 use cumulus::lut::scattering::{self, ScatteringLut};
 use cumulus::lut::{LutSettings, ParticleLuts};
-use cumulus::model::scene::LutQuality;
+use cumulus_core::scene::LutQuality;
 use serde::Serialize;
 use std::path::Path;
 

@@ -40,7 +40,7 @@ struct Provenance<'a> {
 /// Renders the reference of `scene` at `size`, calling `on_pass` after each progressive pass;
 /// returns the image, the seconds it took and the particles of its field.
 pub fn render(
-    scene: &cumulus::model::Scene,
+    scene: &cumulus_core::Scene,
     size: [u32; 2],
     opts: &Sampling,
     on_pass: &mut dyn FnMut(&Image) -> anyhow::Result<()>,

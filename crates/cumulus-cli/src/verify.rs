@@ -12,9 +12,9 @@
 
 use cumulus::lut::optical_depth::OpticalDepthSettings;
 use cumulus::lut::scattering::{ScatteringLut, single_scattering_flux, transmitted_fraction};
-use cumulus::model::noise::NoiseVolume;
-use cumulus::model::particle::{chord_mean_density, optical_depth_ray};
-use cumulus::model::rng::SplitMix64;
+use cumulus_core::noise::NoiseVolume;
+use cumulus_core::particle::{chord_mean_density, optical_depth_ray};
+use cumulus_core::rng::SplitMix64;
 use cumulus_reference::sphere::exit_radiance;
 use glam::DVec3;
 use glam::Vec4;

@@ -141,8 +141,9 @@ fn bench_json_has_the_documented_keys() {
     assert_eq!(v["frames"], 3);
     let passes = v["passes"].as_array().unwrap();
     let names: Vec<&str> = passes.iter().map(|p| p["name"].as_str().unwrap()).collect();
-    // The sky pass also exposes and tonemaps (there is no separate compose pass).
-    for pass in ["transmittance_lut", "multiscattering_lut", "sky_view_lut", "aerial_perspective", "raster", "sky"] {
+    // The compose pass also exposes and tonemaps (one pass composes and tonemaps).
+    for pass in ["transmittance_lut", "multiscattering_lut", "sky_view_lut", "aerial_perspective", "raster", "compose"]
+    {
         assert!(names.contains(&pass), "pass {pass} not timed: {names:?}");
     }
     // Memory at 1080p after the tile lists have grown: every view's keys fit.

@@ -7,8 +7,8 @@
 //! `cargo run --release -p cumulus --example embed -- [out.png]`
 
 use cumulus::gpu::{GpuContext, Timer};
-use cumulus::model::Scene;
 use cumulus::{CallerDepth, DepthProjection, FrameTarget, LutStore, Renderer};
+use cumulus_core::Scene;
 use wgpu::util::DeviceExt;
 
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;

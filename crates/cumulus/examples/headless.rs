@@ -4,8 +4,8 @@
 //! `cargo run --release -p cumulus --example headless -- [out.png]`
 
 use cumulus::gpu::{GpuContext, Timer};
-use cumulus::model::Scene;
 use cumulus::{LutStore, Renderer};
+use cumulus_core::Scene;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = std::env::args().nth(1).unwrap_or_else(|| "headless.png".into());

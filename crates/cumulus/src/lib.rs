@@ -3,7 +3,7 @@
 //!
 //! This crate is the renderer library: no window, no command line. A frame is recorded by
 //! [`Renderer`]; [`gpu::GpuContext`] opens a device headlessly; the scene description lives in
-//! [`model`] (the `cumulus-core` crate, shared with the CPU ground truth).
+//! [`cumulus_core`] (shared with the CPU ground truth, re-exported here).
 
 pub mod atmosphere;
 pub mod binning;
@@ -16,9 +16,8 @@ pub mod light;
 pub mod lut;
 pub mod raster;
 pub mod renderer;
-pub mod sky;
 
-pub use cumulus_core as model;
+pub use cumulus_core;
 pub use embed::{CallerDepth, DepthProjection, FrameTarget};
 pub use error::{Error, Result};
 pub use lut::{LutEvent, LutStore};

@@ -15,8 +15,8 @@ use std::sync::OnceLock;
 use cumulus::atmosphere::FrameUniform;
 use cumulus::gpu::readback::read_texture_rgba16f;
 use cumulus::gpu::{GpuContext, Timer};
-use cumulus::model::Scene;
-use cumulus::model::atmosphere::{
+use cumulus_core::Scene;
+use cumulus_core::atmosphere::{
     AERIAL_PERSPECTIVE_SIZE, AtmosphereModel, IRRADIANCE_LUT_SIZE, MULTISCATTERING_LUT_SIZE,
     REFERENCE_SCATTERING_STEPS, SKY_VIEW_LUT_SIZE, TRANSMITTANCE_LUT_SIZE, Table, aerial_perspective_slice_distance,
     local_direction,

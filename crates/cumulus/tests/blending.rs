@@ -6,7 +6,7 @@
 mod common;
 
 use cumulus::gpu::GpuContext;
-use cumulus::model::rng::SplitMix64;
+use cumulus_core::rng::SplitMix64;
 use wgpu::util::DeviceExt;
 
 const HARNESS: &str = r#"

@@ -5,9 +5,9 @@ mod common;
 
 use cumulus::field::CloudField;
 use cumulus::gpu::{GpuContext, Timer};
-use cumulus::model::Scene;
-use cumulus::model::field::{CoverageMaps, FieldParams, Lattice, Particle};
-use cumulus::model::noise::NoiseVolume;
+use cumulus_core::Scene;
+use cumulus_core::field::{CoverageMaps, FieldParams, Lattice, Particle};
+use cumulus_core::noise::NoiseVolume;
 use glam::{Vec2, Vec3};
 
 /// A small lattice: 3 rings of 24 + 8 cells, 2 layers.

@@ -2,7 +2,7 @@
 //! plausible by measurement: finite everywhere, zenith bluer than the horizon, the sun disk where
 //! the camera should see it, the ground below the horizon.
 
-use cumulus::model::Scene;
+use cumulus_core::Scene;
 use glam::Vec3;
 
 mod common;

@@ -4,8 +4,8 @@
 //! (whose hardware re-encodes the dithered codes).
 
 use cumulus::gpu::{GpuContext, Timer};
-use cumulus::model::Scene;
 use cumulus::{FrameTarget, Renderer};
+use cumulus_core::Scene;
 
 mod common;
 
@@ -20,7 +20,7 @@ const SIZE: [u32; 2] = [1920, 64];
 const MAX_RUN: usize = 64;
 
 /// The test entry point, appended to tonemap.wgsl: a horizontal gradient of display-encoded
-/// values from `LOW` over `SPAN`, dithered and stored as Rgba8Unorm like the sky pass's output.
+/// values from `LOW` over `SPAN`, dithered and stored as Rgba8Unorm like the compose pass's output.
 const ENTRY_POINT: &str = r"
 @group(0) @binding(0) var out: texture_storage_2d<rgba8unorm, write>;
 

@@ -3,9 +3,9 @@
 //! caller's colour there under the clouds in front of it).
 
 use cumulus::gpu::{GpuContext, Timer};
-use cumulus::model::Scene;
-use cumulus::model::field::Particle;
 use cumulus::{CallerDepth, DepthProjection, FrameTarget, Renderer};
+use cumulus_core::Scene;
+use cumulus_core::field::Particle;
 use glam::{Quat, Vec3};
 
 mod common;
@@ -301,7 +301,7 @@ fn bad_targets_are_named_errors() {
     let mut try_render = |r: &mut Renderer, target: &FrameTarget| {
         r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), target).unwrap_err().to_string()
     };
-    assert!(try_render(&mut r, &FrameTarget { color: &color, depth: None }).contains("before prepare"));
+    assert!(try_render(&mut r, &FrameTarget { color: &color, depth: None }).contains("before configure"));
     r.prepare(&ctx.device, &ctx.queue, &s, [SIZE[0] / 2, SIZE[1]], &mut common::luts()).unwrap();
     let e = try_render(&mut r, &FrameTarget { color: &color, depth: None });
     assert!(e.contains("frame target colour size") && e.contains("160x90x1") && e.contains("80x90x1"), "{e}");

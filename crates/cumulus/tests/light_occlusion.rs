@@ -7,12 +7,12 @@ mod common;
 use cumulus::field::CloudField;
 use cumulus::gpu::{GpuContext, Timer};
 use cumulus::light::{LightOcclusion, LightSettings, light_basis};
-use cumulus::model::Scene;
-use cumulus::model::field::occlusion::{
+use cumulus_core::Scene;
+use cumulus_core::field::occlusion::{
     MIN_TRANSMITTANCE, optical_depth_toward_sun, particle_sun_optical_depth, unpack_near,
 };
-use cumulus::model::field::{CoverageMaps, Particle};
-use cumulus::model::rng::SplitMix64;
+use cumulus_core::field::{CoverageMaps, Particle};
+use cumulus_core::rng::SplitMix64;
 use glam::{Quat, Vec3};
 
 /// Extinction per unit density of the tests' particles.

@@ -1,7 +1,7 @@
 //! Sizes beyond the device's limits are errors naming the limit, never a device loss or panic.
 
 use cumulus::Renderer;
-use cumulus::model::Scene;
+use cumulus_core::Scene;
 
 mod common;
 

@@ -4,7 +4,7 @@
 use cumulus::gpu::{GpuContext, Timer};
 use cumulus::lut::cache::CacheMiss;
 use cumulus::lut::{LutSettings, LutSource, ParticleLuts};
-use cumulus::model::scene::{Clouds, LutQuality};
+use cumulus_core::scene::{Clouds, LutQuality};
 use std::path::Path;
 
 mod common;

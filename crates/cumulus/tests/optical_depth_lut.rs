@@ -8,12 +8,12 @@
 use cumulus::Error;
 use cumulus::gpu::{GpuContext, Timer, readback};
 use cumulus::lut::optical_depth::{OpticalDepthLut, OpticalDepthSettings};
-use cumulus::model::noise::NoiseVolume;
-use cumulus::model::particle::{
+use cumulus_core::noise::NoiseVolume;
+use cumulus_core::particle::{
     FIRST_MATTER_DENSITY, chord_length, chord_mean_density, density, density_model_index, optical_depth_coords,
     optical_depth_ray,
 };
-use cumulus::model::scene::DensityModel;
+use cumulus_core::scene::DensityModel;
 use glam::{Vec3, Vec4};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -82,8 +82,8 @@ fn run_probe(
     outputs: usize,
 ) -> Vec<Vec4> {
     let device = &ctx.device;
-    let src = format!(
-        "{particle}
+    let src = cumulus::gpu::shaders::assemble(&format!(
+        "#import particle
 @group(0) @binding(0) var<storage, read> probe_in: array<vec4f>;
 @group(0) @binding(1) var<storage, read_write> probe_out: array<vec4f>;
 @group(0) @binding(2) var noise: texture_3d<f32>;
@@ -95,9 +95,8 @@ fn main(@builtin(global_invocation_id) id: vec3u) {{
     let i = id.x;
     if i >= {count}u {{ return; }}
     {body}
-}}",
-        particle = include_str!("../src/lut/particle.wgsl")
-    );
+}}"
+    ));
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("optical_depth_probe"),
         source: wgpu::ShaderSource::Wgsl(src.into()),

@@ -11,7 +11,7 @@
 //! are only as accurate as WGSL requires (2.5 ulp each).
 
 use cumulus::gpu::readback::map_blocking;
-use cumulus::model::phase::PhaseFunction;
+use cumulus_core::phase::PhaseFunction;
 use wgpu::util::DeviceExt;
 
 mod common;

@@ -7,7 +7,7 @@ mod common;
 use cumulus::binning::sort::RadixSort;
 use cumulus::gpu::readback::read_buffer;
 use cumulus::gpu::{GpuContext, Timer};
-use cumulus::model::rng::SplitMix64;
+use cumulus_core::rng::SplitMix64;
 use wgpu::util::DeviceExt;
 
 /// `n` random keys: all 32 bits, or below `range`.

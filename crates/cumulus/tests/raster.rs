@@ -4,8 +4,8 @@ mod common;
 
 use cumulus::Renderer;
 use cumulus::gpu::{GpuContext, Timer};
-use cumulus::model::Scene;
-use cumulus::model::field::Particle;
+use cumulus_core::Scene;
+use cumulus_core::field::Particle;
 use glam::{Quat, Vec3};
 
 const SIZE: [u32; 2] = [96, 64];

@@ -5,7 +5,7 @@
 //! is never black where the sky or a cloud is): a frame must have no NaN or Inf and no exactly
 //! black pixel where the unshadowed frame is not black.
 
-use cumulus::model::Scene;
+use cumulus_core::Scene;
 
 mod common;
 use common::context;
@@ -319,7 +319,7 @@ fn a_frame_too_large_for_the_device_memory_is_an_error() {
 }
 
 /// The sun's forward glow through thin, unshadowed cloud at a high sun passes the largest f16
-/// of the cloud target (found by the grid: NaN where the sky pass weighed the infinity).
+/// of the cloud target (found by the grid: NaN where the compose pass weighed the infinity).
 #[test]
 fn the_brightest_cloud_glow_stays_finite() {
     let Some(ctx) = context() else { return };

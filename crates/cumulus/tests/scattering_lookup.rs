@@ -3,8 +3,8 @@
 
 use cumulus::gpu::Timer;
 use cumulus::lut::scattering::{ScatteringSettings, compute};
-use cumulus::model::phase::PhaseFunction;
-use cumulus::model::scene::LutQuality;
+use cumulus_core::phase::PhaseFunction;
+use cumulus_core::scene::LutQuality;
 use glam::DVec3;
 use wgpu::util::DeviceExt;
 
@@ -72,7 +72,7 @@ fn gpu_lookup_matches_cpu_twin() {
         cases.extend_from_slice(&[light.x as f32, light.y as f32, light.z as f32, 0.0]);
     }
 
-    let src = format!("{}\n{ENTRY}", include_str!("../src/lut/scattering_lookup.wgsl"));
+    let src = cumulus::gpu::shaders::assemble(&format!("#import scattering_lookup\n{ENTRY}"));
     let device = &ctx.device;
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: None,

@@ -2,8 +2,8 @@
 
 use cumulus::gpu::Timer;
 use cumulus::lut::scattering::{ScatteringSettings, compute};
-use cumulus::model::phase::PhaseFunction;
-use cumulus::model::scene::LutQuality;
+use cumulus_core::phase::PhaseFunction;
+use cumulus_core::scene::LutQuality;
 
 mod common;
 use common::context;

@@ -77,7 +77,7 @@ pub const SUN_LIMB_DARKENING: f32 = 0.6;
 
 /// Radiance of the sun disk toward a direction at `cos_angle` from the sun's centre, per unit
 /// illuminance at the top of the atmosphere: the linear limb-darkening law I(μ) = 1 − u(1 − μ),
-/// normalised so the disk integrates to 1 (twin of `sun_disk` in `sky.wgsl`).
+/// normalised so the disk integrates to 1 (twin of `sun_disk` in `compose.wgsl`).
 #[must_use]
 pub fn sun_disk(cos_angle: f64) -> f64 {
     let alpha = f64::from(SUN_ANGULAR_RADIUS);

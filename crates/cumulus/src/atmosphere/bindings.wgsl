@@ -1,4 +1,4 @@
-// Group 0 of every atmosphere and sky pass: one fixed index per resource. Each pass uses the
+// Group 0 of every atmosphere and compose pass: one fixed index per resource. Each pass uses the
 // subset it reads; its pipeline layout is derived from the shader, so unused entries drop out.
 
 #import atmosphere_types

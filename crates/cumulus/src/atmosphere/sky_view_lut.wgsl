@@ -1,6 +1,6 @@
 // Sky-view LUT (Hillaire §5.3): in-scattered radiance seen from the camera's altitude, by view
 // zenith and azimuth from the sun, per unit sun illuminance. Rays that meet the ground stop there:
-// the ground's own radiance is added by the sky pass.
+// the ground's own radiance is added by the compose pass.
 
 #import functions
 

@@ -1,4 +1,4 @@
-// Uniform structs of the atmosphere and sky passes. Rust mirrors: atmosphere/uniforms.rs
+// Uniform structs of the atmosphere and compose passes. Rust mirrors: atmosphere/uniforms.rs
 // (`AtmosphereUniform`, `FrameUniform`); a unit test checks their layouts against this file.
 
 struct Atmosphere {

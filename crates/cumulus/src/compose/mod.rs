@@ -1,134 +1,83 @@
-//! Composition into display values: the tonemappers (`tonemap.wgsl`, applied by the sky pass
-//! right after shading) and the embedding pass that draws a finished frame into the caller's
-//! colour target, blended over the caller's colour where the caller has geometry
-//! (`embed.wgsl`, a fullscreen render pass: the portable way to write sRGB formats).
+//! The compose pass: sky, sun disk and sunlit ground, the clouds, their shadows and light
+//! shafts composed over them, exposed and tonemapped (`compose.wgsl`, with the tonemappers of
+//! `tonemap.wgsl`) (or, where the caller's depth buffer has geometry, the clouds in front of it).
 
-use crate::gpu::Timer;
+use crate::atmosphere::AtmosphereResources;
+use crate::gpu::{ComputeShader, Timer};
 
-/// Render pipelines of the embedding pass, one per colour-target format (built when first used),
-/// sharing one bind-group layout: the finished frame it draws.
-pub struct EmbedPass {
-    layout: wgpu::BindGroupLayout,
-    pipeline_layout: wgpu::PipelineLayout,
-    pipelines: Vec<(wgpu::TextureFormat, wgpu::RenderPipeline)>,
+pub struct ComposePass {
+    shader: ComputeShader,
+    inputs: wgpu::BindGroup,
 }
 
-impl EmbedPass {
-    pub fn new(device: &wgpu::Device) -> Self {
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("embed"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            }],
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("embed"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        Self { layout, pipeline_layout, pipelines: Vec::new() }
+impl ComposePass {
+    pub fn new(device: &wgpu::Device, atmosphere: &AtmosphereResources) -> Self {
+        let shader = ComputeShader::new(device, "compose");
+        let inputs = atmosphere.bind_group0(device, &shader);
+        Self { shader, inputs }
     }
 
-    /// The pass's input group for `source` (the sky pass's output, the target's size): built
-    /// with the image targets, whatever colour target it is drawn into.
-    pub fn bind_source(&self, device: &wgpu::Device, source: &wgpu::TextureView) -> wgpu::BindGroup {
+    /// Output bind group (compose.wgsl group 1): the display-encoded `Rgba8Unorm`, absolute
+    /// `Rgba32Float` and exposed `Rgba16Float` targets (each written when it has the image's
+    /// size), the caller-depth uniform and the caller's depth view.
+    pub fn bind_outputs(
+        &self,
+        device: &wgpu::Device,
+        outputs: [&wgpu::TextureView; 3],
+        caller: &wgpu::Buffer,
+        caller_depth: &wgpu::TextureView,
+    ) -> wgpu::BindGroup {
+        let [ldr, hdr, linear] = outputs;
         device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("embed"),
-            layout: &self.layout,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(source) }],
+            label: Some("cumulus.sky.outputs"),
+            layout: &self.shader.pipeline.get_bind_group_layout(1),
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(ldr) },
+                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(hdr) },
+                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(linear) },
+                wgpu::BindGroupEntry { binding: 3, resource: caller.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(caller_depth) },
+            ],
         })
     }
 
-    fn pipeline(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat) -> &wgpu::RenderPipeline {
-        if let Some(i) = self.pipelines.iter().position(|(f, _)| *f == format) {
-            return &self.pipelines[i].1;
-        }
-        let decode = if format.is_srgb() { "true" } else { "false" };
-        let src = crate::gpu::shaders::source_with("embed", &[("DECODE_SRGB_VALUE", decode)]);
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("embed"),
-            source: wgpu::ShaderSource::Wgsl(src.into()),
-        });
-        // Straight alpha: colour = src a + dst (1 - a); the target's alpha accumulates coverage.
-        let blend = wgpu::BlendState {
-            color: wgpu::BlendComponent {
-                src_factor: wgpu::BlendFactor::SrcAlpha,
-                dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
-                operation: wgpu::BlendOperation::Add,
-            },
-            alpha: wgpu::BlendComponent {
-                src_factor: wgpu::BlendFactor::One,
-                dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
-                operation: wgpu::BlendOperation::Add,
-            },
-        };
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("embed"),
-            layout: Some(&self.pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format,
-                    blend: Some(blend),
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
-        self.pipelines.push((format, pipeline));
-        &self.pipelines.last().expect("just pushed").1
+    /// Cloud bind group: a light uniform, its bounds buffer and transmittance map (see
+    /// `light::ShadowInputs`), and the clouds' radiance + transmittance and depth targets (any
+    /// size other than the image's: no clouds).
+    pub fn bind_clouds(
+        &self,
+        device: &wgpu::Device,
+        shadows: &crate::light::ShadowInputs<'_>,
+        clouds: (&wgpu::TextureView, &wgpu::TextureView),
+        shafts: &wgpu::Buffer,
+    ) -> wgpu::BindGroup {
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("cumulus.sky.shadows"),
+            layout: &self.shader.pipeline.get_bind_group_layout(2),
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: shadows.uniform.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: shadows.bounds.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(shadows.map) },
+                wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(clouds.0) },
+                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(clouds.1) },
+                wgpu::BindGroupEntry { binding: 5, resource: shafts.as_entire_binding() },
+            ],
+        })
     }
 
-    /// Records the pass: the frame `source` binds ([`EmbedPass::bind_source`]) drawn into `color`.
     pub fn encode(
-        &mut self,
-        device: &wgpu::Device,
+        &self,
         encoder: &mut wgpu::CommandEncoder,
         timer: &mut Timer,
-        source: &wgpu::BindGroup,
-        color: &wgpu::Texture,
+        target: &wgpu::BindGroup,
+        shadows: &wgpu::BindGroup,
+        size: [u32; 2],
     ) {
-        let format = color.format();
-        let pipeline = self.pipeline(device, format).clone();
-        let view = color.create_view(&Default::default());
-        let timestamp_writes = timer.begin_render_pass("embed", encoder);
-        {
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("embed"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_pipeline(&pipeline);
-            pass.set_bind_group(0, Some(source), &[]);
-            pass.draw(0..3, 0..1);
-        }
-        timer.end_pass(encoder);
+        self.shader.dispatch(
+            encoder,
+            timer,
+            &[&self.inputs, target, shadows],
+            [size[0].div_ceil(8), size[1].div_ceil(8), 1],
+        );
     }
 }

@@ -1,5 +1,5 @@
 // Exposure's partner: a named tonemapper and sRGB encoding, from linear exposed radiance to
-// display-encoded values (the sky pass writes them; the embedding pass decodes them again for
+// display-encoded values (the compose pass writes them; the embedding pass decodes them again for
 // sRGB targets, whose hardware encodes).
 
 const TONEMAP_AGX: u32 = 0u;

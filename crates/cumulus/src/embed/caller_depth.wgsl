@@ -1,6 +1,6 @@
 // The caller's depth buffer (library API, Renderer::render_to): its depth values turned into
 // view-space distance, so the rasterizer stops integrating clouds at the caller's geometry and
-// the sky pass keeps the caller's colour there. Depth is WebGPU's [0, 1] range of a perspective
+// the compose pass keeps the caller's colour there. Depth is WebGPU's [0, 1] range of a perspective
 // projection; the clear value (1, or 0 with reversed z) means no geometry.
 
 struct CallerDepth {
@@ -30,7 +30,7 @@ fn caller_view_z(c: CallerDepth, d: f32) -> f32 {
 }
 
 // The farthest view z over the image pixels [lo, hi) of the caller's depth texture: what a
-// coarser pixel covering them integrates up to (the sky pass then drops, per image pixel, cloud
+// coarser pixel covering them integrates up to (the compose pass then drops, per image pixel, cloud
 // texels lying behind that pixel's own depth).
 fn caller_view_z_max(c: CallerDepth, tex: texture_depth_2d, lo: vec2u, hi: vec2u) -> f32 {
     if c.enabled == 0u {

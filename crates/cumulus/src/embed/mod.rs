@@ -3,12 +3,16 @@
 //! ([`crate::Renderer::render_to`]). This module holds the types, their validation and the
 //! uniform the passes read the depth convention from (`caller_depth.wgsl`).
 
+mod pass;
+
+pub use pass::EmbedPass;
+
 use crate::{Error, Result};
 use bytemuck::{Pod, Zeroable};
 
 /// Where a frame goes: the caller's colour texture, and optionally its depth buffer.
 ///
-/// Both must have the image size given to [`crate::Renderer::prepare`].
+/// Both must have the image size given to [`crate::Renderer::configure`].
 pub struct FrameTarget<'a> {
     /// The colour target: `RENDER_ATTACHMENT` usage, one of [`COLOR_FORMATS`].
     ///
@@ -155,7 +159,7 @@ fn check_size(name: &str, t: &wgpu::Texture, size: [u32; 2]) -> Result<()> {
         return Err(Error::InvalidParam {
             name: name.into(),
             value: format!("{}x{}x{}", s.width, s.height, s.depth_or_array_layers),
-            allowed: format!("{}x{}x1, the size given to Renderer::prepare", size[0], size[1]),
+            allowed: format!("{}x{}x1, the size given to Renderer::configure", size[0], size[1]),
         });
     }
     Ok(())

@@ -253,7 +253,7 @@ mod tests {
 
     #[test]
     fn imports_are_included_once() {
-        let src = source("sky");
+        let src = source("compose");
         assert_eq!(src.matches("struct Atmosphere {").count(), 1);
         assert!(!src.contains("#import"));
     }

@@ -7,10 +7,10 @@
 //! [`OpticalDepthLut::sampler`]; the mass along a view ray is ρ̄·(t_exit − t_entry) (method.md §2).
 
 use crate::gpu::{ComputeShader, Timer};
-use crate::model::noise::NoiseVolume;
-use crate::model::particle::density_model_index;
-use crate::model::scene::DensityModel;
 use crate::{Error, Result};
+use cumulus_core::noise::NoiseVolume;
+use cumulus_core::particle::density_model_index;
+use cumulus_core::scene::DensityModel;
 use wgpu::util::DeviceExt;
 
 /// Texel format of the LUT. rgba16float over rgba8unorm (the only other core-storable format
@@ -64,7 +64,7 @@ impl Default for OpticalDepthSettings {
         Self {
             resolution: GP6_RESOLUTION,
             density_model: DensityModel::default(),
-            seed: crate::model::scene::Clouds::default().seed,
+            seed: cumulus_core::scene::Clouds::default().seed,
             samples: SAMPLE_CHORD_SAMPLES,
         }
     }

@@ -4,7 +4,7 @@
 //! as volumes (`raster.wgsl`). Output: cloud radiance and transmittance (RGBA16F: cloud radiance
 //! stays below the f16 limit of 65504 cd/m^2 but for the sun's glow through thin cloud at a high
 //! sun, where it is clamped there, and 8-bit display needs no more) and a
-//! representative cloud depth (R32F) per pixel, which the sky pass composes.
+//! representative cloud depth (R32F) per pixel, which the compose pass composes.
 
 use crate::Result;
 use crate::binning::bins::TileBins;
@@ -164,7 +164,7 @@ pub struct Rasterizer {
 }
 
 /// Tile keys per lattice slot the camera bins start with (they grow on overflow, see
-/// `Renderer::grow_if_overflowed`): the default scene at 1920x1080 needs 0.8 per slot (43,547
+/// `Renderer::configure` and `Renderer::grow_overflowed`): the default scene at 1920x1080 needs 0.8 per slot (43,547
 /// keys for 52,992 slots); views from inside or into the layer need more and grow the bins once,
 /// where starting at the worst case would hold ten times what most frames use.
 const KEYS_PER_SLOT: u32 = 1;

@@ -205,7 +205,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
     finish(&px, raster.pending);
     // The cloud target and the carry hold halves: radiance past the largest one (the sun's
     // forward glow through thin cloud at a high sun can pass 65,504 cd/m^2) would become
-    // infinite there, and NaN where the sky pass weighs it.
+    // infinite there, and NaN where the compose pass weighs it.
     px.colour = min(px.colour, vec3f(MAX_HALF));
     if inside && slice.carry_out != 0u {
         carry[3u * pixel_index] = pack2x16float(px.colour.rg);

@@ -60,7 +60,7 @@ pub struct CloudLayer {
 }
 
 /// The clouds' own image size: the image's divided by `render.cloud_scale`. A 1 x 1 cloud target
-/// reads as "no clouds" in the sky pass unless the image is 1 x 1 too: tiny images keep their
+/// reads as "no clouds" in the compose pass unless the image is 1 x 1 too: tiny images keep their
 /// clouds at full resolution.
 fn cloud_size(scene: &Scene, size: [u32; 2]) -> [u32; 2] {
     let scale = scene.render.cloud_scale;

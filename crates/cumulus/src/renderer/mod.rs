@@ -22,14 +22,14 @@ pub use key_counts::Needed as TileKeys;
 pub use still::{Image, render_image};
 
 use crate::atmosphere::{Atmosphere, AtmosphereUniform, FrameUniform};
-use crate::compose::EmbedPass;
+use crate::compose::ComposePass;
+use crate::embed::EmbedPass;
 use crate::embed::FrameTarget;
 use crate::field::CloudField;
 use crate::gpu::Timer;
 use crate::light::LightOcclusion;
 use crate::lut::LutStore;
 use crate::raster::CallerGroups;
-use crate::sky::SkyPass;
 use crate::{Error, Result};
 use cloud_layer::CloudLayer;
 use cumulus_core::Scene;
@@ -40,7 +40,7 @@ use targets::{CallerBindings, CallerKey, CallerParts, ImageTargets};
 /// Linear HDR radiance target (kept only with [`Renderer::set_hdr_output`]): f32, because the
 /// sun disk (about 1e9 cd/m^2) exceeds f16.
 pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
-/// Display-referred output, sRGB-encoded by the sky pass.
+/// Display-referred output, sRGB-encoded by the compose pass.
 pub const LDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 /// Exposed linear radiance, for callers' `Rgba16Float` targets (allocated when first needed).
 pub const LINEAR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
@@ -66,7 +66,7 @@ struct FrameInput {
 pub struct Renderer {
     atmosphere: Atmosphere,
     /// Sky, ground and clouds composed, exposed and tonemapped.
-    sky: SkyPass,
+    compose: ComposePass,
     /// Draws a finished frame into a caller's colour target.
     embed: EmbedPass,
     stand_ins: StandIns,
@@ -77,9 +77,9 @@ pub struct Renderer {
     caller: Option<CallerBindings>,
     /// Tile keys recent frames needed, read back late.
     key_counts: KeyCounts,
-    /// Cloud inputs of the sky pass (shadows, cloud targets, shafts); see `bind_sky_clouds`.
-    sky_clouds: wgpu::BindGroup,
-    /// The sky pass's light-shaft settings (WGSL `Shafts` in sky.wgsl).
+    /// Cloud inputs of the compose pass (shadows, cloud targets, shafts); see `bind_compose_clouds`.
+    compose_clouds: wgpu::BindGroup,
+    /// The compose pass's light-shaft settings (WGSL `Shafts` in compose.wgsl).
     shafts: wgpu::Buffer,
     /// Keep each frame's absolute radiance in an f32 target (`hdr_texture`).
     hdr_output: bool,
@@ -110,26 +110,26 @@ fn debug_group(
 impl Renderer {
     pub fn new(device: &wgpu::Device) -> Self {
         let atmosphere = Atmosphere::new(device);
-        let sky = SkyPass::new(device, &atmosphere.resources);
+        let compose = ComposePass::new(device, &atmosphere.resources);
         let stand_ins = StandIns::new(device);
         let shafts = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("cumulus.sky.shafts"),
+            label: Some("cumulus.compose.shafts"),
             size: 16,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
         let none = (&stand_ins.no_cloud, &stand_ins.no_cloud_depth);
-        let sky_clouds = sky.bind_clouds(device, &stand_ins.no_shadows(), none, &shafts);
+        let compose_clouds = compose.bind_clouds(device, &stand_ins.no_shadows(), none, &shafts);
         Self {
             atmosphere,
-            sky,
+            compose,
             embed: EmbedPass::new(device),
             stand_ins,
             targets: None,
             clouds: None,
             caller: None,
             key_counts: KeyCounts::new(device),
-            sky_clouds,
+            compose_clouds,
             shafts,
             hdr_output: false,
             frame: None,
@@ -182,7 +182,7 @@ impl Renderer {
         }
         let mut rebound = false;
         if self.targets.as_ref().map(|t| (t.size, t.hdr.is_some())) != Some((size, self.hdr_output)) {
-            self.targets = Some(ImageTargets::new(device, size, self.hdr_output, &self.sky, &self.stand_ins));
+            self.targets = Some(ImageTargets::new(device, size, self.hdr_output, &self.compose, &self.stand_ins));
             rebound = true;
         }
         if !scene.clouds.enabled {
@@ -201,7 +201,7 @@ impl Renderer {
         rebound |= self.grow(device, queue, needed)?;
         if rebound {
             self.caller = None;
-            self.bind_sky_clouds(device);
+            self.bind_compose_clouds(device);
         }
         Ok(())
     }
@@ -346,7 +346,7 @@ impl Renderer {
         };
         if self.caller.as_ref().map(|c| &c.key) != Some(&key) {
             let parts = CallerParts {
-                sky: &self.sky,
+                compose: &self.compose,
                 embed: &self.embed,
                 stand_ins: &self.stand_ins,
                 rasterizer: self.clouds.as_ref().and_then(|c| c.raster.as_ref()).map(|r| &r.rasterizer),
@@ -362,7 +362,7 @@ impl Renderer {
         Ok(())
     }
 
-    /// The frame's passes up to the sky pass, which writes the outputs `outputs` binds; the tile
+    /// The frame's passes up to the compose pass, which writes the outputs `outputs` binds; the tile
     /// pass reads the caller's depth through `raster_caller`.
     fn encode_frame(
         &mut self,
@@ -411,7 +411,7 @@ impl Renderer {
         });
         // Sky, sun and ground radiance, the clouds over them; exposure, tonemap, sRGB.
         debug_group(encoder, self.debug_groups, "compose", |encoder| {
-            self.sky.encode(encoder, timer, outputs, &self.sky_clouds, size);
+            self.compose.encode(encoder, timer, outputs, &self.compose_clouds, size);
         });
     }
 
@@ -451,7 +451,7 @@ impl Renderer {
             Ok(false) => Ok(false),
             Ok(true) => {
                 self.caller = None;
-                self.bind_sky_clouds(device);
+                self.bind_compose_clouds(device);
                 if let Some(scene) = self.frame.as_ref().map(|f| f.scene.clone()) {
                     self.update(queue, &scene);
                 }
@@ -478,19 +478,19 @@ impl Renderer {
         self.clouds = None;
         self.caller = None;
         self.key_counts.forget(device);
-        self.bind_sky_clouds(device);
+        self.bind_compose_clouds(device);
     }
 
-    /// Rebinds the sky pass's cloud inputs to what the renderer holds now: the light view's
+    /// Rebinds the compose pass's cloud inputs to what the renderer holds now: the light view's
     /// shadows and the rasterizer's targets, or the "no clouds" stand-ins for what is missing.
-    fn bind_sky_clouds(&mut self, device: &wgpu::Device) {
+    fn bind_compose_clouds(&mut self, device: &wgpu::Device) {
         let s = &self.stand_ins;
         let none = (&s.no_cloud, &s.no_cloud_depth);
-        self.sky_clouds = match &self.clouds {
-            None => self.sky.bind_clouds(device, &s.no_shadows(), none, &self.shafts),
+        self.compose_clouds = match &self.clouds {
+            None => self.compose.bind_clouds(device, &s.no_shadows(), none, &self.shafts),
             Some(c) => {
                 let targets = c.raster.as_ref().and_then(|r| r.rasterizer.output_views()).unwrap_or(none);
-                self.sky.bind_clouds(device, &c.light.shadow_inputs(), targets, &self.shafts)
+                self.compose.bind_clouds(device, &c.light.shadow_inputs(), targets, &self.shafts)
             }
         };
     }

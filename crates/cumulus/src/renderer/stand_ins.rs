@@ -1,4 +1,4 @@
-//! 1 x 1 stand-ins for the resources a frame does not use: the sky pass writes an output only
+//! 1 x 1 stand-ins for the resources a frame does not use: the compose pass writes an output only
 //! when it has the image's size, reads the caller's depth only when the caller-depth uniform
 //! enables it, and reads shadows and cloud targets meaning "no clouds" when there are none.
 

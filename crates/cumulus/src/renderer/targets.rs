@@ -4,10 +4,10 @@
 
 use super::stand_ins::StandIns;
 use super::{HDR_FORMAT, LDR_FORMAT, LINEAR_FORMAT};
-use crate::compose::EmbedPass;
+use crate::compose::ComposePass;
+use crate::embed::EmbedPass;
 use crate::embed::{CallerDepthUniform, DepthProjection};
 use crate::raster::CallerGroups;
-use crate::sky::SkyPass;
 use wgpu::util::DeviceExt;
 
 /// A texture and the view passes bind.
@@ -25,7 +25,7 @@ impl ImageTarget {
     }
 }
 
-/// Size-dependent targets, and the sky pass's outputs for frames into them.
+/// Size-dependent targets, and the compose pass's outputs for frames into them.
 pub struct ImageTargets {
     pub size: [u32; 2],
     /// Display-referred sRGB.
@@ -34,16 +34,16 @@ pub struct ImageTargets {
     pub hdr: Option<ImageTarget>,
     /// Exposed linear radiance, made when a caller first renders into an `Rgba16Float` target.
     pub linear: Option<ImageTarget>,
-    /// The sky pass's group 1 for [`crate::Renderer::render`].
+    /// The compose pass's group 1 for [`crate::Renderer::render`].
     pub own_outputs: wgpu::BindGroup,
 }
 
 impl ImageTargets {
-    pub fn new(device: &wgpu::Device, size: [u32; 2], keep_hdr: bool, sky: &SkyPass, s: &StandIns) -> Self {
+    pub fn new(device: &wgpu::Device, size: [u32; 2], keep_hdr: bool, compose: &ComposePass, s: &StandIns) -> Self {
         let ldr = ImageTarget::new(device, "cumulus.ldr", size, LDR_FORMAT);
         let hdr = keep_hdr.then(|| ImageTarget::new(device, "cumulus.hdr", size, HDR_FORMAT));
         let outputs = [&ldr.view, hdr.as_ref().map_or(&s.hdr, |h| &h.view), &s.linear];
-        let own_outputs = sky.bind_outputs(device, outputs, &s.no_caller, &s.depth);
+        let own_outputs = compose.bind_outputs(device, outputs, &s.no_caller, &s.depth);
         Self { size, ldr, hdr, linear: None, own_outputs }
     }
 
@@ -72,13 +72,13 @@ pub struct CallerBindings {
     pub sky_outputs: wgpu::BindGroup,
     /// The tile pass's caller-depth groups (when there are clouds).
     pub raster: Option<CallerGroups>,
-    /// The embedding pass's input: the sky pass's output the caller's target gets.
+    /// The embedding pass's input: the compose pass's output the caller's target gets.
     pub embed: wgpu::BindGroup,
 }
 
 /// The renderer's parts a caller's bindings are made from.
 pub struct CallerParts<'a> {
-    pub sky: &'a SkyPass,
+    pub compose: &'a ComposePass,
     pub embed: &'a EmbedPass,
     pub stand_ins: &'a StandIns,
     pub rasterizer: Option<&'a crate::raster::Rasterizer>,
@@ -110,7 +110,7 @@ impl CallerBindings {
         } else {
             (&targets.ldr.view, [&targets.ldr.view, hdr, &s.linear])
         };
-        let sky_outputs = parts.sky.bind_outputs(device, outputs, uniform_ref, depth_ref);
+        let sky_outputs = parts.compose.bind_outputs(device, outputs, uniform_ref, depth_ref);
         let raster = parts.rasterizer.map(|r| r.bind_caller(device, uniform_ref, depth_ref));
         let embed = parts.embed.bind_source(device, source);
         Self { key, uniform, sky_outputs, raster, embed }

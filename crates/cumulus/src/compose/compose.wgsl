@@ -1,4 +1,4 @@
-// Sky pass: per pixel, the radiance that reaches the camera from the sky, the sun disk and the
+// Compose pass: per pixel, the radiance that reaches the camera from the sky, the sun disk and the
 // ground (in cloud shadow), in absolute units (cd/m^2 per channel), with the rasterizer's clouds
 // composed over it; then exposed and tonemapped. One pass from radiance to display values, so no
 // full-resolution HDR image has to be kept between passes (16 bytes a pixel).

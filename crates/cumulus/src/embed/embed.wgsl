@@ -1,4 +1,4 @@
-// Embedding: the sky pass's result drawn into the caller's colour target by a fullscreen
+// Embedding: the compose pass's result drawn into the caller's colour target by a fullscreen
 // triangle (storage writes to sRGB formats are not allowed, render attachments are). Blending
 // with the caller's colour by the result's alpha: 1 where the caller has no geometry (the sky
 // replaces it), 1 - cloud transmittance in front of the caller's geometry.

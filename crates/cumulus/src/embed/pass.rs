@@ -1,0 +1,133 @@
+//! The embedding pass: draws a finished frame into the caller's colour target, blended over the
+//! caller's colour where the caller has geometry (`embed.wgsl`, a fullscreen render pass: the
+//! portable way to write sRGB formats).
+
+use crate::gpu::Timer;
+
+/// Render pipelines of the embedding pass, one per colour-target format (built when first used),
+/// sharing one bind-group layout: the finished frame it draws.
+pub struct EmbedPass {
+    layout: wgpu::BindGroupLayout,
+    pipeline_layout: wgpu::PipelineLayout,
+    pipelines: Vec<(wgpu::TextureFormat, wgpu::RenderPipeline)>,
+}
+
+impl EmbedPass {
+    pub fn new(device: &wgpu::Device) -> Self {
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("embed"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            }],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("embed"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        Self { layout, pipeline_layout, pipelines: Vec::new() }
+    }
+
+    /// The pass's input group for `source` (the compose pass's output, the target's size): built
+    /// with the image targets, whatever colour target it is drawn into.
+    pub fn bind_source(&self, device: &wgpu::Device, source: &wgpu::TextureView) -> wgpu::BindGroup {
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("embed"),
+            layout: &self.layout,
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(source) }],
+        })
+    }
+
+    fn pipeline(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat) -> &wgpu::RenderPipeline {
+        if let Some(i) = self.pipelines.iter().position(|(f, _)| *f == format) {
+            return &self.pipelines[i].1;
+        }
+        let decode = if format.is_srgb() { "true" } else { "false" };
+        let src = crate::gpu::shaders::source_with("embed", &[("DECODE_SRGB_VALUE", decode)]);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("embed"),
+            source: wgpu::ShaderSource::Wgsl(src.into()),
+        });
+        // Straight alpha: colour = src a + dst (1 - a); the target's alpha accumulates coverage.
+        let blend = wgpu::BlendState {
+            color: wgpu::BlendComponent {
+                src_factor: wgpu::BlendFactor::SrcAlpha,
+                dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+                operation: wgpu::BlendOperation::Add,
+            },
+            alpha: wgpu::BlendComponent {
+                src_factor: wgpu::BlendFactor::One,
+                dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+                operation: wgpu::BlendOperation::Add,
+            },
+        };
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("embed"),
+            layout: Some(&self.pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format,
+                    blend: Some(blend),
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        self.pipelines.push((format, pipeline));
+        &self.pipelines.last().expect("just pushed").1
+    }
+
+    /// Records the pass: the frame `source` binds ([`EmbedPass::bind_source`]) drawn into `color`.
+    pub fn encode(
+        &mut self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut Timer,
+        source: &wgpu::BindGroup,
+        color: &wgpu::Texture,
+    ) {
+        let format = color.format();
+        let pipeline = self.pipeline(device, format).clone();
+        let view = color.create_view(&Default::default());
+        let timestamp_writes = timer.begin_render_pass("embed", encoder);
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("embed"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&pipeline);
+            pass.set_bind_group(0, Some(source), &[]);
+            pass.draw(0..3, 0..1);
+        }
+        timer.end_pass(encoder);
+    }
+}
