@@ -106,14 +106,7 @@ impl SceneView {
         self.copy_to_display(device, egui, &mut encoder, size);
         queue.submit([encoder.finish()]);
         self.passes = self.timer.read(device)?;
-        self.particles = match self.renderer.field() {
-            Some(field) => {
-                let bytes = cumulus::gpu::readback::read_buffer(device, queue, &field.counts, 0, 8)?;
-                let counts: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes);
-                [counts[0], counts[1]]
-            }
-            None => [0, 0],
-        };
+        self.particles = self.renderer.particle_counts();
         self.frame_ms = start.elapsed().as_secs_f64() * 1e3;
         self.rendered = Some((scene.clone(), size));
         Ok(true)

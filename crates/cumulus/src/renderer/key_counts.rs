@@ -1,6 +1,7 @@
-//! The tile keys each frame's binning passes asked for, read back a frame or two late through a
-//! small ring of mappable buffers, so no frame waits on the GPU to learn that a tile list
-//! overflowed. [`KeyCounts::wait`] is the one blocking read, for frames that must be exact.
+//! The tile keys each frame's binning passes asked for, and its particle counts, read back a frame
+//! or two late through a small ring of mappable buffers, so no frame waits on the GPU to learn
+//! that a tile list overflowed. [`KeyCounts::wait`] is the one blocking read, for frames that
+//! must be exact.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU8, Ordering};
@@ -23,6 +24,9 @@ pub struct Needed {
     pub camera: u32,
 }
 
+/// Bytes a slot holds: the two key counts, then the field's [kept, visible] particle counts.
+const SLOT_BYTES: u64 = 16;
+
 struct Slot {
     buffer: wgpu::Buffer,
     state: Arc<AtomicU8>,
@@ -30,6 +34,8 @@ struct Slot {
 
 pub struct KeyCounts {
     slots: Vec<Slot>,
+    /// The field's [kept, visible] particles in the latest frame read back.
+    particles: [u32; 2],
 }
 
 impl KeyCounts {
@@ -38,21 +44,27 @@ impl KeyCounts {
             .map(|_| Slot {
                 buffer: device.create_buffer(&wgpu::BufferDescriptor {
                     label: Some("cumulus.key_counts"),
-                    size: 8,
+                    size: SLOT_BYTES,
                     usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
                     mapped_at_creation: false,
                 }),
                 state: Arc::new(AtomicU8::new(FREE)),
             })
             .collect();
-        Self { slots }
+        Self { slots, particles: [0, 0] }
     }
 
     /// Records the copy of this frame's two key counters (the light view's and the camera's, each
-    /// a u32 at offset 0 of its buffer) into a free slot. Copies recorded by earlier frames have
+    /// a u32 at offset 0 of its buffer) and its particle counts (two u32s) into a free slot. Copies recorded by earlier frames have
     /// been submitted by now (a caller records a frame after submitting the last), so their
     /// mappings are requested first.
-    pub fn record(&mut self, encoder: &mut wgpu::CommandEncoder, light: &wgpu::Buffer, camera: Option<&wgpu::Buffer>) {
+    pub fn record(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        light: &wgpu::Buffer,
+        camera: Option<&wgpu::Buffer>,
+        particles: &wgpu::Buffer,
+    ) {
         self.request_mappings();
         let Some(slot) = self.slots.iter().find(|s| s.state.load(Ordering::Acquire) == FREE) else { return };
         encoder.clear_buffer(&slot.buffer, 0, None);
@@ -60,6 +72,7 @@ impl KeyCounts {
         if let Some(camera) = camera {
             encoder.copy_buffer_to_buffer(camera, 0, &slot.buffer, 4, 4);
         }
+        encoder.copy_buffer_to_buffer(particles, 0, &slot.buffer, 8, 8);
         slot.state.store(RECORDED, Ordering::Release);
     }
 
@@ -121,6 +134,11 @@ impl KeyCounts {
     /// Drops readings still in flight (after the bins they count were rebuilt).
     pub fn forget(&mut self, device: &wgpu::Device) {
         let _ = self.wait(device);
+    }
+
+    /// The field's [kept, visible] particles in the latest frame read back.
+    pub fn particles(&self) -> [u32; 2] {
+        self.particles
     }
 
     pub fn bytes(&self) -> u64 {

@@ -403,7 +403,7 @@ impl Renderer {
             }
             // The keys the tile lists needed, read back a frame or two later.
             let camera = clouds.raster.as_ref().and_then(|r| r.rasterizer.bins()).map(|b| &b.key_count);
-            self.key_counts.record(encoder, &clouds.light.bins.key_count, camera);
+            self.key_counts.record(encoder, &clouds.light.bins.key_count, camera, &clouds.field.counts);
         }
         // Sky view and aerial perspective follow the camera and the sun.
         debug_group(encoder, self.debug_groups, "sky view and aerial perspective", |encoder| {
@@ -538,6 +538,12 @@ impl Renderer {
             parts.extend(c.bytes());
         }
         parts
+    }
+
+    /// The cloud field's [kept, visible] particles in the latest frame whose counts were read
+    /// back: a frame or two late, exact after [`Renderer::render_still`]. No readback of its own.
+    pub fn particle_counts(&self) -> [u32; 2] {
+        if self.clouds.is_some() { self.key_counts.particles() } else { [0, 0] }
     }
 
     /// The cloud field of the last configured frame (`None` when clouds are disabled).
