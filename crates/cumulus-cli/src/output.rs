@@ -1,79 +1,12 @@
-//! Image files, written atomically: to a temporary file beside the target, then renamed, so an
-//! interrupted or failed write never leaves a half-written output (the viewer's writers, shared,
-//! and the reference's RGBA EXR and its reader).
+//! The command line's own image files: the reference's RGBA EXR and the EXR reader, written
+//! atomically with the writers the front ends share (`cumulus_io::files`).
 
 use anyhow::Context;
 use std::path::Path;
 
-pub use cumulus_viewer::output::{atomically, check_output, identity, remove_temporaries, write_exr, write_png};
-
-/// An image file format, chosen by the file's extension.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ImageFormat {
-    /// Tonemapped 8-bit sRGB.
-    Png,
-    /// Linear radiance, 32-bit float OpenEXR.
-    Exr,
-}
-
-impl ImageFormat {
-    /// The format `path`'s extension names (`.png`, `.exr`, any case), if it is one of `allowed`;
-    /// otherwise an error naming the path, its extension and the allowed ones. `option` names
-    /// the command-line option in the message.
-    pub fn of(path: &Path, option: &str, allowed: &[ImageFormat]) -> anyhow::Result<ImageFormat> {
-        let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
-        let format = match ext.as_deref() {
-            Some("png") => Some(ImageFormat::Png),
-            Some("exr") => Some(ImageFormat::Exr),
-            _ => None,
-        };
-        let names: Vec<&str> = allowed.iter().map(|f| f.extension()).collect();
-        match format {
-            Some(f) if allowed.contains(&f) => Ok(f),
-            _ => {
-                let given = ext.map_or_else(|| "has no extension".to_owned(), |e| format!("has the extension `.{e}`"));
-                anyhow::bail!(
-                    "{option} {}: {given}, and the image format comes from the extension: {}",
-                    path.display(),
-                    names.join(" or ")
-                )
-            }
-        }
-    }
-
-    fn extension(self) -> &'static str {
-        match self {
-            ImageFormat::Png => ".png",
-            ImageFormat::Exr => ".exr",
-        }
-    }
-}
-
-/// Checks every output path of a command before it does its work: each can be written
-/// ([`check_output`]) and no two name the same file. `outputs` pairs each path with the option
-/// that gave it.
-pub fn check_outputs(outputs: &[(&str, &Path)]) -> anyhow::Result<()> {
-    for (option, path) in outputs {
-        check_output(path).with_context(|| option.to_string())?;
-    }
-    for (i, (a_option, a)) in outputs.iter().enumerate() {
-        for (b_option, b) in &outputs[i + 1..] {
-            if identity(a) == identity(b) {
-                anyhow::bail!(
-                    "{a_option} {} and {b_option} {} are the same file: give each output its own path",
-                    a.display(),
-                    b.display()
-                );
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Writes `bytes` to `path`.
-pub fn write_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    atomically(path, |tmp| std::fs::write(tmp, bytes).with_context(|| format!("cannot write {}", path.display())))
-}
+pub use cumulus_io::files::{
+    ImageFormat, atomically, check_outputs, remove_temporaries, write_bytes, write_exr, write_png,
+};
 
 /// The channel of a reference EXR holding, per pixel, the fraction of its camera rays whose first
 /// event was the ground (the clouds' fraction is A; the sky's is what remains).

@@ -32,10 +32,10 @@ pub fn run(args: &SceneArgs, output: &Path, exr: Option<&Path>) -> anyhow::Resul
     Ok(())
 }
 
-/// The front end's LUT store: cached where the environment says ([`cumulus_viewer::lut_cache`]),
+/// The front end's LUT store: cached where the environment says ([`cumulus_io::lut_cache`]),
 /// with [`lut_progress`] on stderr.
 pub fn lut_store() -> cumulus::LutStore {
-    cumulus_viewer::lut_cache::store().with_observer(lut_progress())
+    cumulus_io::lut_cache::store().with_observer(lut_progress())
 }
 
 /// A progress bar on stderr while particle LUTs are built (seconds to minutes on a software

@@ -4,8 +4,7 @@
 //!
 //! Modules, one job each: [`gpu`] (window surface and device, their loss), [`scene_view`] (the
 //! renderer and the image egui shows), [`camera`] (fly camera), [`controls`] (the panel),
-//! [`lut_builds`] (particle LUTs computed off the frame loop), [`lut_cache`] (where they are cached), [`debug_views`], [`output`]
-//! (files), and `app` (the event loop tying them together).
+//! [`lut_builds`] (particle LUTs computed off the frame loop), [`debug_views`], and `app` (the event loop tying them together).
 
 mod app;
 pub mod camera;
@@ -13,11 +12,10 @@ pub mod controls;
 pub mod debug_views;
 pub mod gpu;
 pub mod lut_builds;
-pub mod lut_cache;
-pub mod output;
 pub mod scene_view;
 
 use cumulus_core::Scene;
+use cumulus_io::files as output;
 use std::path::PathBuf;
 
 /// What `cumulus view` was asked to do.

@@ -42,7 +42,7 @@ pub struct LutBuilds {
 
 impl Default for LutBuilds {
     fn default() -> Self {
-        Self { store: crate::lut_cache::store(), job: None, failed: None }
+        Self { store: cumulus_io::lut_cache::store(), job: None, failed: None }
     }
 }
 

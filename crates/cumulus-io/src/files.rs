@@ -1,4 +1,4 @@
-//! Files the viewer writes: screenshots (PNG, EXR), scene files and recorded frames. Every file is
+//! Files the front ends write: images (PNG, EXR), scene files, recorded frames, data. Every file is
 //! written to a temporary name beside the target and renamed, so an interrupted or failed write
 //! never leaves a half-written output. Outputs are checked before any work that feeds them
 //! ([`check_output`]): a symbolic link is written through (the file it points to is replaced,
@@ -183,4 +183,72 @@ pub fn next_free(prefix: &str, ext: &str) -> PathBuf {
         .map(|n| PathBuf::from(format!("{prefix}-{n:04}{dot}{ext}")))
         .find(|p| !p.exists())
         .expect("some number is free")
+}
+
+/// An image file format, chosen by the file's extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ImageFormat {
+    /// Tonemapped 8-bit sRGB.
+    Png,
+    /// Linear radiance, 32-bit float OpenEXR.
+    Exr,
+}
+
+impl ImageFormat {
+    /// The format `path`'s extension names (`.png`, `.exr`, any case), if it is one of `allowed`;
+    /// otherwise an error naming the path, its extension and the allowed ones. `option` names
+    /// the command-line option in the message.
+    pub fn of(path: &Path, option: &str, allowed: &[ImageFormat]) -> anyhow::Result<ImageFormat> {
+        let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+        let format = match ext.as_deref() {
+            Some("png") => Some(ImageFormat::Png),
+            Some("exr") => Some(ImageFormat::Exr),
+            _ => None,
+        };
+        let names: Vec<&str> = allowed.iter().map(|f| f.extension()).collect();
+        match format {
+            Some(f) if allowed.contains(&f) => Ok(f),
+            _ => {
+                let given = ext.map_or_else(|| "has no extension".to_owned(), |e| format!("has the extension `.{e}`"));
+                anyhow::bail!(
+                    "{option} {}: {given}, and the image format comes from the extension: {}",
+                    path.display(),
+                    names.join(" or ")
+                )
+            }
+        }
+    }
+
+    fn extension(self) -> &'static str {
+        match self {
+            ImageFormat::Png => ".png",
+            ImageFormat::Exr => ".exr",
+        }
+    }
+}
+
+/// Checks every output path of a command before it does its work: each can be written
+/// ([`check_output`]) and no two name the same file. `outputs` pairs each path with the option
+/// that gave it.
+pub fn check_outputs(outputs: &[(&str, &Path)]) -> anyhow::Result<()> {
+    for (option, path) in outputs {
+        check_output(path).with_context(|| option.to_string())?;
+    }
+    for (i, (a_option, a)) in outputs.iter().enumerate() {
+        for (b_option, b) in &outputs[i + 1..] {
+            if identity(a) == identity(b) {
+                anyhow::bail!(
+                    "{a_option} {} and {b_option} {} are the same file: give each output its own path",
+                    a.display(),
+                    b.display()
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Writes `bytes` to `path`.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    atomically(path, |tmp| std::fs::write(tmp, bytes).with_context(|| format!("cannot write {}", path.display())))
 }
