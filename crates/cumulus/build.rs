@@ -18,25 +18,6 @@ fn read(path: &str) -> String {
     std::fs::read_to_string(&full).unwrap_or_else(|e| panic!("cannot read {}: {e}", full.display()))
 }
 
-fn append(src: &str, modules: &[(&str, String)], out: &mut String, included: &mut Vec<String>) {
-    for line in src.lines() {
-        if let Some(module) = line.trim().strip_prefix("#import ") {
-            let module = module.trim();
-            let (_, text) = modules
-                .iter()
-                .find(|(n, _)| *n == module)
-                .unwrap_or_else(|| panic!("no WGSL module named {module} (add it to src/gpu/shader_files.rs)"));
-            if !included.iter().any(|m| m == module) {
-                included.push(module.to_string());
-                append(text, modules, out, included);
-            }
-        } else {
-            out.push_str(line);
-            out.push('\n');
-        }
-    }
-}
-
 /// Parses and validates `src` as pass `name`; returns the bindings of each group its (first)
 /// entry point uses.
 fn validate(name: &str, src: &str) -> [Vec<u32>; MAX_GROUPS] {
@@ -77,7 +58,7 @@ fn main() {
     out.push_str("pub const PASSES: &[(&str, &str, [&[u32]; 4])] = &[\n");
     for (name, path) in PASS_FILES {
         let mut flat = String::new();
-        append(&read(path), &modules, &mut flat, &mut Vec::new());
+        flatten_into(&read(path), &modules, &mut flat, &mut Vec::new());
         let mut defined = flat.clone();
         for (word, value) in DEFAULT_DEFINES {
             defined = defined.replace(word, value);

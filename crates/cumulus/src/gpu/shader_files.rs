@@ -1,6 +1,7 @@
 // The WGSL sources by name, as paths under `src/`: shared modules (pulled in with `#import
 // name`) and one entry-point shader per pass. Read by `build.rs`, which flattens and validates
-// every pass, and by `gpu/shaders.rs` through the table it generates.
+// every pass, and by `gpu/shaders.rs` through the table it generates; both flatten with
+// `flatten_into`.
 
 /// Shared WGSL modules, by import name.
 pub const MODULE_FILES: &[(&str, &str)] = &[
@@ -66,3 +67,28 @@ pub const PASS_FILES: &[(&str, &str)] = &[
 /// (`rgba16float` where the adapter cannot filter 32-bit floats); whether the embedding pass
 /// decodes sRGB (for sRGB colour targets).
 pub const DEFAULT_DEFINES: &[(&str, &str)] = &[("VOLUME_FORMAT", "rgba32float"), ("DECODE_SRGB_VALUE", "false")];
+
+/// Appends `src` to `out` with every `#import name` line replaced by module `name` of `modules`,
+/// recursively, each module at most once (`included` holds those already in), in dependency
+/// order.
+///
+/// # Panics
+/// If an imported module is not in `modules`: a programming error (add it to [`MODULE_FILES`]).
+fn flatten_into<T: AsRef<str>>(src: &str, modules: &[(&str, T)], out: &mut String, included: &mut Vec<String>) {
+    for line in src.lines() {
+        if let Some(module) = line.trim().strip_prefix("#import ") {
+            let module = module.trim();
+            let (_, text) = modules
+                .iter()
+                .find(|(n, _)| *n == module)
+                .unwrap_or_else(|| panic!("no WGSL module named {module} (add it to src/gpu/shader_files.rs)"));
+            if !included.iter().any(|m| m == module) {
+                included.push(module.to_string());
+                flatten_into(text.as_ref(), modules, out, included);
+            }
+        } else {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+}

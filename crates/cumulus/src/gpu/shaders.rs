@@ -49,27 +49,8 @@ pub fn source_with(name: &str, defines: &[(&str, &str)]) -> String {
 /// If an imported module is not in the table: a programming error.
 pub fn assemble(src: &str) -> String {
     let mut out = String::new();
-    append(src, &mut out, &mut Vec::new());
+    flatten_into(src, generated::MODULES, &mut out, &mut Vec::new());
     out
-}
-
-fn append(src: &str, out: &mut String, included: &mut Vec<&'static str>) {
-    for line in src.lines() {
-        if let Some(module) = line.trim().strip_prefix("#import ") {
-            let module = module.trim();
-            let (key, text) = generated::MODULES
-                .iter()
-                .find(|(n, _)| *n == module)
-                .unwrap_or_else(|| panic!("no WGSL module named {module}"));
-            if !included.contains(key) {
-                included.push(key);
-                append(text, out, included);
-            }
-        } else {
-            out.push_str(line);
-            out.push('\n');
-        }
-    }
 }
 
 /// A compute pass's pipeline and the bindings of each group its entry point actually uses.
