@@ -125,33 +125,23 @@ impl AtmosphereResources {
         }
     }
 
-    /// The resource at each index of `bindings.wgsl`.
-    fn resource(&self, binding: u32) -> wgpu::BindingResource<'_> {
-        match binding {
-            0 => self.atmosphere_buffer.as_entire_binding(),
-            1 => self.frame_buffer.as_entire_binding(),
-            2 => wgpu::BindingResource::Sampler(&self.sampler),
-            3 => wgpu::BindingResource::TextureView(&self.transmittance.view),
-            4 => wgpu::BindingResource::TextureView(&self.multiscattering.view),
-            5 => wgpu::BindingResource::TextureView(&self.irradiance.view),
-            6 => wgpu::BindingResource::TextureView(&self.sky_view.view),
-            7 => wgpu::BindingResource::TextureView(&self.aerial_perspective.view),
-            other => unreachable!("bindings.wgsl has no group-0 binding {other}"),
-        }
-    }
-
-    /// Group 0 for `shader`: exactly the entries its entry point uses.
+    /// Group 0 for `shader`: of the resources at the indices of `bindings.wgsl`, exactly those
+    /// its entry point uses.
     pub fn bind_group0(&self, device: &wgpu::Device, shader: &ComputeShader) -> wgpu::BindGroup {
-        let entries: Vec<_> = shader
-            .group0_bindings()
-            .iter()
-            .map(|&binding| wgpu::BindGroupEntry { binding, resource: self.resource(binding) })
-            .collect();
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(shader.name),
-            layout: &shader.pipeline.get_bind_group_layout(0),
-            entries: &entries,
-        })
+        use wgpu::BindingResource::{Sampler, TextureView};
+        shader.bind_group0(
+            device,
+            &[
+                (0, self.atmosphere_buffer.as_entire_binding()),
+                (1, self.frame_buffer.as_entire_binding()),
+                (2, Sampler(&self.sampler)),
+                (3, TextureView(&self.transmittance.view)),
+                (4, TextureView(&self.multiscattering.view)),
+                (5, TextureView(&self.irradiance.view)),
+                (6, TextureView(&self.sky_view.view)),
+                (7, TextureView(&self.aerial_perspective.view)),
+            ],
+        )
     }
 
     /// Uploads the atmosphere and frame uniforms.
@@ -223,11 +213,7 @@ pub(crate) fn output_bind_group(
     shader: &ComputeShader,
     view: &wgpu::TextureView,
 ) -> wgpu::BindGroup {
-    device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some(shader.name),
-        layout: &shader.pipeline.get_bind_group_layout(1),
-        entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(view) }],
-    })
+    shader.bind_group(device, 1, &[(0, wgpu::BindingResource::TextureView(view))])
 }
 
 #[cfg(test)]

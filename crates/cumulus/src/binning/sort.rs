@@ -119,25 +119,6 @@ fn first_bytes(buffer: &wgpu::Buffer, bytes: u64) -> wgpu::BindingResource<'_> {
     wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer, offset: 0, size: NonZeroU64::new(bytes) })
 }
 
-fn entries<'a>(shader: &ComputeShader, all: &[(u32, wgpu::BindingResource<'a>)]) -> Vec<wgpu::BindGroupEntry<'a>> {
-    all.iter()
-        .filter(|(binding, _)| shader.group0_bindings().contains(binding))
-        .map(|(binding, resource)| wgpu::BindGroupEntry { binding: *binding, resource: resource.clone() })
-        .collect()
-}
-
-fn bind_group(
-    device: &wgpu::Device,
-    shader: &ComputeShader,
-    all: &[(u32, wgpu::BindingResource<'_>)],
-) -> wgpu::BindGroup {
-    device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some(shader.name),
-        layout: &shader.pipeline.get_bind_group_layout(0),
-        entries: &entries(shader, all),
-    })
-}
-
 impl RadixSort {
     /// Scratch for up to `capacity` pairs. Err(Error::InvalidParam) if capacity exceeds what the
     /// device's limits allow (storage binding size / max workgroups), naming "sort capacity" and
@@ -197,8 +178,8 @@ impl RadixSort {
         let scan_partials = ComputeShader::new(device, "sort_scan_partials");
         let internal =
             [(1, info.as_entire_binding()), (3, hist.as_entire_binding()), (4, partials.as_entire_binding())];
-        let scan_blocks_group = bind_group(device, &scan_blocks, &internal);
-        let scan_partials_group = bind_group(device, &scan_partials, &internal);
+        let scan_blocks_group = scan_blocks.bind_group0(device, &internal);
+        let scan_partials_group = scan_partials.bind_group0(device, &internal);
         Ok(Self {
             capacity,
             args_pass: ComputeShader::new(device, "sort_args"),
@@ -272,9 +253,8 @@ impl RadixSort {
             size: NonZeroU64::new(count_offset + 4 - bound_at),
         });
         let count_slot = u64::from(DIGIT_SLOTS) + (count_offset - bound_at) / 4;
-        let args = bind_group(
+        let args = self.args_pass.bind_group0(
             device,
-            &self.args_pass,
             &[
                 (0, self.slot(count_slot)),
                 (1, self.info.as_entire_binding()),
@@ -302,16 +282,15 @@ impl RadixSort {
                     (7, pairs_of(values_out)),
                 ];
                 DigitGroups {
-                    histogram: bind_group(device, &self.histogram, &resources),
-                    scatter: bind_group(device, &self.scatter, &resources),
+                    histogram: self.histogram.bind_group0(device, &resources),
+                    scatter: self.scatter.bind_group0(device, &resources),
                 }
             })
             .collect();
         // After an odd number of passes the sorted pairs sit in the scratch buffers.
         let copy = (passes % 2 == 1).then(|| {
-            bind_group(
+            self.copy.bind_group0(
                 device,
-                &self.copy,
                 &[
                     (1, self.info.as_entire_binding()),
                     (2, pairs_of(&self.keys)),

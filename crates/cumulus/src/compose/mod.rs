@@ -28,17 +28,18 @@ impl ComposePass {
         caller_depth: &wgpu::TextureView,
     ) -> wgpu::BindGroup {
         let [ldr, hdr, linear] = outputs;
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("cumulus.sky.outputs"),
-            layout: &self.shader.pipeline.get_bind_group_layout(1),
-            entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(ldr) },
-                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(hdr) },
-                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(linear) },
-                wgpu::BindGroupEntry { binding: 3, resource: caller.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(caller_depth) },
+        use wgpu::BindingResource::TextureView;
+        self.shader.bind_group(
+            device,
+            1,
+            &[
+                (0, TextureView(ldr)),
+                (1, TextureView(hdr)),
+                (2, TextureView(linear)),
+                (3, caller.as_entire_binding()),
+                (4, TextureView(caller_depth)),
             ],
-        })
+        )
     }
 
     /// Cloud bind group: a light uniform, its bounds buffer and transmittance map (see
@@ -51,18 +52,19 @@ impl ComposePass {
         clouds: (&wgpu::TextureView, &wgpu::TextureView),
         shafts: &wgpu::Buffer,
     ) -> wgpu::BindGroup {
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("cumulus.sky.shadows"),
-            layout: &self.shader.pipeline.get_bind_group_layout(2),
-            entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: shadows.uniform.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: shadows.bounds.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(shadows.map) },
-                wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(clouds.0) },
-                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(clouds.1) },
-                wgpu::BindGroupEntry { binding: 5, resource: shafts.as_entire_binding() },
+        use wgpu::BindingResource::TextureView;
+        self.shader.bind_group(
+            device,
+            2,
+            &[
+                (0, shadows.uniform.as_entire_binding()),
+                (1, shadows.bounds.as_entire_binding()),
+                (2, TextureView(shadows.map)),
+                (3, TextureView(clouds.0)),
+                (4, TextureView(clouds.1)),
+                (5, shafts.as_entire_binding()),
             ],
-        })
+        )
     }
 
     pub fn encode(

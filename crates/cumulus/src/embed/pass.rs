@@ -5,44 +5,23 @@
 use crate::gpu::Timer;
 
 /// Render pipelines of the embedding pass, one per colour-target format (built when first used),
-/// sharing one bind-group layout: the finished frame it draws.
+/// sharing one layout (from the pass's reflected bindings): the finished frame it draws.
 pub struct EmbedPass {
-    layout: wgpu::BindGroupLayout,
-    pipeline_layout: wgpu::PipelineLayout,
+    layout: crate::gpu::shaders::PassLayout,
     pipelines: Vec<(wgpu::TextureFormat, wgpu::RenderPipeline)>,
 }
 
 impl EmbedPass {
     pub fn new(device: &wgpu::Device) -> Self {
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("embed"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            }],
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("embed"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        Self { layout, pipeline_layout, pipelines: Vec::new() }
+        // Both values of DECODE_SRGB_VALUE bind the same table.
+        let layout = crate::gpu::shaders::PassLayout::new(device, "embed", &[]);
+        Self { layout, pipelines: Vec::new() }
     }
 
     /// The pass's input group for `source` (the compose pass's output, the target's size): built
     /// with the image targets, whatever colour target it is drawn into.
     pub fn bind_source(&self, device: &wgpu::Device, source: &wgpu::TextureView) -> wgpu::BindGroup {
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("embed"),
-            layout: &self.layout,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(source) }],
-        })
+        self.layout.bind_group(device, 0, &[(0, wgpu::BindingResource::TextureView(source))])
     }
 
     fn pipeline(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat) -> &wgpu::RenderPipeline {
@@ -70,7 +49,7 @@ impl EmbedPass {
         };
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("embed"),
-            layout: Some(&self.pipeline_layout),
+            layout: Some(&self.layout.pipeline),
             vertex: wgpu::VertexState {
                 module: &module,
                 entry_point: Some("vs_main"),

@@ -185,26 +185,19 @@ impl CloudField {
         let detail = map_texture(device, queue, "cumulus.field.detail", &maps.detail)?;
         let weather = map_texture(device, queue, "cumulus.field.weather", &maps.weather)?;
         let noise = noise_texture(device, queue, &NoiseVolume::new(clouds.seed));
-        let generate_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("cumulus.field.generate"),
-            layout: &generate.pipeline.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: uniform.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&detail) },
-                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&weather) },
-                wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(&noise) },
-                wgpu::BindGroupEntry { binding: 4, resource: particles.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 5, resource: counts.as_entire_binding() },
+        let generate_group = generate.bind_group0(
+            device,
+            &[
+                (0, uniform.as_entire_binding()),
+                (1, wgpu::BindingResource::TextureView(&detail)),
+                (2, wgpu::BindingResource::TextureView(&weather)),
+                (3, wgpu::BindingResource::TextureView(&noise)),
+                (4, particles.as_entire_binding()),
+                (5, counts.as_entire_binding()),
             ],
-        });
-        let args_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("cumulus.field.args"),
-            layout: &args_pass.pipeline.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: counts.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: dispatch_args.as_entire_binding() },
-            ],
-        });
+        );
+        let args_group =
+            args_pass.bind_group0(device, &[(0, counts.as_entire_binding()), (1, dispatch_args.as_entire_binding())]);
         let map_bytes =
             [&maps.detail, &maps.weather].iter().map(|m| 4 * u64::from(m.size[0]) * u64::from(m.size[1])).sum();
         Ok(Self {

@@ -62,10 +62,15 @@ pub const PASS_FILES: &[(&str, &str)] = &[
     ("raymarch", "raster/raymarch.wgsl"),
 ];
 
-/// Words a pass may leave for its Rust side to choose, with the value used when it does not (and
-/// by the build's validation): the storage format of the scattering passes' volume tables
+/// Words a pass may leave for its Rust side to choose, each with every value it may take (the
+/// first is the default): the storage format of the scattering passes' volume tables
 /// (`rgba16float` where the adapter cannot filter 32-bit floats); whether the embedding pass
-/// decodes sRGB (for sRGB colour targets).
+/// decodes sRGB (for sRGB colour targets). The build validates and reflects a pass once per
+/// combination of the words it contains.
+pub const DEFINES: &[(&str, &[&str])] =
+    &[("VOLUME_FORMAT", &["rgba32float", "rgba16float"]), ("DECODE_SRGB_VALUE", &["false", "true"])];
+
+/// Every word of [`DEFINES`] with its default value.
 pub const DEFAULT_DEFINES: &[(&str, &str)] = &[("VOLUME_FORMAT", "rgba32float"), ("DECODE_SRGB_VALUE", "false")];
 
 /// Appends `src` to `out` with every `#import name` line replaced by module `name` of `modules`,

@@ -4,7 +4,26 @@
 //! fails the build) and reflects the bindings its entry point uses; this module reads the table
 //! it generates.
 
+/// One binding a pass's entry points use, as `build.rs` reflected it from the WGSL: the layout
+/// entry wgpu would derive for it.
+pub struct Binding {
+    pub group: u32,
+    pub binding: u32,
+    /// The WGSL variable's name (for messages).
+    pub name: &'static str,
+    pub visibility: wgpu::ShaderStages,
+    pub ty: wgpu::BindingType,
+}
+
+/// A pass under one combination of the define words it contains: the words' values and its
+/// bindings.
+pub struct Variant {
+    pub defines: &'static [(&'static str, &'static str)],
+    pub bindings: &'static [Binding],
+}
+
 mod generated {
+    use super::{Binding, Variant};
     include!(concat!(env!("OUT_DIR"), "/shaders.rs"));
 }
 include!("shader_files.rs");
@@ -12,14 +31,22 @@ include!("shader_files.rs");
 /// Bind groups a pass may use (WebGPU's default `max_bind_groups`).
 const MAX_GROUPS: usize = 4;
 
-/// Pass `name`'s flattened source and the bindings its entry point uses per group.
+/// Pass `name`'s flattened source (defines not applied) and the binding table of its variant
+/// under `defines` (a word missing from `defines` takes its default).
 ///
 /// # Panics
-/// If there is no pass `name`: a programming error, never user input.
-fn pass(name: &str) -> (&'static str, [&'static [u32]; MAX_GROUPS]) {
-    let (_, src, used) =
+/// If there is no pass `name` or no such variant: a programming error, never user input.
+fn pass(name: &str, defines: &[(&str, &str)]) -> (&'static str, &'static [Binding]) {
+    let (_, src, variants) =
         generated::PASSES.iter().find(|(n, _, _)| *n == name).unwrap_or_else(|| panic!("no WGSL pass named {name}"));
-    (src, *used)
+    let value = |word: &str| {
+        defines.iter().chain(DEFAULT_DEFINES).find(|(w, _)| *w == word).map(|(_, v)| *v).unwrap_or_default()
+    };
+    let variant = variants
+        .iter()
+        .find(|v| v.defines.iter().all(|(word, v)| value(word) == *v))
+        .unwrap_or_else(|| panic!("WGSL pass {name} has no variant for {defines:?} (see DEFINES)"));
+    (src, variant.bindings)
 }
 
 /// The names of every pass.
@@ -35,8 +62,8 @@ pub fn source(name: &str) -> String {
 
 /// [`source`] with `defines` (word, value) substituted instead of the defaults.
 pub fn source_with(name: &str, defines: &[(&str, &str)]) -> String {
-    let mut src = pass(name).0.to_string();
-    for (word, value) in defines {
+    let mut src = pass(name, defines).0.to_string();
+    for (word, value) in defines.iter().chain(DEFAULT_DEFINES) {
         src = src.replace(word, value);
     }
     src
@@ -53,42 +80,114 @@ pub fn assemble(src: &str) -> String {
     out
 }
 
-/// A compute pass's pipeline and the bindings of each group its entry point actually uses.
+/// A pass's bind-group layouts, built from its reflected binding table (one per group up to the
+/// last it uses; a group it skips gets an empty layout), and the pipeline layout over them.
+pub struct PassLayout {
+    pub name: &'static str,
+    bindings: &'static [Binding],
+    groups: Vec<wgpu::BindGroupLayout>,
+    pub pipeline: wgpu::PipelineLayout,
+}
+
+impl PassLayout {
+    /// The layouts of pass `name` under `defines` (see [`DEFINES`]).
+    pub fn new(device: &wgpu::Device, name: &'static str, defines: &[(&str, &str)]) -> Self {
+        let bindings = pass(name, defines).1;
+        let count = bindings.iter().map(|b| b.group as usize + 1).max().unwrap_or(0);
+        let groups: Vec<wgpu::BindGroupLayout> = (0..count as u32)
+            .map(|group| {
+                let entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
+                    .iter()
+                    .filter(|b| b.group == group)
+                    .map(|b| wgpu::BindGroupLayoutEntry {
+                        binding: b.binding,
+                        visibility: b.visibility,
+                        ty: b.ty,
+                        count: None,
+                    })
+                    .collect();
+                device
+                    .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(name), entries: &entries })
+            })
+            .collect();
+        let group_refs: Vec<Option<&wgpu::BindGroupLayout>> = groups.iter().map(Some).collect();
+        let pipeline = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(name),
+            bind_group_layouts: &group_refs,
+            immediate_size: 0,
+        });
+        Self { name, bindings, groups, pipeline }
+    }
+
+    /// The bindings of `group` the pass uses, in binding order.
+    pub fn bindings(&self, group: u32) -> impl Iterator<Item = &'static Binding> {
+        self.bindings.iter().filter(move |b| b.group == group)
+    }
+
+    /// A bind group for `group` from a table of (binding, resource) that may be shared by
+    /// several passes of a family: exactly the bindings this pass uses are taken.
+    ///
+    /// # Panics
+    /// If the table lacks a binding the pass uses (a programming error), naming the pass and the
+    /// WGSL variable.
+    pub fn bind_group(
+        &self,
+        device: &wgpu::Device,
+        group: u32,
+        resources: &[(u32, wgpu::BindingResource<'_>)],
+    ) -> wgpu::BindGroup {
+        assert!((group as usize) < MAX_GROUPS, "pass {}: group {group}", self.name);
+        let entries: Vec<wgpu::BindGroupEntry<'_>> = self
+            .bindings(group)
+            .map(|b| {
+                let resource = resources.iter().find(|(binding, _)| *binding == b.binding).unwrap_or_else(|| {
+                    panic!("pass {}: no resource for @group({group}) @binding({}) {}", self.name, b.binding, b.name)
+                });
+                wgpu::BindGroupEntry { binding: b.binding, resource: resource.1.clone() }
+            })
+            .collect();
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(self.name),
+            layout: &self.groups[group as usize],
+            entries: &entries,
+        })
+    }
+}
+
+/// A compute pass's pipeline and its layouts.
 pub struct ComputeShader {
     pub name: &'static str,
     pub pipeline: wgpu::ComputePipeline,
-    used: [&'static [u32]; MAX_GROUPS],
+    layout: PassLayout,
 }
 
 impl ComputeShader {
-    /// Builds pass `name` (entry point `main`, layout derived from the shader).
+    /// Builds pass `name` (entry point `main`).
     pub fn new(device: &wgpu::Device, name: &'static str) -> Self {
         Self::with_defines(device, name, DEFAULT_DEFINES)
     }
 
-    /// Builds pass `name` with `defines` substituted (see [`DEFAULT_DEFINES`]).
+    /// Builds pass `name` with `defines` substituted (see [`DEFINES`]).
     pub fn with_defines(device: &wgpu::Device, name: &'static str, defines: &[(&str, &str)]) -> Self {
-        let src = source_with(name, defines);
-        let used = pass(name).1;
+        let layout = PassLayout::new(device, name, defines);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(name),
-            source: wgpu::ShaderSource::Wgsl(src.into()),
+            source: wgpu::ShaderSource::Wgsl(source_with(name, defines).into()),
         });
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(name),
-            layout: None,
+            layout: Some(&layout.pipeline),
             module: &module,
             entry_point: Some("main"),
             compilation_options: Default::default(),
             cache: None,
         });
-        Self { name, pipeline, used }
+        Self { name, pipeline, layout }
     }
 
-    /// Binding indices of group 0 that the entry point reads: the entries its derived layout
-    /// expects, so shared bind groups can be built for each pass without listing them by hand.
-    pub fn group0_bindings(&self) -> &[u32] {
-        self.used[0]
+    /// The bindings of `group` the entry point uses, in binding order.
+    pub fn bindings(&self, group: u32) -> impl Iterator<Item = &'static Binding> {
+        self.layout.bindings(group)
     }
 
     /// A group-0 bind group from a table of (binding, resource) shared by several passes: only
@@ -101,24 +200,14 @@ impl ComputeShader {
         self.bind_group(device, 0, resources)
     }
 
-    /// [`ComputeShader::bind_group0`] for any `group`.
+    /// [`ComputeShader::bind_group0`] for any `group` (see [`PassLayout::bind_group`]).
     pub fn bind_group(
         &self,
         device: &wgpu::Device,
         group: u32,
         resources: &[(u32, wgpu::BindingResource<'_>)],
     ) -> wgpu::BindGroup {
-        let used = self.used[group as usize];
-        let entries: Vec<wgpu::BindGroupEntry<'_>> = resources
-            .iter()
-            .filter(|(binding, _)| used.contains(binding))
-            .map(|(binding, resource)| wgpu::BindGroupEntry { binding: *binding, resource: resource.clone() })
-            .collect();
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(self.name),
-            layout: &self.pipeline.get_bind_group_layout(group),
-            entries: &entries,
-        })
+        self.layout.bind_group(device, group, resources)
     }
 
     /// Records one timed compute pass of this shader.
@@ -243,10 +332,57 @@ mod tests {
     fn used_bindings_come_from_the_entry_point() {
         // The tile pass declares the ray march's light bindings nowhere, and the ray march reads
         // none of the tile pass's LUT bindings: each layout holds only what its pass reads.
-        let raster = pass("raster").1;
-        let raymarch = pass("raymarch").1;
-        assert!(raster[1].contains(&13) && !raster[1].contains(&21));
-        assert!(raymarch[1].contains(&21) && !raymarch[1].contains(&13));
-        assert_eq!(raster[2], [0, 1]);
+        let used = |name, group| -> Vec<u32> {
+            pass(name, DEFAULT_DEFINES).1.iter().filter(|b| b.group == group).map(|b| b.binding).collect()
+        };
+        assert!(used("raster", 1).contains(&13) && !used("raster", 1).contains(&21));
+        assert!(used("raymarch", 1).contains(&21) && !used("raymarch", 1).contains(&13));
+        assert_eq!(used("raster", 2), [0, 1]);
+    }
+
+    #[test]
+    fn binding_types_are_those_wgpu_derives() {
+        let binding = |name, group, binding| {
+            let table = pass(name, DEFAULT_DEFINES).1;
+            table.iter().find(|b| b.group == group && b.binding == binding).expect("binding is used").ty
+        };
+        // Textures read with textureLoad only are not filterable; sampled ones are.
+        assert!(matches!(
+            binding("embed", 0, 0),
+            wgpu::BindingType::Texture { sample_type: wgpu::TextureSampleType::Float { filterable: false }, .. }
+        ));
+        assert!(matches!(
+            binding("optical_depth_lut", 0, 1),
+            wgpu::BindingType::Texture { sample_type: wgpu::TextureSampleType::Float { filterable: true }, .. }
+        ));
+        // A uniform's minimum size is its WGSL struct's.
+        assert!(matches!(
+            binding("sort_histogram", 0, 0),
+            wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, min_binding_size: Some(s), .. }
+                if s.get() == 16
+        ));
+        // The embedding pass's texture is read by its fragment stage only.
+        let embed = pass("embed", &[]).1;
+        assert_eq!(embed[0].visibility, wgpu::ShaderStages::FRAGMENT);
+    }
+
+    #[test]
+    fn each_define_value_has_its_own_table() {
+        let format = |value| {
+            let table = pass("scattering_single", &[("VOLUME_FORMAT", value)]).1;
+            match table.iter().find(|b| b.group == 1 && b.binding == 0).expect("output").ty {
+                wgpu::BindingType::StorageTexture { format, .. } => format,
+                other => panic!("output is {other:?}"),
+            }
+        };
+        assert_eq!(format("rgba32float"), wgpu::TextureFormat::Rgba32Float);
+        assert_eq!(format("rgba16float"), wgpu::TextureFormat::Rgba16Float);
+        assert!(source_with("scattering_single", &[("VOLUME_FORMAT", "rgba16float")]).contains("rgba16float"));
+    }
+
+    #[test]
+    fn default_defines_are_the_first_values() {
+        let firsts: Vec<(&str, &str)> = DEFINES.iter().map(|(word, values)| (*word, values[0])).collect();
+        assert_eq!(firsts, DEFAULT_DEFINES);
     }
 }

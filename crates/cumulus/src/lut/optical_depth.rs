@@ -210,15 +210,14 @@ impl OpticalDepthLut {
             usage: wgpu::BufferUsages::UNIFORM,
         });
         let shader = ComputeShader::new(device, "optical_depth_lut");
-        let inputs = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("cumulus.optical_depth.inputs"),
-            layout: &shader.pipeline.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: params_buffer.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&noise_view) },
-                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&noise_sampler) },
+        let inputs = shader.bind_group0(
+            device,
+            &[
+                (0, params_buffer.as_entire_binding()),
+                (1, wgpu::BindingResource::TextureView(&noise_view)),
+                (2, wgpu::BindingResource::Sampler(&noise_sampler)),
             ],
-        });
+        );
         let output = crate::atmosphere::output_bind_group(device, &shader, &view);
         let workgroups =
             [width.div_ceil(WORKGROUP_SIZE[0]), height.div_ceil(WORKGROUP_SIZE[1]), depth.div_ceil(WORKGROUP_SIZE[2])];

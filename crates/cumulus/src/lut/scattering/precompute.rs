@@ -32,22 +32,16 @@ fn volume_texture(device: &wgpu::Device, label: &str, size: [u32; 3]) -> (wgpu::
     (texture, view)
 }
 
+/// Group `group` of `shader`: `views` at bindings 0, 1, ...
 fn bind_group(
     device: &wgpu::Device,
     shader: &ComputeShader,
     group: u32,
     views: &[&wgpu::TextureView],
 ) -> wgpu::BindGroup {
-    let entries: Vec<_> = views
-        .iter()
-        .enumerate()
-        .map(|(i, v)| wgpu::BindGroupEntry { binding: i as u32, resource: wgpu::BindingResource::TextureView(v) })
-        .collect();
-    device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some(shader.name),
-        layout: &shader.pipeline.get_bind_group_layout(group),
-        entries: &entries,
-    })
+    let resources: Vec<_> =
+        views.iter().enumerate().map(|(i, v)| (i as u32, wgpu::BindingResource::TextureView(v))).collect();
+    shader.bind_group(device, group, &resources)
 }
 
 /// Precompute progress: a stage name and the fraction of all work done.
@@ -92,22 +86,10 @@ pub fn compute(
         ..Default::default()
     });
     let group0 = |shader: &ComputeShader| {
-        let entries: Vec<_> = shader
-            .group0_bindings()
-            .iter()
-            .map(|&binding| wgpu::BindGroupEntry {
-                binding,
-                resource: match binding {
-                    0 => params_buffer.as_entire_binding(),
-                    _ => wgpu::BindingResource::Sampler(&sampler),
-                },
-            })
-            .collect();
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(shader.name),
-            layout: &shader.pipeline.get_bind_group_layout(0),
-            entries: &entries,
-        })
+        shader.bind_group0(
+            device,
+            &[(0, params_buffer.as_entire_binding()), (1, wgpu::BindingResource::Sampler(&sampler))],
+        )
     };
     let (g_single, g_gather, g_integrate, g_surface) =
         (group0(&single_pass), group0(&gather_pass), group0(&integrate_pass), group0(&surface_pass));
@@ -137,18 +119,18 @@ pub fn compute(
     let single_out = bind_group(device, &single_pass, 1, &[&l_view]);
     // Gather reads L and writes J_n and the accumulator; the two directions of the ping-pong.
     let gather_io = [[&acc_a_view, &acc_b_view], [&acc_b_view, &acc_a_view]].map(|[acc_in, acc_out]| {
-        let views = [&l_view, acc_in, &j_view, acc_out];
-        let mut entries: Vec<_> = views
-            .iter()
-            .enumerate()
-            .map(|(i, v)| wgpu::BindGroupEntry { binding: i as u32, resource: wgpu::BindingResource::TextureView(v) })
-            .collect();
-        entries.push(wgpu::BindGroupEntry { binding: 4, resource: kernel_buffer.as_entire_binding() });
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("scattering_gather"),
-            layout: &gather_pass.pipeline.get_bind_group_layout(1),
-            entries: &entries,
-        })
+        use wgpu::BindingResource::TextureView;
+        gather_pass.bind_group(
+            device,
+            1,
+            &[
+                (0, TextureView(&l_view)),
+                (1, TextureView(acc_in)),
+                (2, TextureView(&j_view)),
+                (3, TextureView(acc_out)),
+                (4, kernel_buffer.as_entire_binding()),
+            ],
+        )
     });
     let integrate_io = bind_group(device, &integrate_pass, 1, &[&j_view, &l_next_view]);
     // Indexed by the ping-pong parity after the last gather: a gather at parity 0 writes
