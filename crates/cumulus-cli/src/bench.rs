@@ -138,10 +138,7 @@ pub(crate) fn time_raster(
             frame.push(timings.iter().filter(|t| !PRECOMPUTE_PASSES.contains(&t.name)).map(|t| t.ms).sum());
         }
     }
-    let visible = match renderer.field() {
-        Some(f) => f.read_particles(&ctx.device, &ctx.queue)?.1,
-        None => 0,
-    };
+    let visible = renderer.read_particle_counts(&ctx.device, &ctx.queue)?[1];
     Ok((median(&mut raster), median(&mut frame), visible))
 }
 

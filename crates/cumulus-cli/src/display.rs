@@ -4,7 +4,7 @@
 
 /// sRGB RGBA8 pixels of linear radiance `rgb` under `scene`'s exposure.
 pub fn tonemap(rgb: &[[f32; 3]], scene: &cumulus_core::Scene) -> Vec<[u8; 4]> {
-    let exposure = cumulus::atmosphere::uniforms::exposure_from_ev100(scene.render.exposure_ev100);
+    let exposure = scene.render.exposure();
     rgb.iter()
         .map(|p| {
             let [r, g, b] = p.map(|v| {

@@ -222,33 +222,8 @@ enum Command {
     View {
         #[command(flatten)]
         scene: SceneArgs,
-        /// Render this many frames with the scene's clouds, write the requested outputs, exit.
-        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
-        frames: Option<u32>,
-        /// On exit: the scene image (without the panel) as PNG.
-        #[arg(long, value_name = "FILE", requires = "frames")]
-        screenshot: Option<PathBuf>,
-        /// On exit: the whole window, panel included, as PNG.
-        #[arg(long, value_name = "FILE", requires = "frames")]
-        screenshot_window: Option<PathBuf>,
-        /// On exit: the scene's linear radiance (cd/m^2) as OpenEXR.
-        #[arg(long, value_name = "FILE", requires = "frames")]
-        exr: Option<PathBuf>,
-        /// On exit: the last frame's settings as a scene file that `cumulus render` reproduces.
-        #[arg(long, value_name = "FILE", requires = "frames")]
-        save_scene: Option<PathBuf>,
-        /// Record every rendered frame as PNG into this folder.
-        #[arg(long, value_name = "DIR")]
-        record: Option<PathBuf>,
-        /// Start with the clouds' time paused.
-        #[arg(long)]
-        paused: bool,
-        /// How passes are timed for the timings overlay.
-        #[arg(long, value_enum, default_value_t = view::TimerArg::Auto)]
-        timer: view::TimerArg,
-        /// Start with this debug view.
-        #[arg(long, value_enum, default_value_t = view::DebugArg::None)]
-        debug: view::DebugArg,
+        #[command(flatten)]
+        options: Box<cumulus_viewer::Options>,
     },
 }
 
@@ -349,21 +324,7 @@ fn main() -> ExitCode {
             overrides: &overrides,
         }),
         Command::Info => info::run(),
-        Command::View {
-            scene,
-            frames,
-            screenshot,
-            screenshot_window,
-            exr,
-            save_scene,
-            record,
-            paused,
-            timer,
-            debug,
-        } => view::run(
-            &scene,
-            view::Outputs { frames, screenshot, screenshot_window, exr, save_scene, record, paused, timer, debug },
-        ),
+        Command::View { scene, options } => view::run(&scene, *options),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

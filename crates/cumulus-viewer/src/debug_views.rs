@@ -16,7 +16,7 @@ const MIN_OUTLINED_DENSITY: f32 = 0.05;
 /// Where the debug windows open: right of the panel.
 const WINDOW_POS: Pos2 = Pos2::new(240.0, 30.0);
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum DebugView {
     #[default]
     None,
@@ -60,14 +60,6 @@ struct LutSlice {
     phi: u32,
 }
 
-/// Per-tile particle counts of the camera view.
-struct TileCounts {
-    tiles: [u32; 2],
-    /// The cloud image size the tiles cover.
-    size: [u32; 2],
-    counts: Vec<u32>,
-}
-
 #[derive(Default)]
 pub struct DebugViews {
     slice: Option<LutSlice>,
@@ -76,7 +68,7 @@ pub struct DebugViews {
     optical_depth: Option<(wgpu::Texture, Vec<[f32; 4]>)>,
     light_map: Option<TextureHandle>,
     particles: Vec<cumulus_core::field::Particle>,
-    tiles: Option<TileCounts>,
+    tiles: Option<cumulus::TileLists>,
     /// Per-pixel segment counts as an overlay image, and the largest count.
     segments: Option<(TextureHandle, u32)>,
     pub error: Option<String>,
@@ -185,10 +177,7 @@ impl DebugViews {
     }
 
     fn update_particles(&mut self, ctx: &GpuContext, scene_view: &SceneView) -> anyhow::Result<()> {
-        self.particles = match scene_view.renderer.field() {
-            Some(field) => field.read_particles(&ctx.device, &ctx.queue)?.0,
-            None => Vec::new(),
-        };
+        self.particles = scene_view.renderer.read_particles(&ctx.device, &ctx.queue)?;
         Ok(())
     }
 
@@ -198,113 +187,44 @@ impl DebugViews {
         scene_view: &SceneView,
         egui_ctx: &egui::Context,
     ) -> anyhow::Result<()> {
-        let Some(light) = scene_view.renderer.light() else {
+        let Some(map) = scene_view.renderer.read_light_map(&ctx.device, &ctx.queue)? else {
             self.light_map = None;
             return Ok(());
         };
-        let bytes = cumulus::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, &light.map)?;
-        let values: Vec<f32> = bytemuck::pod_collect_to_vec(&bytes);
-        let n = light.map.size().width;
         // The map holds optical depth; it shows as the direct-sun transmittance.
-        let pixels =
-            values.iter().map(|tau| Color32::from_gray(((-tau).exp().clamp(0.0, 1.0) * 255.0).round() as u8)).collect();
-        let image = ColorImage::new([n as usize, n as usize], pixels);
+        let pixels = map
+            .optical_depth
+            .iter()
+            .map(|tau| Color32::from_gray(((-tau).exp().clamp(0.0, 1.0) * 255.0).round() as u8))
+            .collect();
+        let image = ColorImage::new([map.size as usize, map.size as usize], pixels);
         self.light_map = Some(egui_ctx.load_texture("cumulus.debug.light_map", image, TextureOptions::LINEAR));
         Ok(())
     }
 
     fn update_tiles(&mut self, ctx: &GpuContext, scene_view: &SceneView) -> anyhow::Result<()> {
-        let Some((raster, size)) = scene_view.renderer.rasterizer() else {
-            self.tiles = None;
-            return Ok(());
-        };
-        let Some(bins) = raster.bins() else {
-            self.tiles = None;
-            return Ok(());
-        };
-        let t = cumulus::raster::TILE_SIZE;
-        let tiles = [size[0].div_ceil(t), size[1].div_ceil(t)];
-        let bytes =
-            cumulus::gpu::readback::read_buffer(&ctx.device, &ctx.queue, &bins.ranges, 0, 8 * u64::from(bins.tiles))?;
-        let ranges: Vec<[u32; 2]> = bytemuck::pod_collect_to_vec(&bytes);
-        let counts = ranges.iter().map(|[first, end]| end.saturating_sub(*first)).collect();
-        self.tiles = Some(TileCounts { tiles, size, counts });
+        self.tiles = scene_view.renderer.read_tile_lists(&ctx.device, &ctx.queue)?;
         Ok(())
     }
 
-    /// Counts, per pixel of the cloud image, the particle segments its ray crosses: the
-    /// particles of its tile (the camera bins' lists, as the tile pass reads them) whose
-    /// ellipsoid the ray enters in front of the camera and before the ground. Computed on the
-    /// CPU from the read-back bins, so it needs no output from the tile pass; that pass also
-    /// stops early behind opaque cloud, which this count does not (it is what a pixel would
-    /// blend without the early stop).
+    /// The renderer's count of particle segments per cloud pixel, as a heat-map overlay.
     fn update_segments(
         &mut self,
         ctx: &GpuContext,
         scene_view: &SceneView,
         egui_ctx: &egui::Context,
     ) -> anyhow::Result<()> {
-        let (Some((raster, size)), Some(field), Some((scene, image_size))) =
-            (scene_view.renderer.rasterizer(), scene_view.renderer.field(), scene_view.rendered())
-        else {
+        let Some(segments) = scene_view.renderer.segments_per_pixel(&ctx.device, &ctx.queue)? else {
             self.segments = None;
             return Ok(());
         };
-        let Some(bins) = raster.bins() else {
-            self.segments = None;
-            return Ok(());
-        };
-        let read = |buffer: &wgpu::Buffer, bytes: u64| {
-            cumulus::gpu::readback::read_buffer(&ctx.device, &ctx.queue, buffer, 0, bytes)
-        };
-        let counts: Vec<u32> = bytemuck::pod_collect_to_vec(&read(&field.counts, 8)?);
-        let kept = u64::from(counts[0]);
-        let particles: Vec<cumulus_core::field::Particle> = if kept == 0 {
-            Vec::new()
-        } else {
-            bytemuck::pod_collect_to_vec(&read(&field.particles, kept * cumulus::field::PARTICLE_BYTES)?)
-        };
-        let ranges: Vec<[u32; 2]> = bytemuck::pod_collect_to_vec(&read(&bins.ranges, 8 * u64::from(bins.tiles))?);
-        let keys = ranges.iter().map(|r| r[1]).max().unwrap_or(0).min(bins.capacity);
-        let values: Vec<u32> = if keys == 0 {
-            Vec::new()
-        } else {
-            bytemuck::pod_collect_to_vec(&read(&bins.values, 4 * u64::from(keys))?)
-        };
-        // The tile pass's camera: the field's eye, the image's field of view (camera_view in
-        // the renderer, camera_ray in raster_common.wgsl).
-        let params = cumulus_core::field::FieldParams::new(scene, image_size[0] as f32 / image_size[1] as f32);
-        let (forward, right, up) = scene.camera.basis();
-        let tan_y = scene.camera.tan_half_fov_y();
-        let tan_x = tan_y * image_size[0] as f32 / image_size[1] as f32;
-        let planet = scene.atmosphere.planet_radius_m;
-        let centre = Vec3::new(0.0, -planet, 0.0);
-        let t = cumulus::raster::TILE_SIZE;
-        let tiles_x = size[0].div_ceil(t);
-        let mut count = vec![0u32; (size[0] * size[1]) as usize];
-        for y in 0..size[1] {
-            for x in 0..size[0] {
-                let ndc =
-                    (2.0 * (x as f32 + 0.5) / size[0] as f32 - 1.0, 1.0 - 2.0 * (y as f32 + 0.5) / size[1] as f32);
-                let dir = (forward + ndc.0 * tan_x * right + ndc.1 * tan_y * up).normalize();
-                let ground = ray_sphere_near(params.eye - centre, dir, planet).unwrap_or(f32::INFINITY);
-                let [first, end] = ranges[((y / t) * tiles_x + x / t) as usize];
-                let crossing = (first..end.min(keys))
-                    .filter_map(|k| particles.get(values[k as usize] as usize))
-                    .filter(|p| {
-                        cumulus_core::field::occlusion::ray_ellipsoid(p, params.eye, dir)
-                            .is_some_and(|(t0, t1)| t1.min(ground) > t0.max(0.0))
-                    })
-                    .count();
-                count[(y * size[0] + x) as usize] = crossing as u32;
-            }
-        }
-        let max = count.iter().copied().max().unwrap_or(0);
-        let pixels = count
+        let max = segments.counts.iter().copied().max().unwrap_or(0);
+        let pixels = segments
+            .counts
             .iter()
             .map(|&n| if n == 0 { Color32::TRANSPARENT } else { heat(n as f32 / max.max(1) as f32) })
             .collect();
-        let image = ColorImage::new([size[0] as usize, size[1] as usize], pixels);
+        let image = ColorImage::new([segments.size[0] as usize, segments.size[1] as usize], pixels);
         self.segments = Some((egui_ctx.load_texture("cumulus.debug.segments", image, TextureOptions::NEAREST), max));
         Ok(())
     }
@@ -413,12 +333,12 @@ impl DebugViews {
 
     fn draw_tiles(&self, painter: &egui::Painter, rect: Rect) {
         let Some(t) = &self.tiles else { return };
-        let max = t.counts.iter().copied().max().unwrap_or(0).max(1);
-        let side = cumulus::raster::TILE_SIZE as f32;
+        let max = (0..t.tiles[1]).flat_map(|y| (0..t.tiles[0]).map(move |x| t.count(x, y))).max().unwrap_or(0).max(1);
+        let side = t.tile_size as f32;
         let (sx, sy) = (rect.width() / t.size[0] as f32, rect.height() / t.size[1] as f32);
         for ty in 0..t.tiles[1] {
             for tx in 0..t.tiles[0] {
-                let n = t.counts.get((ty * t.tiles[0] + tx) as usize).copied().unwrap_or(0);
+                let n = t.count(tx, ty);
                 if n == 0 {
                     continue;
                 }
@@ -430,22 +350,9 @@ impl DebugViews {
         painter.text(
             rect.right_bottom() - egui::vec2(8.0, 8.0),
             egui::Align2::RIGHT_BOTTOM,
-            format!("particles per {0}x{0} tile: 0 (clear) to {max} (red)", cumulus::raster::TILE_SIZE),
+            format!("particles per {0}x{0} tile: 0 (clear) to {max} (red)", t.tile_size),
             egui::FontId::proportional(13.0),
             Color32::WHITE,
         );
     }
-}
-
-/// Distance along the unit `dir` from `origin` (relative to a sphere's centre) to where it
-/// first enters the sphere of `radius`, if it does ahead.
-fn ray_sphere_near(origin: Vec3, dir: Vec3, radius: f32) -> Option<f32> {
-    let b = origin.dot(dir);
-    let c = origin.length_squared() - radius * radius;
-    let disc = b * b - c;
-    if disc < 0.0 {
-        return None;
-    }
-    let t = -b - disc.sqrt();
-    (t > 0.0).then_some(t)
 }

@@ -277,7 +277,7 @@ fn an_hdr_target_holds_exposed_linear_radiance() {
         .unwrap();
     ctx.queue.submit([encoder.finish()]);
     let got = cumulus::gpu::read_texture_rgba16f(&ctx.device, &ctx.queue, &color).unwrap();
-    let exposure = cumulus::atmosphere::uniforms::exposure_from_ev100(s.render.exposure_ev100);
+    let exposure = s.render.exposure();
     let (mut diff, mut total) = (0.0f64, 0.0f64);
     for (g, h) in got.iter().zip(&own.hdr) {
         for k in 0..3 {

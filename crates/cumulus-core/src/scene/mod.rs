@@ -278,6 +278,15 @@ impl Default for Render {
     }
 }
 
+impl Render {
+    /// Linear exposure from [`Render::exposure_ev100`] (Lagarde and de Rousiers 2014, "Moving
+    /// Frostbite to PBR", eq. 12): the multiplier that maps the scene's luminance to the
+    /// display's unit range, as the compose pass applies it.
+    pub fn exposure(&self) -> f32 {
+        1.0 / (1.2 * 2f32.powf(self.exposure_ev100))
+    }
+}
+
 /// Tone-mapping curve, written in scene files by its lowercase [`name`](Tonemapper::name).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]

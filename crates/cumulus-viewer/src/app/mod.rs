@@ -165,7 +165,7 @@ impl Running {
         let display = event_loop.owned_display_handle();
         let gpu = WindowGpu::new(Arc::clone(&window), display.clone())?;
         let ui = Ui::new(&window, &gpu);
-        let timing = options.timing.unwrap_or_else(|| scene_view::default_timing(&gpu.ctx));
+        let timing = options.timing.mode().unwrap_or_else(|| scene_view::default_timing(&gpu.ctx));
         let view = SceneView::new(&gpu.ctx, timing);
         let settings =
             ViewerSettings { timing, paused: options.paused, debug: options.debug_view, ..ViewerSettings::default() };

@@ -88,12 +88,6 @@ pub fn planet_position_km(position_m: [f32; 3], planet_radius_m: f32) -> Vec3 {
     Vec3::new(x, planet_radius_m, z).normalize() * radius_km
 }
 
-/// Linear exposure from EV100 (Lagarde and de Rousiers 2014, "Moving Frostbite to PBR", eq. 12):
-/// the multiplier that maps the scene's luminance to the display's unit range.
-pub fn exposure_from_ev100(ev100: f32) -> f32 {
-    1.0 / (1.2 * 2f32.powf(ev100))
-}
-
 impl FrameUniform {
     /// Camera, sun and output settings of `scene` for an image of `size` pixels.
     pub fn new(scene: &Scene, size: [u32; 2]) -> Self {
@@ -110,7 +104,7 @@ impl FrameUniform {
             sun_direction: vec4(scene.sun.direction()),
             sun_illuminance: [e, e, e, 0.0],
             size,
-            exposure: exposure_from_ev100(scene.render.exposure_ev100),
+            exposure: scene.render.exposure(),
             tonemapper: tonemapper_index(scene.render.tonemapper),
             sun_angular_radius: SUN_ANGULAR_RADIUS,
             sun_limb_darkening: SUN_LIMB_DARKENING,

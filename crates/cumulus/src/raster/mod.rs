@@ -98,6 +98,15 @@ pub struct CameraView {
     pub far: f32,
 }
 
+impl CameraView {
+    /// The unit view ray through `pixel` (y down) of an image of `size`: the CPU twin of
+    /// `camera_ray` in raster_common.wgsl.
+    pub fn ray(&self, pixel: [f32; 2], size: [u32; 2]) -> Vec3 {
+        let ndc = [2.0 * pixel[0] / size[0] as f32 - 1.0, 1.0 - 2.0 * pixel[1] / size[1] as f32];
+        (self.forward + ndc[0] * self.tan_half[0] * self.right + ndc[1] * self.tan_half[1] * self.up).normalize()
+    }
+}
+
 /// Cloud targets at one image size.
 struct Targets {
     size: [u32; 2],

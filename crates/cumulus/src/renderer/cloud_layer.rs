@@ -82,7 +82,7 @@ fn blending(render: &cumulus_core::scene::Render, shell_m: [f32; 2]) -> Blending
 
 /// The camera as the rasterizer sees it: the field's eye and reach, the image's field of view
 /// whatever the clouds' resolution.
-fn camera_view(scene: &Scene, params: &FieldParams, size: [u32; 2]) -> CameraView {
+pub(super) fn camera_view(scene: &Scene, params: &FieldParams, size: [u32; 2]) -> CameraView {
     let (forward, right, up) = scene.camera.basis();
     let tan_y = scene.camera.tan_half_fov_y();
     CameraView {

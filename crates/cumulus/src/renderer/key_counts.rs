@@ -30,12 +30,18 @@ const SLOT_BYTES: u64 = 16;
 struct Slot {
     buffer: wgpu::Buffer,
     state: Arc<AtomicU8>,
+    /// The frame (counted by [`KeyCounts::record`]) whose counts the slot holds.
+    frame: u64,
 }
 
 pub struct KeyCounts {
     slots: Vec<Slot>,
-    /// The field's [kept, visible] particles in the latest frame read back.
-    particles: [u32; 2],
+    /// Frames recorded so far.
+    frames: u64,
+    /// The field's [kept, visible] particles in the latest frame read back, and that frame.
+    particles: ([u32; 2], u64),
+    /// The most keys the frames read back since the last [`KeyCounts::latest`] needed.
+    unseen: Option<Needed>,
 }
 
 impl KeyCounts {
@@ -49,9 +55,10 @@ impl KeyCounts {
                     mapped_at_creation: false,
                 }),
                 state: Arc::new(AtomicU8::new(FREE)),
+                frame: 0,
             })
             .collect();
-        Self { slots, particles: [0, 0] }
+        Self { slots, frames: 0, particles: ([0, 0], 0), unseen: None }
     }
 
     /// Records the copy of this frame's two key counters (the light view's and the camera's, each
@@ -66,7 +73,9 @@ impl KeyCounts {
         particles: &wgpu::Buffer,
     ) {
         self.request_mappings();
-        let Some(slot) = self.slots.iter().find(|s| s.state.load(Ordering::Acquire) == FREE) else { return };
+        self.frames += 1;
+        let Some(slot) = self.slots.iter_mut().find(|s| s.state.load(Ordering::Acquire) == FREE) else { return };
+        slot.frame = self.frames;
         encoder.clear_buffer(&slot.buffer, 0, None);
         encoder.copy_buffer_to_buffer(light, 0, &slot.buffer, 0, 4);
         if let Some(camera) = camera {
@@ -90,12 +99,18 @@ impl KeyCounts {
     }
 
     /// The most keys any frame read back since the last call needed, without waiting (polls the
-    /// device once); `None` when no reading has arrived.
-    /// Mappings are requested only by [`KeyCounts::record`], for copies recorded by earlier
-    /// frames: the latest copy may sit in an encoder not yet submitted.
+    /// device once); `None` when no reading has arrived. Call it after the last recorded frame
+    /// was submitted: it requests the mappings of every recorded copy.
     pub fn latest(&mut self, device: &wgpu::Device) -> Option<Needed> {
+        self.poll(device);
+        self.unseen.take()
+    }
+
+    /// Takes in the readings that have arrived, without waiting.
+    fn poll(&mut self, device: &wgpu::Device) {
+        self.request_mappings();
         let _ = device.poll(wgpu::PollType::Poll);
-        self.collect()
+        self.collect();
     }
 
     /// Waits for every frame recorded so far (they must have been submitted) and returns the most
@@ -103,32 +118,36 @@ impl KeyCounts {
     pub fn wait(&mut self, device: &wgpu::Device) -> Option<Needed> {
         self.request_mappings();
         let _ = device.poll(wgpu::PollType::wait_indefinitely());
-        self.collect()
+        self.collect();
+        self.unseen.take()
     }
 
-    fn collect(&mut self) -> Option<Needed> {
-        let mut most: Option<Needed> = None;
+    /// Reads and frees every mapped slot into `unseen` and `particles`.
+    fn collect(&mut self) {
+        let most = &mut self.unseen;
         for slot in &self.slots {
             match slot.state.load(Ordering::Acquire) {
                 MAPPED => {
-                    let words: Option<[u32; 2]> = slot
+                    let words: Option<[u32; 4]> = slot
                         .buffer
                         .slice(..)
                         .get_mapped_range()
                         .ok()
-                        .map(|view| bytemuck::pod_read_unaligned(&view[..8]));
+                        .map(|view| bytemuck::pod_read_unaligned(&view[..SLOT_BYTES as usize]));
                     let words = words.unwrap_or_default();
                     slot.buffer.unmap();
                     let m = most.get_or_insert_default();
                     m.light = m.light.max(words[0]);
                     m.camera = m.camera.max(words[1]);
+                    if slot.frame >= self.particles.1 {
+                        self.particles = ([words[2], words[3]], slot.frame);
+                    }
                 }
                 FAILED => {}
                 _ => continue,
             }
             slot.state.store(FREE, Ordering::Release);
         }
-        most
     }
 
     /// Drops readings still in flight (after the bins they count were rebuilt).
@@ -138,7 +157,7 @@ impl KeyCounts {
 
     /// The field's [kept, visible] particles in the latest frame read back.
     pub fn particles(&self) -> [u32; 2] {
-        self.particles
+        self.particles.0
     }
 
     pub fn bytes(&self) -> u64 {

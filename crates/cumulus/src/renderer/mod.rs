@@ -13,11 +13,13 @@
 //! counts and renders again after growing overflowed bins.
 
 mod cloud_layer;
+mod inspect;
 mod key_counts;
 mod stand_ins;
 mod still;
 mod targets;
 
+pub use inspect::{LightMap, SegmentCounts, TileLists};
 pub use key_counts::Needed as TileKeys;
 pub use still::{Image, render_image};
 
@@ -25,9 +27,7 @@ use crate::atmosphere::{Atmosphere, AtmosphereUniform, FrameUniform};
 use crate::compose::ComposePass;
 use crate::embed::EmbedPass;
 use crate::embed::FrameTarget;
-use crate::field::CloudField;
 use crate::gpu::Timer;
-use crate::light::LightOcclusion;
 use crate::lut::LutStore;
 use crate::raster::CallerGroups;
 use crate::{Error, Result};
@@ -142,7 +142,8 @@ impl Renderer {
     /// need and what changed since the last call: the image targets, the cloud field and light
     /// view (lattice, seed, weather map), the rasterizer and its particle LUTs (taken from
     /// `luts`, which may compute them: the one step that can take long). Also grows tile bins
-    /// that frames read back since the last call overflowed.
+    /// that frames read back since the last call overflowed (so call it after the previous
+    /// frame's submission: it maps that frame's counts).
     ///
     /// Errors: a size beyond the device's limits, a weather map that cannot be read, LUTs that
     /// cannot be built, and any allocation the device cannot make ([`Error::OutOfMemory`],
@@ -544,22 +545,6 @@ impl Renderer {
     /// back: a frame or two late, exact after [`Renderer::render_still`]. No readback of its own.
     pub fn particle_counts(&self) -> [u32; 2] {
         if self.clouds.is_some() { self.key_counts.particles() } else { [0, 0] }
-    }
-
-    /// The cloud field of the last configured frame (`None` when clouds are disabled).
-    pub fn field(&self) -> Option<&CloudField> {
-        self.clouds.as_ref().map(|c| &c.field)
-    }
-
-    /// The light view of the last configured frame (`None` when clouds are disabled).
-    pub fn light(&self) -> Option<&LightOcclusion> {
-        self.clouds.as_ref().map(|c| &c.light)
-    }
-
-    /// The camera view's rasterizer and the cloud image size it is set up for (`None` without
-    /// clouds): its tile bins feed debug views.
-    pub fn rasterizer(&self) -> Option<(&crate::raster::Rasterizer, [u32; 2])> {
-        self.clouds.as_ref().and_then(|c| c.raster.as_ref()).map(|r| (&r.rasterizer, r.size))
     }
 
     /// The particle LUTs in use (`None` without clouds), for debug views.
