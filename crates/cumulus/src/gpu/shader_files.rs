@@ -16,6 +16,8 @@ pub const MODULE_FILES: &[(&str, &str)] = &[
     ("scattering", "lut/scattering_common.wgsl"),
     ("scattering_lookup", "lut/scattering_lookup.wgsl"),
     ("field_types", "field/field_types.wgsl"),
+    ("particle_inputs", "field/particle_inputs.wgsl"),
+    ("tile_keys", "binning/tile_keys.wgsl"),
     ("sort_common", "binning/sort_common.wgsl"),
     ("sort_scan_common", "binning/sort_scan_common.wgsl"),
     ("light_common", "light/light_common.wgsl"),

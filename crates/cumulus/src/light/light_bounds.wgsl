@@ -2,10 +2,9 @@
 // atomic max over order-preserving integer encodings (no float atomics, no readback).
 
 #import light_common
+#import particle_inputs
 
 @group(0) @binding(0) var<uniform> light: LightUniform;
-@group(0) @binding(1) var<storage, read> particles: array<Particle>;
-@group(0) @binding(2) var<storage, read> field_args: array<u32, 4>;
 @group(0) @binding(6) var<storage, read_write> bounds: array<atomic<u32>, 8>;
 
 @compute @workgroup_size(64)

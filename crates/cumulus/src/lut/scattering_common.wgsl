@@ -180,6 +180,12 @@ struct VolumeTexel {
     frame: Frame,
 }
 
+// Whether invocation `id` lies beyond the volume table (its z runs over levels x view zeniths).
+fn outside_volume(id: vec3<u32>) -> bool {
+    let size = params.volume_size;
+    return id.x >= size.x || id.y >= size.y || id.z >= size.z * size.w;
+}
+
 fn volume_texel(id: vec3<u32>) -> VolumeTexel {
     let size = params.volume_size;
     let i_v = id.z % size.z;

@@ -7,8 +7,7 @@
 
 @compute @workgroup_size(4, 4, 4)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
-    let size = params.volume_size;
-    if id.x >= size.x || id.y >= size.y || id.z >= size.z * size.w {
+    if outside_volume(id) {
         return;
     }
     let t = volume_texel(id);

@@ -1,16 +1,13 @@
 // Bins the visible particles into 16 x 16-pixel screen tiles: the exact screen bound of each
 // ellipsoid's perspective projection (from its dual quadric: the planes through the eye tangent
 // to it), one (tile, depth) key per tile it touches, nearest first. A particle around the eye or
-// reaching behind it covers the whole screen. Overflow is counted, never silent (light_bin.wgsl).
+// reaching behind it covers the whole screen. Overflow is counted, never silent (tile_keys.wgsl).
 
 #import raster_common
+#import particle_inputs
+#import tile_keys
 
 @group(0) @binding(0) var<uniform> raster: RasterUniform;
-@group(0) @binding(1) var<storage, read> particles: array<Particle>;
-@group(0) @binding(2) var<storage, read> field_args: array<u32, 4>;
-@group(0) @binding(3) var<storage, read_write> keys: array<u32>;
-@group(0) @binding(4) var<storage, read_write> values: array<u32>;
-@group(0) @binding(5) var<storage, read_write> key_count: atomic<u32>;
 
 // Screen-space x (or y) range, in tangent units, of the ellipsoid with view-space centre c and
 // quadric Q = M M^T (M: view-space semi-axes as columns), along axis a (0: x, 1: y). The planes
@@ -68,21 +65,9 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     if any(hi < lo) {
         return;
     }
-    let n = u32((hi.x - lo.x + 1) * (hi.y - lo.y + 1));
-    let base = atomicAdd(&key_count, n);
-    if base + n > raster.capacity {
-        return;
-    }
     // Nearest possible entry first.
     let near = max(length(d) - max(max(p.semi_axes.x, p.semi_axes.y), p.semi_axes.z), 0.0);
     let depth_max = f32((1u << raster.depth_bits) - 1u);
     let depth = u32(clamp(log2(1.0 + near / DEPTH_SCALE_M) / log2(1.0 + raster.far / DEPTH_SCALE_M), 0.0, 1.0) * depth_max);
-    var k = base;
-    for (var y = lo.y; y <= hi.y; y++) {
-        for (var x = lo.x; x <= hi.x; x++) {
-            keys[k] = ((u32(x) + raster.tiles_x * u32(y)) << raster.depth_bits) | depth;
-            values[k] = i;
-            k++;
-        }
-    }
+    emit_tile_keys(lo, hi, raster.tiles_x, depth, raster.depth_bits, raster.capacity, i);
 }
