@@ -189,7 +189,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         // Sky and clouds into the application's target, behind and in front of its geometry.
         let target = FrameTarget { color: &color, depth: Some(CallerDepth { texture: &depth, projection }) };
-        renderer.render_to(device, &mut encoder, &mut Timer::disabled(), &target)?;
+        renderer.configure_target(device, &target)?;
+        renderer.render_to(&mut encoder, &mut Timer::disabled(), &target)?;
         queue.submit([encoder.finish()]);
         // The first frame may find the tile lists too small; for this one exact image they grow
         // and the frame is redrawn (a frame loop calls `configure` each frame instead, which

@@ -142,8 +142,9 @@ fn the_clear_sky_shows_no_bands_in_8_bit_outputs() {
         let mut r = Renderer::new(&ctx.device);
         r.prepare(&ctx.device, &ctx.queue, &scene, SIZE, &mut common::luts()).unwrap();
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), &FrameTarget { color: &color, depth: None })
-            .unwrap();
+        let target = FrameTarget { color: &color, depth: None };
+        r.configure_target(&ctx.device, &target).unwrap();
+        r.render_to(&mut encoder, &mut Timer::disabled(), &target).unwrap();
         ctx.queue.submit([encoder.finish()]);
         cumulus::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, &color).unwrap()
     };

@@ -78,7 +78,8 @@ fn render_into(
             color: &color,
             depth: depth.map(|(texture, projection)| CallerDepth { texture, projection }),
         };
-        r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), &target).unwrap();
+        r.configure_target(&ctx.device, &target).unwrap();
+        r.render_to(&mut encoder, &mut Timer::disabled(), &target).unwrap();
         ctx.queue.submit([encoder.finish()]);
         if particles.is_some() || !r.grow_overflowed(&ctx.device, &ctx.queue).unwrap() {
             break;
@@ -138,8 +139,9 @@ fn without_caller_geometry_the_frame_is_the_renderers_own() {
         use wgpu::TextureUsages as U;
         let color = texture(&ctx, wgpu::TextureFormat::Bgra8UnormSrgb, U::RENDER_ATTACHMENT | U::COPY_SRC, SIZE);
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), &FrameTarget { color: &color, depth: None })
-            .unwrap();
+        let target = FrameTarget { color: &color, depth: None };
+        r.configure_target(&ctx.device, &target).unwrap();
+        r.render_to(&mut encoder, &mut Timer::disabled(), &target).unwrap();
         ctx.queue.submit([encoder.finish()]);
         let mut bytes = cumulus::gpu::readback::read_texture_bytes(&ctx.device, &ctx.queue, &color).unwrap();
         bytes.chunks_mut(4).for_each(|p| p.swap(0, 2));
@@ -273,8 +275,9 @@ fn an_hdr_target_holds_exposed_linear_radiance() {
     use wgpu::TextureUsages as U;
     let color = texture(&ctx, wgpu::TextureFormat::Rgba16Float, U::RENDER_ATTACHMENT | U::COPY_SRC, SIZE);
     let mut encoder = ctx.device.create_command_encoder(&Default::default());
-    r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), &FrameTarget { color: &color, depth: None })
-        .unwrap();
+    let target = FrameTarget { color: &color, depth: None };
+    r.configure_target(&ctx.device, &target).unwrap();
+    r.render_to(&mut encoder, &mut Timer::disabled(), &target).unwrap();
     ctx.queue.submit([encoder.finish()]);
     let got = cumulus::gpu::read_texture_rgba16f(&ctx.device, &ctx.queue, &color).unwrap();
     let exposure = s.render.exposure();
@@ -297,11 +300,9 @@ fn bad_targets_are_named_errors() {
     let s = scene(&["clouds.enabled=false"]);
     let mut r = Renderer::new(&ctx.device);
     let color = caller_colour(&ctx);
-    let mut encoder = ctx.device.create_command_encoder(&Default::default());
-    let mut try_render = |r: &mut Renderer, target: &FrameTarget| {
-        r.render_to(&ctx.device, &mut encoder, &mut Timer::disabled(), target).unwrap_err().to_string()
-    };
-    assert!(try_render(&mut r, &FrameTarget { color: &color, depth: None }).contains("before configure"));
+    let try_render =
+        |r: &mut Renderer, target: &FrameTarget| r.configure_target(&ctx.device, target).unwrap_err().to_string();
+    assert!(try_render(&mut r, &FrameTarget { color: &color, depth: None }).contains("before Renderer::configure"));
     r.prepare(&ctx.device, &ctx.queue, &s, [SIZE[0] / 2, SIZE[1]], &mut common::luts()).unwrap();
     let e = try_render(&mut r, &FrameTarget { color: &color, depth: None });
     assert!(e.contains("frame target colour size") && e.contains("160x90x1") && e.contains("80x90x1"), "{e}");
@@ -324,4 +325,12 @@ fn bad_targets_are_named_errors() {
     assert!(e.contains("caller depth projection"), "{e}");
     let e = try_render(&mut r, &FrameTarget { color: &depth, depth: None });
     assert!(e.contains("colour format") && e.contains("Depth16Unorm"), "{e}");
+    // render_to records only: a target whose bindings were not built is an error, not a rebuild.
+    let plain = FrameTarget { color: &color, depth: None };
+    r.configure_target(&ctx.device, &plain).unwrap();
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    let with_depth = FrameTarget { color: &color, depth: Some(CallerDepth { texture: &depth, projection }) };
+    let e = r.render_to(&mut encoder, &mut Timer::disabled(), &with_depth).unwrap_err().to_string();
+    assert!(e.contains("not configured") && e.contains("configure_target"), "{e}");
+    r.render_to(&mut encoder, &mut Timer::disabled(), &plain).unwrap();
 }

@@ -4,7 +4,8 @@
 
 use crate::gpu::Timer;
 
-/// Render pipelines of the embedding pass, one per colour-target format (built when first used),
+/// Render pipelines of the embedding pass, one per colour-target format (built when a target of
+/// that format is configured),
 /// sharing one layout (from the pass's reflected bindings): the finished frame it draws.
 pub struct EmbedPass {
     layout: crate::gpu::shaders::PassLayout,
@@ -24,9 +25,10 @@ impl EmbedPass {
         self.layout.bind_group(device, 0, &[(0, wgpu::BindingResource::TextureView(source))])
     }
 
-    fn pipeline(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat) -> &wgpu::RenderPipeline {
-        if let Some(i) = self.pipelines.iter().position(|(f, _)| *f == format) {
-            return &self.pipelines[i].1;
+    /// Builds the pipeline drawing into `format` targets, unless it exists.
+    pub fn add_format(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat) {
+        if self.pipelines.iter().any(|(f, _)| *f == format) {
+            return;
         }
         let decode = if format.is_srgb() { "true" } else { "false" };
         let src = crate::gpu::shaders::source_with("embed", &[("DECODE_SRGB_VALUE", decode)]);
@@ -73,20 +75,22 @@ impl EmbedPass {
             cache: None,
         });
         self.pipelines.push((format, pipeline));
-        &self.pipelines.last().expect("just pushed").1
     }
 
     /// Records the pass: the frame `source` binds ([`EmbedPass::bind_source`]) drawn into `color`.
+    ///
+    /// # Panics
+    /// If no pipeline was built for `color`'s format ([`EmbedPass::add_format`]).
     pub fn encode(
-        &mut self,
-        device: &wgpu::Device,
+        &self,
         encoder: &mut wgpu::CommandEncoder,
         timer: &mut Timer,
         source: &wgpu::BindGroup,
         color: &wgpu::Texture,
     ) {
         let format = color.format();
-        let pipeline = self.pipeline(device, format).clone();
+        let (_, pipeline) =
+            self.pipelines.iter().find(|(f, _)| *f == format).expect("EmbedPass::add_format before encode");
         let view = color.create_view(&Default::default());
         let timestamp_writes = timer.begin_render_pass("embed", encoder);
         {
@@ -103,7 +107,7 @@ impl EmbedPass {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&pipeline);
+            pass.set_pipeline(pipeline);
             pass.set_bind_group(0, Some(source), &[]);
             pass.draw(0..3, 0..1);
         }

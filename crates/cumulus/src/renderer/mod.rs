@@ -308,32 +308,36 @@ impl Renderer {
         timer.resolve(encoder);
     }
 
-    /// Records one frame into the caller's colour target, honouring the caller's depth buffer:
-    /// the caller's geometry (drawn with the scene's camera, see [`crate::embed::view_projection`])
-    /// hides sky, ground and the clouds behind it, and its colour stays there with the clouds in
-    /// front of it blended over it. The rasterizer stops integrating each pixel's clouds at the
-    /// caller's depth, so a cloud the geometry cuts through keeps exactly its part in front
-    /// (at `render.cloud_scale` > 1, up to the farthest geometry under each cloud pixel; each
-    /// image pixel then drops cloud texels whose depth lies behind its own geometry). See
-    /// [`FrameTarget`] for the formats and what they hold.
-    ///
-    /// The bind groups for the target are built when its depth texture, projection or kind of
-    /// colour format (linear or display-referred) differ from the last call's, and kept.
+    /// Prepares frames into `target` ([`Renderer::render_to`]): checks it and builds its bind
+    /// groups and the embedding pipeline for its colour format. Call it after each
+    /// [`Renderer::configure`]; it rebuilds only when the target's depth texture, projection or
+    /// colour format differ from the last call's, or configure rebuilt what they bind (a new
+    /// swap-chain texture of the same format needs nothing).
     ///
     /// Errors: a target whose size is not the configured image size, an unsupported colour
     /// format, a depth texture that is not a depth format or cannot be bound, an invalid
     /// projection; also calling it before [`Renderer::configure`].
-    pub fn render_to(
-        &mut self,
-        device: &wgpu::Device,
-        encoder: &mut wgpu::CommandEncoder,
-        timer: &mut Timer,
-        target: &FrameTarget<'_>,
-    ) -> Result<()> {
+    pub fn configure_target(&mut self, device: &wgpu::Device, target: &FrameTarget<'_>) -> Result<()> {
+        let key = self.target_key(target)?;
+        if self.caller.as_ref().map(|c| &c.key) != Some(&key) {
+            let parts = CallerParts {
+                compose: &self.compose,
+                embed: &mut self.embed,
+                stand_ins: &self.stand_ins,
+                rasterizer: self.clouds.as_ref().and_then(|c| c.raster.as_ref()).map(|r| &r.rasterizer),
+            };
+            let targets = self.targets.as_mut().expect("checked by target_key");
+            self.caller = Some(CallerBindings::new(device, key, targets, parts));
+        }
+        Ok(())
+    }
+
+    /// The checked description of `target` its bindings are built for.
+    fn target_key(&self, target: &FrameTarget<'_>) -> Result<CallerKey> {
         let Some(size) = self.targets.as_ref().map(|t| t.size) else {
             return Err(Error::InvalidParam {
-                name: "Renderer::render_to".into(),
-                value: "called before configure".into(),
+                name: "frame target".into(),
+                value: "given before Renderer::configure".into(),
                 allowed: "after Renderer::configure".into(),
             });
         };
@@ -341,24 +345,39 @@ impl Renderer {
         if let Some(d) = &target.depth {
             crate::embed::check_depth(d, size)?;
         }
-        let key = CallerKey {
-            depth: target.depth.as_ref().map(|d| (d.texture.clone(), d.projection)),
-            linear: format == LINEAR_FORMAT,
+        Ok(CallerKey { depth: target.depth.as_ref().map(|d| (d.texture.clone(), d.projection)), format })
+    }
+
+    /// Records one frame into the caller's colour target, honouring the caller's depth buffer:
+    /// the caller's geometry (drawn with the scene's camera, see [`crate::embed::view_projection`])
+    /// hides sky, ground and the clouds behind it, and its colour stays there with the clouds in
+    /// front of it blended over it. The rasterizer stops integrating each pixel's clouds at the
+    /// caller's depth, so a cloud the geometry cuts through keeps exactly its part in front
+    /// (at `render.cloud_scale` > 1, up to the farthest geometry under each cloud pixel; each
+    /// image pixel then drops cloud texels whose depth lies behind its own geometry). See
+    /// [`FrameTarget`] for the formats and what they hold. Records only: the target's bindings
+    /// come from [`Renderer::configure_target`].
+    ///
+    /// Errors: `target` is not the one last given to [`Renderer::configure_target`] since the
+    /// last [`Renderer::configure`] (its depth texture, projection or colour format differ), or
+    /// any error of `configure_target`'s checks.
+    pub fn render_to(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut Timer,
+        target: &FrameTarget<'_>,
+    ) -> Result<()> {
+        let key = self.target_key(target)?;
+        let Some(caller) = self.caller.as_ref().filter(|c| c.key == key) else {
+            return Err(Error::InvalidParam {
+                name: "frame target".into(),
+                value: "not configured: its depth texture, projection or colour format differ from the last Renderer::configure_target, or Renderer::configure rebuilt since".into(),
+                allowed: "a target given to Renderer::configure_target after the last Renderer::configure".into(),
+            });
         };
-        if self.caller.as_ref().map(|c| &c.key) != Some(&key) {
-            let parts = CallerParts {
-                compose: &self.compose,
-                embed: &self.embed,
-                stand_ins: &self.stand_ins,
-                rasterizer: self.clouds.as_ref().and_then(|c| c.raster.as_ref()).map(|r| &r.rasterizer),
-            };
-            let targets = self.targets.as_mut().expect("checked above");
-            self.caller = Some(CallerBindings::new(device, key, targets, parts));
-        }
-        let caller = self.caller.as_ref().expect("built above");
         let (outputs, raster_caller, embed) = (caller.sky_outputs.clone(), caller.raster.clone(), caller.embed.clone());
         self.encode_frame(encoder, timer, &outputs, raster_caller.as_ref());
-        self.embed.encode(device, encoder, timer, &embed, target.color);
+        self.embed.encode(encoder, timer, &embed, target.color);
         timer.resolve(encoder);
         Ok(())
     }

@@ -56,12 +56,20 @@ impl ImageTargets {
     }
 }
 
-/// What a caller's frame target is, as far as the bind groups care: its depth buffer and how its
-/// values map to distance, and whether the colour target takes linear radiance.
+/// What a caller's frame target is, as far as its bind groups and pipeline care: its depth
+/// buffer and how its values map to distance, and the colour target's format (linear radiance
+/// or display-referred, and the embedding pipeline drawing into it).
 #[derive(Clone, PartialEq)]
 pub struct CallerKey {
     pub depth: Option<(wgpu::Texture, DepthProjection)>,
-    pub linear: bool,
+    pub format: wgpu::TextureFormat,
+}
+
+impl CallerKey {
+    /// Whether the colour target takes linear radiance.
+    pub fn linear(&self) -> bool {
+        self.format == LINEAR_FORMAT
+    }
 }
 
 /// The bind groups of frames into a caller's target described by `key`.
@@ -79,7 +87,7 @@ pub struct CallerBindings {
 /// The renderer's parts a caller's bindings are made from.
 pub struct CallerParts<'a> {
     pub compose: &'a ComposePass,
-    pub embed: &'a EmbedPass,
+    pub embed: &'a mut EmbedPass,
     pub stand_ins: &'a StandIns,
     pub rasterizer: Option<&'a crate::raster::Rasterizer>,
 }
@@ -88,7 +96,7 @@ impl CallerBindings {
     /// Builds the groups for `key`, making the linear target first if it is needed and missing.
     pub fn new(device: &wgpu::Device, key: CallerKey, targets: &mut ImageTargets, parts: CallerParts<'_>) -> Self {
         let s = parts.stand_ins;
-        if key.linear && targets.linear.is_none() {
+        if key.linear() && targets.linear.is_none() {
             targets.linear = Some(ImageTarget::new(device, "cumulus.linear", targets.size, LINEAR_FORMAT));
         }
         let uniform = key.depth.as_ref().map(|(_, projection)| {
@@ -104,7 +112,7 @@ impl CallerBindings {
             _ => (&s.no_caller, &s.depth),
         };
         let hdr = targets.hdr.as_ref().map_or(&s.hdr, |h| &h.view);
-        let (source, outputs) = if key.linear {
+        let (source, outputs) = if key.linear() {
             let linear = &targets.linear.as_ref().expect("made above").view;
             (linear, [&s.ldr, hdr, linear])
         } else {
@@ -112,6 +120,7 @@ impl CallerBindings {
         };
         let sky_outputs = parts.compose.bind_outputs(device, outputs, uniform_ref, depth_ref);
         let raster = parts.rasterizer.map(|r| r.bind_caller(device, uniform_ref, depth_ref));
+        parts.embed.add_format(device, key.format);
         let embed = parts.embed.bind_source(device, source);
         Self { key, uniform, sky_outputs, raster, embed }
     }
