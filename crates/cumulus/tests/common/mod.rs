@@ -35,13 +35,9 @@ pub fn texture(
     })
 }
 
-/// The particle LUTs' store the tests share with the command line: `CUMULUS_CACHE_DIR`, else the
-/// user's cache folder, else the temporary folder (building the LUTs takes minutes).
+/// The particle LUTs' store the tests share with the command line (`cumulus_io::lut_cache`:
+/// `CUMULUS_CACHE_DIR`, else the user's cache folder; building the LUTs takes minutes).
 #[allow(dead_code)]
 pub fn luts() -> cumulus::LutStore {
-    let var = |name| std::env::var_os(name).filter(|v| !v.is_empty()).map(std::path::PathBuf::from);
-    let user = || var("XDG_CACHE_HOME").or_else(|| var("HOME").map(|h| h.join(".cache"))).map(|d| d.join("cumulus"));
-    cumulus::LutStore::new(Some(
-        var("CUMULUS_CACHE_DIR").or_else(user).unwrap_or_else(|| std::env::temp_dir().join("cumulus")),
-    ))
+    cumulus_io::lut_cache::store()
 }
