@@ -10,22 +10,13 @@ use cumulus_reference::Pcg32;
 use cumulus_reference::environment::{Environment, Sky};
 use cumulus_reference::medium::{Medium, Shape};
 use cumulus_reference::tracer::{Camera, Frame, Render, SunSampling};
-use glam::{DVec3, Quat, Vec3};
+use glam::{DVec3, Vec3};
 use std::f64::consts::PI;
 
 const RADIUS: f32 = 100.0;
 
 fn sphere(density: f32) -> Particle {
-    Particle {
-        center: [0.0; 3],
-        density,
-        semi_axes: [RADIUS; 3],
-        morph: 1.0,
-        rotation: Quat::IDENTITY.to_array(),
-        id: 0,
-        flags: 1,
-        sun_optical_depth: [0.0; 2],
-    }
+    Particle::sphere(Vec3::ZERO, RADIUS, density)
 }
 
 /// One homogeneous sphere of extinction `sigma` in a black world lit by a unit sun from

@@ -6,7 +6,7 @@ use cumulus::gpu::{GpuContext, Timer};
 use cumulus::{CallerDepth, DepthProjection, FrameTarget, Renderer};
 use cumulus_core::Scene;
 use cumulus_core::field::Particle;
-use glam::{Quat, Vec3};
+use glam::Vec3;
 
 mod common;
 
@@ -178,16 +178,7 @@ fn a_near_occluder_keeps_the_callers_colour_and_nothing_else_changes() {
 }
 
 fn sphere(c: Vec3, r: f32) -> Particle {
-    Particle {
-        center: c.to_array(),
-        density: 1.0,
-        semi_axes: [r; 3],
-        morph: 1.0,
-        rotation: Quat::IDENTITY.to_array(),
-        id: 0,
-        flags: 1,
-        sun_optical_depth: [0.0; 2],
-    }
+    Particle::sphere(c, r, 1.0)
 }
 
 /// Where world point `p` lands in the image of `s`'s camera, pixels.

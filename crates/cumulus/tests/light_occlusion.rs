@@ -145,16 +145,7 @@ fn particle_optical_depths_match_brute_force_ray_casting() {
 #[test]
 fn an_unoccluded_particle_sees_the_sun_and_one_behind_a_dense_row_does_not() {
     let Some(ctx) = common::context() else { return };
-    let sphere = |c: Vec3, r: f32, density: f32, id: u32| Particle {
-        center: c.to_array(),
-        density,
-        semi_axes: [r; 3],
-        morph: 1.0,
-        rotation: Quat::IDENTITY.to_array(),
-        id,
-        flags: 1,
-        sun_optical_depth: [0.0; 2],
-    };
+    let sphere = |c: Vec3, r: f32, density: f32, id: u32| Particle { id, ..Particle::sphere(c, r, density) };
     // The sun straight up: a row of dense particles above particle 0, nothing above particle 1.
     let mut particles =
         vec![sphere(Vec3::new(0.0, 1500.0, 0.0), 100.0, 1.0, 0), sphere(Vec3::new(3000.0, 1500.0, 0.0), 100.0, 1.0, 1)];

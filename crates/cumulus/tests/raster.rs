@@ -6,7 +6,7 @@ use cumulus::Renderer;
 use cumulus::gpu::{GpuContext, Timer};
 use cumulus_core::Scene;
 use cumulus_core::field::Particle;
-use glam::{Quat, Vec3};
+use glam::Vec3;
 
 const SIZE: [u32; 2] = [96, 64];
 
@@ -27,16 +27,7 @@ fn scene(extra: &[&str]) -> Scene {
 }
 
 fn sphere(c: Vec3, r: f32, density: f32) -> Particle {
-    Particle {
-        center: c.to_array(),
-        density,
-        semi_axes: [r; 3],
-        morph: 1.0,
-        rotation: Quat::IDENTITY.to_array(),
-        id: 0,
-        flags: 1,
-        sun_optical_depth: [0.0; 2],
-    }
+    Particle::sphere(c, r, density)
 }
 
 /// Cloud radiance + transmittance per pixel.

@@ -98,16 +98,7 @@ mod tests {
     use super::*;
 
     fn sphere(center: Vec3, radius: f32, density: f32) -> Particle {
-        Particle {
-            center: center.to_array(),
-            density,
-            semi_axes: [radius; 3],
-            morph: 1.0,
-            rotation: Quat::IDENTITY.to_array(),
-            id: 0,
-            flags: 1,
-            sun_optical_depth: [0.0; 2],
-        }
+        Particle::sphere(center, radius, density)
     }
 
     #[test]

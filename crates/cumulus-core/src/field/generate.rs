@@ -70,6 +70,23 @@ pub struct Particle {
 }
 
 impl Particle {
+    /// A visible, unrotated, fully grown sphere of `radius` metres at `center` with `density`
+    /// (id 0, no optical depth yet): the particle hand-made test scenes and
+    /// `Renderer::prepare_with_particles` callers start from.
+    #[must_use]
+    pub fn sphere(center: Vec3, radius: f32, density: f32) -> Self {
+        Self {
+            center: center.to_array(),
+            density,
+            semi_axes: [radius; 3],
+            morph: 1.0,
+            rotation: Quat::IDENTITY.to_array(),
+            id: 0,
+            flags: FLAG_VISIBLE,
+            sun_optical_depth: [0.0; 2],
+        }
+    }
+
     /// Largest semi-axis: the bounding sphere's radius.
     #[must_use]
     pub fn radius(&self) -> f32 {
