@@ -7,7 +7,6 @@ mod common;
 
 use cumulus::gpu::GpuContext;
 use cumulus_core::rng::SplitMix64;
-use wgpu::util::DeviceExt;
 
 const HARNESS: &str = r#"
 #import raster_blend
@@ -113,20 +112,6 @@ fn overlap(stack: &[Seg]) -> usize {
 }
 
 fn blend_gpu(ctx: &GpuContext, stacks: &[Vec<Seg>], pending: u32) -> Vec<[f32; 4]> {
-    let device = &ctx.device;
-    let src = cumulus::gpu::shaders::assemble(HARNESS);
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some("blend test"),
-        source: wgpu::ShaderSource::Wgsl(src.into()),
-    });
-    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: None,
-        layout: None,
-        module: &module,
-        entry_point: Some("main"),
-        compilation_options: Default::default(),
-        cache: None,
-    });
     let segs: Vec<Seg> = stacks.iter().flatten().copied().collect();
     let mut first = 0u32;
     let ranges: Vec<[u32; 2]> = stacks
@@ -137,39 +122,17 @@ fn blend_gpu(ctx: &GpuContext, stacks: &[Vec<Seg>], pending: u32) -> Vec<[f32; 4
             r
         })
         .collect();
-    let buffer = |contents: &[u8], usage| {
-        device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: None, contents, usage })
-    };
-    let segs_buf = buffer(bytemuck::cast_slice(&segs), wgpu::BufferUsages::STORAGE);
-    let ranges_buf = buffer(bytemuck::cast_slice(&ranges), wgpu::BufferUsages::STORAGE);
-    let out = device.create_buffer(&wgpu::BufferDescriptor {
-        label: None,
-        size: 16 * stacks.len() as u64,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-        mapped_at_creation: false,
-    });
-    let pending_buf = buffer(bytemuck::cast_slice(&[pending, 0, 0, 0]), wgpu::BufferUsages::UNIFORM);
-    let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: None,
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &[
-            wgpu::BindGroupEntry { binding: 0, resource: segs_buf.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 1, resource: ranges_buf.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 2, resource: out.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 3, resource: pending_buf.as_entire_binding() },
-        ],
-    });
-    let mut encoder = device.create_command_encoder(&Default::default());
-    {
-        let mut pass = encoder.begin_compute_pass(&Default::default());
-        pass.set_pipeline(&pipeline);
-        pass.set_bind_group(0, Some(&group), &[]);
-        pass.dispatch_workgroups((stacks.len() as u32).div_ceil(64), 1, 1);
-    }
-    ctx.queue.submit([encoder.finish()]);
-    bytemuck::pod_collect_to_vec(
-        &cumulus::gpu::readback::read_buffer(device, &ctx.queue, &out, 0, 16 * stacks.len() as u64).unwrap(),
-    )
+    let segs_buf = common::storage(ctx, bytemuck::cast_slice(&segs));
+    let ranges_buf = common::storage(ctx, bytemuck::cast_slice(&ranges));
+    let out = common::output(ctx, 16 * stacks.len() as u64);
+    let pending_buf = common::storage(ctx, bytemuck::cast_slice(&[pending, 0, 0, 0]));
+    let resources = [
+        (0, segs_buf.as_entire_binding()),
+        (1, ranges_buf.as_entire_binding()),
+        (2, out.as_entire_binding()),
+        (3, pending_buf.as_entire_binding()),
+    ];
+    common::run_harness(ctx, HARNESS, &resources, (stacks.len() as u32).div_ceil(64), &out)
 }
 
 fn error(a: [f32; 4], b: [f64; 4]) -> f64 {

@@ -10,9 +10,7 @@
 //! at g = 0.9999). The tolerance, [`RELATIVE_TOLERANCE`], leaves room for GPUs whose `sqrt` and division
 //! are only as accurate as WGSL requires (2.5 ulp each).
 
-use cumulus::gpu::readback::map_blocking;
 use cumulus_core::phase::PhaseFunction;
-use wgpu::util::DeviceExt;
 
 mod common;
 use common::context;
@@ -80,7 +78,6 @@ fn phase_wgsl_validates_with_naga() {
 #[test]
 fn phase_wgsl_matches_cpu_twin() {
     let Some(ctx) = context() else { return };
-    let (device, queue) = (&ctx.device, &ctx.queue);
 
     let mut cases: Vec<[f32; 5]> = Vec::new();
     for f in phase_functions() {
@@ -89,58 +86,11 @@ fn phase_wgsl_matches_cpu_twin() {
     }
     let count = cases.len() as u32;
 
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some("cumulus.test.phase"),
-        source: wgpu::ShaderSource::Wgsl(shader_source().into()),
-    });
-    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some("cumulus.test.phase"),
-        layout: None,
-        module: &module,
-        entry_point: Some("main"),
-        compilation_options: Default::default(),
-        cache: None,
-    });
-    let input = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("cumulus.test.phase.cases"),
-        contents: bytemuck::cast_slice(&cases),
-        usage: wgpu::BufferUsages::STORAGE,
-    });
-    let size = u64::from(count) * 4;
-    let output = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("cumulus.test.phase.results"),
-        size,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-        mapped_at_creation: false,
-    });
-    let readback = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("cumulus.test.phase.readback"),
-        size,
-        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-        mapped_at_creation: false,
-    });
-    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("cumulus.test.phase"),
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &[
-            wgpu::BindGroupEntry { binding: 0, resource: input.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 1, resource: output.as_entire_binding() },
-        ],
-    });
-    let mut encoder =
-        device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cumulus.test.phase") });
-    {
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("cumulus.test.phase"),
-            timestamp_writes: None,
-        });
-        pass.set_pipeline(&pipeline);
-        pass.set_bind_group(0, Some(&bind_group), &[]);
-        pass.dispatch_workgroups(count.div_ceil(WORKGROUP_SIZE), 1, 1);
-    }
-    encoder.copy_buffer_to_buffer(&output, 0, &readback, 0, size);
-    queue.submit([encoder.finish()]);
-    let results: Vec<f32> = bytemuck::pod_collect_to_vec(&map_blocking(device, &readback).expect("readback"));
+    let input = common::storage(&ctx, bytemuck::cast_slice(&cases));
+    let output = common::output(&ctx, u64::from(count) * 4);
+    let resources = [(0, input.as_entire_binding()), (1, output.as_entire_binding())];
+    let results: Vec<f32> =
+        common::run_harness(&ctx, &shader_source(), &resources, count.div_ceil(WORKGROUP_SIZE), &output);
 
     let mut worst = (0.0_f64, [0.0_f32; 5], 0.0_f32, 0.0_f64);
     for (case, &gpu) in cases.iter().zip(&results) {

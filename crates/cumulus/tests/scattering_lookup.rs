@@ -6,7 +6,6 @@ use cumulus::lut::scattering::{ScatteringSettings, compute};
 use cumulus_core::phase::PhaseFunction;
 use cumulus_core::scene::LutQuality;
 use glam::DVec3;
-use wgpu::util::DeviceExt;
 
 mod common;
 use common::context;
@@ -72,69 +71,28 @@ fn gpu_lookup_matches_cpu_twin() {
         cases.extend_from_slice(&[light.x as f32, light.y as f32, light.z as f32, 0.0]);
     }
 
-    let src = cumulus::gpu::shaders::assemble(&format!("#import scattering_lookup\n{ENTRY}"));
-    let device = &ctx.device;
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: None,
-        source: wgpu::ShaderSource::Wgsl(src.into()),
-    });
-    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: None,
-        layout: None,
-        module: &module,
-        entry_point: Some("main"),
-        compilation_options: Default::default(),
-        cache: None,
-    });
     let [ns, np, nv] = settings.surface;
     let mut info = [0u8; 32];
     info[..16].copy_from_slice(bytemuck::cast_slice(&[ns, np, nv, settings.levels]));
     info[16..20].copy_from_slice(&settings.tau_min.to_le_bytes());
-    let buffer = |contents: &[u8], usage| {
-        device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: None, contents, usage })
-    };
-    let info_buf = buffer(&info, wgpu::BufferUsages::UNIFORM);
-    let cases_buf = buffer(bytemuck::cast_slice(&cases), wgpu::BufferUsages::STORAGE);
-    let results_bytes = (expected.len() * 32) as u64;
-    let results = device.create_buffer(&wgpu::BufferDescriptor {
-        label: None,
-        size: results_bytes,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-        mapped_at_creation: false,
-    });
-    let readback = device.create_buffer(&wgpu::BufferDescriptor {
-        label: None,
-        size: results_bytes,
-        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-        mapped_at_creation: false,
-    });
-    let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+    let info_buf = common::storage(&ctx, &info);
+    let cases_buf = common::storage(&ctx, bytemuck::cast_slice(&cases));
+    let results = common::output(&ctx, (expected.len() * 32) as u64);
+    let sampler = ctx.device.create_sampler(&wgpu::SamplerDescriptor {
         mag_filter: wgpu::FilterMode::Linear,
         min_filter: wgpu::FilterMode::Linear,
         ..Default::default()
     });
-    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: None,
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &[
-            wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&lut.view) },
-            wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(&sampler) },
-            wgpu::BindGroupEntry { binding: 2, resource: info_buf.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 3, resource: cases_buf.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 4, resource: results.as_entire_binding() },
-        ],
-    });
-    let mut encoder = device.create_command_encoder(&Default::default());
-    {
-        let mut pass = encoder.begin_compute_pass(&Default::default());
-        pass.set_pipeline(&pipeline);
-        pass.set_bind_group(0, Some(&bind_group), &[]);
-        pass.dispatch_workgroups((expected.len() as u32).div_ceil(64), 1, 1);
-    }
-    encoder.copy_buffer_to_buffer(&results, 0, &readback, 0, results_bytes);
-    ctx.queue.submit([encoder.finish()]);
+    let resources = [
+        (0, wgpu::BindingResource::TextureView(&lut.view)),
+        (1, wgpu::BindingResource::Sampler(&sampler)),
+        (2, info_buf.as_entire_binding()),
+        (3, cases_buf.as_entire_binding()),
+        (4, results.as_entire_binding()),
+    ];
+    let src = format!("#import scattering_lookup\n{ENTRY}");
     let got: Vec<[f32; 4]> =
-        bytemuck::pod_collect_to_vec(&cumulus::gpu::readback::map_blocking(device, &readback).unwrap());
+        common::run_harness(&ctx, &src, &resources, (expected.len() as u32).div_ceil(64), &results);
 
     let (mut worst_node, mut worst_value) = (0.0f64, 0.0f64);
     for (i, (c, value)) in expected.iter().enumerate() {

@@ -41,3 +41,69 @@ pub fn texture(
 pub fn luts() -> cumulus::LutStore {
     cumulus_io::lut_cache::store()
 }
+
+/// A storage buffer of `contents` a WGSL harness reads.
+#[allow(dead_code)]
+pub fn storage(ctx: &GpuContext, contents: &[u8]) -> wgpu::Buffer {
+    use wgpu::util::DeviceExt;
+    ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("cumulus.test.input"),
+        contents,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::UNIFORM,
+    })
+}
+
+/// A storage buffer of `bytes` a WGSL harness writes and the test reads back.
+#[allow(dead_code)]
+pub fn output(ctx: &GpuContext, bytes: u64) -> wgpu::Buffer {
+    ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("cumulus.test.output"),
+        size: bytes,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    })
+}
+
+/// Runs a test's WGSL harness (entry point `main`, `#import`s resolved, group 0 bound to
+/// `resources` by binding index) over `workgroups` workgroups, then reads `output` back.
+#[allow(dead_code)]
+pub fn run_harness<T: bytemuck::Pod>(
+    ctx: &GpuContext,
+    src: &str,
+    resources: &[(u32, wgpu::BindingResource<'_>)],
+    workgroups: u32,
+    output: &wgpu::Buffer,
+) -> Vec<T> {
+    let device = &ctx.device;
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("cumulus.test.harness"),
+        source: wgpu::ShaderSource::Wgsl(cumulus::gpu::shaders::assemble(src).into()),
+    });
+    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some("cumulus.test.harness"),
+        layout: None,
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    let entries: Vec<wgpu::BindGroupEntry<'_>> = resources
+        .iter()
+        .map(|(binding, resource)| wgpu::BindGroupEntry { binding: *binding, resource: resource.clone() })
+        .collect();
+    let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("cumulus.test.harness"),
+        layout: &pipeline.get_bind_group_layout(0),
+        entries: &entries,
+    });
+    let mut encoder = device.create_command_encoder(&Default::default());
+    {
+        let mut pass = encoder.begin_compute_pass(&Default::default());
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, Some(&group), &[]);
+        pass.dispatch_workgroups(workgroups, 1, 1);
+    }
+    ctx.queue.submit([encoder.finish()]);
+    let bytes = cumulus::gpu::readback::read_buffer(device, &ctx.queue, output, 0, output.size()).expect("readback");
+    bytemuck::pod_collect_to_vec(&bytes)
+}
