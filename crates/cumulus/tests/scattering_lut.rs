@@ -89,3 +89,60 @@ fn invalid_settings_name_the_setting() {
     let e = s.validate(&limits).unwrap_err().to_string();
     assert!(e.contains("scattering.volume"), "{e}");
 }
+
+/// The shipped default-quality tables are what this build's passes make: a fresh low-quality
+/// build of the same droplets agrees with them to within the two grids' own difference (mean
+/// absolute difference over the mean, at random points, views, lights and optical radii).
+#[test]
+fn the_shipped_tables_agree_with_a_fresh_low_quality_build() {
+    let Some(ctx) = context() else { return };
+    let phase = PhaseFunction::from_clouds(&cumulus_core::scene::Clouds::default());
+    let shipped_settings = ScatteringSettings::for_quality(LutQuality::Default, phase);
+    let shipped = cumulus::lut::shipped::load(&ctx.device, &ctx.queue, &shipped_settings)
+        .expect("the shipped tables match (see the_shipped_scattering_tables_are_current)");
+    let low_settings = ScatteringSettings::for_quality(LutQuality::Low, phase);
+    let low = compute(&ctx.device, &ctx.queue, &low_settings, &mut Timer::disabled(), &mut |_, _| {}).unwrap();
+    let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+    let (mut sum_diff, mut sum, mut worst) = ([0.0f64; 2], [0.0f64; 2], 0.0f64);
+    for _ in 0..4000 {
+        let p = rng.unit() * 0.999;
+        let mut v = rng.unit();
+        if v.dot(p) > 0.0 {
+            v = -v;
+        }
+        let light = rng.unit();
+        let tau = 0.25 * 100.0f64.powf(rng.next());
+        let (a, b) = (shipped.lookup(tau, p, v, light), low.lookup(tau, p, v, light));
+        for k in 0..2 {
+            sum_diff[k] += (a[k] - b[k]).abs();
+            sum[k] += a[k];
+        }
+        worst = worst.max((a[1] - b[1]).abs() / a[1].max(1e-3));
+    }
+    let relative = [sum_diff[0] / sum[0], sum_diff[1] / sum[1]];
+    eprintln!(
+        "shipped vs low quality: mean relative difference single {:.4}, multiple {:.4}; worst multiple {worst:.3}",
+        relative[0], relative[1]
+    );
+    // Measured on lavapipe: 0.036 (single) and 0.062 (multiple), the two grids' own difference.
+    assert!(relative[0] < 0.055 && relative[1] < 0.09, "shipped and fresh tables differ: {relative:?}");
+}
+
+/// xorshift64: uniform numbers and directions for sampled comparisons.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn unit(&mut self) -> glam::DVec3 {
+        let z = 2.0 * self.next() - 1.0;
+        let phi = std::f64::consts::TAU * self.next();
+        let r = (1.0 - z * z).sqrt();
+        glam::DVec3::new(r * phi.cos(), r * phi.sin(), z)
+    }
+}

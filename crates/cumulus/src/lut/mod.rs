@@ -5,6 +5,7 @@
 pub mod cache;
 pub mod optical_depth;
 pub mod scattering;
+pub mod shipped;
 pub mod store;
 
 pub use store::{LutEvent, LutObserver, LutStore};
@@ -39,9 +40,16 @@ impl LutSettings {
     }
 
     /// The cache's identity: every generating parameter, one per line (Rust's debug format prints
-    /// each float exactly), plus the crate version whose algorithms made the tables.
+    /// each float exactly), the crate version, and the hash of the scattering tables' generating
+    /// sources ([`shipped::algorithm_hash`]).
     pub fn params_text(&self) -> String {
-        format!("cumulus {}\n{:#?}\n{:#?}\n", env!("CARGO_PKG_VERSION"), self.optical_depth, self.scattering)
+        format!(
+            "cumulus {}\nalgorithm {:08x}\n{:#?}\n{:#?}\n",
+            env!("CARGO_PKG_VERSION"),
+            shipped::algorithm_hash(),
+            self.optical_depth,
+            self.scattering
+        )
     }
 }
 
@@ -100,25 +108,33 @@ impl ParticleLuts {
         Ok(Self { optical_depth, scattering })
     }
 
+    /// [`ParticleLuts::compute`], but with the scattering tables shipped with the crate where
+    /// they are the ones `settings` ask for ([`shipped`]): then only the optical-depth table is
+    /// computed.
+    pub fn build(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        settings: &LutSettings,
+        timer: &mut Timer,
+        progress: scattering::Progress<'_>,
+    ) -> Result<Self> {
+        let Ok(scattering) = shipped::load(device, queue, &settings.scattering) else {
+            return Self::compute(device, queue, settings, timer, progress);
+        };
+        let optical_depth = OpticalDepthLut::new(device, queue, &settings.optical_depth)?;
+        let mut encoder = device.create_command_encoder(&Default::default());
+        optical_depth.encode(&mut encoder, timer);
+        queue.submit([encoder.finish()]);
+        progress("optical depth (scattering tables shipped)", 1.0);
+        Ok(Self { optical_depth, scattering })
+    }
+
     /// Writes the LUTs to a cache file (atomically).
     pub fn save(&self, device: &wgpu::Device, queue: &wgpu::Queue, settings: &LutSettings, path: &Path) -> Result<()> {
         let od = crate::gpu::readback::read_texture_bytes(device, queue, &self.optical_depth.texture)?;
         let r = settings.optical_depth.resolution;
-        let s = &settings.scattering;
-        let levels: Vec<f64> = self.scattering.levels.iter().flat_map(level_values).collect();
-        let sections = [
-            Section { name: OPTICAL_DEPTH_SECTION.into(), dims: r, data: od },
-            Section {
-                name: SCATTERING_SECTION.into(),
-                dims: [s.surface[0], s.surface[1], s.surface[2], s.levels],
-                data: bytemuck::cast_slice(&self.scattering.data).to_vec(),
-            },
-            Section {
-                name: LEVELS_SECTION.into(),
-                dims: [s.levels, LEVEL_VALUES as u32, 1, 1],
-                data: bytemuck::cast_slice(&levels).to_vec(),
-            },
-        ];
+        let [scattering, levels] = shipped::scattering_sections(&self.scattering);
+        let sections = [Section { name: OPTICAL_DEPTH_SECTION.into(), dims: r, data: od }, scattering, levels];
         cache::write(path, &settings.params_text(), &sections)
             .map_err(|e| Error::Write { path: path.display().to_string(), message: e.to_string() })
     }
@@ -131,36 +147,14 @@ impl ParticleLuts {
         path: &Path,
     ) -> std::result::Result<Self, CacheMiss> {
         let sections = cache::read(path, &settings.params_text())?;
-        let find = |name: &str| sections.iter().find(|s| s.name == name).ok_or(CacheMiss::ChecksumMismatch);
-        let (od, sc, lv) = (find(OPTICAL_DEPTH_SECTION)?, find(SCATTERING_SECTION)?, find(LEVELS_SECTION)?);
+        let od = sections.iter().find(|s| s.name == OPTICAL_DEPTH_SECTION).ok_or(CacheMiss::ChecksumMismatch)?;
         let optical_depth = OpticalDepthLut::new(device, queue, &settings.optical_depth)
             .map_err(|e| CacheMiss::Unreadable(e.to_string()))?;
-        let s = &settings.scattering;
-        let texels = (s.surface[0] * s.surface[1] * s.surface[2] * s.levels) as usize;
-        // The parameters match, so a size mismatch means a damaged file whose checksum was forged
-        // or a writer bug: either way, not usable.
-        if od.data.len() as u64 != optical_depth.texel_bytes()
-            || sc.data.len() != texels * 8
-            || lv.data.len() != s.levels as usize * LEVEL_VALUES * 8
-        {
+        if od.data.len() as u64 != optical_depth.texel_bytes() {
             return Err(CacheMiss::ChecksumMismatch);
         }
+        let scattering = shipped::scattering_from_sections(device, queue, &settings.scattering, &sections)?;
         optical_depth.upload(queue, &od.data);
-        let data: Vec<[f32; 2]> = bytemuck::pod_collect_to_vec(&sc.data);
-        let values: Vec<f64> = bytemuck::pod_collect_to_vec(&lv.data);
-        let levels = values
-            .chunks_exact(LEVEL_VALUES)
-            .map(|v| LevelReport {
-                tau: v[0] as f32,
-                orders: v[1] as u32,
-                converged: v[2] != 0.0,
-                single: v[3],
-                multiple: v[4],
-                tail: v[5],
-                transmitted: v[6],
-            })
-            .collect();
-        let scattering = ScatteringLut::from_data(device, queue, *s, data, levels);
         Ok(Self { optical_depth, scattering })
     }
 
@@ -177,7 +171,7 @@ impl ParticleLuts {
         progress: scattering::Progress<'_>,
     ) -> Result<(Self, LutSource)> {
         let Some(cache) = cache else {
-            let luts = Self::compute(device, queue, settings, timer, progress)?;
+            let luts = Self::build(device, queue, settings, timer, progress)?;
             return Ok((
                 luts,
                 LutSource::InMemory { miss: CacheMiss::Missing, why: "caching is off (no cache folder)".into() },
@@ -187,7 +181,7 @@ impl ParticleLuts {
             Ok(luts) => Ok((luts, LutSource::Cache)),
             Err(miss) => {
                 let writable = cache::writable(cache);
-                let luts = Self::compute(device, queue, settings, timer, progress)?;
+                let luts = Self::build(device, queue, settings, timer, progress)?;
                 if let Err(why) = writable {
                     return Ok((luts, LutSource::InMemory { miss, why }));
                 }
