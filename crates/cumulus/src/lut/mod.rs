@@ -79,6 +79,20 @@ const LEVELS_SECTION: &str = "levels";
 /// f64 values per level in the levels section (see `level_values`).
 const LEVEL_VALUES: usize = 7;
 
+/// The optical-depth table, computed on the GPU (submitted, not waited for).
+fn compute_optical_depth(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    settings: &OpticalDepthSettings,
+    timer: &mut Timer,
+) -> Result<OpticalDepthLut> {
+    let optical_depth = OpticalDepthLut::new(device, queue, settings)?;
+    let mut encoder = device.create_command_encoder(&Default::default());
+    optical_depth.encode(&mut encoder, timer);
+    queue.submit([encoder.finish()]);
+    Ok(optical_depth)
+}
+
 fn level_values(l: &LevelReport) -> [f64; LEVEL_VALUES] {
     [
         f64::from(l.tau),
@@ -100,10 +114,7 @@ impl ParticleLuts {
         timer: &mut Timer,
         progress: scattering::Progress<'_>,
     ) -> Result<Self> {
-        let optical_depth = OpticalDepthLut::new(device, queue, &settings.optical_depth)?;
-        let mut encoder = device.create_command_encoder(&Default::default());
-        optical_depth.encode(&mut encoder, timer);
-        queue.submit([encoder.finish()]);
+        let optical_depth = compute_optical_depth(device, queue, &settings.optical_depth, timer)?;
         let scattering = scattering::compute(device, queue, &settings.scattering, timer, progress)?;
         Ok(Self { optical_depth, scattering })
     }
@@ -118,14 +129,14 @@ impl ParticleLuts {
         timer: &mut Timer,
         progress: scattering::Progress<'_>,
     ) -> Result<Self> {
-        let Ok(scattering) = shipped::load(device, queue, &settings.scattering) else {
-            return Self::compute(device, queue, settings, timer, progress);
+        let optical_depth = compute_optical_depth(device, queue, &settings.optical_depth, timer)?;
+        let scattering = match shipped::load(device, queue, &settings.scattering) {
+            Ok(lut) => {
+                progress("scattering tables shipped with the library", 1.0);
+                lut
+            }
+            Err(_) => scattering::compute(device, queue, &settings.scattering, timer, progress)?,
         };
-        let optical_depth = OpticalDepthLut::new(device, queue, &settings.optical_depth)?;
-        let mut encoder = device.create_command_encoder(&Default::default());
-        optical_depth.encode(&mut encoder, timer);
-        queue.submit([encoder.finish()]);
-        progress("optical depth (scattering tables shipped)", 1.0);
         Ok(Self { optical_depth, scattering })
     }
 
