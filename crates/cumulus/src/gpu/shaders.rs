@@ -1,8 +1,8 @@
-//! WGSL assembly: each pass has one WGSL file beside its Rust module; shared code is pulled in
-//! with `#import name` lines. `build.rs` flattens every pass from the table in
-//! `src/gpu/shader_files.rs`, validates it with naga (a shader error
-//! fails the build) and reflects the bindings its entry point uses; this module reads the table
-//! it generates.
+//! WGSL assembly and pass layouts: each pass has one WGSL file beside its Rust module; shared
+//! code is pulled in with `#import name` lines. `build.rs` flattens every pass from the table in
+//! `src/gpu/shader_files.rs`, validates it with naga (a shader error fails the build) and
+//! reflects the bindings its entry points use; this module reads the table it generates and
+//! builds every pass's bind-group layouts and bind groups from it ([`PassLayout`]).
 
 /// One binding a pass's entry points use, as `build.rs` reflected it from the WGSL: the layout
 /// entry wgpu would derive for it.
