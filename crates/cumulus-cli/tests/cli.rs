@@ -282,3 +282,37 @@ fn export_rejects_a_bad_box_and_writes_nothing() {
     assert!(!o.status.success() && stderr(&o).contains("--box"), "{}", stderr(&o));
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
 }
+
+/// `scripts/gpu-bench.sh`, the one-run benchmark for a real GPU, works here on the software GPU
+/// at a small size: one JSON array with every run, one Markdown table with a row per run.
+#[test]
+fn the_gpu_benchmark_script_writes_its_json_and_table() {
+    if gpu_tests_skipped() {
+        return;
+    }
+    let out = scratch("gpu-bench");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let o = std::process::Command::new("bash")
+        .arg(format!("{root}/scripts/gpu-bench.sh"))
+        .env("CUMULUS", env!("CARGO_BIN_EXE_cumulus"))
+        .env("OUT", &out)
+        .env("PRESETS", "default above")
+        .env("SIZES", "64x36")
+        .env("FRAMES", "1")
+        .env("WARMUP", "0")
+        .env("TIMER", "auto")
+        .output()
+        .expect("bash runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let runs: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("bench.json")).unwrap()).unwrap();
+    let runs = runs.as_array().expect("an array of runs");
+    assert_eq!(runs.len(), 2);
+    for run in runs {
+        assert!(run["total_ms_median"].as_f64().is_some_and(|ms| ms > 0.0), "{run}");
+        assert_eq!(run["size"], serde_json::json!([64, 36]));
+        assert!(!run["passes"].as_array().unwrap().is_empty());
+    }
+    let table = std::fs::read_to_string(out.join("bench.md")).unwrap();
+    assert!(table.contains("| default | 64x36 |") && table.contains("| above | 64x36 |"), "{table}");
+    assert!(table.starts_with("Adapter: "), "{table}");
+}
