@@ -7,6 +7,6 @@ cd "$(dirname "$0")/.."
 out=crates/cumulus-cli/tests/data/reference
 mkdir -p "$out"
 cargo build --release -p cumulus-cli
-for preset in default sunset overcast flythrough; do
+for preset in default sunset overcast flythrough above; do
     ./target/release/cumulus reference "scenes/$preset.toml" --size 64x36 --spp 128 --seed 1 -o "$out/$preset.exr"
 done

@@ -38,6 +38,6 @@ pub fn from_scene(scene: &Scene, size: [u32; 2]) -> Result<Frame, WeatherMapErro
         environment: Environment::from_scene(scene),
         phase: PhaseFunction::from_clouds(clouds),
         camera: camera(scene, &params, size),
-        sun_sampling: SunSampling::Mis,
+        sun_sampling: SunSampling::Aureole,
     })
 }

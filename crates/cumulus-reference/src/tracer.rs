@@ -6,7 +6,7 @@
 //! vertex and each ground hit the sun is sampled directly (next-event estimation toward a point
 //! of its disk, its transmittance by ratio tracking through the clouds); a path that leaves the
 //! clouds picks up the sky's radiance, one that hits the ground reflects diffusely
-//! (cosine-sampled). Paths end only by leaving or by Russian roulette on their throughput (which
+//! (cosine-sampled). Paths end only by leaving or by Russian roulette on their albedo (which
 //! only the ground lowers): no cut on the number of bounces, so thick clouds are not darkened.
 //! The camera ray's first event is then seen through the air (aerial perspective to its
 //! distance).
@@ -19,7 +19,11 @@
 //! the disk, each weighted by its density over the sum of both. With the droplets' forward
 //! peak (~2700 per steradian, about as wide as the sun) this removes only part of the variance:
 //! most fireflies come from a path direction that happens to point at the sun before the next
-//! vertex (the sun's aureole), which this does not sample.
+//! vertex (the sun's aureole). [`SunSampling::Aureole`], the default, samples that too: each
+//! continuation is drawn, with probability [`AUREOLE_SHARE`], from the phase function about the
+//! sun instead of the vertex's own lobe (one-sample MIS over the mixture, the throughput
+//! weighted by the lobe over the mixture's density), so a path that heads into the forward peak
+//! toward the sun is found often and carries a small weight rather than rarely with a huge one.
 
 use crate::environment::{AirPath, Environment};
 use crate::medium::{Collision, Medium};
@@ -36,6 +40,8 @@ const ROULETTE_AFTER: u32 = 3;
 const GROUND_OFFSET_M: f32 = 0.05;
 /// Farthest any ray is followed, m (beyond the field and any ground in view).
 const FAR_M: f32 = 2.0e6;
+/// Share of the continuations [`SunSampling::Aureole`] draws about the sun.
+pub const AUREOLE_SHARE: f64 = 0.1;
 /// How sunlight is gathered at scattering vertices and ground hits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SunSampling {
@@ -44,8 +50,11 @@ pub enum SunSampling {
     /// Unbiased; kept to measure the other against.
     NextEvent,
     /// Multiple importance sampling of the disk and the continuation: see the module
-    /// documentation. The default.
+    /// documentation.
     Mis,
+    /// [`SunSampling::Mis`] with continuations also drawn about the sun (the aureole): see the
+    /// module documentation. The default.
+    Aureole,
 }
 
 /// A pinhole camera: the renderer's (`raster_common.wgsl` `camera_ray`).
@@ -169,12 +178,33 @@ impl Frame {
     /// The sunlight gathered at a cloud vertex `x` reached along `d` by next-event estimation
     /// toward a point of the disk (its radiance over its density is the illuminance), weighted
     /// against the continuation's escape through the disk when `mis`; per unit throughput.
-    fn sun_at_vertex(&self, x: Vec3, d: Vec3, mis: bool, rng: &mut Pcg32) -> DVec3 {
+    fn sun_at_vertex(&self, x: Vec3, d: Vec3, mis: bool, aureole: f64, rng: &mut Pcg32) -> DVec3 {
         let sun = self.environment.toward_sun;
         let toward = sample_sun_disk(sun, rng);
         let phase = self.phase.eval(angle(d, toward).cos());
-        let weight = if mis { balance(sun_density(sun, toward), phase) } else { 1.0 };
+        let continuation = self.continuation_density(phase, aureole, toward);
+        let weight = if mis { balance(sun_density(sun, toward), continuation) } else { 1.0 };
         self.environment.sun_at(x) * (phase * self.sun_transmittance(x, toward, rng) * weight)
+    }
+
+    /// Density per steradian of a continuation toward `next` drawn from a vertex's own lobe
+    /// (its density `lobe` there) or, with probability `aureole`, from the phase function about
+    /// the sun.
+    fn continuation_density(&self, lobe: f64, aureole: f64, next: Vec3) -> f64 {
+        if aureole > 0.0 {
+            (1.0 - aureole) * lobe + aureole * self.phase.eval(angle(self.environment.toward_sun, next).cos())
+        } else {
+            lobe
+        }
+    }
+
+    /// With probability `aureole`, a direction drawn from the phase function about the sun
+    /// (toward it lies the forward peak of a vertex the path reaches next).
+    fn draw_aureole(&self, aureole: f64, rng: &mut Pcg32) -> Option<Vec3> {
+        (aureole > 0.0 && rng.next_f64() < aureole).then(|| {
+            let cos_theta = self.phase.sample(rng.next_f64(), rng.next_f64());
+            around(self.environment.toward_sun, cos_theta, 2.0 * PI * rng.next_f64())
+        })
     }
 
     /// One path from `origin` along unit `dir`.
@@ -182,13 +212,18 @@ impl Frame {
         let env = &self.environment;
         let sun = env.toward_sun;
         let has_sun = env.sun_illuminance != DVec3::ZERO;
-        let mis = self.sun_sampling == SunSampling::Mis;
+        let mis = self.sun_sampling != SunSampling::NextEvent;
+        let aureole = if has_sun && self.sun_sampling == SunSampling::Aureole { AUREOLE_SHARE } else { 0.0 };
         let (mut o, mut d) = (origin, dir);
         let mut throughput = DVec3::ONE;
         let mut radiance = DVec3::ZERO;
         let mut first_event_m = None;
         let mut cloud = false;
         let mut drawn = Drawn::Camera;
+        // The product of the aureole mixture's weights (lobe over the draw's density) in the
+        // throughput: Russian roulette leaves it out, since turning a path's small weight into
+        // a rare survival at full weight would bring back the fireflies the aureole removes.
+        let mut mixture_weight = 1.0f64;
         for bounce in 0u32.. {
             let ground = env.ground_distance(o, d);
             let t_max = ground.map_or(FAR_M, |t| t as f32);
@@ -201,10 +236,16 @@ impl Frame {
                         cloud = true;
                     }
                     if has_sun {
-                        radiance += throughput * self.sun_at_vertex(x, d, mis, rng);
+                        radiance += throughput * self.sun_at_vertex(x, d, mis, aureole, rng);
                     }
-                    let next = around(d, self.phase.sample(rng.next_f64(), rng.next_f64()), 2.0 * PI * rng.next_f64());
-                    let density = self.phase.eval(angle(d, next).cos());
+                    let next = self.draw_aureole(aureole, rng).unwrap_or_else(|| {
+                        around(d, self.phase.sample(rng.next_f64(), rng.next_f64()), 2.0 * PI * rng.next_f64())
+                    });
+                    // The droplets' albedo is 1: the phase function over the draw's density.
+                    let lobe = self.phase.eval(angle(d, next).cos());
+                    let density = self.continuation_density(lobe, aureole, next);
+                    throughput *= lobe / density;
+                    mixture_weight *= lobe / density;
                     drawn = Drawn::Density(density);
                     d = next;
                     o = x;
@@ -222,15 +263,27 @@ impl Frame {
                         let cos_sun = f64::from(n.dot(toward));
                         if cos_sun > 0.0 {
                             let transmittance = self.sun_transmittance(lifted, toward, rng);
-                            let weight = if mis { balance(sun_density(sun, toward), cos_sun / PI) } else { 1.0 };
+                            let continuation = self.continuation_density(cos_sun / PI, aureole, toward);
+                            let weight = if mis { balance(sun_density(sun, toward), continuation) } else { 1.0 };
                             radiance += throughput * albedo * env.sun_at(x) * (cos_sun / PI * transmittance * weight);
                         }
                     }
-                    throughput *= albedo;
-                    // Cosine-weighted hemisphere: the Lambertian BRDF's cos/π cancels its pdf.
-                    let cos_theta = rng.next_f64().sqrt();
-                    d = around(n, cos_theta, 2.0 * PI * rng.next_f64());
-                    drawn = Drawn::Density(f64::from(n.dot(d)).max(0.0) / PI);
+                    // Cosine-weighted hemisphere (or the aureole): the Lambertian BRDF albedo·cos/π
+                    // over the draw's density.
+                    let next = self.draw_aureole(aureole, rng).unwrap_or_else(|| {
+                        let cos_theta = rng.next_f64().sqrt();
+                        around(n, cos_theta, 2.0 * PI * rng.next_f64())
+                    });
+                    let lobe = f64::from(n.dot(next)).max(0.0) / PI;
+                    if lobe <= 0.0 {
+                        // An aureole draw into the ground: the path carries nothing further.
+                        break;
+                    }
+                    let density = self.continuation_density(lobe, aureole, next);
+                    throughput *= albedo * (lobe / density);
+                    mixture_weight *= lobe / density;
+                    d = next;
+                    drawn = Drawn::Density(density);
                     o = lifted;
                 }
                 (Collision::None, None) => {
@@ -248,7 +301,7 @@ impl Frame {
                 }
             }
             if bounce >= ROULETTE_AFTER {
-                let survive = throughput.max_element().min(1.0);
+                let survive = (throughput.max_element() / mixture_weight.max(f64::MIN_POSITIVE)).min(1.0);
                 if survive <= 0.0 || rng.next_f64() >= survive {
                     break;
                 }

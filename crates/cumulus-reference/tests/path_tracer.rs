@@ -255,3 +255,23 @@ fn sun_mis_agrees_with_next_event_estimation_in_mean_with_no_more_variance() {
     );
     assert!(mis_var <= nee_var, "variance {mis_var} with MIS, {nee_var} without");
 }
+
+/// The same backlit cloud: drawing a tenth of the continuations about the sun (the aureole)
+/// gives the same mean as MIS of the disk alone, with less variance between seeds.
+#[test]
+fn aureole_sampling_agrees_with_sun_mis_in_mean_with_less_variance() {
+    let backlit = |sun_sampling| Frame {
+        sun_sampling,
+        ..frame(0.05, Vec3::new(0.05, 0.03, 1.0), Sky::Black, PhaseFunction::hg_draine(20.0))
+    };
+    let (spp, seeds) = (64, 8);
+    let (mis_mean, mis_err, mis_var, mis_max, _) = seed_statistics(&backlit(SunSampling::Mis), spp, seeds);
+    let (aur_mean, aur_err, aur_var, aur_max, _) = seed_statistics(&backlit(SunSampling::Aureole), spp, seeds);
+    eprintln!("MIS:     mean {mis_mean:.4} ± {mis_err:.4}, pixel variance {mis_var:.4e}, max {mis_max:.2}");
+    eprintln!("aureole: mean {aur_mean:.4} ± {aur_err:.4}, pixel variance {aur_var:.4e}, max {aur_max:.2}");
+    assert!(
+        (mis_mean - aur_mean).abs() < 4.0 * mis_err.hypot(aur_err),
+        "means differ: {mis_mean} ± {mis_err} vs {aur_mean} ± {aur_err}"
+    );
+    assert!(aur_var < mis_var, "variance {aur_var} with the aureole, {mis_var} without");
+}

@@ -171,6 +171,24 @@ fn clouds_at(pixel: vec2<f32>, scene_depth_m: f32) -> CloudSample {
     return s;
 }
 
+// The least cloud transmittance among the texels clouds_at blends for this pixel (what lies
+// behind every cloud there, such as the sun, is hidden by the most opaque of them).
+fn cloud_transmittance_toward_infinity(pixel: vec2<f32>) -> f32 {
+    let dims = textureDimensions(cloud_radiance);
+    if all(dims == vec2<u32>(1u)) && any(frame.size != vec2<u32>(1u)) {
+        return 1.0;
+    }
+    let base = vec2<i32>(floor(pixel * vec2<f32>(dims) / vec2<f32>(frame.size) - 0.5));
+    var t = 1.0;
+    for (var j = 0; j < 2; j++) {
+        for (var i = 0; i < 2; i++) {
+            let texel = clamp(base + vec2<i32>(i, j), vec2<i32>(0), vec2<i32>(dims) - 1);
+            t = min(t, textureLoad(cloud_radiance, texel, 0).a);
+        }
+    }
+    return t;
+}
+
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if any(id.xy >= frame.size) {
@@ -261,11 +279,14 @@ fn sky_and_clouds(pixel: vec2<f32>, dir: vec3<f32>) -> vec3<f32> {
         let irradiance = sun_transmittance(pg, sun) * sun_ground + sky_irradiance(pg, sun) * over.x;
         let ground = atmosphere.ground_albedo.xyz / PI * irradiance * e_sun;
         radiance += ground * transmittance_between(camera, pg);
-    } else {
-        let disk = sun_disk_pixel(pixel, dir);
-        if disk > 0.0 {
-            radiance += disk * e_sun * transmittance_to_top(length(camera), dot(normalize(camera), dir));
-        }
+    }
+    // The sun disk, added after the clouds: it is 10^5 to 10^6 times brighter than the clouds
+    // round it, so the bilinear upsampling of the clouds' transmittance would leak it through
+    // the fringe of every cloud edge it sits behind; it takes the least transmittance of the
+    // texels the pixel reads instead (sub-texel exactness is lost for the disk alone).
+    var disk = 0.0;
+    if !extent.hits_ground {
+        disk = sun_disk_pixel(pixel, dir);
     }
     // Clouds in front: L = L_behind T + T_air(d) C + (1 - T) inscatter(0, d), the sky's
     // in-scatter in front of the cloud not being hidden by it.
@@ -279,5 +300,9 @@ fn sky_and_clouds(pixel: vec2<f32>, dir: vec3<f32>) -> vec3<f32> {
     // the cloud shadows take out of it.
     let shaft_end_km = min(min(scene_depth_m, cloud.depth_m) / 1000.0, SHAFT_MAX_KM);
     radiance = max(radiance - shadowed_inscatter(camera, dir, shaft_end_km), vec3<f32>(0.0));
+    if disk > 0.0 {
+        let air = transmittance_to_top(length(camera), dot(normalize(camera), dir));
+        radiance += disk * e_sun * air * cloud_transmittance_toward_infinity(pixel);
+    }
     return radiance;
 }
