@@ -18,10 +18,14 @@ struct Measured {
     relmse: f64,
     flip: f64,
     block_relmse: f64,
-    /// Median luminance of cloud pixels, test over reference.
+    /// Mean and median luminance of cloud pixels, test over reference.
+    mean_ratio: f64,
     median_ratio: f64,
     /// Blue/red of cloud pixels, test over reference.
     blue_red_ratio: f64,
+    /// Mean luminance of ground pixels, test over reference; `None` where the reference sees no
+    /// ground (the view from inside the layer).
+    ground_ratio: Option<f64>,
 }
 
 fn compare(test: &str, reference: &str) -> Measured {
@@ -33,33 +37,81 @@ fn compare(test: &str, reference: &str) -> Measured {
         relmse: v["relmse"].as_f64().unwrap(),
         flip: v["flip_mean"].as_f64().unwrap(),
         block_relmse: v["block"]["relmse"].as_f64().unwrap(),
+        mean_ratio: clouds["mean_luminance_ratio"].as_f64().unwrap(),
         median_ratio: clouds["median_luminance_ratio"].as_f64().unwrap(),
         blue_red_ratio: clouds["blue_red_ratio"].as_f64().unwrap(),
+        ground_ratio: v["lighting"]["ground"]["mean_luminance_ratio"].as_f64(),
     }
 }
 
-/// The bounds each preset's volume frame must stay within against its reference (64x36,
-/// low-quality LUTs, llvmpipe on Mesa 22.3): relMSE, mean FLIP and 4x4-block relMSE at most the
-/// measured value plus about 10 % for other drivers, and the clouds' median luminance and
-/// blue/red ratios to the reference within about 10 % of what was measured.
-///
-/// Measured with light between particles (docs/lighting.md), relMSE / FLIP / block relMSE /
-/// median ratio / blue-red ratio: default 0.371 / 0.376 / 0.128 / 1.350 / 0.950; sunset 219 /
-/// 0.395 / 28.4 / 0.972 / 0.149; overcast 0.349 / 0.353 / 0.137 / 1.377 / 0.951; flythrough
-/// 0.274 / 0.351 / 0.169 / 0.885 / 1.022. Before it (no light between particles) FLIP was
-/// 0.674 / 0.390 / 0.712 / 0.594. Per-pixel relMSE is mostly the references' own noise (single
-/// pixels of sun paths at 128 spp), hence the block figure; on the sunset three pixels where the
-/// sun disk shows through a cloud edge the reference finds opaque dominate relMSE, block relMSE
-/// and blue/red (so its blue/red bound is loose), and medians run above means because the
-/// references' noise is skewed.
-/// Per preset: [max relMSE, max FLIP, max block relMSE], median-ratio range, blue/red range.
-type Bounds = (&'static str, [f64; 3], [f64; 2], [f64; 2]);
+/// The bounds one preset's volume frame must stay within against its reference.
+struct Bounds {
+    preset: &'static str,
+    /// At most: relMSE, mean FLIP, 4x4-block relMSE.
+    max_error: [f64; 3],
+    /// Ranges: mean and median cloud luminance ratio, blue/red ratio, ground luminance ratio
+    /// (`None`: no ground in view).
+    mean: [f64; 2],
+    median: [f64; 2],
+    blue_red: [f64; 2],
+    ground: Option<[f64; 2]>,
+}
 
+/// 64x36, low-quality LUTs, llvmpipe on Mesa 22.3, references with the sun's aureole sampled
+/// (scripts/make-test-references.sh). The errors' bounds are the measured values plus about
+/// 10 % for other drivers; the ratios' ranges about ±8 % around what was measured:
+///
+/// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
+/// |---|---|---|---|---|---|---|---|
+/// | default | 0.395 | 0.317 | 0.058 | 0.939 | 1.198 | 0.921 | 0.891 |
+/// | sunset | 0.320 | 0.393 | 0.094 | 0.935 | 0.979 | 0.927 | 0.826 |
+/// | overcast | 0.548 | 0.305 | 0.055 | 0.922 | 1.222 | 0.945 | 0.797 |
+/// | flythrough | 0.228 | 0.357 | 0.107 | 0.754 | 0.673 | 1.012 | - |
+/// | above | 0.189 | 0.251 | 0.042 | 0.912 | 1.051 | 1.021 | 0.680 |
+///
+/// Per-pixel relMSE is mostly the references' own noise (rare sun paths at 128 spp), hence the
+/// block figure beside it.
 const BOUNDS: &[Bounds] = &[
-    ("default", [0.41, 0.42, 0.15], [1.2, 1.5], [0.85, 1.05]),
-    ("sunset", [245.0, 0.44, 31.5], [0.87, 1.08], [0.1, 0.2]),
-    ("overcast", [0.39, 0.39, 0.16], [1.24, 1.52], [0.85, 1.05]),
-    ("flythrough", [0.31, 0.39, 0.19], [0.79, 0.98], [0.92, 1.13]),
+    Bounds {
+        preset: "default",
+        max_error: [0.44, 0.35, 0.069],
+        mean: [0.86, 1.01],
+        median: [1.10, 1.29],
+        blue_red: [0.85, 1.00],
+        ground: Some([0.82, 0.96]),
+    },
+    Bounds {
+        preset: "sunset",
+        max_error: [0.36, 0.44, 0.11],
+        mean: [0.86, 1.01],
+        median: [0.90, 1.06],
+        blue_red: [0.85, 1.00],
+        ground: Some([0.76, 0.89]),
+    },
+    Bounds {
+        preset: "overcast",
+        max_error: [0.61, 0.34, 0.065],
+        mean: [0.85, 1.00],
+        median: [1.12, 1.32],
+        blue_red: [0.87, 1.02],
+        ground: Some([0.73, 0.86]),
+    },
+    Bounds {
+        preset: "flythrough",
+        max_error: [0.26, 0.4, 0.12],
+        mean: [0.69, 0.81],
+        median: [0.62, 0.73],
+        blue_red: [0.93, 1.09],
+        ground: None,
+    },
+    Bounds {
+        preset: "above",
+        max_error: [0.21, 0.28, 0.051],
+        mean: [0.84, 0.98],
+        median: [0.97, 1.14],
+        blue_red: [0.94, 1.10],
+        ground: Some([0.63, 0.73]),
+    },
 ];
 
 #[test]
@@ -68,7 +120,10 @@ fn every_preset_stays_within_its_measured_error() {
         return;
     }
     let dir = scratch("quality");
-    for &(preset, [max_relmse, max_flip, max_block], median, blue_red) in BOUNDS {
+    let within = |range: [f64; 2], v: f64| (range[0]..=range[1]).contains(&v);
+    let mut failures = Vec::new();
+    for b in BOUNDS {
+        let preset = b.preset;
         let exr = dir.join(format!("{preset}.exr"));
         let png = dir.join(format!("{preset}.png"));
         let scene = format!("scenes/{preset}.toml");
@@ -87,27 +142,41 @@ fn every_preset_stays_within_its_measured_error() {
         assert!(o.status.success(), "{}", stderr(&o));
         let m = compare(exr.to_str().unwrap(), &reference(preset));
         eprintln!(
-            "{preset}: relMSE {:.4} (bound {max_relmse}), FLIP {:.4} (bound {max_flip}), block relMSE {:.4} (bound {max_block}), median ratio {:.3} ({median:?}), blue/red ratio {:.3} ({blue_red:?})",
-            m.relmse, m.flip, m.block_relmse, m.median_ratio, m.blue_red_ratio
+            "| {preset} | {:.4} | {:.4} | {:.4} | {:.3} | {:.3} | {:.3} | {} |",
+            m.relmse,
+            m.flip,
+            m.block_relmse,
+            m.mean_ratio,
+            m.median_ratio,
+            m.blue_red_ratio,
+            m.ground_ratio.map_or("-".to_string(), |g| format!("{g:.3}"))
         );
-        assert!(m.relmse <= max_relmse, "{preset}: relMSE {} above its measured {max_relmse}", m.relmse);
-        assert!(m.flip <= max_flip, "{preset}: FLIP {} above its measured {max_flip}", m.flip);
-        assert!(
-            m.block_relmse <= max_block,
-            "{preset}: block relMSE {} above its measured {max_block}",
-            m.block_relmse
-        );
-        assert!(
-            (median[0]..=median[1]).contains(&m.median_ratio),
-            "{preset}: cloud luminance ratio {} outside {median:?}",
-            m.median_ratio
-        );
-        assert!(
-            (blue_red[0]..=blue_red[1]).contains(&m.blue_red_ratio),
-            "{preset}: cloud blue/red ratio {} outside {blue_red:?}",
-            m.blue_red_ratio
-        );
+        let [max_relmse, max_flip, max_block] = b.max_error;
+        let checks = [
+            (m.relmse <= max_relmse, format!("relMSE {} above {max_relmse}", m.relmse)),
+            (m.flip <= max_flip, format!("FLIP {} above {max_flip}", m.flip)),
+            (m.block_relmse <= max_block, format!("block relMSE {} above {max_block}", m.block_relmse)),
+            (within(b.mean, m.mean_ratio), format!("mean cloud luminance ratio {} outside {:?}", m.mean_ratio, b.mean)),
+            (
+                within(b.median, m.median_ratio),
+                format!("median cloud luminance ratio {} outside {:?}", m.median_ratio, b.median),
+            ),
+            (
+                within(b.blue_red, m.blue_red_ratio),
+                format!("blue/red ratio {} outside {:?}", m.blue_red_ratio, b.blue_red),
+            ),
+            (
+                match (b.ground, m.ground_ratio) {
+                    (Some(range), Some(g)) => within(range, g),
+                    (None, None) => true,
+                    _ => false,
+                },
+                format!("ground luminance ratio {:?} outside {:?}", m.ground_ratio, b.ground),
+            ),
+        ];
+        failures.extend(checks.into_iter().filter(|(ok, _)| !ok).map(|(_, what)| format!("{preset}: {what}")));
     }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 #[test]
