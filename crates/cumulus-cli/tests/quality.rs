@@ -63,11 +63,11 @@ struct Bounds {
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.395 | 0.317 | 0.058 | 0.939 | 1.198 | 0.921 | 0.891 |
-/// | sunset | 0.320 | 0.393 | 0.094 | 0.935 | 0.979 | 0.927 | 0.826 |
-/// | overcast | 0.548 | 0.305 | 0.055 | 0.922 | 1.222 | 0.945 | 0.797 |
-/// | flythrough | 0.228 | 0.357 | 0.107 | 0.754 | 0.673 | 1.012 | - |
-/// | above | 0.189 | 0.251 | 0.042 | 0.912 | 1.051 | 1.021 | 0.680 |
+/// | default | 0.395 | 0.317 | 0.058 | 0.939 | 1.198 | 0.921 | 0.938 |
+/// | sunset | 0.320 | 0.393 | 0.094 | 0.935 | 0.979 | 0.927 | 0.789 |
+/// | overcast | 0.548 | 0.305 | 0.055 | 0.922 | 1.222 | 0.945 | 0.874 |
+/// | flythrough | 0.230 | 0.358 | 0.107 | 0.754 | 0.673 | 1.012 | - |
+/// | above | 0.199 | 0.251 | 0.042 | 0.915 | 1.050 | 1.019 | 0.811 |
 ///
 /// Per-pixel relMSE is mostly the references' own noise (rare sun paths at 128 spp), hence the
 /// block figure beside it.
@@ -78,7 +78,7 @@ const BOUNDS: &[Bounds] = &[
         mean: [0.86, 1.01],
         median: [1.10, 1.29],
         blue_red: [0.85, 1.00],
-        ground: Some([0.82, 0.96]),
+        ground: Some([0.86, 1.01]),
     },
     Bounds {
         preset: "sunset",
@@ -86,7 +86,7 @@ const BOUNDS: &[Bounds] = &[
         mean: [0.86, 1.01],
         median: [0.90, 1.06],
         blue_red: [0.85, 1.00],
-        ground: Some([0.76, 0.89]),
+        ground: Some([0.73, 0.85]),
     },
     Bounds {
         preset: "overcast",
@@ -94,7 +94,7 @@ const BOUNDS: &[Bounds] = &[
         mean: [0.85, 1.00],
         median: [1.12, 1.32],
         blue_red: [0.87, 1.02],
-        ground: Some([0.73, 0.86]),
+        ground: Some([0.80, 0.94]),
     },
     Bounds {
         preset: "flythrough",
@@ -106,11 +106,11 @@ const BOUNDS: &[Bounds] = &[
     },
     Bounds {
         preset: "above",
-        max_error: [0.21, 0.28, 0.051],
-        mean: [0.84, 0.98],
-        median: [0.97, 1.14],
+        max_error: [0.22, 0.28, 0.052],
+        mean: [0.84, 0.99],
+        median: [0.97, 1.13],
         blue_red: [0.94, 1.10],
-        ground: Some([0.63, 0.73]),
+        ground: Some([0.75, 0.88]),
     },
 ];
 

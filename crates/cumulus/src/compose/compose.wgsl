@@ -227,29 +227,25 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     }
 }
 
-// What the clouds do to the ground's light at world point p besides the direct sun's shadow:
-// x, the fraction of the clear sky's irradiance that diffuses through them; y, the sunlight they
-// transmit diffusely, per unit of the sun's illuminance (field::transport, the column along the
-// sun turned vertical).
-// Averaged over the column above p and six columns where rays 45 degrees from the zenith cross
-// the middle of the layer (weights of a cosine-weighted hemisphere), so a gap next to a cloud
-// gets its sky and the light the cloud's base sends down into it.
-fn clouds_over_ground(p: vec3<f32>, cos_sun: f32) -> vec2<f32> {
+// The fraction of the clear sky's irradiance that reaches the ground at world point p through
+// the clouds: the diffuse transmittance of the cloud column (field::transport, the column along
+// the sun turned vertical), averaged over the column above p and six columns where rays 45
+// degrees from the zenith cross the middle of the layer, so a gap next to a cloud lets its sky
+// through.
+fn sky_through_clouds(p: vec3<f32>, cos_sun: f32) -> f32 {
     if light.map_size == 0u {
-        return vec2<f32>(1.0, 0.0);
+        return 1.0;
     }
     let bounds = decode_bounds(light_bounds);
+    let k = 0.75 * (1.0 - light.mean_cosine) * max(cos_sun, MIN_SUN_SINE);
     let h = max(0.5 * (shafts.cloud_base_m + shafts.cloud_top_m) - p.y, 0.0);
-    let direct_sun = max(cos_sun, 0.0);
-    var sum = vec2<f32>(0.0);
+    var sum = 0.0;
     for (var i = 0; i < 7; i++) {
         let angle = f32(i) * (2.0 * PI / 6.0);
         let offset = select(vec3<f32>(cos(angle) * h, 0.0, sin(angle) * h), vec3<f32>(0.0), i == 6);
         let q = p + offset + vec3<f32>(0.0, h, 0.0);
         let weight = select(2.0 / 18.0, 1.0 / 3.0, i == 6);
-        let tau = cloud_column(light, bounds, shadow_map, q).y;
-        let through = ground_irradiance(tau, light.mean_cosine, cos_sun);
-        sum += weight * vec2<f32>(through.y, max(through.x - exp(-tau) * direct_sun, 0.0));
+        sum += weight / (1.0 + k * cloud_column(light, bounds, shadow_map, q).y);
     }
     return sum;
 }
@@ -274,9 +270,9 @@ fn sky_and_clouds(pixel: vec2<f32>, dir: vec3<f32>) -> vec3<f32> {
         let cos_sun = dot(normal, sun);
         let world = world_from_planet_km(pg);
         let column = cloud_column(light, decode_bounds(light_bounds), shadow_map, world);
-        let over = clouds_over_ground(world, cos_sun);
-        let sun_ground = column.x * max(cos_sun, 0.0) + over.y;
-        let irradiance = sun_transmittance(pg, sun) * sun_ground + sky_irradiance(pg, sun) * over.x;
+        let through = ground_irradiance(column.y, light.mean_cosine, cos_sun);
+        let sun_ground = column.x * max(cos_sun, 0.0) + max(through.x - exp(-column.y) * max(cos_sun, 0.0), 0.0);
+        let irradiance = sun_transmittance(pg, sun) * sun_ground + sky_irradiance(pg, sun) * sky_through_clouds(world, cos_sun);
         let ground = atmosphere.ground_albedo.xyz / PI * irradiance * e_sun;
         radiance += ground * transmittance_between(camera, pg);
     }
