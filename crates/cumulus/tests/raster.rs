@@ -124,3 +124,32 @@ fn the_ray_march_converges_to_the_lut_transmittance_of_a_particle() {
     assert!(fine < 0.01, "{fine}");
     assert!(fine < coarse);
 }
+
+#[test]
+fn ray_march_octaves_add_attenuated_scattering_and_keep_the_transmittance() {
+    let Some(ctx) = common::context() else { return };
+    let eye = Vec3::new(0.0, 300.0, 0.0);
+    let s = scene(&[]);
+    let p = sphere(eye + s.camera.forward() * 2500.0, 350.0, 0.6);
+    let march = |octaves: u32| {
+        let keys =
+            ["render.mode=\"raymarch\"", "render.raymarch_steps=64", &format!("render.raymarch_octaves={octaves}")];
+        render(&ctx, &scene(&keys), &[p])
+    };
+    let (single, three) = (march(1), march(3));
+    let (mut gain, mut n) = (0.0f64, 0);
+    for (a, b) in single.iter().zip(&three) {
+        assert_eq!(a[3], b[3], "the octaves change what is scattered, not the extinction");
+        if a[3] < 0.9 {
+            assert!(b[1] >= a[1], "an octave added light: {} < {}", b[1], a[1]);
+            gain += f64::from(b[1] / a[1].max(1e-6));
+            n += 1;
+        }
+    }
+    let gain = gain / f64::from(n.max(1));
+    eprintln!("three octaves over single scattering: {gain:.3} on {n} pixels");
+    assert!(n > 100);
+    // Octaves 2 and 3 add at most 0.5 + 0.25 of a single-scattering term each, with flatter
+    // lobes (so more where the droplets' peak points away), and the sky light is unchanged.
+    assert!(gain > 1.05 && gain < 4.0, "{gain}");
+}

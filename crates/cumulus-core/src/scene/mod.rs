@@ -227,6 +227,9 @@ pub struct Render {
     pub raymarch_steps: u32,
     /// Steps toward the sun at each view step in `raymarch` mode, in `SHADOW_STEPS`.
     pub shadow_steps: u32,
+    /// Scattering octaves the `raymarch` mode sums (Wrenninge's approximation of multiple
+    /// scattering), in `RAYMARCH_OCTAVES`; 1 is single scattering alone.
+    pub raymarch_octaves: u32,
     /// Clouds are rendered at 1/this of the image's resolution per side and upsampled with
     /// their depth: one of `CLOUD_SCALES`.
     pub cloud_scale: u32,
@@ -269,6 +272,7 @@ impl Default for Render {
             blend_segments: 2,
             raymarch_steps: 128,
             shadow_steps: 16,
+            raymarch_octaves: 3,
             cloud_scale: 2,
             occlusion: OcclusionMode::Tiling,
             light_shafts: true,

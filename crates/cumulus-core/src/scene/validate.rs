@@ -44,6 +44,7 @@ const EXPOSURE_EV100: Allowed = Allowed::closed(-10.0, 30.0, "EV100");
 const BLEND_SEGMENTS: Count = Count::integer(1, 4);
 const RAYMARCH_STEPS: Count = Count::integer(1, 4096);
 const SHADOW_STEPS: Count = Count::integer(1, 1024);
+const RAYMARCH_OCTAVES: Count = Count::integer(1, 8);
 /// The allowed cloud resolution divisors, in the order they are listed to users.
 const CLOUD_SCALES: [u32; 3] = [1, 2, 4];
 
@@ -165,6 +166,7 @@ impl Render {
         check_count("render.blend_segments", self.blend_segments, BLEND_SEGMENTS)?;
         check_count("render.raymarch_steps", self.raymarch_steps, RAYMARCH_STEPS)?;
         check_count("render.shadow_steps", self.shadow_steps, SHADOW_STEPS)?;
+        check_count("render.raymarch_octaves", self.raymarch_octaves, RAYMARCH_OCTAVES)?;
         if !CLOUD_SCALES.contains(&self.cloud_scale) {
             let (last, others) = CLOUD_SCALES.split_last().expect("at least one cloud scale");
             let others: Vec<String> = others.iter().map(u32::to_string).collect();

@@ -32,7 +32,7 @@ pub enum Blending {
     Alpha,
     /// The brute-force baseline: a ray march through the summed density field with a shadow
     /// march at every step (`raymarch.wgsl`).
-    Raymarch { view_steps: u32, shadow_steps: u32, shell_m: [f32; 2] },
+    Raymarch { view_steps: u32, shadow_steps: u32, octaves: u32, shell_m: [f32; 2] },
 }
 
 /// WGSL `RaymarchParams` (raymarch.wgsl).
@@ -42,11 +42,14 @@ pub struct RaymarchParams {
     pub view_steps: u32,
     pub shadow_steps: u32,
     pub density_model: u32,
-    pub _pad: u32,
+    /// Scattering octaves summed (1: single scattering alone).
+    pub octaves: u32,
     pub phase: [f32; 4],
     /// Altitudes (m) of the shell the particles lie in: the march covers the ray's part in it.
     pub shell_m: [f32; 2],
-    pub _pad2: [u32; 2],
+    /// The phase function's mean cosine (the octaves' lobes are Henyey–Greenstein with it).
+    pub mean_cosine: f32,
+    pub _pad: u32,
 }
 
 /// WGSL `RasterUniform` (raster_common.wgsl).
@@ -166,6 +169,7 @@ pub struct Rasterizer {
     raymarch_params: wgpu::Buffer,
     density_model: u32,
     phase: [f32; 4],
+    mean_cosine: f32,
     atmosphere_group: wgpu::BindGroup,
     raymarch_atmosphere_group: wgpu::BindGroup,
     targets: Option<Targets>,
@@ -234,6 +238,7 @@ impl Rasterizer {
             raymarch_params,
             density_model: cumulus_core::particle::density_model_index(luts.optical_depth.settings.density_model),
             phase: phase.gpu_params(),
+            mean_cosine: phase.mean_cosine() as f32,
             atmosphere_group,
             raymarch_atmosphere_group,
             targets: None,
@@ -391,15 +396,16 @@ impl Rasterizer {
             Blending::Volume(k) => k.clamp(1, MAX_PENDING),
             Blending::Alpha | Blending::Raymarch { .. } => 0,
         };
-        if let Blending::Raymarch { view_steps, shadow_steps, shell_m } = self.blending {
+        if let Blending::Raymarch { view_steps, shadow_steps, octaves, shell_m } = self.blending {
             let p = RaymarchParams {
                 view_steps,
                 shadow_steps,
                 density_model: self.density_model,
-                _pad: 0,
+                octaves,
                 phase: self.phase,
                 shell_m,
-                _pad2: [0; 2],
+                mean_cosine: self.mean_cosine,
+                _pad: 0,
             };
             queue.write_buffer(&self.raymarch_params, 0, bytemuck::bytes_of(&p));
         }
@@ -538,7 +544,7 @@ mod tests {
             &source("raymarch"),
             RaymarchParams,
             "RaymarchParams",
-            [view_steps, shadow_steps, density_model, _pad, phase, shell_m, _pad2,]
+            [view_steps, shadow_steps, density_model, octaves, phase, shell_m, mean_cosine, _pad,]
         );
     }
 }

@@ -1,10 +1,17 @@
 // The brute-force baseline (render.mode = "raymarch"): per pixel, a ray march through the same
 // summed density field the particles stand for (each particle's reference density, noise
 // included, times its density, morph and the layer's extinction), with a shadow march toward
-// the sun at every step, lit by the same sun and sky light, with the same phase function. It
-// computes single scattering plus sky ambient only: what precomputation must beat in speed, and
-// in multiple scattering. The view ray's particles come from the camera tile's list; a shadow
-// ray's from its light-space tile (the orthographic light view makes it one tile).
+// the sun at every step, lit by the same sun and sky light, with the same phase function: what
+// precomputation must beat in speed. Multiple scattering is what real-time ray marchers use
+// instead of it: Wrenninge's octaves (Wrenninge et al. 2013, "Oz: The Great and Volumetric";
+// Hillaire 2016, "Physically Based Sky, Atmosphere and Cloud Rendering in Frostbite", 5.3),
+// a sum over octaves i of b^i times single scattering with the sun's optical depth scaled by
+// a^i and the phase function's eccentricity by c^i (a = b = c = 1/2, which conserves energy);
+// one octave is single scattering alone. The sky light is a diffuse source (ambient). Steps
+// start at a per-pixel offset (interleaved gradient noise), so too few steps give noise
+// rather than bands, the same every frame. The view ray's particles come from the camera
+// tile's list; a shadow ray's from its light-space tile (the orthographic light view makes it
+// one tile).
 
 #import bindings
 #import functions
@@ -18,11 +25,41 @@ struct RaymarchParams {
     view_steps: u32,
     shadow_steps: u32,
     density_model: u32,
-    _pad: u32,
+    // Octaves summed (1: single scattering).
+    octaves: u32,
     phase: PhaseParams,
     // Altitudes (m) of the shell every particle lies in.
     shell_m: vec2f,
-    _pad2: vec2u,
+    // The phase function's mean cosine: the octaves past the first are Henyey-Greenstein lobes.
+    mean_cosine: f32,
+    _pad: u32,
+}
+
+// Wrenninge's octave factors: optical depth toward the sun, contribution, eccentricity.
+const OCTAVE_ATTENUATION: f32 = 0.5;
+const OCTAVE_CONTRIBUTION: f32 = 0.5;
+const OCTAVE_ECCENTRICITY: f32 = 0.5;
+
+// Sunlight scattered toward the eye per unit sun illuminance at optical depth tau toward the
+// sun, for the scattering-angle cosine cos_theta (phase_value: the phase function there).
+fn octave_scattering(tau: f32, cos_theta: f32, phase_value: f32) -> f32 {
+    var sum = exp(-tau) * phase_value;
+    var a = 1.0;
+    var b = 1.0;
+    var g = params.mean_cosine;
+    for (var i = 1u; i < params.octaves; i++) {
+        a *= OCTAVE_ATTENUATION;
+        b *= OCTAVE_CONTRIBUTION;
+        g *= OCTAVE_ECCENTRICITY;
+        sum += b * exp(-a * tau) * phase_henyey_greenstein(cos_theta, g);
+    }
+    return sum;
+}
+
+// Interleaved gradient noise (Jimenez 2014): a per-pixel offset in [0, 1).
+fn pixel_jitter(pixel: vec2u) -> f32 {
+    let p = vec2f(pixel);
+    return fract(52.9829189 * fract(dot(p, vec2f(0.06711056, 0.00583715))));
 }
 
 @group(1) @binding(15) var<uniform> light: LightUniform;
@@ -57,13 +94,15 @@ fn sun_optical_depth(x: vec3f, bounds: LightBounds) -> f32 {
         return 0.0;
     }
     let dt = t_max / f32(params.shadow_steps);
+    // Deep enough that the last octave's sunlight, exp(-a^(n-1) tau), is gone.
+    let tau_max = 10.0 / pow(OCTAVE_ATTENUATION, f32(params.octaves - 1u));
     var tau = 0.0;
     for (var s = 0u; s < params.shadow_steps; s++) {
         let p = x + light.toward_sun * (f32(s) + 0.5) * dt;
         for (var k = range.x; k < range.y; k++) {
             tau += particle_extinction(particles[light_values[k]], p) * dt;
         }
-        if tau > 10.0 {
+        if tau > tau_max {
             break;
         }
     }
@@ -129,7 +168,9 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_id) lid: vec
         let bounds = decode_bounds(light_bounds);
         let step = total / f32(params.view_steps);
         let toward_sun = frame.sun_direction.xyz;
-        let phase_value = phase(dot(dir, toward_sun), params.phase);
+        let cos_theta = dot(dir, toward_sun);
+        let phase_value = phase(cos_theta, params.phase);
+        let jitter = pixel_jitter(pixel);
         for (var i = 0; i < 2; i++) {
             let span = spans[i];
             if span.y <= span.x {
@@ -138,7 +179,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_id) lid: vec
             let n = max(u32(ceil((span.y - span.x) / step)), 1u);
             let dt = (span.y - span.x) / f32(n);
             for (var s = 0u; s < n && transmittance > 1e-4; s++) {
-                let t = span.x + (f32(s) + 0.5) * dt;
+                let t = span.x + (f32(s) + jitter) * dt;
                 let x = raster.eye + dir * t;
                 var sigma = 0.0;
                 for (var k = range.x; k < range.y; k++) {
@@ -148,9 +189,9 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_id) lid: vec
                     continue;
                 }
                 let km = planet_km_from_world(x);
-                let sun = sun_illuminance_at(km) * exp(-sun_optical_depth(x, bounds));
-                // Single scattering (albedo 1) plus the sky's light as a diffuse source.
-                let source = sun * phase_value + sky_ambient_at(km) / PI;
+                let scattered = octave_scattering(sun_optical_depth(x, bounds), cos_theta, phase_value);
+                // Scattered sunlight (albedo 1) plus the sky's light as a diffuse source.
+                let source = sun_illuminance_at(km) * scattered + sky_ambient_at(km) / PI;
                 let opacity = 1.0 - exp(-sigma * dt);
                 let w = transmittance * opacity;
                 colour += w * source;

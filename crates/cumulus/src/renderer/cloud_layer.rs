@@ -74,9 +74,12 @@ fn blending(render: &cumulus_core::scene::Render, shell_m: [f32; 2]) -> Blending
     match render.mode {
         BlendMode::Volume => Blending::Volume(render.blend_segments),
         BlendMode::Alpha => Blending::Alpha,
-        BlendMode::Raymarch => {
-            Blending::Raymarch { view_steps: render.raymarch_steps, shadow_steps: render.shadow_steps, shell_m }
-        }
+        BlendMode::Raymarch => Blending::Raymarch {
+            view_steps: render.raymarch_steps,
+            shadow_steps: render.shadow_steps,
+            octaves: render.raymarch_octaves,
+            shell_m,
+        },
     }
 }
 
