@@ -49,8 +49,9 @@ struct PresetReport {
     reference_seconds: f64,
     particles: usize,
     modes: Vec<ModeRow>,
-    /// Frame time of the ray march interpolated to the volume mode's relMSE, over the volume
-    /// mode's frame time; `None` if no step count tested reached that error.
+    /// Frame time of the ray march interpolated to the volume mode's block relMSE (per-pixel
+    /// relMSE is mostly the reference's own noise), over the volume mode's frame time; `None`
+    /// if no step count tested reached that error.
     speedup_at_matched_error: Option<f64>,
 }
 
@@ -79,10 +80,10 @@ fn mode_name(mode: BlendMode, steps: u32) -> String {
     }
 }
 
-/// The ray march's frame time where its relMSE equals `target`, interpolated in log–log between
+/// The ray march's frame time where its error equals `target`, interpolated in log–log between
 /// the two step counts that bracket it.
 fn time_at_error(rows: &[(f64, f64)], target: f64) -> Option<f64> {
-    // rows: (relmse, frame_ms) by increasing steps.
+    // rows: (error, frame_ms) by increasing steps.
     if let Some(first) = rows.first()
         && first.0 <= target
     {
@@ -155,8 +156,8 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         }
         let volume = &modes[0];
         let marches: Vec<(f64, f64)> =
-            modes.iter().filter(|m| m.mode.starts_with("raymarch")).map(|m| (m.metrics.relmse, m.frame_ms)).collect();
-        let speedup = time_at_error(&marches, volume.metrics.relmse).map(|t| t / volume.frame_ms);
+            modes.iter().filter(|m| m.mode.starts_with("raymarch")).map(|m| (m.block.relmse, m.frame_ms)).collect();
+        let speedup = time_at_error(&marches, volume.block.relmse).map(|t| t / volume.frame_ms);
         sheet_rows.push(images);
         sheet_rows.push(heats);
         report.presets.push(PresetReport {
@@ -248,7 +249,7 @@ fn markdown(r: &Report, opts: &Options) -> String {
             );
         }
     }
-    let _ = writeln!(md, "\n| preset | particles | reference s | ray march / volume frame time at volume's relMSE |");
+    let _ = writeln!(md, "\n| preset | particles | reference s | ray march / volume frame time at volume's block relMSE |");
     let _ = writeln!(md, "|---|---|---|---|");
     for p in &r.presets {
         let speed = p
