@@ -249,7 +249,8 @@ fn markdown(r: &Report, opts: &Options) -> String {
             );
         }
     }
-    let _ = writeln!(md, "\n| preset | particles | reference s | ray march / volume frame time at volume's block relMSE |");
+    let _ =
+        writeln!(md, "\n| preset | particles | reference s | ray march / volume frame time at volume's block relMSE |");
     let _ = writeln!(md, "|---|---|---|---|");
     for p in &r.presets {
         let speed = p

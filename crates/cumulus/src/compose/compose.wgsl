@@ -45,8 +45,15 @@ struct Shafts {
 // between the camera and `t_end_km` along `dir`, below the cloud base (where the light-space
 // map holds the whole field's transmittance toward the sun). Subtracted from the in-scatter
 // the sky-view and aerial-perspective LUTs give, which assumes no clouds.
+// The steps cover only the part of [0, t_end_km] below the cloud base, where shadows are.
 fn shadowed_inscatter(camera: vec3<f32>, dir: vec3<f32>, t_end_km: f32) -> vec3<f32> {
     if shafts.enabled == 0u || light.map_size == 0u || t_end_km <= 0.0 {
+        return vec3<f32>(0.0);
+    }
+    let below = below_cloud_base(camera, dir);
+    let t0 = max(below.x, 0.0);
+    let t1 = min(below.y, t_end_km);
+    if t1 <= t0 {
         return vec3<f32>(0.0);
     }
     let bounds = decode_bounds(light_bounds);
@@ -54,11 +61,11 @@ fn shadowed_inscatter(camera: vec3<f32>, dir: vec3<f32>, t_end_km: f32) -> vec3<
     let cos_theta = dot(dir, sun);
     let phase_r = rayleigh_phase(cos_theta);
     let phase_m = mie_phase(cos_theta, atmosphere.mie_g);
-    let dt = t_end_km / f32(shafts.steps);
-    var transmittance = vec3<f32>(1.0);
+    let dt = (t1 - t0) / f32(shafts.steps);
+    var transmittance = transmittance_between(camera, camera + dir * t0);
     var removed = vec3<f32>(0.0);
     for (var k = 0u; k < shafts.steps; k++) {
-        let p = camera + dir * ((f32(k) + 0.5) * dt);
+        let p = camera + dir * (t0 + (f32(k) + 0.5) * dt);
         let r = length(p);
         let h_km = r - atmosphere.bottom_radius;
         let m = medium_at(h_km);
@@ -74,6 +81,23 @@ fn shadowed_inscatter(camera: vec3<f32>, dir: vec3<f32>, t_end_km: f32) -> vec3<
         transmittance *= exp(-m.extinction * dt);
     }
     return removed * frame.sun_illuminance.xyz;
+}
+
+// Where the ray from `camera` (planet km) along `dir` is below the cloud base: [near, far] km,
+// empty (near > far) when it never is. The stable roots of t^2 + 2bt + c, with c formed from the
+// height difference so that it keeps its precision at the planet's radius.
+fn below_cloud_base(camera: vec3<f32>, dir: vec3<f32>) -> vec2<f32> {
+    let radius = atmosphere.bottom_radius + shafts.cloud_base_m / 1000.0;
+    let r = length(camera);
+    let b = dot(camera, dir);
+    let c = (r - radius) * (r + radius);
+    let disc = b * b - c;
+    if disc <= 0.0 {
+        return vec2<f32>(1.0, -1.0);
+    }
+    let q = -(b + select(-1.0, 1.0, b >= 0.0) * sqrt(disc));
+    let roots = vec2<f32>(q, c / q);
+    return vec2<f32>(min(roots.x, roots.y), max(roots.x, roots.y));
 }
 
 // Farthest light shafts are marched, km.

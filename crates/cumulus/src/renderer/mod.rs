@@ -49,8 +49,10 @@ pub const LINEAR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 /// for the timer's query set (two timestamps each; WebGPU allows 4096 queries).
 pub const MAX_PASSES: u32 = 256;
 
-/// Steps of the light-shaft march per pixel.
-const SHAFT_STEPS: u32 = 24;
+/// Steps of the light-shaft march per pixel, over the part of the ray below the cloud base: 12
+/// there match 24 over the whole ray (FLIP 0.007 and 0.006 against 512 steps on the default
+/// and sunset views at 640x360, against 0.007 and 0.011).
+const SHAFT_STEPS: u32 = 12;
 
 /// The per-frame input as last uploaded.
 struct FrameInput {
