@@ -228,16 +228,16 @@ fn seed_statistics(frame: &Frame, spp: u32, seeds: u64) -> (f64, f64, f64, f64, 
     (mean, stderr, variance, max, seconds)
 }
 
-/// A dense cloud against a sun just behind it (the droplets' phase function, the sun disk),
-/// where plain next-event estimation has a heavy tail: multiple importance sampling of the disk
-/// and the continuation gives the same mean and no more variance (measured 4.6 against 5.3:
-/// the aureole, which neither samples, holds most of it).
+/// A dense cloud against a sun just behind it (the droplets' phase function, the sun disk).
+fn backlit(sun_sampling: SunSampling) -> Frame {
+    Frame { sun_sampling, ..frame(0.05, Vec3::new(0.05, 0.03, 1.0), Sky::Black, PhaseFunction::hg_draine(20.0)) }
+}
+
+/// The backlit cloud, where plain next-event estimation has a heavy tail: multiple importance
+/// sampling of the disk and the continuation gives the same mean and no more variance (measured
+/// 4.6 against 5.3: the aureole, which neither samples, holds most of it).
 #[test]
 fn sun_mis_agrees_with_next_event_estimation_in_mean_with_no_more_variance() {
-    let backlit = |sun_sampling| Frame {
-        sun_sampling,
-        ..frame(0.05, Vec3::new(0.05, 0.03, 1.0), Sky::Black, PhaseFunction::hg_draine(20.0))
-    };
     let (spp, seeds) = (16, 8);
     let (nee_mean, nee_err, nee_var, nee_max, nee_s) = seed_statistics(&backlit(SunSampling::NextEvent), spp, seeds);
     let (mis_mean, mis_err, mis_var, mis_max, mis_s) = seed_statistics(&backlit(SunSampling::Mis), spp, seeds);
@@ -256,14 +256,10 @@ fn sun_mis_agrees_with_next_event_estimation_in_mean_with_no_more_variance() {
     assert!(mis_var <= nee_var, "variance {mis_var} with MIS, {nee_var} without");
 }
 
-/// The same backlit cloud: drawing a tenth of the continuations about the sun (the aureole)
+/// The backlit cloud: drawing a tenth of the continuations about the sun (the aureole)
 /// gives the same mean as MIS of the disk alone, with less variance between seeds.
 #[test]
 fn aureole_sampling_agrees_with_sun_mis_in_mean_with_less_variance() {
-    let backlit = |sun_sampling| Frame {
-        sun_sampling,
-        ..frame(0.05, Vec3::new(0.05, 0.03, 1.0), Sky::Black, PhaseFunction::hg_draine(20.0))
-    };
     let (spp, seeds) = (64, 8);
     let (mis_mean, mis_err, mis_var, mis_max, _) = seed_statistics(&backlit(SunSampling::Mis), spp, seeds);
     let (aur_mean, aur_err, aur_var, aur_max, _) = seed_statistics(&backlit(SunSampling::Aureole), spp, seeds);
