@@ -72,6 +72,23 @@ fn world_from_planet_km(p_km: vec3<f32>) -> vec3<f32> {
     return (p_km - vec3<f32>(0.0, atmosphere.bottom_radius, 0.0)) * 1000.0;
 }
 
+// Where the ray from `origin` (relative to the planet's centre, any unit) along unit `dir` is
+// inside the sphere of `radius` about the centre (the same unit): [near, far], empty when
+// near > far. The stable roots of t^2 + 2bt + c, with c formed as a product of the height
+// difference so that it keeps its precision at the planet's radius.
+fn ball_interval(origin: vec3<f32>, dir: vec3<f32>, radius: f32) -> vec2<f32> {
+    let r = length(origin);
+    let b = dot(origin, dir);
+    let c = (r - radius) * (r + radius);
+    let disc = b * b - c;
+    if disc <= 0.0 {
+        return vec2<f32>(1.0, -1.0);
+    }
+    let q = -(b + select(-1.0, 1.0, b >= 0.0) * sqrt(disc));
+    let roots = vec2<f32>(q, c / q);
+    return vec2<f32>(min(roots.x, roots.y), max(roots.x, roots.y));
+}
+
 // Distance to the ground along a ray from `origin` (km, planet-centred), metres; `miss` when
 // the ray does not reach it.
 fn ground_distance_m(origin: vec3<f32>, dir: vec3<f32>, miss: f32) -> f32 {

@@ -50,7 +50,7 @@ fn shadowed_inscatter(camera: vec3<f32>, dir: vec3<f32>, t_end_km: f32) -> vec3<
     if shafts.enabled == 0u || light.map_size == 0u || t_end_km <= 0.0 {
         return vec3<f32>(0.0);
     }
-    let below = below_cloud_base(camera, dir);
+    let below = ball_interval(camera, dir, atmosphere.bottom_radius + shafts.cloud_base_m / 1000.0);
     let t0 = max(below.x, 0.0);
     let t1 = min(below.y, t_end_km);
     if t1 <= t0 {
@@ -81,23 +81,6 @@ fn shadowed_inscatter(camera: vec3<f32>, dir: vec3<f32>, t_end_km: f32) -> vec3<
         transmittance *= exp(-m.extinction * dt);
     }
     return removed * frame.sun_illuminance.xyz;
-}
-
-// Where the ray from `camera` (planet km) along `dir` is below the cloud base: [near, far] km,
-// empty (near > far) when it never is. The stable roots of t^2 + 2bt + c, with c formed from the
-// height difference so that it keeps its precision at the planet's radius.
-fn below_cloud_base(camera: vec3<f32>, dir: vec3<f32>) -> vec2<f32> {
-    let radius = atmosphere.bottom_radius + shafts.cloud_base_m / 1000.0;
-    let r = length(camera);
-    let b = dot(camera, dir);
-    let c = (r - radius) * (r + radius);
-    let disc = b * b - c;
-    if disc <= 0.0 {
-        return vec2<f32>(1.0, -1.0);
-    }
-    let q = -(b + select(-1.0, 1.0, b >= 0.0) * sqrt(disc));
-    let roots = vec2<f32>(q, c / q);
-    return vec2<f32>(min(roots.x, roots.y), max(roots.x, roots.y));
 }
 
 // Farthest light shafts are marched, km.

@@ -110,21 +110,10 @@ fn sun_optical_depth(x: vec3f, bounds: LightBounds) -> f32 {
 }
 
 // Where the ray from `eye` (world m) along `dir` is inside the ball of altitude `h` (m) over
-// the planet: [near, far], empty when near > far. The stable roots of t² + 2bt + c: c is formed
-// as a product of the height difference so that it keeps its precision at the planet's radius.
-fn ball_interval(eye: vec3f, dir: vec3f, h: f32) -> vec2f {
-    let radius = atmosphere.bottom_radius * 1000.0 + h;
-    let o = eye + vec3f(0.0, atmosphere.bottom_radius * 1000.0, 0.0);
-    let r = length(o);
-    let b = dot(o, dir);
-    let c = (r - radius) * (r + radius);
-    let disc = b * b - c;
-    if disc <= 0.0 {
-        return vec2f(1.0, -1.0);
-    }
-    let q = -(b + select(-1.0, 1.0, b >= 0.0) * sqrt(disc));
-    let roots = vec2f(q, c / q);
-    return vec2f(min(roots.x, roots.y), max(roots.x, roots.y));
+// the planet: [near, far], empty when near > far.
+fn altitude_interval(eye: vec3f, dir: vec3f, h: f32) -> vec2f {
+    let bottom_m = atmosphere.bottom_radius * 1000.0;
+    return ball_interval(eye + vec3f(0.0, bottom_m, 0.0), dir, bottom_m + h);
 }
 
 @compute @workgroup_size(16, 16)
@@ -153,8 +142,8 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_id) lid: vec
     var weight_sum = 0.0;
     // The march covers the ray's part inside the particles' shell (at most two intervals: the
     // outer ball less the inner one), within the tile's particles, at one step length.
-    let outer = ball_interval(raster.eye, dir, params.shell_m.y);
-    let inner = ball_interval(raster.eye, dir, params.shell_m.x);
+    let outer = altitude_interval(raster.eye, dir, params.shell_m.y);
+    let inner = altitude_interval(raster.eye, dir, params.shell_m.x);
     var spans = array<vec2f, 2>(vec2f(outer.x, outer.y), vec2f(1.0, -1.0));
     if inner.x <= inner.y {
         spans = array<vec2f, 2>(vec2f(outer.x, min(outer.y, inner.x)), vec2f(max(outer.x, inner.y), outer.y));
