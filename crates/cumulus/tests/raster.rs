@@ -30,6 +30,12 @@ fn sphere(c: Vec3, r: f32, density: f32) -> Particle {
     Particle::sphere(c, r, density)
 }
 
+/// A 350 m sphere 2.5 km ahead of the test camera (moved by `offset`).
+fn sphere_ahead(offset: Vec3, density: f32) -> Particle {
+    let eye = Vec3::new(0.0, 300.0, 0.0);
+    sphere(eye + scene(&[]).camera.forward() * 2500.0 + offset, 350.0, density)
+}
+
 /// Cloud radiance + transmittance per pixel.
 fn render(ctx: &GpuContext, scene: &Scene, particles: &[Particle]) -> Vec<[f32; 4]> {
     let mut r = Renderer::new(&ctx.device);
@@ -61,9 +67,7 @@ fn one_particle_in_view_is_opaque_at_its_centre_and_lit() {
 #[test]
 fn one_isolated_particle_is_the_same_in_volume_and_alpha_modes() {
     let Some(ctx) = common::context() else { return };
-    let eye = Vec3::new(0.0, 300.0, 0.0);
-    let s = scene(&[]);
-    let p = sphere(eye + s.camera.forward() * 2500.0 + Vec3::new(150.0, 80.0, 0.0), 350.0, 0.7);
+    let p = sphere_ahead(Vec3::new(150.0, 80.0, 0.0), 0.7);
     let volume = render(&ctx, &scene(&["render.mode=\"volume\""]), &[p]);
     let alpha = render(&ctx, &scene(&["render.mode=\"alpha\""]), &[p]);
     let covered = volume.iter().filter(|v| v[3] < 1.0).count();
@@ -97,9 +101,7 @@ fn a_camera_inside_a_cloud_sees_no_holes_nan_or_inf() {
 #[test]
 fn the_ray_march_converges_to_the_lut_transmittance_of_a_particle() {
     let Some(ctx) = common::context() else { return };
-    let eye = Vec3::new(0.0, 300.0, 0.0);
-    let s = scene(&[]);
-    let p = sphere(eye + s.camera.forward() * 2500.0, 350.0, 0.3);
+    let p = sphere_ahead(Vec3::ZERO, 0.3);
     let volume = render(&ctx, &scene(&["render.mode=\"volume\""]), &[p]);
     let error = |steps: u32| {
         let marched = render(
@@ -128,9 +130,7 @@ fn the_ray_march_converges_to_the_lut_transmittance_of_a_particle() {
 #[test]
 fn ray_march_octaves_add_attenuated_scattering_and_keep_the_transmittance() {
     let Some(ctx) = common::context() else { return };
-    let eye = Vec3::new(0.0, 300.0, 0.0);
-    let s = scene(&[]);
-    let p = sphere(eye + s.camera.forward() * 2500.0, 350.0, 0.6);
+    let p = sphere_ahead(Vec3::ZERO, 0.6);
     let march = |octaves: u32| {
         let keys =
             ["render.mode=\"raymarch\"", "render.raymarch_steps=64", &format!("render.raymarch_octaves={octaves}")];
