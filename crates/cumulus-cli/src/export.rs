@@ -6,6 +6,7 @@ use crate::SceneArgs;
 use anyhow::{Context, bail};
 use cumulus_core::Scene;
 use cumulus_core::field::density::{Bounds, encode_mitsuba_vol, voxelise};
+use cumulus_core::field::statistics::FieldStatistics;
 use cumulus_core::field::{FieldParams, Lattice, Particle};
 use cumulus_core::noise::NoiseVolume;
 use glam::Vec3;
@@ -21,6 +22,8 @@ pub struct Options<'a> {
     pub top_view_size: u32,
     /// Ground width of the top view, metres (default: the whole field).
     pub top_view_extent: Option<f32>,
+    pub stats: Option<&'a Path>,
+    pub stats_columns: u32,
 }
 
 /// Largest voxel count of `--volume` (4 GiB of f32 would not be a sensible export).
@@ -78,18 +81,30 @@ struct Export<'a> {
 
 pub fn run(args: &SceneArgs, opts: &Options<'_>) -> anyhow::Result<()> {
     let (scene, size) = args.load()?;
-    if opts.particles.is_none() && opts.volume.is_none() && opts.top_view.is_none() {
-        bail!("nothing to export: give --particles FILE.json, --volume FILE.vol and/or --top-view FILE.png");
+    if opts.particles.is_none() && opts.volume.is_none() && opts.top_view.is_none() && opts.stats.is_none() {
+        bail!(
+            "nothing to export: give --particles FILE.json, --volume FILE.vol, --top-view FILE.png and/or --stats FILE.json"
+        );
     }
     if let Some(path) = opts.top_view {
         crate::output::ImageFormat::of(path, "--top-view", &[crate::output::ImageFormat::Png])?;
     }
-    let outputs: Vec<(&str, &std::path::Path)> =
-        [("--particles", opts.particles), ("--volume", opts.volume), ("--top-view", opts.top_view)]
-            .into_iter()
-            .filter_map(|(o, p)| Some((o, p?)))
-            .collect();
+    let outputs: Vec<(&str, &std::path::Path)> = [
+        ("--particles", opts.particles),
+        ("--volume", opts.volume),
+        ("--top-view", opts.top_view),
+        ("--stats", opts.stats),
+    ]
+    .into_iter()
+    .filter_map(|(o, p)| Some((o, p?)))
+    .collect();
     crate::output::check_outputs(&outputs)?;
+    if let Some(path) = opts.stats {
+        write_statistics(&scene, opts.stats_columns as usize, path)?;
+        if opts.particles.is_none() && opts.volume.is_none() && opts.top_view.is_none() {
+            return Ok(());
+        }
+    }
     let ctx = cumulus::gpu::GpuContext::new()?;
     let (particles, visible, params) =
         cumulus::field::generate_frame(&ctx, &scene, size).context("generating the cloud field failed")?;
@@ -168,6 +183,31 @@ pub fn run(args: &SceneArgs, opts: &Options<'_>) -> anyhow::Result<()> {
         crate::output::write_png(path, [n, n], &pixels)?;
         eprintln!("wrote {} (top view, {:.1} km across)", path.display(), width / 1000.0);
     }
+    Ok(())
+}
+
+/// `--stats`: measure the field (CPU, every particle over the innermost ring), print the figures
+/// and write them with the spectrum as JSON.
+fn write_statistics(scene: &Scene, columns: usize, path: &Path) -> anyhow::Result<()> {
+    let stats = FieldStatistics::of_scene(scene, columns).context("measuring the cloud field failed")?;
+    let show = |v: Option<f32>| v.map_or_else(|| "n/a".to_owned(), |v| format!("{v:.2}"));
+    eprintln!(
+        "field statistics over {:.1} km ({} columns of {:.1} m, {} particles):",
+        stats.extent_m / 1000.0,
+        stats.columns,
+        stats.extent_m / stats.columns as f32,
+        stats.particles
+    );
+    eprintln!("  optical-depth spectrum slope,   50-400 m: {}", show(stats.small_scale_slope));
+    eprintln!("  optical-depth spectrum slope, 1.5-6 km:   {}", show(stats.large_scale_slope));
+    eprintln!(
+        "  area-perimeter dimension (tau > 1):       {} over {} clouds",
+        show(stats.area_perimeter_dimension),
+        stats.clouds_counted
+    );
+    eprintln!("  cover (tau > 1) {:.3}, mean tau {:.2}", stats.cover, stats.mean_tau);
+    crate::output::write_bytes(path, &serde_json::to_vec_pretty(&stats)?)?;
+    eprintln!("wrote {}", path.display());
     Ok(())
 }
 

@@ -132,6 +132,14 @@ enum Command {
         /// Ground width of the top view, metres (default: the whole field).
         #[arg(long, value_name = "METRES", value_parser = parse_extent)]
         top_view_extent: Option<f32>,
+        /// Structure statistics of the field around the camera as JSON (also printed): slopes of
+        /// the optical-depth power spectrum at 50-400 m and 1.5-6 km, area-perimeter dimension.
+        #[arg(long, value_name = "FILE")]
+        stats: Option<PathBuf>,
+        /// Columns per side of the statistics grid (over the innermost ring: 12.5 m columns for
+        /// the default scene at 1024).
+        #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(64..=4096))]
+        stats_columns: u32,
     },
     /// Path-trace the ground truth of the same frame `render` draws (CPU, all scattering
     /// orders): OpenEXR with linear radiance and the clouds' opacity (A), plus a JSON sidecar.
@@ -279,20 +287,31 @@ fn main() -> ExitCode {
             &scene,
             &precompute::Options { quality, out: out.as_deref(), preview: preview.as_deref(), verify, json },
         ),
-        Command::Export { scene, particles, volume, bounds, res, top_view, top_view_size, top_view_extent } => {
-            export::run(
-                &scene,
-                &export::Options {
-                    particles: particles.as_deref(),
-                    volume: volume.as_deref(),
-                    bounds,
-                    res,
-                    top_view: top_view.as_deref(),
-                    top_view_size,
-                    top_view_extent,
-                },
-            )
-        }
+        Command::Export {
+            scene,
+            particles,
+            volume,
+            bounds,
+            res,
+            top_view,
+            top_view_size,
+            top_view_extent,
+            stats,
+            stats_columns,
+        } => export::run(
+            &scene,
+            &export::Options {
+                particles: particles.as_deref(),
+                volume: volume.as_deref(),
+                bounds,
+                res,
+                top_view: top_view.as_deref(),
+                top_view_size,
+                top_view_extent,
+                stats: stats.as_deref(),
+                stats_columns,
+            },
+        ),
         Command::Reference { scene, spp, seed, output, png, pass_spp } => reference::run(
             &scene,
             &reference::Options {

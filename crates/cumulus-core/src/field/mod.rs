@@ -8,6 +8,7 @@ pub mod density;
 pub mod generate;
 pub mod lattice;
 pub mod occlusion;
+pub mod statistics;
 pub mod transport;
 
 pub use coverage::{CoverageMaps, Map2, WeatherMapError};
