@@ -33,6 +33,17 @@ pub const PYROCLASTIC_FRACTAL: FractalParams = FractalParams { frequency: 0.15, 
 pub const PYROCLASTIC_AMPLITUDE: f32 = 0.35;
 /// Model 2's undisplaced sphere radius (method.md §1).
 pub const PYROCLASTIC_RADIUS: f32 = 0.8;
+/// Model 3, billowed: N(p; 0.07, 6, 0.8) in 3D (not on the direction, as the pyroclastic model),
+/// so the surface folds over itself: lobes of about the particle's radius down to billows of a
+/// tenth of it.
+pub const BILLOWED_FRACTAL: FractalParams = FractalParams { frequency: 0.07, octaves: 6, gain: 0.8 };
+/// Model 3's displacement per unit of noise.
+pub const BILLOWED_AMPLITUDE: f32 = 0.8;
+/// Model 3's undisplaced radius.
+pub const BILLOWED_RADIUS: f32 = 0.7;
+/// Model 3's edge width: density ramps from 0 to 1 over this much displaced radius, so the
+/// surface stays smooth at the optical-depth LUT's resolution.
+pub const BILLOWED_EDGE: f32 = 0.1;
 /// Density above which a chord sample counts as the first matter (CS `PrecomputeOpticalDepthPS`).
 pub const FIRST_MATTER_DENSITY: f32 = 0.05;
 /// Below this squared distance from the y axis an entry point is taken to be at a pole, where the
@@ -53,7 +64,9 @@ pub fn metaball_falloff(r: f32) -> f32 {
 /// Density of the reference particle at `p` (unit-sphere space), in [0, 1] (method.md §1):
 /// - falloff + noise: sat(M + √M·N(p; 0.15, 4, 0.7));
 /// - thresholded: [M + √M·N(p; 0.10, 4, 0.8) > 0.1];
-/// - pyroclastic: [|p| + 0.35·N(p/|p|; 0.15, 4, 0.8) < 0.8].
+/// - pyroclastic: [|p| + 0.35·N(p/|p|; 0.15, 4, 0.8) < 0.8];
+/// - billowed (this project's): sat((0.7 − |p| − 0.8·N(p; 0.07, 6, 0.8)) / 0.1 + 0.5) inside the
+///   unit ball.
 ///
 /// The noise is sampled at p itself in every model, as in the CS sample's precompute (method.md
 /// notes GP6 samples model 0 at p + 0.5: a fixed offset only picks another window of the same
@@ -78,6 +91,10 @@ pub fn density(model: DensityModel, p: Vec3, noise: &NoiseVolume) -> f32 {
             }
             indicator(r + PYROCLASTIC_AMPLITUDE * fractal(p / r, PYROCLASTIC_FRACTAL) < PYROCLASTIC_RADIUS)
         }
+        DensityModel::Billowed => {
+            let surface = r + BILLOWED_AMPLITUDE * fractal(p, BILLOWED_FRACTAL);
+            ((BILLOWED_RADIUS - surface) / BILLOWED_EDGE + 0.5).clamp(0.0, 1.0) * indicator(r < 1.0)
+        }
     }
 }
 
@@ -93,6 +110,7 @@ pub fn density_model_index(model: DensityModel) -> u32 {
         DensityModel::FalloffNoise => 0,
         DensityModel::Thresholded => 1,
         DensityModel::Pyroclastic => 2,
+        DensityModel::Billowed => 3,
     }
 }
 
@@ -219,8 +237,7 @@ pub fn chord_length(origin: Vec3, dir: Vec3) -> f32 {
 mod tests {
     use super::*;
 
-    const MODELS: [DensityModel; 3] =
-        [DensityModel::FalloffNoise, DensityModel::Thresholded, DensityModel::Pyroclastic];
+    const MODELS: [DensityModel; 4] = DensityModel::ALL;
 
     fn wrapped(a: f32, b: f32) -> f32 {
         let d = (a - b).rem_euclid(1.0);

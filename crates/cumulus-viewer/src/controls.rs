@@ -141,7 +141,7 @@ pub fn panel(
             ui.add(Slider::new(&mut c.wind_toward_deg, 0.0..=360.0).text("wind toward °"));
             ui.add(Slider::new(&mut c.evolution_speed, 0.0..=10.0).text("evolution speed"));
             ComboBox::from_label("density model").selected_text(format!("{:?}", c.density_model)).show_ui(ui, |ui| {
-                for m in [DensityModel::FalloffNoise, DensityModel::Thresholded, DensityModel::Pyroclastic] {
+                for m in DensityModel::ALL {
                     ui.selectable_value(&mut c.density_model, m, format!("{m:?}"));
                 }
             });

@@ -21,7 +21,7 @@ use std::time::Instant;
 mod common;
 use common::context;
 
-const MODELS: [DensityModel; 3] = [DensityModel::FalloffNoise, DensityModel::Thresholded, DensityModel::Pyroclastic];
+const MODELS: [DensityModel; 4] = DensityModel::ALL;
 /// Rays per density model in the lookup test.
 const LOOKUP_RAYS: usize = 256;
 /// Midpoint samples of the CPU reference chords: the 64-sample quadrature error is 1–10% of the
@@ -310,7 +310,7 @@ fn gpu_noise_and_densities_equal_the_cpu_twins() {
         particle_density(noise, noise_sampler, DENSITY_FALLOFF_NOISE, q),
         particle_density(noise, noise_sampler, DENSITY_THRESHOLDED, q),
         particle_density(noise, noise_sampler, DENSITY_PYROCLASTIC, q),
-        0.0);";
+        particle_density(noise, noise_sampler, DENSITY_BILLOWED, q));";
     let out = run_probe(&ctx, &od, body, count, &inputs, 2 * count);
 
     // Measured on lavapipe: 5.3e-3 = 1.4/255 for the noise (lavapipe filters R8Unorm in 8-bit
@@ -320,6 +320,7 @@ fn gpu_noise_and_densities_equal_the_cpu_twins() {
     const DENSITY_TOLERANCE: f32 = 7e-3;
     const MAX_FLIPS: usize = 5;
     let (mut worst_sample, mut worst_density, mut flips) = (0.0_f32, 0.0_f32, 0);
+    let mut worst_billowed = 0.0_f32;
     for i in 0..count {
         let p = inputs[2 * i].truncate();
         worst_sample = worst_sample.max((a.sample_trilinear(p) - out[2 * i].x).abs());
@@ -328,11 +329,16 @@ fn gpu_noise_and_densities_equal_the_cpu_twins() {
         worst_density = worst_density.max((density(DensityModel::FalloffNoise, q, &a) - gpu.x).abs());
         flips += usize::from(density(DensityModel::Thresholded, q, &a) != gpu.y);
         flips += usize::from(density(DensityModel::Pyroclastic, q, &a) != gpu.z);
+        worst_billowed = worst_billowed.max((density(DensityModel::Billowed, q, &a) - gpu.w).abs());
     }
     println!(
         "noise GPU vs CPU: sample {worst_sample:.2e}, density {worst_density:.2e} (max abs), binary flips {flips} of {}",
         2 * count
     );
+    println!("billowed density GPU vs CPU: {worst_billowed:.2e} (max abs)");
+    // The billowed density is the noise error times its slope: 0.8 displacement over a 0.1 edge
+    // and six octaves of 8-bit-filtered fetches. Measured 6.1e-2.
+    assert!(worst_billowed <= 0.075, "billowed density differs by {worst_billowed}");
     assert!(worst_sample <= SAMPLE_TOLERANCE && worst_density <= DENSITY_TOLERANCE);
     // A binary density flips only where the CPU and GPU fetches straddle the threshold.
     assert!(flips <= MAX_FLIPS, "{flips} binary density samples differ");
@@ -347,9 +353,10 @@ fn gpu_lookups_match_direct_integration() {
     let _lock = GPU.lock().unwrap_or_else(|e| e.into_inner());
     let Some(ctx) = context() else { return };
     // Mean and max |Δρ̄| of the lookup over the rays, measured on lavapipe at the default settings
-    // (seed 1), asserted with a margin of about 20%: falloff + noise, thresholded, pyroclastic.
-    // Measured: 0.0028 / 0.029, 0.0163 / 0.116, 0.0423 / 0.650 (mean / max).
-    let bounds = [(0.0034, 0.035), (0.020, 0.14), (0.051, 0.78)];
+    // (seed 1), asserted with a margin of about 20%: falloff + noise, thresholded, pyroclastic,
+    // billowed. Measured: 0.0028 / 0.029, 0.0163 / 0.116, 0.0423 / 0.650, 0.0330 / 0.293 (mean /
+    // max; the billowed model's six octaves reach below the LUT's texel spacing).
+    let bounds = [(0.0034, 0.035), (0.020, 0.14), (0.051, 0.78), (0.040, 0.35)];
     for (model, (mean_bound, max_bound)) in MODELS.into_iter().zip(bounds) {
         let settings = OpticalDepthSettings { density_model: model, ..Default::default() };
         let od = precomputed_lut(&ctx, &settings);

@@ -8,17 +8,18 @@
 //!   at up to 4×4 sub-samples of the cell, so coarse rings see their cells' cloudy fraction
 //!   rather than one aliased sample: the peak sets the column, the mean/peak ratio the
 //!   particle's footprint (area-preserving), the centroid its position;
-//! - the column's height in layers is peak · L; layer l is present by sat(peak·L − l), which
-//!   sets the particle's density (times 3D shape noise) and size;
+//! - the column's height in layers rises from the cloud's edge to its middle as the type's
+//!   [`ShapeProfile`] says; layer l is present by sat(column − l), which sets the particle's
+//!   density (times 3D shape noise) and size; base particles rest, flattened, on the base;
 //! - size, jitter and rotation about the local vertical (the random azimuth of the
 //!   optical-depth lookup) come from a hash of the world cell, layer and seed.
 
 use super::coverage::{CoverageMaps, DETAIL_PERIOD_M, WEATHER_AMPLITUDE, WEATHER_PERIOD_M, pcg_hash, unit};
 use super::lattice::Lattice;
 use crate::noise::NoiseVolume;
-use crate::scene::{Clouds, Scene};
+use crate::scene::{CloudType, Clouds, Scene};
 use bytemuck::{Pod, Zeroable};
-use glam::{Quat, Vec2, Vec3, Vec4};
+use glam::{IVec2, Quat, Vec2, Vec3, Vec4};
 
 /// Ground period of the 3D shape and evolution noise, metres (the noise volume tiles).
 pub const SHAPE_PERIOD_M: f32 = 8_000.0;
@@ -29,9 +30,7 @@ pub const COVER_SOFTNESS: f32 = 0.15;
 pub const EVOLUTION_AMPLITUDE: f32 = 0.3;
 /// Seconds for the evolution noise to move one lattice cell (a new pattern) at speed 1.
 pub const EVOLUTION_PERIOD_S: f64 = 600.0;
-/// Horizontal semi-axis of a full-size particle, in cell sizes: neighbours overlap.
-pub const HORIZONTAL_SPREAD: f32 = 0.75;
-/// Vertical semi-axis of a full-size particle, in layer heights.
+/// Vertical semi-axis of a full-size particle above the base layer, in layer heights.
 pub const VERTICAL_SPREAD: f32 = 0.75;
 /// Horizontal jitter of particle centres, in cell sizes.
 pub const JITTER: f32 = 0.5;
@@ -41,6 +40,51 @@ pub const MIN_AREA: f32 = 0.1;
 pub const MIN_DENSITY: f32 = 1e-3;
 /// Flag bit: the particle's bounding sphere meets the camera frustum.
 pub const FLAG_VISIBLE: u32 = 1;
+
+/// The anatomy of one cloud type (`clouds.type`): how a cell's particles stack into a cumulus.
+///
+/// A cell's cover comes from its excess e = local cover − detail value (see [`FieldParams`]):
+/// cloud where e > 0, cover c = sat(e / `COVER_SOFTNESS`). The column then rises to
+/// max(c, L·sat(e / `dome_depth`)) of the L layers, so it is one layer at the cloud's edge and
+/// full height where the excess exceeds `dome_depth`: a small depth gives flat tops, a large one
+/// domes and towers over the cloud's middle. Every base particle sits on the layer's base (its
+/// lowest point at the base altitude) and is flattened to `base_flatness` layer heights: flat
+/// bases at the condensation level. Particles shrink toward the layer's top by `top_taper`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShapeProfile {
+    /// Cover excess over which a column grows to the layer's full height.
+    pub dome_depth: f32,
+    /// Horizontal semi-axis of a full-size particle, in cell sizes: neighbours overlap.
+    pub horizontal_spread: f32,
+    /// Vertical semi-axis of a full-size base particle, in layer heights.
+    pub base_flatness: f32,
+    /// Horizontal size of a particle in the layer's top layer relative to one in its base.
+    pub top_taper: f32,
+}
+
+impl ShapeProfile {
+    #[must_use]
+    pub fn of(cloud_type: CloudType) -> Self {
+        match cloud_type {
+            CloudType::Humilis => Self { dome_depth: 0.25, horizontal_spread: 0.8, base_flatness: 0.4, top_taper: 0.8 },
+            CloudType::Mediocris => {
+                Self { dome_depth: 0.35, horizontal_spread: 0.75, base_flatness: 0.5, top_taper: 0.75 }
+            }
+            CloudType::Congestus => {
+                Self { dome_depth: 0.45, horizontal_spread: 0.75, base_flatness: 0.5, top_taper: 0.6 }
+            }
+            CloudType::Stratocumulus => {
+                Self { dome_depth: 0.08, horizontal_spread: 0.85, base_flatness: 0.45, top_taper: 1.0 }
+            }
+        }
+    }
+
+    /// As the GPU's uniform holds it.
+    #[must_use]
+    pub fn to_array(&self) -> [f32; 4] {
+        [self.dome_depth, self.horizontal_spread, self.base_flatness, self.top_taper]
+    }
+}
 
 /// One particle as the GPU stores it (64 bytes, the WGSL `Particle` of `field_types.wgsl`).
 #[repr(C)]
@@ -142,6 +186,32 @@ impl Frustum {
     }
 }
 
+/// A cell's cover, shared by the particles of its column.
+struct CellCover {
+    ring: u32,
+    /// World cell index and centre (x, z), metres.
+    cell: IVec2,
+    centre: Vec2,
+    morph: f32,
+    /// Cloudy fraction of the cell over its peak cover, and the cloud's centroid in cells.
+    area: f32,
+    centroid: Vec2,
+    /// Height of the column in layers (see [`ShapeProfile`]).
+    column: f32,
+}
+
+/// One particle before it is placed on the curved world: ground point (x, z), height above the
+/// base, semi-axes and density (metres), and its turn about the local vertical in turns.
+#[derive(Debug, Clone, Copy)]
+struct Shape {
+    ground: Vec2,
+    height: f32,
+    horizontal: f32,
+    vertical: f32,
+    density: f32,
+    azimuth: f32,
+}
+
 /// Everything generation reads (the GPU pass gets the same values as a uniform).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FieldParams {
@@ -153,6 +223,7 @@ pub struct FieldParams {
     pub thickness: f32,
     pub coverage: f32,
     pub seed: u32,
+    pub profile: ShapeProfile,
     /// World extent of one user weather-map repeat (unused for the procedural one).
     pub weather_extent: f32,
     /// Drift of each map by the wind, in its own periods, wrapped to [0, 1) (computed in f64 so
@@ -243,6 +314,7 @@ impl FieldParams {
             thickness: clouds.thickness_m,
             coverage: clouds.coverage,
             seed: clouds.seed,
+            profile: ShapeProfile::of(clouds.cloud_type),
             weather_extent: clouds.weather_map_extent_m,
             detail_offset: drift(f64::from(DETAIL_PERIOD_M)),
             weather_offset: drift(f64::from(if clouds.weather_map.is_some() {
@@ -260,8 +332,9 @@ impl FieldParams {
         }
     }
 
-    /// Cover at ground point `p` (x, z), in [0, 1].
-    fn cover(&self, maps: &CoverageMaps, noise: &NoiseVolume, p: Vec2) -> f32 {
+    /// Cover excess at ground point `p` (x, z): local cover minus the detail value, cloud where
+    /// positive (see [`ShapeProfile`]).
+    fn excess(&self, maps: &CoverageMaps, noise: &NoiseVolume, p: Vec2) -> f32 {
         let local = if maps.user_weather {
             saturate(maps.weather.sample(p / self.weather_extent - self.weather_offset) * 2.0 * self.coverage)
         } else {
@@ -274,7 +347,7 @@ impl FieldParams {
         let evolving = noise.sample_trilinear(Vec3::new(q.x, 0.0, q.y) - self.shape_offset);
         let detail =
             maps.detail.sample(p / DETAIL_PERIOD_M - self.detail_offset) + EVOLUTION_AMPLITUDE * (evolving - 0.5);
-        saturate((local - detail) / COVER_SOFTNESS)
+        local - detail
     }
 
     /// The particle of slot (ring, i, j, layer), or `None` where there is none (in the ring's
@@ -293,6 +366,14 @@ impl FieldParams {
         if l.in_hole(ring, i, j) {
             return None;
         }
+        let cell = self.cell_cover(maps, noise, ring, i, j)?;
+        let shape = self.body(noise, &cell, layer)?;
+        self.place(&cell, &shape, Lattice::id(ring, i, j, layer))
+    }
+
+    /// The cover of cell (i, j) of `ring`, or `None` where its morph weight is 0.
+    fn cell_cover(&self, maps: &CoverageMaps, noise: &NoiseVolume, ring: u32, i: u32, j: u32) -> Option<CellCover> {
+        let l = &self.lattice;
         let s = l.step(ring);
         let cell = l.cell(ring, i, j, self.camera_ground);
         let centre = l.centre(ring, cell);
@@ -300,66 +381,89 @@ impl FieldParams {
         if morph <= 0.0 && !self.keep_all {
             return None;
         }
-        // Cover over n × n sub-samples of the cell: its mean (the cloudy area), its peak (the
-        // tallest column) and its centroid.
+        // Cover over n × n sub-samples of the cell: its mean (the cloudy area), its peak and
+        // its centroid; and the peak excess (the tallest column).
         let n = (1u32 << ring).min(4);
-        let (mut sum, mut peak, mut centroid) = (0.0f32, 0.0f32, Vec2::ZERO);
+        let (mut sum, mut peak, mut centroid, mut top) = (0.0f32, 0.0f32, Vec2::ZERO, f32::MIN);
         for a in 0..n {
             for b in 0..n {
                 let offset = (Vec2::new(a as f32, b as f32) + Vec2::splat(0.5)) / n as f32 - Vec2::splat(0.5);
-                let c = self.cover(maps, noise, centre + offset * s);
+                let e = self.excess(maps, noise, centre + offset * s);
+                let c = saturate(e / COVER_SOFTNESS);
                 sum += c;
                 peak = peak.max(c);
                 centroid += c * offset;
+                top = top.max(e);
             }
         }
         let centroid = if sum > 0.0 { centroid / sum } else { Vec2::ZERO };
         let area = (sum / (n * n) as f32 / peak.max(1e-3)).clamp(MIN_AREA, 1.0);
-        let layers = l.layers as f32;
-        let presence = saturate(peak * layers - layer as f32);
+        let column = peak.max(l.layers as f32 * saturate(top / self.profile.dome_depth));
+        Some(CellCover { ring, cell, centre, morph, area, centroid, column })
+    }
+
+    /// Per-slot random numbers from the world cell, ring, layer and seed.
+    fn slot_random(&self, cell: &CellCover, layer: u32) -> [f32; 5] {
+        let key = pcg_hash(
+            self.seed ^ pcg_hash(cell.cell.x as u32 ^ pcg_hash(cell.cell.y as u32 ^ pcg_hash(cell.ring | layer << 8))),
+        );
+        [0, 1, 2, 3, 4].map(|k| unit(pcg_hash(key ^ k)))
+    }
+
+    /// Particle `layer` of a cell's column (before culling), `None` above the column's top.
+    fn body(&self, noise: &NoiseVolume, cell: &CellCover, layer: u32) -> Option<Shape> {
+        let presence = saturate(cell.column - layer as f32);
         if presence <= 0.0 && !self.keep_all {
             return None;
         }
-        // Per-slot random numbers from the world cell, ring, layer and seed.
-        let key = pcg_hash(self.seed ^ pcg_hash(cell.x as u32 ^ pcg_hash(cell.y as u32 ^ pcg_hash(ring | layer << 8))));
-        let u = [
-            unit(pcg_hash(key)),
-            unit(pcg_hash(key ^ 1)),
-            unit(pcg_hash(key ^ 2)),
-            unit(pcg_hash(key ^ 3)),
-            unit(pcg_hash(key ^ 4)),
-        ];
+        let u = self.slot_random(cell, layer);
+        let s = self.lattice.step(cell.ring);
+        let layers = self.lattice.layers as f32;
         let layer_height = self.thickness / layers;
-        let height = (layer as f32 + 0.5) * layer_height + (u[1] - 0.5) * 0.25 * layer_height;
-        let q = centre / SHAPE_PERIOD_M;
-        let shape = noise.sample_trilinear(Vec3::new(q.x, height / SHAPE_PERIOD_M, q.y) - self.shape_offset);
+        let mid = (layer as f32 + 0.5) * layer_height + (u[1] - 0.5) * 0.25 * layer_height;
+        let q = cell.centre / SHAPE_PERIOD_M;
+        let shape = noise.sample_trilinear(Vec3::new(q.x, mid / SHAPE_PERIOD_M, q.y) - self.shape_offset);
         let density = presence * lerp(0.5, 1.0, shape);
         // A coarse cell partly under cloud gets a smaller particle over its cloudy part, not a
         // thinner one over all of it: opaque clouds covering a fraction of the cell let the
         // rest of the light through, a thin veil over the whole cell would not.
-        let footprint = area.sqrt();
+        let footprint = cell.area.sqrt();
         let size = lerp(0.4, 1.0, saturate(presence / 0.5)) * lerp(0.8, 1.2, shape);
-        let horizontal = HORIZONTAL_SPREAD * s * lerp(0.85, 1.15, u[0]) * size * footprint;
-        let vertical = (VERTICAL_SPREAD * layer_height * size).min(horizontal);
-        let ground = centre + (centroid + (Vec2::new(u[2], u[3]) - Vec2::splat(0.5)) * JITTER * footprint) * s;
-        let center = curved_position(ground, self.altitude + height, self.planet_radius);
-        let up = local_up(ground, self.planet_radius);
-        let rotation = arc_from_y(up) * Quat::from_rotation_y(std::f32::consts::TAU * u[4]);
-        let radius = horizontal.max(vertical);
+        let profile = &self.profile;
+        let taper = lerp(1.0, profile.top_taper, layer as f32 / (layers - 1.0).max(1.0));
+        let horizontal = profile.horizontal_spread * s * lerp(0.85, 1.15, u[0]) * size * footprint * taper;
+        // Base particles are flattened and rest on the base; the others stack above.
+        let (vertical, height) = if layer == 0 {
+            let vertical = (profile.base_flatness * layer_height * size).min(horizontal);
+            (vertical, vertical)
+        } else {
+            ((VERTICAL_SPREAD * layer_height * size).min(horizontal), mid)
+        };
+        let ground =
+            cell.centre + (cell.centroid + (Vec2::new(u[2], u[3]) - Vec2::splat(0.5)) * JITTER * footprint) * s;
+        Some(Shape { ground, height, horizontal, vertical, density, azimuth: u[4] })
+    }
+
+    /// The particle of `shape` in the world, `None` where too light or culled.
+    fn place(&self, cell: &CellCover, shape: &Shape, id: u32) -> Option<Particle> {
+        let center = curved_position(shape.ground, self.altitude + shape.height, self.planet_radius);
+        let up = local_up(shape.ground, self.planet_radius);
+        let rotation = arc_from_y(up) * Quat::from_rotation_y(std::f32::consts::TAU * shape.azimuth);
+        let radius = shape.horizontal.max(shape.vertical);
         let visible = self.frustum.meets_sphere(center, radius);
         if !self.keep_all
-            && (density * morph < MIN_DENSITY
+            && (shape.density * cell.morph < MIN_DENSITY
                 || !(visible || self.frustum.meets_swept_sphere(center, radius, self.toward_sun, self.shadow_reach)))
         {
             return None;
         }
         Some(Particle {
             center: center.to_array(),
-            density,
-            semi_axes: [horizontal, vertical, horizontal],
-            morph,
+            density: shape.density,
+            semi_axes: [shape.horizontal, shape.vertical, shape.horizontal],
+            morph: cell.morph,
             rotation: rotation.to_array(),
-            id: Lattice::id(ring, i, j, layer),
+            id,
             flags: if visible { FLAG_VISIBLE } else { 0 },
             sun_optical_depth: [0.0; 2],
         })
@@ -384,23 +488,26 @@ impl FieldParams {
     }
 }
 
-/// Altitudes (m) between which every particle of `clouds` lies: the layer's centres (each
-/// layer's middle ± an eighth of its height, see [`FieldParams::particle`]) widened by the
-/// largest vertical semi-axis. The ray-march baseline marches this shell.
+/// Altitudes (m) between which every particle of `clouds` lies: from the base, on which the base
+/// particles rest, to the top layer's highest centre (its middle + an eighth of its height, see
+/// [`FieldParams::particle`]) plus the largest vertical semi-axis. The ray-march baseline
+/// marches this shell.
 #[must_use]
 pub fn layer_shell(clouds: &Clouds) -> [f32; 2] {
     let layer_height = clouds.thickness_m / clouds.layers as f32;
     let vertical = VERTICAL_SPREAD * layer_height * 1.2;
-    let lowest = 0.5 * layer_height - 0.125 * layer_height;
-    let highest = clouds.thickness_m - lowest;
-    [clouds.altitude_m + lowest - vertical, clouds.altitude_m + highest + vertical]
+    let highest = clouds.thickness_m - 0.375 * layer_height;
+    [clouds.altitude_m, clouds.altitude_m + highest + vertical]
 }
 
+/// The widest horizontal spread of any [`ShapeProfile`].
+const MAX_HORIZONTAL_SPREAD: f32 = 0.85;
+
 /// The largest semi-axis any particle of `lattice` can have: the outer ring's full-size
-/// horizontal axis at the largest random and noise scales (see [`FieldParams::particle`]).
+/// horizontal axis at the largest spread, random and noise scales (see [`FieldParams::particle`]).
 #[must_use]
 pub fn max_semi_axis(lattice: &Lattice) -> f32 {
-    HORIZONTAL_SPREAD * lattice.step(lattice.rings - 1) * 1.15 * 1.2
+    MAX_HORIZONTAL_SPREAD * lattice.step(lattice.rings - 1) * 1.15 * 1.2
 }
 
 /// The lattice of a cloud layer.
@@ -412,6 +519,13 @@ pub fn lattice_of(clouds: &Clouds) -> Lattice {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn no_profile_spreads_wider_than_the_bound() {
+        for t in [CloudType::Humilis, CloudType::Mediocris, CloudType::Congestus, CloudType::Stratocumulus] {
+            assert!(ShapeProfile::of(t).horizontal_spread <= MAX_HORIZONTAL_SPREAD, "{t:?}");
+        }
+    }
 
     #[test]
     fn curved_position_is_on_the_sphere() {

@@ -177,7 +177,7 @@ mod tests {
     #[test]
     fn mean_fill_is_a_fraction() {
         let noise = NoiseVolume::new(1);
-        for model in [DensityModel::FalloffNoise, DensityModel::Thresholded, DensityModel::Pyroclastic] {
+        for model in DensityModel::ALL {
             let f = mean_fill(model, &noise, 24);
             assert!(f > 0.1 && f < 0.9, "{model:?}: {f}");
         }

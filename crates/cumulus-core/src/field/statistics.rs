@@ -299,7 +299,8 @@ mod tests {
             let grid = grid_of(n, pixel, |x, z| {
                 (1..200)
                     .map(|k| {
-                        let phase = crate::field::coverage::unit(crate::field::coverage::pcg_hash(k)) * 6.283;
+                        let phase =
+                            crate::field::coverage::unit(crate::field::coverage::pcg_hash(k)) * std::f32::consts::TAU;
                         let kf = k as f32;
                         let a = kf.powf(-beta / 2.0);
                         a * (std::f32::consts::TAU * kf * (x + 0.37 * z) / width + phase).cos()

@@ -340,6 +340,11 @@ pub struct Clouds {
     pub extinction_per_m: f32,
     /// Seed of the cloud noise, any integer in 0..=4294967295.
     pub seed: u32,
+    /// Cloud type, how the clouds fill the layer: `humilis`, `mediocris`, `congestus` or
+    /// `stratocumulus` (see `field::generate::ShapeProfile`). Set `thickness_m` and `layers` to
+    /// go with it (the presets in `scenes/` do).
+    #[serde(rename = "type")]
+    pub cloud_type: CloudType,
     /// Density model of the reference particle: `falloff_noise`, `thresholded` or `pyroclastic`.
     pub density_model: DensityModel,
     /// Phase function of the cloud droplets: `hg_draine` (fitted to Mie) or `hg`.
@@ -387,6 +392,7 @@ impl Default for Clouds {
             density: 1.0,
             extinction_per_m: 0.07,
             seed: 1,
+            cloud_type: CloudType::Mediocris,
             density_model: DensityModel::FalloffNoise,
             phase: PhaseModel::HgDraine,
             phase_g: 0.85,
@@ -415,6 +421,22 @@ impl Clouds {
     }
 }
 
+/// Cumulus species by vertical development and spread (WMO cloud atlas), each an anatomy of how
+/// the particles of a cell stack into a cloud.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CloudType {
+    /// Fair-weather cumulus: small, flattened, wider than deep.
+    Humilis,
+    /// Moderate development: flat bases, domed tops about as deep as wide.
+    #[default]
+    Mediocris,
+    /// Towering cumulus: narrow, cauliflower towers from a flat base, deeper than wide.
+    Congestus,
+    /// A sheet of flat-topped, merging rolls and cells with small gaps.
+    Stratocumulus,
+}
+
 /// Density of the reference particle (the three models of Yusov's samples).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -426,6 +448,15 @@ pub enum DensityModel {
     Thresholded,
     /// A sphere displaced radially by noise.
     Pyroclastic,
+    /// A ball whose surface is displaced in 3D by five octaves of noise, with a soft edge:
+    /// billows, overhangs and wisps at every scale down to a tenth of the particle.
+    Billowed,
+}
+
+impl DensityModel {
+    /// Every model, in the order they are listed to users.
+    pub const ALL: [DensityModel; 4] =
+        [DensityModel::FalloffNoise, DensityModel::Thresholded, DensityModel::Pyroclastic, DensityModel::Billowed];
 }
 
 /// Phase function of scattering by cloud droplets.

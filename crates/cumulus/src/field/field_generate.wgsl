@@ -21,7 +21,6 @@ const WEATHER_AMPLITUDE: f32 = 0.5;
 const SHAPE_PERIOD_M: f32 = 8000.0;
 const COVER_SOFTNESS: f32 = 0.15;
 const EVOLUTION_AMPLITUDE: f32 = 0.3;
-const HORIZONTAL_SPREAD: f32 = 0.75;
 const VERTICAL_SPREAD: f32 = 0.75;
 const JITTER: f32 = 0.5;
 const MIN_DENSITY: f32 = 1e-3;
@@ -97,7 +96,8 @@ fn morph_weight(ring: u32, centre: vec2f) -> f32 {
     return outer_weight(ring, d) * inner;
 }
 
-fn cover(p: vec2f) -> f32 {
+// Cover excess: local cover minus the detail value, cloud where positive (ShapeProfile).
+fn excess(p: vec2f) -> f32 {
     var local: f32;
     if (field.flags & FIELD_USER_WEATHER) != 0u {
         local = saturate(map_sample(weather_map, p / field.weather_extent - field.weather_offset) * 2.0 * field.coverage);
@@ -107,7 +107,7 @@ fn cover(p: vec2f) -> f32 {
     let q = p / SHAPE_PERIOD_M;
     let evolving = noise_sample(vec3f(q.x, 0.0, q.y) - field.shape_offset);
     let detail = map_sample(detail_map, p / DETAIL_PERIOD_M - field.detail_offset) + EVOLUTION_AMPLITUDE * (evolving - 0.5);
-    return saturate((local - detail) / COVER_SOFTNESS);
+    return local - detail;
 }
 
 // field::curved_position.
@@ -168,22 +168,26 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     var sum = 0.0;
     var peak = 0.0;
     var centroid = vec2f(0.0);
+    var top = -3.4e38;
     for (var a = 0u; a < n; a++) {
         for (var b = 0u; b < n; b++) {
             let offset = (vec2f(f32(a), f32(b)) + 0.5) / f32(n) - 0.5;
-            let c = cover(centre + offset * s);
+            let e = excess(centre + offset * s);
+            let c = saturate(e / COVER_SOFTNESS);
             sum += c;
             peak = max(peak, c);
             centroid += c * offset;
+            top = max(top, e);
         }
     }
     if sum > 0.0 {
         centroid /= sum;
     }
     let area = clamp(sum / f32(n * n) / max(peak, 1e-3), MIN_AREA, 1.0);
+    let column = max(peak, f32(field.layers) * saturate(top / field.shape.x));
     // The cell's cover is shared by its layers.
     for (var layer = 0u; layer < field.layers; layer++) {
-        emit(Cell(ring, i, j, layer, cell, centre, morph, peak, area, centroid, keep_all));
+        emit(Cell(ring, i, j, layer, cell, centre, morph, column, area, centroid, keep_all));
     }
 }
 
@@ -195,7 +199,7 @@ struct Cell {
     cell: vec2i,
     centre: vec2f,
     morph: f32,
-    peak: f32,
+    column: f32,
     area: f32,
     centroid: vec2f,
     keep_all: bool,
@@ -214,7 +218,7 @@ fn emit(c: Cell) {
     let j = c.j;
     let s = step_of(ring);
     let layers = f32(field.layers);
-    let presence = saturate(c.peak * layers - f32(layer));
+    let presence = saturate(c.column - f32(layer));
     if presence <= 0.0 && !keep_all {
         return;
     }
@@ -225,14 +229,21 @@ fn emit(c: Cell) {
     let u3 = unit(pcg_hash(key ^ 3u));
     let u4 = unit(pcg_hash(key ^ 4u));
     let layer_height = field.thickness / layers;
-    let height = (f32(layer) + 0.5) * layer_height + (u1 - 0.5) * 0.25 * layer_height;
+    let mid = (f32(layer) + 0.5) * layer_height + (u1 - 0.5) * 0.25 * layer_height;
     let q = centre / SHAPE_PERIOD_M;
-    let shape = noise_sample(vec3f(q.x, height / SHAPE_PERIOD_M, q.y) - field.shape_offset);
+    let shape = noise_sample(vec3f(q.x, mid / SHAPE_PERIOD_M, q.y) - field.shape_offset);
     let density = presence * mix(0.5, 1.0, shape);
     let footprint = sqrt(c.area);
     let size = mix(0.4, 1.0, saturate(presence / 0.5)) * mix(0.8, 1.2, shape);
-    let horizontal = HORIZONTAL_SPREAD * s * mix(0.85, 1.15, u0) * size * footprint;
-    let vertical = min(VERTICAL_SPREAD * layer_height * size, horizontal);
+    let taper = mix(1.0, field.shape.w, f32(layer) / max(layers - 1.0, 1.0));
+    let horizontal = field.shape.y * s * mix(0.85, 1.15, u0) * size * footprint * taper;
+    // Base particles are flattened and rest on the base; the others stack above.
+    var vertical = min(VERTICAL_SPREAD * layer_height * size, horizontal);
+    var height = mid;
+    if layer == 0u {
+        vertical = min(field.shape.z * layer_height * size, horizontal);
+        height = vertical;
+    }
     let ground = centre + (centroid + (vec2f(u2, u3) - 0.5) * JITTER * footprint) * s;
     let center = curved_position(ground, field.altitude + height);
     let up = normalize(vec3f(ground.x, field.planet_radius, ground.y));

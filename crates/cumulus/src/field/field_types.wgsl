@@ -36,6 +36,8 @@ struct FieldUniform {
     layers: u32,
     // FIELD_KEEP_ALL | FIELD_USER_WEATHER
     flags: u32,
+    // ShapeProfile: dome depth, horizontal spread, base flatness, top taper.
+    shape: vec4f,
     planes: array<vec4f, 6>,
 }
 

@@ -36,6 +36,8 @@ pub struct FieldUniform {
     pub inner: u32,
     pub layers: u32,
     pub flags: u32,
+    /// `ShapeProfile::to_array`.
+    pub shape: [f32; 4],
     pub planes: [[f32; 4]; 6],
 }
 
@@ -63,6 +65,7 @@ impl FieldUniform {
             inner: l.inner,
             layers: l.layers,
             flags: (u32::from(p.keep_all) * FIELD_KEEP_ALL) | (u32::from(user_weather) * FIELD_USER_WEATHER),
+            shape: p.profile.to_array(),
             planes: p.frustum.planes.map(|v| v.to_array()),
         }
     }
@@ -360,6 +363,7 @@ mod tests {
                 inner,
                 layers,
                 flags,
+                shape,
                 planes,
             ]
         );

@@ -1,5 +1,5 @@
 // The reference particle (Yusov 2014, "Reference particle"; docs/method.md §1–2): fractal noise,
-// metaball falloff, the three density models, the optical-depth LUT coordinate maps and the
+// metaball falloff, the four density models, the optical-depth LUT coordinate maps and the
 // runtime LUT lookup with manual filtering of the 4th coordinate. GPU twin of cumulus-core's
 // `noise.rs` and `particle.rs` (the GPU tests in tests/optical_depth_lut.rs hold them equal).
 //
@@ -20,6 +20,7 @@ const NOISE_LACUNARITY: f32 = 1.7;
 const DENSITY_FALLOFF_NOISE: u32 = 0u;
 const DENSITY_THRESHOLDED: u32 = 1u;
 const DENSITY_PYROCLASTIC: u32 = 2u;
+const DENSITY_BILLOWED: u32 = 3u;
 
 // Model parameters (method.md §1; the constants of the same names in particle.rs).
 const FALLOFF_NOISE_FREQUENCY: f32 = 0.15;
@@ -31,7 +32,13 @@ const PYROCLASTIC_FREQUENCY: f32 = 0.15;
 const PYROCLASTIC_GAIN: f32 = 0.8;
 const PYROCLASTIC_AMPLITUDE: f32 = 0.35;
 const PYROCLASTIC_RADIUS: f32 = 0.8;
-/// Octaves of every model's fractal sum.
+const BILLOWED_FREQUENCY: f32 = 0.07;
+const BILLOWED_GAIN: f32 = 0.8;
+const BILLOWED_OCTAVES: u32 = 6u;
+const BILLOWED_AMPLITUDE: f32 = 0.8;
+const BILLOWED_RADIUS: f32 = 0.7;
+const BILLOWED_EDGE: f32 = 0.1;
+/// Octaves of the fractal sum of the sample's three models.
 const DENSITY_OCTAVES: u32 = 4u;
 /// Squared distance from the y axis below which an entry point is at a pole, and squared
 /// tangential length below which a direction has no local azimuth (`POLE_EPSILON_SQ`).
@@ -75,6 +82,11 @@ fn particle_density(noise: texture_3d<f32>, noise_sampler: sampler, model: u32, 
         }
         let n = fractal_noise(noise, noise_sampler, p / r, PYROCLASTIC_FREQUENCY, DENSITY_OCTAVES, PYROCLASTIC_GAIN);
         return select(0.0, 1.0, r + PYROCLASTIC_AMPLITUDE * n < PYROCLASTIC_RADIUS);
+    }
+    if model == DENSITY_BILLOWED {
+        let n = fractal_noise(noise, noise_sampler, p, BILLOWED_FREQUENCY, BILLOWED_OCTAVES, BILLOWED_GAIN);
+        let surface = r + BILLOWED_AMPLITUDE * n;
+        return select(0.0, saturate((BILLOWED_RADIUS - surface) / BILLOWED_EDGE + 0.5), r < 1.0);
     }
     let m = metaball_falloff(r);
     if model == DENSITY_THRESHOLDED {
