@@ -33,17 +33,17 @@ pub const PYROCLASTIC_FRACTAL: FractalParams = FractalParams { frequency: 0.15, 
 pub const PYROCLASTIC_AMPLITUDE: f32 = 0.35;
 /// Model 2's undisplaced sphere radius (method.md §1).
 pub const PYROCLASTIC_RADIUS: f32 = 0.8;
-/// Model 3, billowed: N(p; 0.07, 6, 0.8) in 3D (not on the direction, as the pyroclastic model),
+/// Model 3, billowed: N(p; 0.1, 6, 0.9) in 3D (not on the direction, as the pyroclastic model),
 /// so the surface folds over itself: lobes of about the particle's radius down to billows of a
-/// tenth of it.
-pub const BILLOWED_FRACTAL: FractalParams = FractalParams { frequency: 0.07, octaves: 6, gain: 0.8 };
+/// twentieth of it, their amplitudes falling slowly (gain 0.9) as in a rough, fractal surface.
+pub const BILLOWED_FRACTAL: FractalParams = FractalParams { frequency: 0.1, octaves: 6, gain: 0.9 };
 /// Model 3's displacement per unit of noise.
-pub const BILLOWED_AMPLITUDE: f32 = 0.8;
+pub const BILLOWED_AMPLITUDE: f32 = 0.6;
 /// Model 3's undisplaced radius.
 pub const BILLOWED_RADIUS: f32 = 0.7;
 /// Model 3's edge width: density ramps from 0 to 1 over this much displaced radius, so the
 /// surface stays smooth at the optical-depth LUT's resolution.
-pub const BILLOWED_EDGE: f32 = 0.1;
+pub const BILLOWED_EDGE: f32 = 0.08;
 /// Density above which a chord sample counts as the first matter (CS `PrecomputeOpticalDepthPS`).
 pub const FIRST_MATTER_DENSITY: f32 = 0.05;
 /// Below this squared distance from the y axis an entry point is taken to be at a pole, where the
@@ -65,7 +65,7 @@ pub fn metaball_falloff(r: f32) -> f32 {
 /// - falloff + noise: sat(M + √M·N(p; 0.15, 4, 0.7));
 /// - thresholded: [M + √M·N(p; 0.10, 4, 0.8) > 0.1];
 /// - pyroclastic: [|p| + 0.35·N(p/|p|; 0.15, 4, 0.8) < 0.8];
-/// - billowed (this project's): sat((0.7 − |p| − 0.8·N(p; 0.07, 6, 0.8)) / 0.1 + 0.5) inside the
+/// - billowed (this project's): sat((0.7 − |p| − 0.6·N(p; 0.1, 6, 0.9)) / 0.08 + 0.5) inside the
 ///   unit ball.
 ///
 /// The noise is sampled at p itself in every model, as in the CS sample's precompute (method.md

@@ -6,7 +6,7 @@ use crate::debug_views::DebugView;
 use crate::lut_builds::Readiness;
 use cumulus::gpu::TimingMode;
 use cumulus_core::Scene;
-use cumulus_core::scene::{BlendMode, DensityModel, LutQuality, OcclusionMode, Tonemapper};
+use cumulus_core::scene::{BlendMode, CloudType, DensityModel, LutQuality, OcclusionMode, Tonemapper};
 use egui::{ComboBox, Slider, Ui};
 
 /// The viewer's settings that are not part of the scene.
@@ -140,6 +140,11 @@ pub fn panel(
             ui.add(Slider::new(&mut c.wind_speed_mps, 0.0..=100.0).text("wind m/s"));
             ui.add(Slider::new(&mut c.wind_toward_deg, 0.0..=360.0).text("wind toward °"));
             ui.add(Slider::new(&mut c.evolution_speed, 0.0..=10.0).text("evolution speed"));
+            ComboBox::from_label("cloud type").selected_text(format!("{:?}", c.cloud_type)).show_ui(ui, |ui| {
+                for t in CloudType::ALL {
+                    ui.selectable_value(&mut c.cloud_type, t, format!("{t:?}"));
+                }
+            });
             ComboBox::from_label("density model").selected_text(format!("{:?}", c.density_model)).show_ui(ui, |ui| {
                 for m in DensityModel::ALL {
                     ui.selectable_value(&mut c.density_model, m, format!("{m:?}"));
@@ -152,7 +157,7 @@ pub fn panel(
             });
             ui.add(Slider::new(&mut c.rings, 1..=8).text("rings"));
             ui.add(Slider::new(&mut c.cells_per_ring, 8..=256).step_by(4.0).text("cells per ring"));
-            ui.add(Slider::new(&mut c.layers, 1..=8).text("layers"));
+            ui.add(Slider::new(&mut c.layers, 1..=16).text("layers"));
         });
 
         egui::CollapsingHeader::new("Rendering").default_open(true).show(ui, |ui| {

@@ -522,7 +522,7 @@ mod tests {
 
     #[test]
     fn no_profile_spreads_wider_than_the_bound() {
-        for t in [CloudType::Humilis, CloudType::Mediocris, CloudType::Congestus, CloudType::Stratocumulus] {
+        for t in CloudType::ALL {
             assert!(ShapeProfile::of(t).horizontal_spread <= MAX_HORIZONTAL_SPREAD, "{t:?}");
         }
     }

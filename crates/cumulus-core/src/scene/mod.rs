@@ -345,7 +345,8 @@ pub struct Clouds {
     /// go with it (the presets in `scenes/` do).
     #[serde(rename = "type")]
     pub cloud_type: CloudType,
-    /// Density model of the reference particle: `falloff_noise`, `thresholded` or `pyroclastic`.
+    /// Density model of the reference particle: `billowed`, `falloff_noise`, `thresholded` or
+    /// `pyroclastic`.
     pub density_model: DensityModel,
     /// Phase function of the cloud droplets: `hg_draine` (fitted to Mie) or `hg`.
     pub phase: PhaseModel,
@@ -393,15 +394,15 @@ impl Default for Clouds {
             extinction_per_m: 0.07,
             seed: 1,
             cloud_type: CloudType::Mediocris,
-            density_model: DensityModel::FalloffNoise,
+            density_model: DensityModel::Billowed,
             phase: PhaseModel::HgDraine,
             phase_g: 0.85,
             droplet_diameter_um: 20.0,
             lut_quality: LutQuality::Default,
             rings: 4,
-            cells_per_ring: 64,
+            cells_per_ring: 84,
             layers: 3,
-            cell_size_m: 200.0,
+            cell_size_m: 150.0,
             time_s: 0.0,
             wind_speed_mps: 6.0,
             wind_toward_deg: 70.0,
@@ -437,19 +438,25 @@ pub enum CloudType {
     Stratocumulus,
 }
 
+impl CloudType {
+    /// Every type, from least to most developed, then the sheet.
+    pub const ALL: [CloudType; 4] =
+        [CloudType::Humilis, CloudType::Mediocris, CloudType::Congestus, CloudType::Stratocumulus];
+}
+
 /// Density of the reference particle (the three models of Yusov's samples).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum DensityModel {
     /// Radial falloff plus fractal noise.
-    #[default]
     FalloffNoise,
     /// The same, thresholded to 0 or 1.
     Thresholded,
     /// A sphere displaced radially by noise.
     Pyroclastic,
-    /// A ball whose surface is displaced in 3D by five octaves of noise, with a soft edge:
-    /// billows, overhangs and wisps at every scale down to a tenth of the particle.
+    /// A ball whose surface is displaced in 3D by six octaves of noise, with a soft edge:
+    /// billows, overhangs and wisps at every scale down to a twentieth of the particle.
+    #[default]
     Billowed,
 }
 

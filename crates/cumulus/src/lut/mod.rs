@@ -40,13 +40,15 @@ impl LutSettings {
     }
 
     /// The cache's identity: every generating parameter, one per line (Rust's debug format prints
-    /// each float exactly), the crate version, and the hash of the scattering tables' generating
-    /// sources ([`shipped::algorithm_hash`]).
+    /// each float exactly), the crate version, the hash of the scattering tables' generating
+    /// sources ([`shipped::algorithm_hash`]) and that of the optical-depth pass's flattened WGSL
+    /// (the density models and their constants), so an edited model never reads a stale table.
     pub fn params_text(&self) -> String {
         format!(
-            "cumulus {}\nalgorithm {:08x}\n{:#?}\n{:#?}\n",
+            "cumulus {}\nalgorithm {:08x}\noptical depth {:08x}\n{:#?}\n{:#?}\n",
             env!("CARGO_PKG_VERSION"),
             shipped::algorithm_hash(),
+            crc32fast::hash(crate::gpu::shaders::source("optical_depth_lut").as_bytes()),
             self.optical_depth,
             self.scattering
         )

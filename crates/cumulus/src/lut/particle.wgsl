@@ -32,12 +32,12 @@ const PYROCLASTIC_FREQUENCY: f32 = 0.15;
 const PYROCLASTIC_GAIN: f32 = 0.8;
 const PYROCLASTIC_AMPLITUDE: f32 = 0.35;
 const PYROCLASTIC_RADIUS: f32 = 0.8;
-const BILLOWED_FREQUENCY: f32 = 0.07;
-const BILLOWED_GAIN: f32 = 0.8;
+const BILLOWED_FREQUENCY: f32 = 0.1;
+const BILLOWED_GAIN: f32 = 0.9;
 const BILLOWED_OCTAVES: u32 = 6u;
-const BILLOWED_AMPLITUDE: f32 = 0.8;
+const BILLOWED_AMPLITUDE: f32 = 0.6;
 const BILLOWED_RADIUS: f32 = 0.7;
-const BILLOWED_EDGE: f32 = 0.1;
+const BILLOWED_EDGE: f32 = 0.08;
 /// Octaves of the fractal sum of the sample's three models.
 const DENSITY_OCTAVES: u32 = 4u;
 /// Squared distance from the y axis below which an entry point is at a pole, and squared
