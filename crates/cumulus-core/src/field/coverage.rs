@@ -15,8 +15,16 @@ use std::path::{Path, PathBuf};
 pub const DETAIL_PERIOD_M: f32 = 16_000.0;
 /// Texels per side of the detail map (62.5 m per texel).
 pub const DETAIL_SIZE: u32 = 256;
-/// Noise cells per detail period in the first octave: cloud features of about 1 km.
-const DETAIL_FREQUENCY: u32 = 10;
+/// Noise cells per detail period in the first octave: clusters of clouds about 5 km across.
+const DETAIL_FREQUENCY: u32 = 3;
+/// Octaves of the detail map, each of twice the frequency of the last and `DETAIL_GAIN` its
+/// amplitude: from 5 km clusters to 80 m features, so the field has structure over the whole range
+/// (a first octave of 1.6 km left the field white above that, a transect spectrum slope of
+/// −1.0 at 1.5–6 km for sparse fields; see docs/clouds.md).
+const DETAIL_OCTAVES: u32 = 6;
+/// Amplitude ratio of successive detail octaves (0.6 gave more small clouds but area-perimeter
+/// dimensions down to 1.24 and flatter large-scale spectra, docs/clouds.md).
+const DETAIL_GAIN: f32 = 0.5;
 /// Ground period of the procedural weather map, metres.
 pub const WEATHER_PERIOD_M: f32 = 160_000.0;
 /// Texels per side of the procedural weather map.
@@ -72,9 +80,9 @@ pub fn unit(h: u32) -> f32 {
 
 /// Tileable fractal gradient noise (Perlin 2002) on a `size`² grid: `octaves` octaves with
 /// `frequency · 2^k` cells per period, random unit gradients at the lattice points, quintic
-/// fades, amplitudes halving. Gradient rather than value noise: thresholded value noise shows
+/// fades, amplitudes `gain^k`. Gradient rather than value noise: thresholded value noise shows
 /// blocky, axis-aligned shapes.
-fn fractal_gradient_noise(size: u32, frequency: u32, octaves: u32, seed: u32) -> Vec<f32> {
+fn fractal_gradient_noise(size: u32, frequency: u32, octaves: u32, gain: f32, seed: u32) -> Vec<f32> {
     let n = size as usize;
     let mut out = vec![0.0f32; n * n];
     let fade = |t: f32| t * t * t * (t * (t * 6.0 - 15.0) + 10.0);
@@ -86,7 +94,7 @@ fn fractal_gradient_noise(size: u32, frequency: u32, octaves: u32, seed: u32) ->
             let angle = std::f32::consts::TAU * unit(pcg_hash(key ^ pcg_hash((x % cells) + cells * (y % cells))));
             Vec2::new(angle.cos(), angle.sin())
         };
-        let amplitude = 0.5f32.powi(octave as i32);
+        let amplitude = gain.powi(octave as i32);
         for y in 0..n {
             for x in 0..n {
                 let p = (Vec2::new(x as f32, y as f32) + Vec2::splat(0.5)) / size as f32 * cells as f32;
@@ -116,7 +124,13 @@ fn equalise(values: &mut [f32]) {
 /// The equalised detail map of `seed`.
 #[must_use]
 pub fn detail_map(seed: u32) -> Map2 {
-    let mut data = fractal_gradient_noise(DETAIL_SIZE, DETAIL_FREQUENCY, 4, pcg_hash(seed ^ 0x00de_7a11));
+    let mut data = fractal_gradient_noise(
+        DETAIL_SIZE,
+        DETAIL_FREQUENCY,
+        DETAIL_OCTAVES,
+        DETAIL_GAIN,
+        pcg_hash(seed ^ 0x00de_7a11),
+    );
     equalise(&mut data);
     Map2 { size: [DETAIL_SIZE; 2], data }
 }
@@ -125,7 +139,7 @@ pub fn detail_map(seed: u32) -> Map2 {
 /// [`WEATHER_AMPLITUDE`] · (value − 0.5)).
 #[must_use]
 pub fn procedural_weather(seed: u32) -> Map2 {
-    let mut data = fractal_gradient_noise(WEATHER_SIZE, WEATHER_FREQUENCY, 3, pcg_hash(seed ^ 0x00ea_7e11));
+    let mut data = fractal_gradient_noise(WEATHER_SIZE, WEATHER_FREQUENCY, 3, 0.5, pcg_hash(seed ^ 0x00ea_7e11));
     equalise(&mut data);
     Map2 { size: [WEATHER_SIZE; 2], data }
 }

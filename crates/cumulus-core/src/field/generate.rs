@@ -71,10 +71,10 @@ impl ShapeProfile {
                 Self { dome_depth: 0.35, horizontal_spread: 0.75, base_flatness: 0.5, top_taper: 0.75 }
             }
             CloudType::Congestus => {
-                Self { dome_depth: 0.45, horizontal_spread: 0.75, base_flatness: 0.5, top_taper: 0.6 }
+                Self { dome_depth: 0.6, horizontal_spread: 0.75, base_flatness: 0.5, top_taper: 0.4 }
             }
             CloudType::Stratocumulus => {
-                Self { dome_depth: 0.08, horizontal_spread: 0.85, base_flatness: 0.45, top_taper: 1.0 }
+                Self { dome_depth: 0.5, horizontal_spread: 0.85, base_flatness: 0.45, top_taper: 1.0 }
             }
         }
     }
