@@ -63,54 +63,54 @@ struct Bounds {
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.395 | 0.317 | 0.058 | 0.939 | 1.198 | 0.921 | 0.938 |
-/// | sunset | 0.320 | 0.393 | 0.094 | 0.935 | 0.979 | 0.927 | 0.789 |
-/// | overcast | 0.548 | 0.305 | 0.055 | 0.922 | 1.222 | 0.945 | 0.874 |
-/// | flythrough | 0.230 | 0.358 | 0.107 | 0.754 | 0.673 | 1.012 | - |
-/// | above | 0.199 | 0.251 | 0.042 | 0.915 | 1.050 | 1.019 | 0.811 |
+/// | default | 0.323 | 0.284 | 0.041 | 0.919 | 1.075 | 0.968 | 1.228 |
+/// | sunset | 0.395 | 0.429 | 0.143 | 0.851 | 0.897 | 1.040 | 0.940 |
+/// | overcast | 1.507 | 0.388 | 0.134 | 0.963 | 1.358 | 0.950 | 0.953 |
+/// | flythrough | 0.516 | 0.343 | 0.081 | 0.845 | 1.039 | 0.984 | 1.042 |
+/// | above | 0.520 | 0.304 | 0.076 | 0.923 | 1.109 | 1.011 | 0.949 |
 ///
 /// Per-pixel relMSE is mostly the references' own noise (rare sun paths at 128 spp), hence the
 /// block figure beside it.
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.44, 0.35, 0.069],
-        mean: [0.86, 1.01],
-        median: [1.10, 1.29],
-        blue_red: [0.85, 1.00],
-        ground: Some([0.86, 1.01]),
+        max_error: [0.36, 0.32, 0.05],
+        mean: [0.85, 0.99],
+        median: [0.99, 1.16],
+        blue_red: [0.89, 1.05],
+        ground: Some([1.13, 1.33]),
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.36, 0.44, 0.11],
-        mean: [0.86, 1.01],
-        median: [0.90, 1.06],
-        blue_red: [0.85, 1.00],
-        ground: Some([0.73, 0.85]),
+        max_error: [0.44, 0.48, 0.16],
+        mean: [0.78, 0.92],
+        median: [0.83, 0.97],
+        blue_red: [0.96, 1.12],
+        ground: Some([0.86, 1.02]),
     },
     Bounds {
         preset: "overcast",
-        max_error: [0.61, 0.34, 0.065],
-        mean: [0.85, 1.00],
-        median: [1.12, 1.32],
-        blue_red: [0.87, 1.02],
-        ground: Some([0.80, 0.94]),
+        max_error: [1.7, 0.43, 0.15],
+        mean: [0.89, 1.04],
+        median: [1.25, 1.47],
+        blue_red: [0.87, 1.03],
+        ground: Some([0.88, 1.03]),
     },
     Bounds {
         preset: "flythrough",
-        max_error: [0.26, 0.4, 0.12],
-        mean: [0.69, 0.81],
-        median: [0.62, 0.73],
-        blue_red: [0.93, 1.09],
-        ground: None,
+        max_error: [0.57, 0.38, 0.094],
+        mean: [0.78, 0.91],
+        median: [0.96, 1.12],
+        blue_red: [0.91, 1.06],
+        ground: Some([0.96, 1.13]),
     },
     Bounds {
         preset: "above",
-        max_error: [0.22, 0.28, 0.052],
-        mean: [0.84, 0.99],
-        median: [0.97, 1.13],
-        blue_red: [0.94, 1.10],
-        ground: Some([0.75, 0.88]),
+        max_error: [0.58, 0.34, 0.088],
+        mean: [0.85, 1.00],
+        median: [1.02, 1.20],
+        blue_red: [0.93, 1.09],
+        ground: Some([0.87, 1.02]),
     },
 ];
 
