@@ -63,11 +63,11 @@ struct Bounds {
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.323 | 0.284 | 0.041 | 0.919 | 1.075 | 0.968 | 1.228 |
-/// | sunset | 0.395 | 0.429 | 0.143 | 0.851 | 0.897 | 1.040 | 0.940 |
-/// | overcast | 1.507 | 0.388 | 0.134 | 0.963 | 1.358 | 0.950 | 0.953 |
-/// | flythrough | 0.516 | 0.343 | 0.081 | 0.845 | 1.039 | 0.984 | 1.042 |
-/// | above | 0.520 | 0.304 | 0.076 | 0.923 | 1.109 | 1.011 | 0.949 |
+/// | default | 0.325 | 0.284 | 0.041 | 0.917 | 1.075 | 0.969 | 1.228 |
+/// | sunset | 0.397 | 0.430 | 0.143 | 0.850 | 0.897 | 1.040 | 0.941 |
+/// | overcast | 1.507 | 0.388 | 0.133 | 0.961 | 1.355 | 0.951 | 0.953 |
+/// | flythrough | 0.515 | 0.343 | 0.081 | 0.845 | 1.046 | 0.984 | 1.041 |
+/// | above | 0.520 | 0.304 | 0.076 | 0.922 | 1.108 | 1.011 | 0.949 |
 ///
 /// Per-pixel relMSE is mostly the references' own noise (rare sun paths at 128 spp), hence the
 /// block figure beside it.
@@ -75,7 +75,7 @@ const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
         max_error: [0.36, 0.32, 0.05],
-        mean: [0.85, 0.99],
+        mean: [0.84, 0.99],
         median: [0.99, 1.16],
         blue_red: [0.89, 1.05],
         ground: Some([1.13, 1.33]),
@@ -86,13 +86,13 @@ const BOUNDS: &[Bounds] = &[
         mean: [0.78, 0.92],
         median: [0.83, 0.97],
         blue_red: [0.96, 1.12],
-        ground: Some([0.86, 1.02]),
+        ground: Some([0.87, 1.02]),
     },
     Bounds {
         preset: "overcast",
         max_error: [1.7, 0.43, 0.15],
-        mean: [0.89, 1.04],
-        median: [1.25, 1.47],
+        mean: [0.88, 1.04],
+        median: [1.25, 1.46],
         blue_red: [0.87, 1.03],
         ground: Some([0.88, 1.03]),
     },
@@ -100,13 +100,13 @@ const BOUNDS: &[Bounds] = &[
         preset: "flythrough",
         max_error: [0.57, 0.38, 0.094],
         mean: [0.78, 0.91],
-        median: [0.96, 1.12],
+        median: [0.96, 1.13],
         blue_red: [0.91, 1.06],
-        ground: Some([0.96, 1.13]),
+        ground: Some([0.96, 1.12]),
     },
     Bounds {
         preset: "above",
-        max_error: [0.58, 0.34, 0.088],
+        max_error: [0.58, 0.34, 0.089],
         mean: [0.85, 1.00],
         median: [1.02, 1.20],
         blue_red: [0.93, 1.09],

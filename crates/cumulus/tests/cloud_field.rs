@@ -185,10 +185,12 @@ fn sizes_and_densities_change_smoothly_with_time() {
         generate_gpu(&ctx, &s, &p).0
     };
     let base = at(500.0);
-    // Largest change of any particle's density and (relative) size over dt.
+    // Largest change of any particle's density and (relative) size over dt, among the particles a
+    // frame has (morph weight above 0: the others are slots outside their ring, which generation
+    // drops, kept here by `keep_all`).
     let change = |dt: f32| {
         let later = at(500.0 + dt);
-        base.iter().zip(&later).fold((0.0f32, 0.0f32), |(d, s), (x, y)| {
+        base.iter().zip(&later).filter(|(x, _)| x.morph > 0.0).fold((0.0f32, 0.0f32), |(d, s), (x, y)| {
             assert_eq!(x.id, y.id);
             (d.max((x.density - y.density).abs()), s.max((x.semi_axes[0] - y.semi_axes[0]).abs() / x.semi_axes[0]))
         })

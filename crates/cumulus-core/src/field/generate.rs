@@ -36,6 +36,12 @@ pub const VERTICAL_SPREAD: f32 = 0.75;
 pub const JITTER: f32 = 0.5;
 /// Smallest cloudy fraction of a cell a particle's footprint shrinks to.
 pub const MIN_AREA: f32 = 0.1;
+/// Least peak cover the cloudy area is measured against: below it a cell's footprint shrinks with
+/// its cover instead of jumping to the whole cell. At a cloud's very edge the cover is the small
+/// difference of two larger numbers; with a floor of 1e-3 a footprint went from a tenth to the
+/// whole cell as the cover passed 1e-4 to 1e-3 (in a fiftieth of a second at 15 m/s wind), and
+/// rounding differences of the GPU and CPU were amplified a thousandfold there.
+pub const AREA_PEAK_FLOOR: f32 = 0.05;
 /// Particles lighter than this (density × morph) are dropped.
 pub const MIN_DENSITY: f32 = 1e-3;
 /// Flag bit: the particle's bounding sphere meets the camera frustum.
@@ -397,7 +403,7 @@ impl FieldParams {
             }
         }
         let centroid = if sum > 0.0 { centroid / sum } else { Vec2::ZERO };
-        let area = (sum / (n * n) as f32 / peak.max(1e-3)).clamp(MIN_AREA, 1.0);
+        let area = (sum / (n * n) as f32 / peak.max(AREA_PEAK_FLOOR)).clamp(MIN_AREA, 1.0);
         let column = peak.max(l.layers as f32 * saturate(top / self.profile.dome_depth));
         Some(CellCover { ring, cell, centre, morph, area, centroid, column })
     }

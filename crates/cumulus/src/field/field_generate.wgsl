@@ -25,6 +25,7 @@ const VERTICAL_SPREAD: f32 = 0.75;
 const JITTER: f32 = 0.5;
 const MIN_DENSITY: f32 = 1e-3;
 const MIN_AREA: f32 = 0.1;
+const AREA_PEAK_FLOOR: f32 = 0.05;
 
 fn pcg_hash(v: u32) -> u32 {
     let state = v * 747796405u + 2891336453u;
@@ -183,7 +184,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     if sum > 0.0 {
         centroid /= sum;
     }
-    let area = clamp(sum / f32(n * n) / max(peak, 1e-3), MIN_AREA, 1.0);
+    let area = clamp(sum / f32(n * n) / max(peak, AREA_PEAK_FLOOR), MIN_AREA, 1.0);
     let column = max(peak, f32(field.layers) * saturate(top / field.shape.x));
     // The cell's cover is shared by its layers.
     for (var layer = 0u; layer < field.layers; layer++) {
