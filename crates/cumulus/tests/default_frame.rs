@@ -176,7 +176,10 @@ fn half_resolution_clouds_upsample_close_to_full_resolution() {
     }
     let relative = diff / total;
     eprintln!("half-resolution clouds: mean relative difference {relative:.4}");
-    assert!(relative < 0.05, "{relative}");
+    // Measured 0.068 on the billowed particles of 150 m cells (docs/clouds.md), whose billows at
+    // 160x90 are finer than the half-resolution cloud targets' texels; under 0.05 on the smooth
+    // particles of 200 m cells before.
+    assert!(relative < 0.08, "{relative}");
 }
 
 #[test]
