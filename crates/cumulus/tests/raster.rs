@@ -102,11 +102,19 @@ fn a_camera_inside_a_cloud_sees_no_holes_nan_or_inf() {
 fn the_ray_march_converges_to_the_lut_transmittance_of_a_particle() {
     let Some(ctx) = common::context() else { return };
     let p = sphere_ahead(Vec3::ZERO, 0.3);
-    let volume = render(&ctx, &scene(&["render.mode=\"volume\""]), &[p]);
+    // The falloff model, which the LUT holds to 0.003 in mean density: this checks the march.
+    // The billowed model's billows are finer than the LUT's texels (mean 0.033; 0.063 here).
+    let model = "clouds.density_model=\"falloff_noise\"";
+    let volume = render(&ctx, &scene(&["render.mode=\"volume\"", model]), &[p]);
     let error = |steps: u32| {
         let marched = render(
             &ctx,
-            &scene(&["render.mode=\"raymarch\"", &format!("render.raymarch_steps={steps}"), "render.shadow_steps=2"]),
+            &scene(&[
+                "render.mode=\"raymarch\"",
+                &format!("render.raymarch_steps={steps}"),
+                "render.shadow_steps=2",
+                model,
+            ]),
             &[p],
         );
         let (mut sum, mut n) = (0.0f64, 0);
