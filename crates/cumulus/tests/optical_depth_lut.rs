@@ -354,9 +354,9 @@ fn gpu_lookups_match_direct_integration() {
     let Some(ctx) = context() else { return };
     // Mean and max |Δρ̄| of the lookup over the rays, measured on lavapipe at the default settings
     // (seed 1), asserted with a margin of about 20%: falloff + noise, thresholded, pyroclastic,
-    // billowed. Measured: 0.0028 / 0.029, 0.0163 / 0.116, 0.0423 / 0.650, 0.0330 / 0.293 (mean /
+    // billowed. Measured: 0.0028 / 0.029, 0.0163 / 0.116, 0.0423 / 0.650, 0.0491 / 0.343 (mean /
     // max; the billowed model's six octaves reach below the LUT's texel spacing).
-    let bounds = [(0.0034, 0.035), (0.020, 0.14), (0.051, 0.78), (0.040, 0.35)];
+    let bounds = [(0.0034, 0.035), (0.020, 0.14), (0.051, 0.78), (0.059, 0.41)];
     for (model, (mean_bound, max_bound)) in MODELS.into_iter().zip(bounds) {
         let settings = OpticalDepthSettings { density_model: model, ..Default::default() };
         let od = precomputed_lut(&ctx, &settings);

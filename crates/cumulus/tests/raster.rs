@@ -103,7 +103,7 @@ fn the_ray_march_converges_to_the_lut_transmittance_of_a_particle() {
     let Some(ctx) = common::context() else { return };
     let p = sphere_ahead(Vec3::ZERO, 0.3);
     // The falloff model, which the LUT holds to 0.003 in mean density: this checks the march.
-    // The billowed model's billows are finer than the LUT's texels (mean 0.033; 0.063 here).
+    // The billowed model's billows are finer than the LUT's texels (mean 0.049; 0.063 here).
     let model = "clouds.density_model=\"falloff_noise\"";
     let volume = render(&ctx, &scene(&["render.mode=\"volume\"", model]), &[p]);
     let error = |steps: u32| {
