@@ -432,12 +432,19 @@ fn gpu_lookups_match_direct_integration() {
             let stored = texels[(index[0] + dim[0] * (index[1] + dim[1] * slice)) as usize];
             texel_error = texel_error.max((stored[0] - cpu.mean).abs());
             assert!((stored[0] - cpu.mean).abs() <= mean_tolerance, "texel {index:?}: {stored:?} vs {cpu:?}");
-            let first_matter_ok = if model == DensityModel::FalloffNoise {
+            // The smooth models, each within its GPU-vs-CPU density tolerance of the noise test
+            // (the billowed density amplifies the noise's 8-bit filtering: 0.075).
+            let smooth_tolerance = match model {
+                DensityModel::FalloffNoise => Some(DENSITY_TOLERANCE),
+                DensityModel::Billowed => Some(0.075),
+                _ => None,
+            };
+            let first_matter_ok = if let Some(tolerance) = smooth_tolerance {
                 let length = chord_length(a, d);
                 let rho = |k: u32| density(model, a + d * ((k as f32 + 0.5) * step * length), &noise);
                 let first = (stored[1] / step).floor() as u32;
-                (0..first.min(settings.samples)).all(|k| rho(k) <= FIRST_MATTER_DENSITY + DENSITY_TOLERANCE)
-                    && (first >= settings.samples || rho(first) > FIRST_MATTER_DENSITY - DENSITY_TOLERANCE)
+                (0..first.min(settings.samples)).all(|k| rho(k) <= FIRST_MATTER_DENSITY + tolerance)
+                    && (first >= settings.samples || rho(first) > FIRST_MATTER_DENSITY - tolerance)
             } else {
                 (stored[1] - cpu.first_matter).abs() <= step + 1e-3
             };
