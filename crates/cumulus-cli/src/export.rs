@@ -81,7 +81,8 @@ struct Export<'a> {
 
 pub fn run(args: &SceneArgs, opts: &Options<'_>) -> anyhow::Result<()> {
     let (scene, size) = args.load()?;
-    if opts.particles.is_none() && opts.volume.is_none() && opts.top_view.is_none() && opts.stats.is_none() {
+    let needs_field = opts.particles.is_some() || opts.volume.is_some() || opts.top_view.is_some();
+    if !needs_field && opts.stats.is_none() {
         bail!(
             "nothing to export: give --particles FILE.json, --volume FILE.vol, --top-view FILE.png and/or --stats FILE.json"
         );
@@ -101,7 +102,7 @@ pub fn run(args: &SceneArgs, opts: &Options<'_>) -> anyhow::Result<()> {
     crate::output::check_outputs(&outputs)?;
     if let Some(path) = opts.stats {
         write_statistics(&scene, opts.stats_columns as usize, path)?;
-        if opts.particles.is_none() && opts.volume.is_none() && opts.top_view.is_none() {
+        if !needs_field {
             return Ok(());
         }
     }

@@ -506,14 +506,13 @@ pub fn layer_shell(clouds: &Clouds) -> [f32; 2] {
     [clouds.altitude_m, clouds.altitude_m + highest + vertical]
 }
 
-/// The widest horizontal spread of any [`ShapeProfile`].
-const MAX_HORIZONTAL_SPREAD: f32 = 0.85;
-
 /// The largest semi-axis any particle of `lattice` can have: the outer ring's full-size
-/// horizontal axis at the largest spread, random and noise scales (see [`FieldParams::particle`]).
+/// horizontal axis at the widest spread of any cloud type and the largest random and noise
+/// scales (see [`FieldParams::particle`]).
 #[must_use]
 pub fn max_semi_axis(lattice: &Lattice) -> f32 {
-    MAX_HORIZONTAL_SPREAD * lattice.step(lattice.rings - 1) * 1.15 * 1.2
+    let widest = CloudType::ALL.iter().map(|&t| ShapeProfile::of(t).horizontal_spread).fold(0.0, f32::max);
+    widest * lattice.step(lattice.rings - 1) * 1.15 * 1.2
 }
 
 /// The lattice of a cloud layer.
@@ -525,13 +524,6 @@ pub fn lattice_of(clouds: &Clouds) -> Lattice {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn no_profile_spreads_wider_than_the_bound() {
-        for t in CloudType::ALL {
-            assert!(ShapeProfile::of(t).horizontal_spread <= MAX_HORIZONTAL_SPREAD, "{t:?}");
-        }
-    }
 
     #[test]
     fn curved_position_is_on_the_sphere() {
