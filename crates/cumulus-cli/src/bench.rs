@@ -108,6 +108,11 @@ struct RasterSweepRow {
     /// Median ms of the tile pass (raster or raymarch) and of the whole frame's passes.
     raster_ms_median: f64,
     frame_ms_median: f64,
+    /// Particle segments the cloud image's pixels cross (each pixel's ray through the particles
+    /// of its tile list, before the early stop behind opaque cloud), and the tile pass's cost per
+    /// such pixel x segment, ns.
+    pixel_segments: u64,
+    ns_per_pixel_segment: f64,
 }
 
 /// The raster sweep: image sizes x cover (particle count) x blending mode.
@@ -115,7 +120,8 @@ const RASTER_SWEEP_SIZES: &[[u32; 2]] = &[[320, 180], [640, 360]];
 const RASTER_SWEEP_COVERAGE: &[f32] = &[0.3, 0.5, 0.7];
 
 /// Times `frames` frames of `scene` at `size` (after one untimed); returns the medians of the
-/// tile pass and of the frame, and the visible particle count.
+/// tile pass and of the frame, the visible particle count and, when `count_segments`, the
+/// particle segments the cloud image's pixels cross (counted on the CPU; 0 otherwise).
 pub(crate) fn time_raster(
     ctx: &GpuContext,
     scene: &cumulus_core::Scene,
@@ -123,11 +129,13 @@ pub(crate) fn time_raster(
     frames: u32,
     timer: &mut Timer,
     luts: &mut cumulus::LutStore,
-) -> anyhow::Result<(f64, f64, u32)> {
+    count_segments: bool,
+) -> anyhow::Result<(f64, f64, u32, u64)> {
     let mut renderer = Renderer::new(&ctx.device);
     renderer.prepare(&ctx.device, &ctx.queue, scene, size, luts)?;
     let (mut raster, mut frame) = (Vec::new(), Vec::new());
     for i in 0..=frames {
+        renderer.update(&ctx.queue, &moving(scene, i));
         timer.begin_frame();
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
         renderer.render(&mut encoder, timer);
@@ -139,7 +147,14 @@ pub(crate) fn time_raster(
         }
     }
     let visible = renderer.read_particle_counts(&ctx.device, &ctx.queue)?[1];
-    Ok((median(&mut raster), median(&mut frame), visible))
+    let segments = if count_segments {
+        renderer
+            .segments_per_pixel(&ctx.device, &ctx.queue)?
+            .map_or(0, |s| s.counts.iter().map(|&c| u64::from(c)).sum())
+    } else {
+        0
+    };
+    Ok((median(&mut raster), median(&mut frame), visible, segments))
 }
 
 /// Lattices of the field sweep: (rings, cells per ring).
@@ -174,6 +189,15 @@ fn time_field(
     Ok((median(&mut ms), particles.len() as u32, visible, field.bytes_allocated()))
 }
 
+/// `scene` at frame `i` of a 30 fps sequence with the clouds' time running: benchmarks time
+/// frames of moving clouds, which record every pass (a still view reuses the last frame's
+/// particles and light view, see `Renderer`).
+fn moving(scene: &cumulus_core::Scene, i: u32) -> cumulus_core::Scene {
+    let mut s = scene.clone();
+    s.clouds.time_s += i as f32 / 30.0;
+    s
+}
+
 /// Passes that run only when the atmosphere changes.
 const PRECOMPUTE_PASSES: &[&str] = &["transmittance_lut", "multiscattering_lut", "irradiance_lut"];
 
@@ -183,6 +207,7 @@ fn median(v: &mut [f64]) -> f64 {
     if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }
 
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     args: &SceneArgs,
     frames: u32,
@@ -191,6 +216,7 @@ pub fn run(
     timing: TimerChoice,
     field_sweep: bool,
     raster_sweep: bool,
+    still: bool,
 ) -> anyhow::Result<()> {
     let (scene, size) = args.load()?;
     let ctx = GpuContext::new()?;
@@ -209,6 +235,7 @@ pub fn run(
     for frame in 0..warmup + frames {
         // Rebuild the atmosphere-only LUTs every frame so their cost is measured too.
         renderer.invalidate_luts();
+        renderer.update(&ctx.queue, &moving(&scene, if still { 0 } else { frame }));
         timer.begin_frame();
         let start = Instant::now();
         let mut encoder = ctx.device.create_command_encoder(&Default::default());
@@ -309,8 +336,8 @@ pub fn run(
                     let mut s = scene.clone();
                     s.clouds.coverage = coverage;
                     s.render.mode = mode;
-                    let (raster_ms_median, frame_ms_median, visible) =
-                        time_raster(&ctx, &s, size, frames.min(5), &mut timer, &mut luts)?;
+                    let (raster_ms_median, frame_ms_median, visible, pixel_segments) =
+                        time_raster(&ctx, &s, size, frames.min(5), &mut timer, &mut luts, true)?;
                     raster_rows.push(RasterSweepRow {
                         mode: name,
                         size,
@@ -318,6 +345,8 @@ pub fn run(
                         visible,
                         raster_ms_median,
                         frame_ms_median,
+                        pixel_segments,
+                        ns_per_pixel_segment: raster_ms_median * 1e6 / pixel_segments.max(1) as f64,
                     });
                 }
             }
@@ -374,16 +403,21 @@ fn print_table(r: &Report) {
     }
     if !r.raster_sweep.is_empty() {
         println!();
-        println!("{:>8} {:>9} {:>8} {:>8} {:>10} {:>10}", "mode", "size", "cover", "visible", "raster ms", "frame ms");
+        println!(
+            "{:>8} {:>9} {:>8} {:>8} {:>10} {:>10} {:>12} {:>12}",
+            "mode", "size", "cover", "visible", "raster ms", "frame ms", "pixel x seg", "ns/pix x seg"
+        );
         for row in &r.raster_sweep {
             println!(
-                "{:>8} {:>9} {:>8.2} {:>8} {:>10.2} {:>10.2}",
+                "{:>8} {:>9} {:>8.2} {:>8} {:>10.2} {:>10.2} {:>12} {:>12.1}",
                 row.mode,
                 format!("{}x{}", row.size[0], row.size[1]),
                 row.coverage,
                 row.visible,
                 row.raster_ms_median,
-                row.frame_ms_median
+                row.frame_ms_median,
+                row.pixel_segments,
+                row.ns_per_pixel_segment
             );
         }
     }

@@ -85,6 +85,11 @@ enum Command {
         /// Also time the tile rasterizer over image sizes, cover (particle count) and modes.
         #[arg(long)]
         raster_sweep: bool,
+        /// Time frames of a still view (the clouds' time standing), which reuse the last frame's
+        /// particles and light view; by default the clouds' time runs at 30 fps, so every pass
+        /// runs every frame.
+        #[arg(long)]
+        still: bool,
     },
     /// Precompute the reference particle's LUTs (optical depth, single and multiple scattering).
     Precompute {
@@ -280,8 +285,8 @@ fn main() -> ExitCode {
     });
     let result = match cli.command {
         Command::Render { scene, output, exr } => render::run(&scene, &output, exr.as_deref()),
-        Command::Bench { scene, frames, warmup, json, timer, field_sweep, raster_sweep } => {
-            bench::run(&scene, frames, warmup, json, timer, field_sweep, raster_sweep)
+        Command::Bench { scene, frames, warmup, json, timer, field_sweep, raster_sweep, still } => {
+            bench::run(&scene, frames, warmup, json, timer, field_sweep, raster_sweep, still)
         }
         Command::Precompute { scene, quality, out, preview, verify, json } => precompute::run(
             &scene,

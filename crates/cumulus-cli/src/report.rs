@@ -135,8 +135,8 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             let names = [Path::new(&name), Path::new("reference"), Path::new("")];
             let (c, flip) = comparison(&test, &reference, None, Mask::Clouds, DEFAULT_BLOCK, names, false)?;
             let mut timer = Timer::wall(&ctx.device, &ctx.queue);
-            let (raster_ms, frame_ms, _) =
-                crate::bench::time_raster(&ctx, &s, opts.size, opts.frames, &mut timer, &mut luts)?;
+            let (raster_ms, frame_ms, _, _) =
+                crate::bench::time_raster(&ctx, &s, opts.size, opts.frames, &mut timer, &mut luts, false)?;
             let metrics = c.errors.pixel;
             let clouds = c.lighting.clouds.map_or(f64::NAN, |l| l.mean_luminance_ratio);
             eprintln!(

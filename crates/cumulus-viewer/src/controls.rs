@@ -3,10 +3,10 @@
 
 use crate::camera::FlyCamera;
 use crate::debug_views::DebugView;
-use crate::lut_builds::Readiness;
 use cumulus::gpu::TimingMode;
 use cumulus_core::Scene;
 use cumulus_core::scene::{BlendMode, CloudType, DensityModel, LutQuality, OcclusionMode, Tonemapper};
+use cumulus_io::lut_builds::Readiness;
 use egui::{ComboBox, Slider, Ui};
 
 /// The viewer's settings that are not part of the scene.
@@ -63,20 +63,6 @@ pub struct Status<'a> {
     pub recording: Option<&'a str>,
     pub message: &'a str,
     pub adapter: &'a str,
-}
-
-/// Sun elevation and compass azimuth (degrees) at local solar time `hours`, at latitude 45° N
-/// with the sun's declination at 15° (late spring): a full day's arc, from east through south to
-/// west, for the time-of-day animation.
-pub fn sun_at(hours: f32) -> (f32, f32) {
-    let (lat, dec) = (45f32.to_radians(), 15f32.to_radians());
-    let h = ((hours - 12.0) * 15.0).to_radians();
-    // The sun in local east, north, up.
-    let east = -dec.cos() * h.sin();
-    let north = dec.sin() * lat.cos() - dec.cos() * lat.sin() * h.cos();
-    let up = dec.sin() * lat.sin() + dec.cos() * lat.cos() * h.cos();
-    let elevation = up.clamp(-1.0, 1.0).asin().to_degrees().max(-10.0);
-    (elevation, east.atan2(north).to_degrees().rem_euclid(360.0))
 }
 
 /// Draws the panel's contents; returns the buttons pressed.
@@ -262,20 +248,5 @@ pub fn timing_name(mode: TimingMode) -> &'static str {
         TimingMode::Off => "off",
         TimingMode::Timestamps => "GPU timestamps",
         TimingMode::Wall => "wall clock per pass",
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::sun_at;
-
-    #[test]
-    fn the_sun_rises_in_the_east_and_culminates_in_the_south() {
-        let (noon_el, noon_az) = sun_at(12.0);
-        assert!((noon_el - 60.0).abs() < 0.01, "{noon_el}");
-        assert!((noon_az - 180.0).abs() < 0.01, "{noon_az}");
-        let (_, morning_az) = sun_at(8.0);
-        assert!(morning_az > 45.0 && morning_az < 135.0, "{morning_az}");
-        assert_eq!(sun_at(0.0).0, -10.0);
     }
 }

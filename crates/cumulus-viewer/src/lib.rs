@@ -4,14 +4,13 @@
 //!
 //! Modules, one job each: [`gpu`] (window surface and device, their loss), [`scene_view`] (the
 //! renderer and the image egui shows), [`camera`] (fly camera), [`controls`] (the panel),
-//! [`lut_builds`] (particle LUTs computed off the frame loop), [`debug_views`], and `app` (the event loop tying them together).
+//! [`debug_views`], and `app` (the event loop tying them together).
 
 mod app;
 pub mod camera;
 pub mod controls;
 pub mod debug_views;
 pub mod gpu;
-pub mod lut_builds;
 pub mod scene_view;
 
 use cumulus_core::Scene;

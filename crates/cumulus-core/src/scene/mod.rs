@@ -140,6 +140,21 @@ impl Sun {
     pub fn direction(&self) -> Vec3 {
         direction(self.azimuth_deg, self.elevation_deg)
     }
+
+    /// Sun elevation and compass azimuth (degrees) at local solar time `hours`, at latitude
+    /// 45° N with the sun's declination at 15° (late spring): a full day's arc, from east through
+    /// south to west, for time-of-day animations (elevation at least -10°, the allowed least).
+    #[must_use]
+    pub fn at_solar_time(hours: f32) -> (f32, f32) {
+        let (lat, dec) = (45f32.to_radians(), 15f32.to_radians());
+        let h = ((hours - 12.0) * 15.0).to_radians();
+        // The sun in local east, north, up.
+        let east = -dec.cos() * h.sin();
+        let north = dec.sin() * lat.cos() - dec.cos() * lat.sin() * h.cos();
+        let up = dec.sin() * lat.sin() + dec.cos() * lat.cos() * h.cos();
+        let elevation = up.clamp(-1.0, 1.0).asin().to_degrees().max(-10.0);
+        (elevation, east.atan2(north).to_degrees().rem_euclid(360.0))
+    }
 }
 
 /// Planet and atmosphere, defaulting to the Earth of Hillaire 2020 / Bruneton. Coefficients are

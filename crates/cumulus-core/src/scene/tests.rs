@@ -82,3 +82,35 @@ fn every_preset_parses() {
     }
     assert!(count >= 2, "expected the presets in {}", dir.display());
 }
+
+#[test]
+fn a_clamped_view_is_valid_and_keeps_what_was_allowed() {
+    let mut scene = Scene::default();
+    scene.camera.position_m = [2e6, -50.0, f32::NAN];
+    scene.camera.yaw_deg = -725.0;
+    scene.camera.pitch_deg = 90.0;
+    scene.camera.fov_y_deg = 179.0;
+    scene.sun.elevation_deg = -30.0;
+    scene.sun.illuminance_lux = 0.0;
+    scene.render.exposure_ev100 = 99.0;
+    scene.clamp_view_to_allowed();
+    assert!(scene.validate().is_ok(), "{:?}", scene.validate());
+    assert_eq!(scene.camera.position_m, [1e6, 0.5, -1e6]);
+    assert_eq!(scene.camera.yaw_deg, 355.0);
+    assert_eq!((scene.camera.pitch_deg, scene.sun.elevation_deg), (89.9, -10.0));
+    assert!(scene.sun.illuminance_lux > 0.0);
+
+    let mut allowed = Scene::default();
+    allowed.clamp_view_to_allowed();
+    assert_eq!(allowed, Scene::default(), "values in range are kept");
+}
+
+#[test]
+fn the_sun_rises_in_the_east_and_culminates_in_the_south() {
+    let (noon_el, noon_az) = Sun::at_solar_time(12.0);
+    assert!((noon_el - 60.0).abs() < 0.01, "{noon_el}");
+    assert!((noon_az - 180.0).abs() < 0.01, "{noon_az}");
+    let (_, morning_az) = Sun::at_solar_time(8.0);
+    assert!(morning_az > 45.0 && morning_az < 135.0, "{morning_az}");
+    assert_eq!(Sun::at_solar_time(0.0).0, -10.0);
+}

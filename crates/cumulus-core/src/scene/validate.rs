@@ -238,6 +238,37 @@ impl Allowed {
         let below_max = if self.max_excluded { value < self.max } else { value <= self.max };
         above_min && below_max
     }
+
+    /// The allowed value nearest `value` (NaN becomes the lower end).
+    fn clamp(&self, value: f32) -> f32 {
+        let (min, max) = (
+            if self.min_excluded { self.min.next_up() } else { self.min },
+            if self.max_excluded { self.max.next_down() } else { self.max },
+        );
+        if value.is_nan() { min } else { value.clamp(min, max) }
+    }
+}
+
+/// For front ends that follow a view they do not own (a game engine's camera, sun and exposure):
+/// the nearest values a scene allows, so that a camera flown below the ground or straight up
+/// stops at the edge of what the renderer takes instead of failing the frame.
+impl Scene {
+    /// Moves the camera's position, pitch and field of view, the sun's elevation and
+    /// illuminance, the exposure and the clouds' time into their allowed ranges.
+    pub fn clamp_view_to_allowed(&mut self) {
+        let c = &mut self.camera;
+        c.position_m[0] = CAMERA_HORIZONTAL_M.clamp(c.position_m[0]);
+        c.position_m[1] = CAMERA_ALTITUDE_M.clamp(c.position_m[1]);
+        c.position_m[2] = CAMERA_HORIZONTAL_M.clamp(c.position_m[2]);
+        c.yaw_deg = c.yaw_deg.rem_euclid(360.0);
+        c.pitch_deg = CAMERA_PITCH_DEG.clamp(c.pitch_deg);
+        c.fov_y_deg = CAMERA_FOV_Y_DEG.clamp(c.fov_y_deg);
+        self.sun.elevation_deg = SUN_ELEVATION_DEG.clamp(self.sun.elevation_deg);
+        self.sun.azimuth_deg = self.sun.azimuth_deg.rem_euclid(360.0);
+        self.sun.illuminance_lux = SUN_ILLUMINANCE_LUX.clamp(self.sun.illuminance_lux);
+        self.render.exposure_ev100 = EXPOSURE_EV100.clamp(self.render.exposure_ev100);
+        self.clouds.time_s = CLOUD_TIME_S.clamp(self.clouds.time_s);
+    }
 }
 
 impl fmt::Display for Allowed {

@@ -5,12 +5,12 @@ use crate::camera::FlyCamera;
 use crate::controls::{self, Action, Status, ViewerSettings};
 use crate::debug_views::{DebugView, DebugViews};
 use crate::gpu::{Acquired, WindowGpu};
-use crate::lut_builds::{self, LutBuilds, Readiness};
 use crate::scene_view::{self, SceneView};
 use crate::{Options, output};
 use anyhow::Context;
 use cumulus_core::Scene;
 use cumulus_core::scene::{Camera, Clouds};
+use cumulus_io::lut_builds::{self, LutBuilds, Readiness};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -264,7 +264,7 @@ impl Running {
         let mut effective = self.scene.clone();
         effective.camera.size = size;
         self.readiness = if self.scene.clouds.enabled {
-            self.luts.ensure(&self.gpu.ctx, &self.scene.clouds)
+            self.luts.ensure(&self.gpu.ctx.device, &self.gpu.ctx.queue, &self.scene.clouds)
         } else {
             Readiness::Ready
         };
@@ -288,7 +288,7 @@ impl Running {
         if self.settings.day_cycle {
             self.settings.time_of_day_h =
                 (self.settings.time_of_day_h + dt * self.settings.day_hours_per_s).rem_euclid(24.0);
-            let (elevation, azimuth) = controls::sun_at(self.settings.time_of_day_h);
+            let (elevation, azimuth) = cumulus_core::scene::Sun::at_solar_time(self.settings.time_of_day_h);
             self.scene.sun.elevation_deg = elevation;
             self.scene.sun.azimuth_deg = azimuth;
         }

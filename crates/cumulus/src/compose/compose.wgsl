@@ -9,8 +9,7 @@
 // Colours are straight (not premultiplied by alpha).
 
 #import functions
-#import cloud_shadow
-#import particle_light
+#import compose_inputs
 #import tonemap
 #import caller_depth
 
@@ -23,68 +22,28 @@
 @group(1) @binding(3) var<uniform> caller: CallerDepth;
 @group(1) @binding(4) var caller_depth: texture_depth_2d;
 
-// Cloud shadows (light/): the light view, its bounds and its optical-depth map.
-@group(2) @binding(0) var<uniform> light: LightUniform;
-@group(2) @binding(1) var<storage, read> light_bounds: array<u32, 8>;
-@group(2) @binding(2) var shadow_map: texture_2d<f32>;
-// Clouds (raster/): radiance and transmittance, and their representative depth in metres, at
-// the image's size or a fraction of it; 1 x 1 means no clouds.
+// Cloud shadows and the layer's altitudes (compose_inputs); the clouds (raster/): radiance and
+// transmittance, and their representative depth in metres, at the image's size or a fraction of
+// it; 1 x 1 means no clouds.
 @group(2) @binding(3) var cloud_radiance: texture_2d<f32>;
 @group(2) @binding(4) var cloud_depth: texture_2d<f32>;
-// Light shafts: the clouds' base altitude (m) and whether shafts are drawn; the layer's top (m)
-// for the sky light under it.
-struct Shafts {
-    cloud_base_m: f32,
-    enabled: u32,
-    steps: u32,
-    cloud_top_m: f32,
-}
-@group(2) @binding(5) var<uniform> shafts: Shafts;
+// The ground's radiance at lower resolution (ground.wgsl) and the light-shaft volume
+// (light_shafts.wgsl), both per unit sun illuminance.
+@group(1) @binding(5) var ground_radiance: texture_2d<f32>;
+@group(1) @binding(6) var shaft_volume: texture_3d<f32>;
 
-// Light shafts: the single-scattered sunlight that the clouds' shadows take out of the air
-// between the camera and `t_end_km` along `dir`, below the cloud base (where the light-space
-// map holds the whole field's transmittance toward the sun). Subtracted from the in-scatter
-// the sky-view and aerial-perspective LUTs give, which assumes no clouds.
-// The steps cover only the part of [0, t_end_km] below the cloud base, where shadows are.
-fn shadowed_inscatter(camera: vec3<f32>, dir: vec3<f32>, t_end_km: f32) -> vec3<f32> {
-    if shafts.enabled == 0u || light.map_size == 0u || t_end_km <= 0.0 {
+// The single-scattered sunlight the cloud shadows take out of the air between the camera and
+// `distance_km` along the ray through screen position uv, from the shaft volume (absolute units).
+fn shadowed_inscatter(uv: vec2<f32>, distance_km: f32) -> vec3<f32> {
+    if shafts.enabled == 0u || light.map_size == 0u {
         return vec3<f32>(0.0);
     }
-    let below = ball_interval(camera, dir, atmosphere.bottom_radius + shafts.cloud_base_m / 1000.0);
-    let t0 = max(below.x, 0.0);
-    let t1 = min(below.y, t_end_km);
-    if t1 <= t0 {
-        return vec3<f32>(0.0);
-    }
-    let bounds = decode_bounds(light_bounds);
-    let sun = frame.sun_direction.xyz;
-    let cos_theta = dot(dir, sun);
-    let phase_r = rayleigh_phase(cos_theta);
-    let phase_m = mie_phase(cos_theta, atmosphere.mie_g);
-    let dt = (t1 - t0) / f32(shafts.steps);
-    var transmittance = transmittance_between(camera, camera + dir * t0);
-    var removed = vec3<f32>(0.0);
-    for (var k = 0u; k < shafts.steps; k++) {
-        let p = camera + dir * (t0 + (f32(k) + 0.5) * dt);
-        let r = length(p);
-        let h_km = r - atmosphere.bottom_radius;
-        let m = medium_at(h_km);
-        if h_km * 1000.0 < shafts.cloud_base_m {
-            let world = world_from_planet_km(p);
-            let shadow = 1.0 - cloud_shadow(light, bounds, shadow_map, world);
-            if shadow > 0.0 {
-                let sun_t = transmittance_to_top(r, dot(p, sun) / r) * planet_shadow(p, sun);
-                let single = (m.rayleigh_scattering * phase_r + m.mie_scattering * phase_m) * sun_t;
-                removed += transmittance * single * shadow * segment_weight(m.extinction, dt);
-            }
-        }
-        transmittance *= exp(-m.extinction * dt);
-    }
-    return removed * frame.sun_illuminance.xyz;
+    let w = sqrt(clamp(distance_km / SHAFT_MAX_KM, 0.0, 1.0));
+    let first = 0.5 / f32(SHAFT_SLICES);
+    let removed = textureSampleLevel(shaft_volume, lut_sampler, vec3<f32>(uv, max(w, first)), 0.0).rgb;
+    // Before the first slice centre, fade to nothing at the camera.
+    return removed * clamp(w / first, 0.0, 1.0) * frame.sun_illuminance.xyz;
 }
-
-// Farthest light shafts are marched, km.
-const SHAFT_MAX_KM: f32 = 60.0;
 
 // Sub-pixel samples per axis where the sun disk may cover part of a pixel.
 const SUN_SUBSAMPLES: u32 = 8u;
@@ -113,21 +72,23 @@ fn sun_disk(dir: vec3<f32>) -> f32 {
     return (1.0 - u * (1.0 - mu)) / (solid_angle * (1.0 - u / 3.0));
 }
 
-// The sun disk averaged over the pixel, so a disk smaller than a pixel keeps its energy.
+// The sun disk averaged over the pixel, so a disk smaller than a pixel keeps its energy. The
+// subsample count is 0 away from the disk rather than an early return: a loop bound that is not
+// a constant keeps compilers from unrolling the loops, and a software GPU (Mesa llvmpipe), which
+// runs both sides of every branch for its SIMD lanes, then skips them wherever no lane is near
+// the sun (with the unrolled loops, they were half the cost of the pass there).
 fn sun_disk_pixel(pixel: vec2<f32>, center_dir: vec3<f32>) -> f32 {
     let pixel_angle = 2.0 * length(frame.camera_up.xyz) / f32(frame.size.y);
     let angle = acos(clamp(dot(center_dir, frame.sun_direction.xyz), -1.0, 1.0));
-    if angle > frame.sun_angular_radius + 1.5 * pixel_angle {
-        return 0.0;
-    }
+    let n = select(0u, SUN_SUBSAMPLES, angle <= frame.sun_angular_radius + 1.5 * pixel_angle);
     var sum = 0.0;
-    for (var j = 0u; j < SUN_SUBSAMPLES; j++) {
-        for (var i = 0u; i < SUN_SUBSAMPLES; i++) {
-            let offset = (vec2<f32>(f32(i), f32(j)) + 0.5) / f32(SUN_SUBSAMPLES) - 0.5;
+    for (var j = 0u; j < n; j++) {
+        for (var i = 0u; i < n; i++) {
+            let offset = (vec2<f32>(f32(i), f32(j)) + 0.5) / f32(n) - 0.5;
             sum += sun_disk(view_direction(pixel + offset));
         }
     }
-    return sum / f32(SUN_SUBSAMPLES * SUN_SUBSAMPLES);
+    return sum / f32(max(n * n, 1u));
 }
 
 struct CloudSample {
@@ -202,25 +163,31 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let pixel = vec2<f32>(id.xy) + 0.5;
+    let uv = pixel / vec2<f32>(frame.size);
     let dir = view_direction(pixel);
     let camera = frame.camera_position.xyz;
     let forward = normalize(frame.camera_forward.xyz);
     let caller_m = caller_ray_distance_m(caller, caller_depth, frame.size, id.xy, dir, forward);
+    let ground_m = ground_distance_m(camera, dir, 3.0e38);
+    let cloud = clouds_at(pixel, min(ground_m, caller_m));
+    // The clouds in front, with the air between them and the camera: T_air(d) C + (1 - T)
+    // inscatter(0, d), the sky's in-scatter in front of the cloud not being hidden by it.
+    let opacity = 1.0 - cloud.radiance.a;
+    var clouds = vec3<f32>(0.0);
+    if opacity > 0.0 {
+        let ap = aerial_perspective(uv, dir, min(cloud.depth_m / 1000.0, 1e4));
+        clouds = ap.transmittance * cloud.radiance.rgb + opacity * ap.inscatter;
+    }
     var radiance = vec3<f32>(0.0);
     var alpha = 1.0;
     if caller_m < NO_GEOMETRY_M {
         // The caller's geometry hides sky, ground and what clouds lie behind it: what is left
-        // is the clouds in front, L = T_air(d) C + (1 - T) inscatter(0, d), over the caller's
-        // colour with alpha 1 - T (the caller's geometry gets no aerial perspective here).
-        let scene_depth_m = min(ground_distance_m(camera, dir, 3.0e38), caller_m);
-        let cloud = clouds_at(pixel, scene_depth_m);
-        alpha = 1.0 - cloud.radiance.a;
-        if alpha > 0.0 {
-            let ap = aerial_perspective(pixel / vec2<f32>(frame.size), dir, min(cloud.depth_m / 1000.0, 1e4));
-            radiance = (ap.transmittance * cloud.radiance.rgb + alpha * ap.inscatter) / alpha;
-        }
+        // is the clouds in front, over the caller's colour with alpha 1 - T (the caller's
+        // geometry gets no aerial perspective here).
+        alpha = opacity;
+        radiance = select(vec3<f32>(0.0), clouds / max(opacity, 1e-30), opacity > 0.0);
     } else {
-        radiance = sky_and_clouds(pixel, dir);
+        radiance = sky_and_clouds(pixel, uv, dir, ground_m, cloud, clouds);
     }
     if all(textureDimensions(ldr_out) == frame.size) {
         textureStore(ldr_out, id.xy, vec4<f32>(dither_8bit(tonemap(radiance * frame.exposure, frame.tonemapper), id.xy), alpha));
@@ -234,78 +201,37 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     }
 }
 
-// The fraction of the clear sky's irradiance that reaches the ground at world point p through
-// the clouds: the diffuse transmittance of the cloud column (field::transport, the column along
-// the sun turned vertical), averaged over the column above p and six columns where rays 45
-// degrees from the zenith cross the middle of the layer, so a gap next to a cloud lets its sky
-// through.
-fn sky_through_clouds(p: vec3<f32>, cos_sun: f32) -> f32 {
-    if light.map_size == 0u {
-        return 1.0;
-    }
-    let bounds = decode_bounds(light_bounds);
-    let k = 0.75 * (1.0 - light.mean_cosine) * max(cos_sun, MIN_SUN_SINE);
-    let h = max(0.5 * (shafts.cloud_base_m + shafts.cloud_top_m) - p.y, 0.0);
-    var sum = 0.0;
-    for (var i = 0; i < 7; i++) {
-        let angle = f32(i) * (2.0 * PI / 6.0);
-        let offset = select(vec3<f32>(cos(angle) * h, 0.0, sin(angle) * h), vec3<f32>(0.0), i == 6);
-        let q = p + offset + vec3<f32>(0.0, h, 0.0);
-        let weight = select(2.0 / 18.0, 1.0 / 3.0, i == 6);
-        sum += weight / (1.0 + k * cloud_column(light, bounds, shadow_map, q).y);
-    }
-    return sum;
-}
-
-// Sky, sun or ground with the clouds over them, where the caller has no geometry.
-fn sky_and_clouds(pixel: vec2<f32>, dir: vec3<f32>) -> vec3<f32> {
+// Sky, sun or ground with the clouds (`cloud` at the pixel, `clouds` their light with the air
+// in front) over them, where the caller has no geometry; `ground_m` is the distance to the
+// ground along `dir` (3e38 where the ray misses it).
+fn sky_and_clouds(pixel: vec2<f32>, uv: vec2<f32>, dir: vec3<f32>, ground_m: f32, cloud: CloudSample, clouds: vec3<f32>) -> vec3<f32> {
     let camera = frame.camera_position.xyz;
     let sun = frame.sun_direction.xyz;
     let e_sun = frame.sun_illuminance.xyz;
     let r = clamp_radius(length(camera));
     let angles = zenith_and_sun_azimuth(camera, dir, sun);
-    // In-scatter along the view ray up to the ground or into space.
-    let inscatter = textureSampleLevel(sky_view_lut, lut_sampler, sky_view_uv(r, angles.x, angles.y), 0.0).rgb;
-    var radiance = inscatter * e_sun;
-    let extent = ray_extent_from(camera, dir);
-    if extent.hits_ground {
-        // Lambertian ground lit by the attenuated sun and the sky, seen through the atmosphere,
-        // under the clouds: the direct sun through them (sharp shadows), the sunlight they
-        // transmit diffusely, and the sky light that diffuses through them (field::transport).
-        let pg = camera + dir * extent.length;
-        let normal = normalize(pg);
-        let cos_sun = dot(normal, sun);
-        let world = world_from_planet_km(pg);
-        let column = cloud_column(light, decode_bounds(light_bounds), shadow_map, world);
-        let through = ground_irradiance(column.y, light.mean_cosine, cos_sun);
-        let sun_ground = column.x * max(cos_sun, 0.0) + max(through.x - exp(-column.y) * max(cos_sun, 0.0), 0.0);
-        let irradiance = sun_transmittance(pg, sun) * sun_ground + sky_irradiance(pg, sun) * sky_through_clouds(world, cos_sun);
-        let ground = atmosphere.ground_albedo.xyz / PI * irradiance * e_sun;
-        radiance += ground * transmittance_between(camera, pg);
+    // In-scatter along the view ray up to the ground or into space, and the ground seen through
+    // the air (ground.wgsl), filtered from its lower resolution.
+    var radiance = textureSampleLevel(sky_view_lut, lut_sampler, sky_view_uv(r, angles.x, angles.y), 0.0).rgb;
+    let hits_ground = ground_m < 3.0e38;
+    if hits_ground {
+        radiance += textureSampleLevel(ground_radiance, lut_sampler, uv, 0.0).rgb;
     }
+    radiance = radiance * e_sun * cloud.radiance.a + clouds;
+    // Shafts: in-scatter in front of the ground and the clouds (whichever is nearer) loses what
+    // the cloud shadows take out of it.
+    let shaft_end_km = min(min(ground_m, cloud.depth_m) / 1000.0, SHAFT_MAX_KM);
+    radiance = max(radiance - shadowed_inscatter(uv, shaft_end_km), vec3<f32>(0.0));
     // The sun disk, added after the clouds: it is 10^5 to 10^6 times brighter than the clouds
     // round it, so the bilinear upsampling of the clouds' transmittance would leak it through
     // the fringe of every cloud edge it sits behind; it takes the least transmittance of the
     // texels the pixel reads instead (sub-texel exactness is lost for the disk alone).
-    var disk = 0.0;
-    if !extent.hits_ground {
-        disk = sun_disk_pixel(pixel, dir);
-    }
-    // Clouds in front: L = L_behind T + T_air(d) C + (1 - T) inscatter(0, d), the sky's
-    // in-scatter in front of the cloud not being hidden by it.
-    let scene_depth_m = ground_distance_m(camera, dir, 3.0e38);
-    let cloud = clouds_at(pixel, scene_depth_m);
-    if cloud.radiance.a < 1.0 {
-        let ap = aerial_perspective(pixel / vec2<f32>(frame.size), dir, min(cloud.depth_m / 1000.0, 1e4));
-        radiance = radiance * cloud.radiance.a + ap.transmittance * cloud.radiance.rgb + (1.0 - cloud.radiance.a) * ap.inscatter;
-    }
-    // Shafts: in-scatter in front of the ground and the clouds (whichever is nearer) loses what
-    // the cloud shadows take out of it.
-    let shaft_end_km = min(min(scene_depth_m, cloud.depth_m) / 1000.0, SHAFT_MAX_KM);
-    radiance = max(radiance - shadowed_inscatter(camera, dir, shaft_end_km), vec3<f32>(0.0));
-    if disk > 0.0 {
-        let air = transmittance_to_top(length(camera), dot(normalize(camera), dir));
-        radiance += disk * e_sun * air * cloud_transmittance_toward_infinity(pixel);
+    if !hits_ground {
+        let disk = sun_disk_pixel(pixel, dir);
+        if disk > 0.0 {
+            let air = transmittance_to_top(length(camera), dot(normalize(camera), dir));
+            radiance += disk * e_sun * air * cloud_transmittance_toward_infinity(pixel);
+        }
     }
     return radiance;
 }

@@ -219,9 +219,11 @@ impl CloudField {
     }
 
     /// Uploads the frame's generation parameters (their lattice must be this field's).
-    pub fn prepare(&self, queue: &wgpu::Queue, params: &FieldParams) {
+    pub fn prepare(&self, queue: &wgpu::Queue, params: &FieldParams) -> FieldUniform {
         debug_assert_eq!(params.lattice, self.lattice);
-        queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&FieldUniform::new(params, self.user_weather)));
+        let u = FieldUniform::new(params, self.user_weather);
+        queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&u));
+        u
     }
 
     /// Records the frame's generation: clear the counts, generate, write the dispatch arguments.

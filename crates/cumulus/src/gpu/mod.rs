@@ -50,12 +50,32 @@ pub fn storage_texture_2d(
     size: [u32; 2],
     format: wgpu::TextureFormat,
 ) -> wgpu::Texture {
+    storage_texture(device, label, [size[0], size[1], 1], wgpu::TextureDimension::D2, format)
+}
+
+/// A 3D storage texture that passes also sample (a froxel volume), of the same kind.
+pub fn storage_texture_3d(
+    device: &wgpu::Device,
+    label: &str,
+    size: [u32; 3],
+    format: wgpu::TextureFormat,
+) -> wgpu::Texture {
+    storage_texture(device, label, size, wgpu::TextureDimension::D3, format)
+}
+
+fn storage_texture(
+    device: &wgpu::Device,
+    label: &str,
+    size: [u32; 3],
+    dimension: wgpu::TextureDimension,
+    format: wgpu::TextureFormat,
+) -> wgpu::Texture {
     device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
-        size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 },
+        size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: size[2] },
         mip_level_count: 1,
         sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
+        dimension,
         format,
         usage: wgpu::TextureUsages::STORAGE_BINDING
             | wgpu::TextureUsages::TEXTURE_BINDING

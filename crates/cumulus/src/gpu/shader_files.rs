@@ -27,6 +27,7 @@ pub const MODULE_FILES: &[(&str, &str)] = &[
     ("tile_bindings", "raster/tile_bindings.wgsl"),
     ("raster_blend", "raster/raster_blend.wgsl"),
     ("tonemap", "compose/tonemap.wgsl"),
+    ("compose_inputs", "compose/compose_inputs.wgsl"),
     ("caller_depth", "embed/caller_depth.wgsl"),
 ];
 
@@ -37,6 +38,8 @@ pub const PASS_FILES: &[(&str, &str)] = &[
     ("irradiance_lut", "atmosphere/irradiance_lut.wgsl"),
     ("sky_view_lut", "atmosphere/sky_view_lut.wgsl"),
     ("aerial_perspective", "atmosphere/aerial_perspective.wgsl"),
+    ("ground", "compose/ground.wgsl"),
+    ("light_shafts", "compose/light_shafts.wgsl"),
     ("compose", "compose/compose.wgsl"),
     ("embed", "embed/embed.wgsl"),
     ("optical_depth_lut", "lut/optical_depth.wgsl"),
@@ -67,13 +70,17 @@ pub const PASS_FILES: &[(&str, &str)] = &[
 /// Words a pass may leave for its Rust side to choose, each with every value it may take (the
 /// first is the default): the storage format of the scattering passes' volume tables
 /// (`rgba16float` where the adapter cannot filter 32-bit floats); whether the embedding pass
-/// decodes sRGB (for sRGB colour targets). The build validates and reflects a pass once per
+/// decodes sRGB (for sRGB colour targets); the tile passes' tile size (their workgroup size). The build validates and reflects a pass once per
 /// combination of the words it contains.
-pub const DEFINES: &[(&str, &[&str])] =
-    &[("VOLUME_FORMAT", &["rgba32float", "rgba16float"]), ("DECODE_SRGB_VALUE", &["false", "true"])];
+pub const DEFINES: &[(&str, &[&str])] = &[
+    ("VOLUME_FORMAT", &["rgba32float", "rgba16float"]),
+    ("DECODE_SRGB_VALUE", &["false", "true"]),
+    ("TILE_SIZE_VALUE", &["8u", "4u"]),
+];
 
 /// Every word of [`DEFINES`] with its default value.
-pub const DEFAULT_DEFINES: &[(&str, &str)] = &[("VOLUME_FORMAT", "rgba32float"), ("DECODE_SRGB_VALUE", "false")];
+pub const DEFAULT_DEFINES: &[(&str, &str)] =
+    &[("VOLUME_FORMAT", "rgba32float"), ("DECODE_SRGB_VALUE", "false"), ("TILE_SIZE_VALUE", "8u")];
 
 /// Appends `src` to `out` with every `#import name` line replaced by module `name` of `modules`,
 /// recursively, each module at most once (`included` holds those already in), in dependency

@@ -82,6 +82,7 @@ pub fn assemble(src: &str) -> String {
 
 /// A pass's bind-group layouts, built from its reflected binding table (one per group up to the
 /// last it uses; a group it skips gets an empty layout), and the pipeline layout over them.
+#[derive(Clone)]
 pub struct PassLayout {
     pub name: &'static str,
     bindings: &'static [Binding],
@@ -183,6 +184,37 @@ impl ComputeShader {
             cache: None,
         });
         Self { name, pipeline, layout }
+    }
+
+    /// The same pass under other `defines` that leave its bindings as they are (a workgroup
+    /// size): its pipeline on this shader's layouts, so one set of bind groups serves both.
+    ///
+    /// # Panics
+    /// If the variant's bindings differ (a programming error).
+    pub fn sibling(&self, device: &wgpu::Device, defines: &[(&str, &str)]) -> Self {
+        let same = |a: &Binding, b: &Binding| {
+            (a.group, a.binding, a.name, a.visibility, a.ty) == (b.group, b.binding, b.name, b.visibility, b.ty)
+        };
+        let bindings = pass(self.name, defines).1;
+        assert!(
+            bindings.len() == self.layout.bindings.len()
+                && bindings.iter().zip(self.layout.bindings).all(|(a, b)| same(a, b)),
+            "pass {}: the variant {defines:?} has other bindings",
+            self.name
+        );
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(self.name),
+            source: wgpu::ShaderSource::Wgsl(source_with(self.name, defines).into()),
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(self.name),
+            layout: Some(&self.layout.pipeline),
+            module: &module,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        Self { name: self.name, pipeline, layout: self.layout.clone() }
     }
 
     /// The bindings of `group` the entry point uses, in binding order.

@@ -183,7 +183,7 @@ impl LightOcclusion {
         mean_cosine: f32,
         diffusion_length_m: f32,
         occlusion: bool,
-    ) {
+    ) -> LightUniform {
         let (right, up) = light_basis(toward_sun);
         let u = LightUniform {
             right: right.to_array(),
@@ -200,6 +200,7 @@ impl LightOcclusion {
             _pad: [0.0; 3],
         };
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&u));
+        u
     }
 
     /// Records the frame's light occlusion after the field's generation: fit, bin, sort, ranges,

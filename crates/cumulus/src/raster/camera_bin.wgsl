@@ -1,4 +1,4 @@
-// Bins the visible particles into 16 x 16-pixel screen tiles: the exact screen bound of each
+// Bins the visible particles into screen tiles of raster.tile_size pixels: the exact screen bound of each
 // ellipsoid's perspective projection (from its dual quadric: the planes through the eye tangent
 // to it), one (tile, depth) key per tile it touches, nearest first. A particle around the eye or
 // reaching behind it covers the whole screen. Overflow is counted, never silent (tile_keys.wgsl).
@@ -59,8 +59,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         let size = vec2f(raster.size);
         let px = (vec2f(kx.x, kx.y) * 0.5 + 0.5) * size.x;
         let py = (0.5 - vec2f(ky.y, ky.x) * 0.5) * size.y;
-        lo = max(vec2i(floor(vec2f(px.x, py.x) / f32(TILE_SIZE))), lo);
-        hi = min(vec2i(floor(vec2f(px.y, py.y) / f32(TILE_SIZE))), hi);
+        lo = max(vec2i(floor(vec2f(px.x, py.x) / f32(raster.tile_size))), lo);
+        hi = min(vec2i(floor(vec2f(px.y, py.y) / f32(raster.tile_size))), hi);
     }
     if any(hi < lo) {
         return;

@@ -1,5 +1,5 @@
 //! The screen tile rasterizer: the camera view's binning (exact perspective bounds of the
-//! ellipsoids into 16 × 16-pixel tiles, sorted nearest first on the GPU) and the per-tile
+//! ellipsoids into screen tiles of [`tile_size`], sorted nearest first on the GPU) and the per-tile
 //! compute pass that shades every particle per pixel from the precomputed LUTs and blends them
 //! as volumes (`raster.wgsl`). Output: cloud radiance and transmittance (RGBA16F: cloud radiance
 //! stays below the f16 limit of 65504 cd/m^2 but for the sun's glow through thin cloud at a high
@@ -18,8 +18,28 @@ use glam::Vec3;
 /// The clouds' radiance + transmittance target.
 pub const CLOUD_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 
-/// Pixels per tile side (WGSL `TILE_SIZE`).
-pub const TILE_SIZE: u32 = 16;
+/// Pixels per tile side (WGSL `TILE_SIZE`, the tile passes' workgroup size) for a cloud target
+/// of `size`: 8, or 4 below 180 rows. Every pixel of a tile tests every particle of the tile's
+/// list, so with tiles of a fixed pixel size a target of half the resolution has a quarter of
+/// the tiles, each with about four times the particles (those smaller than a tile), and costs
+/// about as much; smaller tiles on small targets keep the lists as long as at the next size up.
+/// Measured on the software GPU (default scene, raster pass ms at 320x180 / 640x360 / 1280x720
+/// / 1920x1080 images, clouds at half resolution): 16 x 16 tiles 139 / 178 / 338 / 598, 8 x 8
+/// 51 / 94 / 258 / 532, 4 x 4 42 / 117 / 388 / 695.
+pub fn tile_size(size: [u32; 2]) -> u32 {
+    if size[1] < 180 { 4 } else { 8 }
+}
+
+/// Tiles across and down a cloud target of `size`.
+pub fn tile_counts(size: [u32; 2]) -> [u32; 2] {
+    let tile = tile_size(size);
+    [size[0].div_ceil(tile), size[1].div_ceil(tile)]
+}
+
+/// The tile passes' define for `tile` pixels per side.
+fn tile_define(tile: u32) -> [(&'static str, &'static str); 1] {
+    [("TILE_SIZE_VALUE", if tile == 4 { "4u" } else { "8u" })]
+}
 /// Most open segments a pixel can keep (WGSL `MAX_PENDING`).
 pub const MAX_PENDING: u32 = 4;
 
@@ -166,6 +186,9 @@ pub struct Rasterizer {
     raster_pass: ComputeShader,
     slices_pass: ComputeShader,
     raymarch_pass: ComputeShader,
+    /// The tile pass and the ray march on 4 x 4 tiles (on the same layouts), built when a
+    /// target first needs them.
+    small_tiles: Option<(ComputeShader, ComputeShader)>,
     raymarch_params: wgpu::Buffer,
     density_model: u32,
     phase: [f32; 4],
@@ -235,6 +258,7 @@ impl Rasterizer {
             raster_pass,
             slices_pass,
             raymarch_pass,
+            small_tiles: None,
             raymarch_params,
             density_model: cumulus_core::particle::density_model_index(luts.optical_depth.settings.density_model),
             phase: phase.gpu_params(),
@@ -259,7 +283,12 @@ impl Rasterizer {
         luts: &ParticleLuts,
         capacity: u32,
     ) -> Result<()> {
-        let tiles = [size[0].div_ceil(TILE_SIZE), size[1].div_ceil(TILE_SIZE)];
+        let tiles = tile_counts(size);
+        if tile_size(size) == 4 && self.small_tiles.is_none() {
+            let define = tile_define(tile_size(size));
+            self.small_tiles =
+                Some((self.raster_pass.sibling(device, &define), self.raymarch_pass.sibling(device, &define)));
+        }
         let capacity =
             if capacity == 0 { field.lattice.slots().saturating_mul(KEYS_PER_SLOT).max(1 << 16) } else { capacity };
         let bins = TileBins::new(device, queue, tiles[0] * tiles[1], capacity)?;
@@ -411,11 +440,11 @@ impl Rasterizer {
         }
         let u = RasterUniform {
             eye: view.eye.to_array(),
-            tile_size: TILE_SIZE,
+            tile_size: tile_size(t.size),
             right: view.right.to_array(),
-            tiles_x: t.size[0].div_ceil(TILE_SIZE),
+            tiles_x: tile_counts(t.size)[0],
             up: view.up.to_array(),
-            tiles_y: t.size[1].div_ceil(TILE_SIZE),
+            tiles_y: tile_counts(t.size)[1],
             forward: view.forward.to_array(),
             depth_bits: t.bins.depth_bits,
             tan_half: view.tan_half,
@@ -457,13 +486,17 @@ impl Rasterizer {
         t.bins.clear(encoder);
         self.bin_pass.dispatch_indirect(encoder, timer, &[&t.bin_group], &field.dispatch_args, 0);
         t.bins.encode_sort_and_ranges(encoder, timer);
-        let tiles = [t.size[0].div_ceil(TILE_SIZE), t.size[1].div_ceil(TILE_SIZE), 1];
+        let [x, y] = tile_counts(t.size);
+        let (raster_pass, raymarch_pass) = match &self.small_tiles {
+            Some((raster, raymarch)) if tile_size(t.size) == 4 => (raster, raymarch),
+            _ => (&self.raster_pass, &self.raymarch_pass),
+        };
         if let Blending::Raymarch { .. } = self.blending {
-            self.raymarch_pass.dispatch(
+            raymarch_pass.dispatch(
                 encoder,
                 timer,
                 &[&self.raymarch_atmosphere_group, &t.raymarch_group, &caller.raymarch],
-                tiles,
+                [x, y, 1],
             );
             return;
         }
@@ -471,7 +504,7 @@ impl Rasterizer {
         // raster_slices.wgsl finds the longest list needs (none past its end).
         self.slices_pass.dispatch(encoder, timer, &[&t.slices_group], [1, 1, 1]);
         for (s, group) in t.raster_groups.iter().enumerate() {
-            self.raster_pass.dispatch_indirect(
+            raster_pass.dispatch_indirect(
                 encoder,
                 timer,
                 &[&self.atmosphere_group, group, &caller.raster],

@@ -1,7 +1,7 @@
 // The screen tile rasterizer (the talk's "Volume-aware blending", method.md §5), in compute:
-// one workgroup per 16 x 16-pixel tile walks the tile's particles nearest first, loading them
-// into workgroup memory in chunks; each pixel shades each particle it sees from the precomputed
-// LUTs and merges it as a volume. Each pixel keeps up to `pending` open segments, all starting
+// one workgroup per screen tile (8 x 8 pixels, 4 x 4 on small targets) walks the tile's
+// particles nearest first, loading them into workgroup memory in chunks; each pixel shades
+// each particle it sees from the precomputed LUTs and merges it as a volume. Each pixel keeps up to `pending` open segments, all starting
 // at its committed front f (particles arrive by nearest possible entry, so nothing later starts
 // before the newest entry): a new segment commits the nested segments exactly up to its entry
 // (piecewise-homogeneous integration: on each piece sigma is the sum and the source the
@@ -92,7 +92,7 @@ fn meets(k: u32, n: u32, dir: vec3f, scene_depth: f32) -> u32 {
     return u32(min(t.y, scene_depth) > max(t.x, 0.0));
 }
 
-@compute @workgroup_size(16, 16)
+@compute @workgroup_size(TILE_SIZE, TILE_SIZE)
 fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local: u32, @builtin(local_invocation_id) lid: vec3u) {
     let tile = wg.x + raster.tiles_x * wg.y;
     let pixel = wg.xy * TILE_SIZE + lid.xy;
@@ -131,8 +131,10 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
     for (var base = range.x; base < range.y; base += CHUNK) {
         // Load a chunk, with the per-particle lighting every pixel shares.
         workgroupBarrier();
-        if local < CHUNK && base + local < range.y {
-            let p = particles[values[base + local]];
+        // Each invocation loads every TILE_SIZE^2-th particle of the chunk (two on 8 x 8 tiles,
+        // eight on 4 x 4).
+        for (var slot = local; slot < CHUNK && base + slot < range.y; slot += TILE_SIZE * TILE_SIZE) {
+            let p = particles[values[base + slot]];
             let km = planet_km_from_world(p.center);
             let light_local = normalize(quat_rotate(quat_conjugate(p.rotation), -toward_sun) / p.semi_axes);
             let radius = pow(p.semi_axes.x * p.semi_axes.y * p.semi_axes.z, 1.0 / 3.0);
@@ -148,7 +150,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
             let ground_e = ground_irradiance(above + own + near.y, luts.mean_cosine, sun_sine);
             let ground_exitance = atmosphere.ground_albedo.xyz * (sun * ground_e.x + sky * ground_e.y);
             let diffuse = sun * light.sun_diffuse + sky * light.sky + ground_exitance * light.ground;
-            chunk[local] = Shared(p, sun * light.beam, diffuse, light_local, tau_radius);
+            chunk[slot] = Shared(p, sun * light.beam, diffuse, light_local, tau_radius);
         }
         workgroupBarrier();
         if local == 0u {

@@ -22,7 +22,6 @@ struct RasterUniform {
     pending: u32,
 }
 
-const TILE_SIZE: u32 = 16u;
 const DEPTH_SCALE_M: f32 = 10.0;
 
 // Unit view ray through pixel centre `pixel` (y down).

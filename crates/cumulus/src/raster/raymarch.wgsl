@@ -116,7 +116,7 @@ fn altitude_interval(eye: vec3f, dir: vec3f, h: f32) -> vec2f {
     return ball_interval(eye + vec3f(0.0, bottom_m, 0.0), dir, bottom_m + h);
 }
 
-@compute @workgroup_size(16, 16)
+@compute @workgroup_size(TILE_SIZE, TILE_SIZE)
 fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_id) lid: vec3u) {
     let pixel = wg.xy * TILE_SIZE + lid.xy;
     if any(pixel >= raster.size) {

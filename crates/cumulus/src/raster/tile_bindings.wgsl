@@ -5,6 +5,10 @@
 #import raster_common
 #import caller_depth
 
+// Pixels per tile side, and the tile passes' workgroup size: 8, or 4 for small cloud targets
+// (raster::tile_size); the Rust side builds one pipeline for each.
+const TILE_SIZE: u32 = TILE_SIZE_VALUE;
+
 @group(1) @binding(0) var<uniform> raster: RasterUniform;
 @group(1) @binding(1) var<storage, read> particles: array<Particle>;
 @group(1) @binding(4) var<storage, read> values: array<u32>;

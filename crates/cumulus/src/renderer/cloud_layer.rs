@@ -5,8 +5,8 @@
 use super::key_counts::Needed;
 use super::stand_ins::StandIns;
 use crate::atmosphere::Atmosphere;
-use crate::field::CloudField;
-use crate::light::{LightOcclusion, LightSettings};
+use crate::field::{CloudField, FieldUniform};
+use crate::light::{LightOcclusion, LightSettings, LightUniform};
 use crate::lut::{LutSettings, LutStore, ParticleLuts};
 use crate::raster::{Blending, CallerGroups, CameraView, Rasterizer};
 use crate::{Error, Result};
@@ -57,6 +57,11 @@ pub struct CloudLayer {
     /// Mean density of the reference particle over its ball (occlusion's homogeneous stand-in).
     pub mean_fill: f32,
     pub raster: Option<CloudRaster>,
+    /// The frame's generation and light-view uniforms (as last uploaded), and those of the
+    /// particles and light view the GPU buffers hold from the last frame recorded: `None` when
+    /// those are gone (grown light bins, particles loaded in their place).
+    uniforms: Option<(FieldUniform, LightUniform)>,
+    recorded: Option<(FieldUniform, LightUniform)>,
 }
 
 /// The clouds' own image size: the image's divided by `render.cloud_scale`. A 1 x 1 cloud target
@@ -125,7 +130,7 @@ impl CloudLayer {
         let light = LightOcclusion::new(device, queue, &field, LightSettings::default(), capacity)?;
         let noise = cumulus_core::noise::NoiseVolume::new(clouds.seed);
         let mean_fill = cumulus_core::field::occlusion::mean_fill(clouds.density_model, &noise, 24);
-        Ok(Self { key: FieldKey::of(clouds), field, light, mean_fill, raster: None })
+        Ok(Self { key: FieldKey::of(clouds), field, light, mean_fill, raster: None, uniforms: None, recorded: None })
     }
 
     /// Sets the camera view up for `scene`'s LUT settings and the image `size`, taking the LUTs
@@ -170,11 +175,11 @@ impl CloudLayer {
     ) {
         let params = FieldParams::new(scene, size[0] as f32 / size[1] as f32);
         let extinction = scene.clouds.extinction_per_m * scene.clouds.density;
-        self.field.prepare(queue, &params);
+        let field = self.field.prepare(queue, &params);
         let max_radius = cumulus_core::field::generate::max_semi_axis(&self.field.lattice);
         let mean_cosine = cumulus_core::phase::PhaseFunction::from_clouds(&scene.clouds).mean_cosine() as f32;
         let sigma = extinction * self.mean_fill;
-        self.light.prepare(
+        let light = self.light.prepare(
             queue,
             params.toward_sun,
             sigma,
@@ -183,6 +188,7 @@ impl CloudLayer {
             scene.clouds.thickness_m,
             occlusion,
         );
+        self.uniforms = Some((field, light));
         if let Some(r) = &mut self.raster {
             let shell_m = fixed_shell_m.unwrap_or_else(|| cumulus_core::field::generate::layer_shell(&scene.clouds));
             r.rasterizer.set_blending(blending(&scene.render, shell_m));
@@ -208,6 +214,7 @@ impl CloudLayer {
         if !(camera_grows || light_grows) {
             return Ok(false);
         }
+        self.forget_recorded();
         if let (Some(r), Some(capacity)) = (&mut self.raster, camera_capacity) {
             r.rasterizer.resize(device, queue, r.size, &self.field, &self.light, &r.luts, capacity)?;
         }
@@ -221,5 +228,23 @@ impl CloudLayer {
             parts.push(("rasterizer", r.rasterizer.bytes()));
         }
         parts
+    }
+
+    /// Whether the frame's particles and light view are already in the GPU buffers: its
+    /// generation and light-view uniforms are those of the last frame recorded (a still view:
+    /// neither the camera, the sun nor the clouds' time moved), so the field's generation and
+    /// the light view's binning, sort, occlusion and map need not be recorded again.
+    pub fn field_is_current(&self) -> bool {
+        self.uniforms.is_some() && self.recorded == self.uniforms
+    }
+
+    /// After recording the frame's field and light view.
+    pub fn mark_recorded(&mut self) {
+        self.recorded = self.uniforms;
+    }
+
+    /// The buffers no longer hold the recorded frame's particles and light view.
+    pub fn forget_recorded(&mut self) {
+        self.recorded = None;
     }
 }

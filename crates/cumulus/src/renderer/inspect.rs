@@ -7,7 +7,6 @@ use super::Renderer;
 use super::cloud_layer::camera_view;
 use crate::Result;
 use crate::gpu::readback::{read_buffer, read_texture_bytes};
-use crate::raster::TILE_SIZE;
 use cumulus_core::field::{FieldParams, Particle};
 use glam::Vec3;
 
@@ -92,8 +91,8 @@ impl Renderer {
         } else {
             bytemuck::pod_collect_to_vec(&read_buffer(device, queue, &bins.values, 0, 4 * u64::from(keys))?)
         };
-        let tiles = [size[0].div_ceil(TILE_SIZE), size[1].div_ceil(TILE_SIZE)];
-        Ok(Some(TileLists { tile_size: TILE_SIZE, tiles, size, ranges, particles }))
+        let tiles = crate::raster::tile_counts(size);
+        Ok(Some(TileLists { tile_size: crate::raster::tile_size(size), tiles, size, ranges, particles }))
     }
 
     /// The light view's map (`None` without clouds).

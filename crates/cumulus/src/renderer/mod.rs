@@ -11,6 +11,11 @@
 //!
 //! Stills that must be exact use [`Renderer::render_still`], which waits for the frame's tile
 //! counts and renders again after growing overflowed bins.
+//!
+//! A frame whose cloud-field and light-view uniforms equal those of the last frame recorded (a
+//! still view: neither the camera, the sun nor the clouds' time moved) records neither the
+//! field's generation nor the light view's binning, sort, occlusion and map: the buffers hold
+//! them already.
 
 mod cloud_layer;
 mod inspect;
@@ -49,11 +54,6 @@ pub const LINEAR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 /// for the timer's query set (two timestamps each; WebGPU allows 4096 queries).
 pub const MAX_PASSES: u32 = 256;
 
-/// Steps of the light-shaft march per pixel, over the part of the ray below the cloud base: 12
-/// there match 24 over the whole ray (FLIP 0.007 and 0.006 against 512 steps on the default
-/// and sunset views at 640x360, against 0.007 and 0.011).
-const SHAFT_STEPS: u32 = 12;
-
 /// The per-frame input as last uploaded.
 struct FrameInput {
     scene: Scene,
@@ -80,7 +80,7 @@ pub struct Renderer {
     /// Tile keys recent frames needed, read back late.
     key_counts: KeyCounts,
     /// Cloud inputs of the compose pass (shadows, cloud targets, shafts); see `bind_compose_clouds`.
-    compose_clouds: wgpu::BindGroup,
+    compose_clouds: crate::compose::CloudGroups,
     /// The compose pass's light-shaft settings (WGSL `Shafts` in compose.wgsl).
     shafts: wgpu::Buffer,
     /// Keep each frame's absolute radiance in an f32 target (`hdr_texture`).
@@ -219,8 +219,7 @@ impl Renderer {
         let atmosphere = AtmosphereUniform::new(&scene.atmosphere, &scene.ground);
         self.atmosphere.resources.upload(queue, &atmosphere, &FrameUniform::new(scene, size));
         let top_m = scene.clouds.altitude_m + scene.clouds.thickness_m;
-        let shafts =
-            [scene.clouds.altitude_m.to_bits(), u32::from(scene.render.light_shafts), SHAFT_STEPS, top_m.to_bits()];
+        let shafts = [scene.clouds.altitude_m.to_bits(), u32::from(scene.render.light_shafts), 0, top_m.to_bits()];
         queue.write_buffer(&self.shafts, 0, bytemuck::cast_slice(&shafts));
         let occlusion = scene.render.occlusion == cumulus_core::scene::OcclusionMode::Tiling;
         let fixed_shell_m = self.frame.as_ref().and_then(|f| f.fixed_shell_m);
@@ -261,7 +260,7 @@ impl Renderer {
         particles: &[cumulus_core::field::Particle],
     ) -> Result<()> {
         self.prepare(device, queue, scene, size, luts)?;
-        let Some(clouds) = &self.clouds else {
+        let Some(clouds) = &mut self.clouds else {
             return Err(Error::InvalidParam {
                 name: "clouds.enabled".into(),
                 value: "false".into(),
@@ -269,6 +268,7 @@ impl Renderer {
             });
         };
         clouds.field.load(queue, particles)?;
+        clouds.forget_recorded();
         // The ray march covers the altitudes of the given particles, wherever they are.
         let radius = f64::from(scene.atmosphere.planet_radius_m);
         let altitude = |p: &cumulus_core::field::Particle| {
@@ -394,7 +394,8 @@ impl Renderer {
         raster_caller: Option<&CallerGroups>,
     ) {
         let frame = self.frame.as_ref().expect("Renderer::update before render");
-        let size = self.targets.as_ref().expect("Renderer::configure before render").size;
+        let targets = self.targets.as_ref().expect("Renderer::configure before render");
+        let size = targets.size;
         // Transmittance, multiple scattering and sky irradiance depend on the atmosphere alone.
         if self.built_for != Some(frame.atmosphere) {
             debug_group(encoder, self.debug_groups, "atmosphere LUTs", |encoder| {
@@ -403,15 +404,17 @@ impl Renderer {
             self.built_for = Some(frame.atmosphere);
         }
         if let Some(clouds) = &self.clouds {
-            // The frame's cloud particles, from the ring lattice around the camera (unless a
-            // fixed set was given).
-            if frame.fixed_shell_m.is_none() {
+            // Unless the buffers hold them from the last frame already (a still view), the
+            // frame's cloud particles, from the ring lattice around the camera (unless a fixed
+            // set was given), and their light view.
+            let current = clouds.field_is_current();
+            if frame.fixed_shell_m.is_none() && !current {
                 debug_group(encoder, self.debug_groups, "cloud field", |encoder| {
                     clouds.field.encode(encoder, timer);
                 });
             }
             // Their sun transmittance and the light-space transmittance map, by light-space tiles.
-            if frame.occlusion {
+            if frame.occlusion && !current {
                 debug_group(encoder, self.debug_groups, "light occlusion", |encoder| {
                     clouds.light.encode(encoder, timer, &clouds.field);
                 });
@@ -427,13 +430,17 @@ impl Renderer {
             let camera = clouds.raster.as_ref().and_then(|r| r.rasterizer.bins()).map(|b| &b.key_count);
             self.key_counts.record(encoder, &clouds.light.bins.key_count, camera, &clouds.field.counts);
         }
+        if let Some(clouds) = &mut self.clouds {
+            clouds.mark_recorded();
+        }
         // Sky view and aerial perspective follow the camera and the sun.
         debug_group(encoder, self.debug_groups, "sky view and aerial perspective", |encoder| {
             self.atmosphere.encode_frame(encoder, timer);
         });
-        // Sky, sun and ground radiance, the clouds over them; exposure, tonemap, sRGB.
+        // The ground and the light shafts at lower resolution; then sky, sun and ground radiance,
+        // the clouds over them; exposure, tonemap, sRGB.
         debug_group(encoder, self.debug_groups, "compose", |encoder| {
-            self.compose.encode(encoder, timer, outputs, &self.compose_clouds, size);
+            self.compose.encode(encoder, timer, &targets.intermediates, outputs, &self.compose_clouds, size);
         });
     }
 

@@ -4,7 +4,7 @@
 
 use super::stand_ins::StandIns;
 use super::{HDR_FORMAT, LDR_FORMAT, LINEAR_FORMAT};
-use crate::compose::ComposePass;
+use crate::compose::{ComposePass, IntermediateGroups};
 use crate::embed::EmbedPass;
 use crate::embed::{CallerDepthUniform, DepthProjection};
 use crate::raster::CallerGroups;
@@ -34,6 +34,11 @@ pub struct ImageTargets {
     pub hdr: Option<ImageTarget>,
     /// Exposed linear radiance, made when a caller first renders into an `Rgba16Float` target.
     pub linear: Option<ImageTarget>,
+    /// The ground's radiance at lower resolution and the light-shaft volume (compose/), and the
+    /// bind groups of the passes that write them.
+    pub ground: ImageTarget,
+    pub shaft_volume: ImageTarget,
+    pub intermediates: IntermediateGroups,
     /// The compose pass's group 1 for [`crate::Renderer::render`].
     pub own_outputs: wgpu::BindGroup,
 }
@@ -42,13 +47,24 @@ impl ImageTargets {
     pub fn new(device: &wgpu::Device, size: [u32; 2], keep_hdr: bool, compose: &ComposePass, s: &StandIns) -> Self {
         let ldr = ImageTarget::new(device, "cumulus.ldr", size, LDR_FORMAT);
         let hdr = keep_hdr.then(|| ImageTarget::new(device, "cumulus.hdr", size, HDR_FORMAT));
+        let format = crate::compose::INTERMEDIATE_FORMAT;
+        let ground = ImageTarget::new(device, "cumulus.ground", crate::compose::ground_size(size), format);
+        let texture = crate::gpu::storage_texture_3d(
+            device,
+            "cumulus.shaft_volume",
+            crate::compose::shaft_volume_size(size),
+            format,
+        );
+        let shaft_volume = ImageTarget { view: texture.create_view(&Default::default()), texture };
+        let intermediates = compose.bind_intermediates(device, &ground.view, &shaft_volume.view);
         let outputs = [&ldr.view, hdr.as_ref().map_or(&s.hdr, |h| &h.view), &s.linear];
-        let own_outputs = compose.bind_outputs(device, outputs, &s.no_caller, &s.depth);
-        Self { size, ldr, hdr, linear: None, own_outputs }
+        let own_outputs =
+            compose.bind_outputs(device, outputs, &s.no_caller, &s.depth, (&ground.view, &shaft_volume.view));
+        Self { size, ldr, hdr, linear: None, ground, shaft_volume, intermediates, own_outputs }
     }
 
     pub fn bytes(&self) -> u64 {
-        [Some(&self.ldr), self.hdr.as_ref(), self.linear.as_ref()]
+        [Some(&self.ldr), self.hdr.as_ref(), self.linear.as_ref(), Some(&self.ground), Some(&self.shaft_volume)]
             .into_iter()
             .flatten()
             .map(|t| crate::gpu::texture_bytes(&t.texture))
@@ -118,7 +134,8 @@ impl CallerBindings {
         } else {
             (&targets.ldr.view, [&targets.ldr.view, hdr, &s.linear])
         };
-        let sky_outputs = parts.compose.bind_outputs(device, outputs, uniform_ref, depth_ref);
+        let intermediates = (&targets.ground.view, &targets.shaft_volume.view);
+        let sky_outputs = parts.compose.bind_outputs(device, outputs, uniform_ref, depth_ref, intermediates);
         let raster = parts.rasterizer.map(|r| r.bind_caller(device, uniform_ref, depth_ref));
         parts.embed.add_format(device, key.format);
         let embed = parts.embed.bind_source(device, source);

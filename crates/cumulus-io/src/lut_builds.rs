@@ -1,13 +1,14 @@
 //! Particle-LUT builds off the frame loop.
 //!
-//! Computing the LUTs takes from seconds to about a minute on a software GPU, so the window
-//! never waits for it: a worker thread runs `ParticleLuts::load_or_compute` on the window's own
-//! device (which writes the cache file when it can) and reports its progress. The renderer keeps
+//! Computing the LUTs takes from seconds to about a minute on a software GPU, so a frame loop
+//! (the viewer's window, a Bevy app) never waits for it: a worker thread runs
+//! `ParticleLuts::load_or_compute` on the loop's own device (which writes the cache file when it
+//! can) and reports its progress. The renderer keeps
 //! drawing the clouds with the LUTs it has; once the build is done its LUTs go into the
 //! [`LutStore`] the renderer is configured from.
 
 use cumulus::LutStore;
-use cumulus::gpu::{GpuContext, Timer};
+use cumulus::gpu::Timer;
 use cumulus::lut::{LutSettings, ParticleLuts};
 use cumulus_core::scene::Clouds;
 use std::sync::{Arc, Mutex};
@@ -42,7 +43,7 @@ pub struct LutBuilds {
 
 impl Default for LutBuilds {
     fn default() -> Self {
-        Self { store: cumulus_io::lut_cache::store(), job: None, failed: None }
+        Self { store: crate::lut_cache::store(), job: None, failed: None }
     }
 }
 
@@ -67,10 +68,10 @@ impl LutBuilds {
         &mut self.store
     }
 
-    /// Whether `clouds`' LUTs are ready to load; starts building them on `ctx`'s device when
-    /// they are not and no other build runs (one at a time: the builds share the GPU with the
-    /// frame loop).
-    pub fn ensure(&mut self, ctx: &GpuContext, clouds: &Clouds) -> Readiness {
+    /// Whether `clouds`' LUTs are ready to load; starts building them on `device` when they are
+    /// not and no other build runs (one at a time: the builds share the GPU with the frame
+    /// loop).
+    pub fn ensure(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, clouds: &Clouds) -> Readiness {
         let settings = settings_of(clouds);
         self.reap();
         if let Some((failed, why)) = &self.failed
@@ -88,7 +89,7 @@ impl LutBuilds {
             }
             Some(_) => Readiness::Building { stage: "waiting for the previous build".into(), fraction: 0.0 },
             None => {
-                self.start(ctx, settings);
+                self.start(device, queue, settings);
                 Readiness::Building { stage: "starting".into(), fraction: 0.0 }
             }
         }
@@ -106,10 +107,10 @@ impl LutBuilds {
         }
     }
 
-    fn start(&mut self, ctx: &GpuContext, settings: LutSettings) {
+    fn start(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, settings: LutSettings) {
         let progress = Arc::new(Mutex::new(("starting".to_string(), 0.0)));
         let report = Arc::clone(&progress);
-        let (device, queue) = (ctx.device.clone(), ctx.queue.clone());
+        let (device, queue) = (device.clone(), queue.clone());
         let path = self.store.cache_path(&settings);
         let handle = std::thread::Builder::new().name("cumulus-lut-build".into()).spawn(move || {
             let mut on_progress = |stage: &str, fraction: f32| {

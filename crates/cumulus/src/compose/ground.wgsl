@@ -1,0 +1,94 @@
+// Ground pass: the radiance the ground sends to the camera (Lambertian, in cloud shadow, seen
+// through the atmosphere), per unit sun illuminance, at a quarter of the image's resolution
+// across and half of it down (GROUND_SCALE in mod.rs); the compose pass adds it, filtered
+// bilinearly, where a pixel's ray meets the ground. The ground's light changes at the scale of
+// the cloud shadows' map texels (tens of metres and more) and the ground has no texture; only
+// near the horizon do shadows shrink to a few pixels, and there they are foreshortened into
+// horizontal bands, so the vertical axis keeps more resolution. The sky light through the
+// clouds (seven map lookups) and the shadow are then evaluated for an eighth of the pixels.
+//
+// A texel whose ray misses the ground holds the ground at the horizon instead (its ray lowered
+// to just below it): a full-resolution pixel that meets the ground next to the horizon then
+// filters only ground values, and the horizon stays as sharp as the image.
+
+#import functions
+#import particle_light
+#import compose_inputs
+
+@group(1) @binding(0) var ground_out: texture_storage_2d<rgba16float, write>;
+
+// How far below the horizon's zenith cosine a lowered ray points.
+const BELOW_HORIZON: f32 = 1e-4;
+
+// `dir`, or where it misses the ground, the direction of the same azimuth just below the
+// horizon seen from `origin` (planet-centred): the ray meets the ground where the horizon is.
+fn toward_ground(origin: vec3<f32>, dir: vec3<f32>) -> vec3<f32> {
+    let r = length(origin);
+    let up = origin / r;
+    let mu = dot(dir, up);
+    // The horizon's zenith cosine, -sqrt(1 - (R/r)^2), written without cancellation.
+    let bottom = atmosphere.bottom_radius;
+    let mu_horizon = -sqrt(max((r - bottom) * (r + bottom), 0.0)) / r;
+    let lowered = mu_horizon - BELOW_HORIZON;
+    if mu <= lowered {
+        return dir;
+    }
+    var across = dir - up * mu;
+    if length(across) < 1e-6 {
+        across = frame.camera_forward.xyz - up * dot(frame.camera_forward.xyz, up);
+    }
+    return normalize(across) * sqrt(1.0 - lowered * lowered) + up * lowered;
+}
+
+// The fraction of the clear sky's irradiance that reaches the ground at world point p through
+// the clouds: the diffuse transmittance of the cloud column (field::transport, the column along
+// the sun turned vertical), averaged over the column above p and six columns where rays 45
+// degrees from the zenith cross the middle of the layer, so a gap next to a cloud lets its sky
+// through.
+fn sky_through_clouds(p: vec3<f32>, cos_sun: f32, bounds: LightBounds) -> f32 {
+    if light.map_size == 0u {
+        return 1.0;
+    }
+    let k = 0.75 * (1.0 - light.mean_cosine) * max(cos_sun, MIN_SUN_SINE);
+    let h = max(0.5 * (shafts.cloud_base_m + shafts.cloud_top_m) - p.y, 0.0);
+    var sum = 0.0;
+    for (var i = 0; i < 7; i++) {
+        let angle = f32(i) * (2.0 * PI / 6.0);
+        let offset = select(vec3<f32>(cos(angle) * h, 0.0, sin(angle) * h), vec3<f32>(0.0), i == 6);
+        let q = p + offset + vec3<f32>(0.0, h, 0.0);
+        let weight = select(2.0 / 18.0, 1.0 / 3.0, i == 6);
+        sum += weight / (1.0 + k * cloud_column(light, bounds, shadow_map, q).y);
+    }
+    return sum;
+}
+
+@compute @workgroup_size(8, 8)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    let dims = textureDimensions(ground_out);
+    if any(id.xy >= dims) {
+        return;
+    }
+    let camera = frame.camera_position.xyz;
+    let sun = frame.sun_direction.xyz;
+    let dir = toward_ground(camera, view_direction_uv((vec2<f32>(id.xy) + 0.5) / vec2<f32>(dims)));
+    let extent = ray_extent_from(camera, dir);
+    // Lambertian ground lit by the attenuated sun and the sky, under the clouds: the direct sun
+    // through them (sharp shadows), the sunlight they transmit diffusely, and the sky light
+    // that diffuses through them (field::transport).
+    let pg = camera + dir * extent.length;
+    let normal = normalize(pg);
+    let cos_sun = dot(normal, sun);
+    let world = world_from_planet_km(pg);
+    let bounds = decode_bounds(light_bounds);
+    let column = cloud_column(light, bounds, shadow_map, world);
+    // The diffusely transmitted sunlight at the optical depth the (bilinearly interpolated)
+    // direct transmittance stands for: between map texels of unequal depth the interpolated
+    // depth would give more diffuse light than either texel, and with the direct light a rim
+    // brighter than unshadowed ground round every shadow.
+    let tau = -log(max(column.x, 1e-30));
+    let through = ground_irradiance(tau, light.mean_cosine, cos_sun);
+    let sun_ground = column.x * max(cos_sun, 0.0) + max(through.x - column.x * max(cos_sun, 0.0), 0.0);
+    let irradiance = sun_transmittance(pg, sun) * sun_ground + sky_irradiance(pg, sun) * sky_through_clouds(world, cos_sun, bounds);
+    let ground = atmosphere.ground_albedo.xyz / PI * irradiance * transmittance_between(camera, pg);
+    textureStore(ground_out, id.xy, vec4<f32>(ground, 1.0));
+}

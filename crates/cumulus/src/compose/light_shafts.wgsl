@@ -1,0 +1,70 @@
+// Light-shaft volume: per froxel of a grid over the view frustum (about 120 columns across the
+// image, 8 to 16 pixels each; SHAFT_SLICES slices spaced quadratically to SHAFT_MAX_KM), the
+// single-scattered sunlight that the clouds' shadows take out of the air between the camera and
+// the froxel, per unit sun illuminance. The compose pass subtracts it, at each pixel's depth,
+// from the in-scatter the sky-view and aerial-perspective LUTs give (which assume no clouds).
+//
+// Shafts change along a view ray at the scale of the cloud shadows (hundreds of metres) and
+// across the screen at the scale of the gaps between clouds, so a froxel column per 8 x 8 to
+// 16 x 16 pixels holds them (FLIP against a per-pixel march in docs/lighting.md): one thread
+// marches a column, 64 steps in all, where a march per pixel took 12 steps for each pixel. Only
+// the part of the ray below the cloud base is marched: the light-space map holds the whole
+// field's transmittance toward the sun there, and that is where shadows are.
+
+#import functions
+#import compose_inputs
+
+@group(1) @binding(0) var shaft_out: texture_storage_3d<rgba16float, write>;
+
+// Steps per slice, within the slice's part below the cloud base.
+const STEPS_PER_SLICE: u32 = 2u;
+
+// p, or where it lies under the ground, the point of the ground above it.
+fn above_ground(p: vec3<f32>) -> vec3<f32> {
+    return p * max(1.0, atmosphere.bottom_radius / length(p));
+}
+
+@compute @workgroup_size(8, 8)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    let dims = textureDimensions(shaft_out);
+    if any(id.xy >= dims.xy) {
+        return;
+    }
+    let camera = frame.camera_position.xyz;
+    let dir = view_direction_uv((vec2<f32>(id.xy) + 0.5) / vec2<f32>(dims.xy));
+    let sun = frame.sun_direction.xyz;
+    let cos_theta = dot(dir, sun);
+    let phase_r = rayleigh_phase(cos_theta);
+    let phase_m = mie_phase(cos_theta, atmosphere.mie_g);
+    let bounds = decode_bounds(light_bounds);
+    let on = shafts.enabled != 0u && light.map_size != 0u;
+    // The view ray's part below the cloud base, up to SHAFT_MAX_KM. Not cut at the ground: a
+    // pixel near the horizon, whose own ray meets the ground farther than the froxel column's,
+    // reads the column's integral at its own depth, so past the ground the column goes on
+    // through the air just above it (the points are lifted onto the ground).
+    let below = ball_interval(camera, dir, atmosphere.bottom_radius + shafts.cloud_base_m / 1000.0);
+    var removed = vec3<f32>(0.0);
+    var t_prev = 0.0;
+    for (var z = 0u; z < SHAFT_SLICES; z++) {
+        let w = (f32(z) + 0.5) / f32(SHAFT_SLICES);
+        let t_slice = SHAFT_MAX_KM * w * w;
+        let t0 = max(t_prev, max(below.x, 0.0));
+        let t1 = min(t_slice, below.y);
+        if on && t1 > t0 {
+            let dt = (t1 - t0) / f32(STEPS_PER_SLICE);
+            var transmittance = transmittance_between(camera, above_ground(camera + dir * t0));
+            for (var k = 0u; k < STEPS_PER_SLICE; k++) {
+                let p = above_ground(camera + dir * (t0 + (f32(k) + 0.5) * dt));
+                let r = length(p);
+                let m = medium_at(r - atmosphere.bottom_radius);
+                let shadow = 1.0 - cloud_shadow(light, bounds, shadow_map, world_from_planet_km(p));
+                let sun_t = transmittance_to_top(r, dot(p, sun) / r) * planet_shadow(p, sun);
+                let single = (m.rayleigh_scattering * phase_r + m.mie_scattering * phase_m) * sun_t;
+                removed += transmittance * single * shadow * segment_weight(m.extinction, dt);
+                transmittance *= exp(-m.extinction * dt);
+            }
+        }
+        t_prev = t_slice;
+        textureStore(shaft_out, vec3<u32>(id.xy, z), vec4<f32>(removed, 0.0));
+    }
+}
