@@ -264,3 +264,9 @@ fn override_that_invalidates_a_default_is_named() {
            out of range: allowed greater than 7000000 and at most 8000000 (m)"],
     );
 }
+
+#[test]
+fn a_weather_map_height_needs_a_weather_map() {
+    let message = error("[clouds]\nweather_map_height = true\n", &[]);
+    assert_mentions(&message, &["scenes/bad.toml", "clouds.weather_map_height", "true", "clouds.weather_map"]);
+}

@@ -2,7 +2,7 @@
 
 use cumulus_core::Scene;
 use cumulus_core::field::CoverageMaps;
-use cumulus_core::field::coverage::{WeatherMapError, load_weather_map};
+use cumulus_core::field::coverage::{WeatherMapError, load_weather_channels, load_weather_map};
 use glam::Vec2;
 use std::path::PathBuf;
 
@@ -28,6 +28,47 @@ fn a_grey_png_loads_as_cover() {
     assert_eq!(map.size, [4, 2]);
     assert!((map.data[3] - 1.0).abs() < 1e-6 && map.data[0] == 0.0);
     assert!((map.sample(Vec2::new(0.625, 0.25)) - 2.0 / 3.0).abs() < 1e-5);
+}
+
+fn png_rgb(width: u32, height: u32, pixel: impl Fn(u32, u32) -> [u8; 3]) -> Vec<u8> {
+    let img = image::RgbImage::from_fn(width, height, |x, y| image::Rgb(pixel(x, y)));
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, image::ImageFormat::Png).unwrap();
+    out.into_inner()
+}
+
+#[test]
+fn an_rgb_map_carries_the_cloud_height_in_green() {
+    let path = temp("height.png", &png_rgb(4, 1, |x, _| [200, (x * 85) as u8, 7]));
+    let (cover, height) = load_weather_channels(&path, true).unwrap();
+    let height = height.expect("a height map");
+    assert!(cover.data.iter().all(|&c| (c - 200.0 / 255.0).abs() < 1e-6), "{:?}", cover.data);
+    assert_eq!(height.size, [4, 1]);
+    assert!(height.data[0] == 0.0 && (height.data[3] - 1.0).abs() < 1e-6, "{:?}", height.data);
+    // Without the key the green channel is not read.
+    assert!(load_weather_channels(&path, false).unwrap().1.is_none());
+}
+
+#[test]
+fn a_grey_and_alpha_map_carries_the_cloud_height_in_alpha() {
+    let img = image::GrayAlphaImage::from_fn(2, 1, |x, _| image::LumaA([100, if x == 0 { 0 } else { 255 }]));
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, image::ImageFormat::Png).unwrap();
+    let path = temp("grey_alpha.png", &bytes.into_inner());
+    let height = load_weather_channels(&path, true).unwrap().1.unwrap();
+    assert_eq!(height.data, vec![0.0, 1.0]);
+}
+
+#[test]
+fn a_grey_map_has_no_height_channel() {
+    let path = temp("grey_height.png", &png(2, 2, |_, _| 100));
+    let e = load_weather_channels(&path, true).unwrap_err();
+    assert!(matches!(e, WeatherMapError::NoHeightChannel { .. }), "{e}");
+    let text = e.to_string();
+    assert!(
+        text.contains("grey_height.png") && text.contains("weather_map_height") && text.contains("green"),
+        "{text}"
+    );
 }
 
 #[test]

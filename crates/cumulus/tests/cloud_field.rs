@@ -109,6 +109,42 @@ fn gpu_generation_equals_its_cpu_twin() {
     }
 }
 
+/// A weather map whose green channel is the cloud height: generation on the GPU matches its CPU
+/// twin, and where the height is 0 no column grows past one layer while where it is 1 columns
+/// fill the layer.
+#[test]
+fn a_weather_map_height_caps_the_columns_on_gpu_and_cpu() {
+    let Some(ctx) = common::context() else { return };
+    // Two texels 10 km apart on a 20 km repeat: the height falls to 0 at x = 5 km (mod 20) and
+    // rises to 1 at x = 15 km, bilinear in between; the cover is 0.8 x 2 x 0.6, clamped to 1.
+    let img = image::RgbImage::from_fn(2, 1, |x, _| image::Rgb([204, if x == 0 { 0 } else { 255 }, 0]));
+    let path = std::env::temp_dir().join(format!("cumulus-height-map-{}.png", std::process::id()));
+    img.save(&path).unwrap();
+    let map = format!("clouds.weather_map=\"{}\"", path.display());
+    let scene = scene(&[&map, "clouds.weather_map_extent_m=20000", "clouds.weather_map_height=true"]);
+    let all = params(&scene, true);
+    assert_particles_match(&generate_gpu(&ctx, &scene, &all).0, &generate_cpu(&scene, &all));
+
+    let culled = params(&scene, false);
+    let cpu = generate_cpu(&scene, &culled);
+    let (gpu, _) = generate_gpu(&ctx, &scene, &culled);
+    // Upper-layer particles by where the height is: near 0 (within 2 km of x = 5 km) or near 1.
+    let upper_near = |particles: &[Particle], x0: f32| {
+        particles
+            .iter()
+            .filter(|q| Lattice::unpack_id(q.id).3 > 0)
+            .filter(|q| ((q.center[0] - x0).rem_euclid(20_000.0) + 2_000.0).rem_euclid(20_000.0) < 4_000.0)
+            .count()
+    };
+    for (name, particles) in [("CPU", &cpu), ("GPU", &gpu)] {
+        let (flat, tall) = (upper_near(particles, 5_000.0), upper_near(particles, 15_000.0));
+        println!("{name}: upper-layer particles where the height is 0: {flat}, where it is 1: {tall}");
+        assert_eq!(flat, 0, "{name}: columns grew past one layer where the map's height is 0");
+        assert!(tall > 20, "{name}: too few upper-layer particles where the height is 1: {tall}");
+    }
+    let _ = std::fs::remove_file(&path);
+}
+
 #[test]
 fn generation_is_deterministic_for_a_seed() {
     let Some(ctx) = common::context() else { return };

@@ -10,7 +10,8 @@ use bevy::core_pipeline::tonemapping::Tonemapping;
 use bevy::prelude::*;
 use bevy::render::gpu_readback::{Readback, ReadbackComplete};
 use bevy::render::pipelined_rendering::PipelinedRenderingPlugin;
-use bevy::render::render_resource::{TextureFormat, TextureUsages};
+use bevy::render::render_resource::{PipelineCache, TextureFormat, TextureUsages};
+use bevy::render::{RenderApp, RenderPlugin};
 use bevy::window::ExitCondition;
 use bevy::winit::WinitPlugin;
 use cumulus_bevy::{Clouds, CloudsPlugin, CloudsStatus};
@@ -99,7 +100,10 @@ pub fn headless_app(scene: Scene, clouds: Clouds, size: [u32; 2], extras: Extras
             .set(WindowPlugin { primary_window: None, exit_condition: ExitCondition::DontExit, ..default() })
             .disable::<WinitPlugin>()
             // Frames in step with `App::update`, for a loop that waits on them.
-            .disable::<PipelinedRenderingPlugin>(),
+            .disable::<PipelinedRenderingPlugin>()
+            // A pipeline is compiled in the frame that asks for it, so a mesh is drawn from its
+            // first frame, however loaded the machine.
+            .set(RenderPlugin { synchronous_pipeline_compilation: true, ..default() }),
         ScheduleRunnerPlugin::default(),
         CloudsPlugin,
     ))
@@ -147,8 +151,9 @@ pub struct Rendered {
     pub frame_time: std::time::Duration,
 }
 
-/// Runs a headless app until its clouds are ready (at most `timeout`), `frames` frames more,
-/// then reads its image back. Errors: the clouds failed, or were not ready in time.
+/// Runs a headless app until its clouds are ready and no render pipeline is still waiting for
+/// its shaders (at most `timeout`), `frames` frames more, then reads its image back. Errors: the
+/// clouds failed, or the clouds or pipelines were not ready in time.
 pub fn render(app: &mut App, frames: u32, timeout: std::time::Duration) -> Result<Rendered, String> {
     app.finish();
     app.cleanup();
@@ -160,6 +165,17 @@ pub fn render(app: &mut App, frames: u32, timeout: std::time::Duration) -> Resul
             CloudsStatus::Failed(why) => return Err(why.clone()),
             _ if start.elapsed() > timeout => return Err(format!("clouds not ready after {timeout:?}")),
             _ => std::thread::sleep(std::time::Duration::from_millis(20)),
+        }
+    }
+    // Meshes' pipelines are specialised in their first frames and may wait for shader assets:
+    // three frames in a row with none waiting.
+    let mut settled = 0;
+    while settled < 3 {
+        app.update();
+        let waiting = app.sub_app(RenderApp).world().resource::<PipelineCache>().waiting_pipelines().count();
+        settled = if waiting == 0 { settled + 1 } else { 0 };
+        if start.elapsed() > timeout {
+            return Err(format!("{waiting} render pipelines still waiting after {timeout:?}"));
         }
     }
     let timed = std::time::Instant::now();

@@ -155,6 +155,8 @@ pub enum WeatherMapError {
     Decode { path: PathBuf, message: String },
     #[error("weather map {}: {width}x{height} pixels; expected 1..={MAX_WEATHER_MAP_SIDE} pixels per side", path.display())]
     Size { path: PathBuf, width: u32, height: u32 },
+    #[error("weather map {}: a grey PNG has no channel for the cloud height (clouds.weather_map_height = true); expected grey + alpha (alpha is the height), RGB or RGBA (green is the height)", path.display())]
+    NoHeightChannel { path: PathBuf },
 }
 
 /// Reads a weather map: a PNG (grey, grey + alpha, RGB or RGBA, 8 or 16 bits) whose red (or grey)
@@ -165,6 +167,16 @@ pub enum WeatherMapError {
 /// When the file is missing or unreadable, is not a PNG, does not decode, or has a side of 0 or
 /// more than [`MAX_WEATHER_MAP_SIDE`] pixels.
 pub fn load_weather_map(path: &Path) -> Result<Map2, WeatherMapError> {
+    Ok(load_weather_channels(path, false)?.0)
+}
+
+/// Reads a weather map's cover (see [`load_weather_map`]) and, with `height`, its second channel
+/// scaled to [0, 1], the local cloud height (`with_height`): the green channel of an RGB or RGBA map, the alpha
+/// of a grey + alpha one.
+///
+/// # Errors
+/// As [`load_weather_map`]; `with_height`, also when the map is plain grey (no second channel).
+pub fn load_weather_channels(path: &Path, with_height: bool) -> Result<(Map2, Option<Map2>), WeatherMapError> {
     let bytes = read_bytes_capped(path, MAX_WEATHER_MAP_BYTES)
         .map_err(|error| WeatherMapError::Read { path: path.to_path_buf(), error })?;
     let format = image::guess_format(&bytes)
@@ -180,7 +192,15 @@ pub fn load_weather_map(path: &Path) -> Result<Map2, WeatherMapError> {
     }
     let image = image::DynamicImage::from_decoder(decoder)
         .map_err(|e| WeatherMapError::Decode { path: path.to_path_buf(), message: e.to_string() })?;
-    Ok(Map2 { size: [width, height], data: red_channel(&image) })
+    let size = [width, height];
+    let cover = Map2 { size, data: channel(&image, 0) };
+    if !with_height {
+        return Ok((cover, None));
+    }
+    if image.color().channel_count() < 2 {
+        return Err(WeatherMapError::NoHeightChannel { path: path.to_path_buf() });
+    }
+    Ok((cover, Some(Map2 { size, data: channel(&image, 1) })))
 }
 
 /// Largest weather map file read, bytes (an 8192² 16-bit RGBA PNG of noise is about 512 MiB;
@@ -202,29 +222,34 @@ fn read_bytes_capped(path: &Path, cap: u64) -> std::io::Result<Vec<u8>> {
     Ok(bytes)
 }
 
-/// The red (or grey) channel scaled to [0, 1], read from the decoded samples as they are: no
-/// RGBA f32 copy of the whole image (16 bytes a pixel, a gigabyte for an 8192² map).
-fn red_channel(image: &image::DynamicImage) -> Vec<f32> {
+/// Channel `k` (0: red or grey; 1: green, or the alpha of grey + alpha) scaled to [0, 1], read
+/// from the decoded samples as they are: no RGBA f32 copy of the whole image (16 bytes a pixel,
+/// a gigabyte for an 8192² map). `k` must be below the image's channel count.
+fn channel(image: &image::DynamicImage, k: usize) -> Vec<f32> {
     use image::DynamicImage as D;
-    fn every<T: Copy>(samples: &[T], channels: usize, scale: impl Fn(T) -> f32) -> Vec<f32> {
-        samples.chunks_exact(channels).map(|p| scale(p[0]).clamp(0.0, 1.0)).collect()
+    fn every<T: Copy>(samples: &[T], channels: usize, k: usize, scale: impl Fn(T) -> f32) -> Vec<f32> {
+        samples.chunks_exact(channels).map(|p| scale(p[k]).clamp(0.0, 1.0)).collect()
     }
     let byte = |v: u8| f32::from(v) / 255.0;
     let word = |v: u16| f32::from(v) / 65535.0;
     match image {
-        D::ImageLuma8(i) => every(i.as_raw(), 1, byte),
-        D::ImageLumaA8(i) => every(i.as_raw(), 2, byte),
-        D::ImageRgb8(i) => every(i.as_raw(), 3, byte),
-        D::ImageRgba8(i) => every(i.as_raw(), 4, byte),
-        D::ImageLuma16(i) => every(i.as_raw(), 1, word),
-        D::ImageLumaA16(i) => every(i.as_raw(), 2, word),
-        D::ImageRgb16(i) => every(i.as_raw(), 3, word),
-        D::ImageRgba16(i) => every(i.as_raw(), 4, word),
-        other => other.to_rgba32f().pixels().map(|p| p.0[0].clamp(0.0, 1.0)).collect(),
+        D::ImageLuma8(i) => every(i.as_raw(), 1, k, byte),
+        D::ImageLumaA8(i) => every(i.as_raw(), 2, k, byte),
+        D::ImageRgb8(i) => every(i.as_raw(), 3, k, byte),
+        D::ImageRgba8(i) => every(i.as_raw(), 4, k, byte),
+        D::ImageLuma16(i) => every(i.as_raw(), 1, k, word),
+        D::ImageLumaA16(i) => every(i.as_raw(), 2, k, word),
+        D::ImageRgb16(i) => every(i.as_raw(), 3, k, word),
+        D::ImageRgba16(i) => every(i.as_raw(), 4, k, word),
+        // Float images: their first channels as RGBA (grey + alpha's alpha is RGBA's fourth).
+        other => {
+            let k = if other.color().channel_count() == 2 && k == 1 { 3 } else { k };
+            other.to_rgba32f().pixels().map(|p| p.0[k].clamp(0.0, 1.0)).collect()
+        }
     }
 }
 
-/// Both maps of a cloud layer.
+/// The maps of a cloud layer.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CoverageMaps {
     pub detail: Map2,
@@ -232,6 +257,10 @@ pub struct CoverageMaps {
     /// Whether `weather` is a user map (its value times 2·coverage is the cover) rather than the
     /// procedural one (coverage + amplitude · (value − 0.5)).
     pub user_weather: bool,
+    /// The user map's cloud height (`clouds.weather_map_height`), on the same ground as
+    /// `weather`: the fraction of the layer a column may grow to (see
+    /// `generate::FieldParams`). `None`: every column may grow to the whole layer.
+    pub height: Option<Map2>,
 }
 
 impl CoverageMaps {
@@ -240,11 +269,14 @@ impl CoverageMaps {
     /// # Errors
     /// When the weather map cannot be used (see [`load_weather_map`]).
     pub fn new(clouds: &crate::scene::Clouds) -> Result<Self, WeatherMapError> {
-        let (weather, user_weather) = match &clouds.weather_map {
-            Some(path) => (load_weather_map(path)?, true),
-            None => (procedural_weather(clouds.seed), false),
+        let (weather, height, user_weather) = match &clouds.weather_map {
+            Some(path) => {
+                let (cover, height) = load_weather_channels(path, clouds.weather_map_height)?;
+                (cover, height, true)
+            }
+            None => (procedural_weather(clouds.seed), None, false),
         };
-        Ok(Self { detail: detail_map(clouds.seed), weather, user_weather })
+        Ok(Self { detail: detail_map(clouds.seed), weather, user_weather, height })
     }
 }
 

@@ -9,7 +9,7 @@
 //!   rather than one aliased sample: the peak sets the column, the mean/peak ratio the
 //!   particle's footprint (area-preserving), the centroid its position;
 //! - the column's height in layers rises from the cloud's edge to its middle as the type's
-//!   [`ShapeProfile`] says; layer l is present by sat(column − l), which sets the particle's
+//!   [`ShapeProfile`] says, up to the weather map's local height where it carries one; layer l is present by sat(column − l), which sets the particle's
 //!   density (times 3D shape noise) and size; base particles rest, flattened, on the base;
 //! - size, jitter and rotation about the local vertical (the random azimuth of the
 //!   optical-depth lookup) come from a hash of the world cell, layer and seed.
@@ -356,6 +356,12 @@ impl FieldParams {
         local - detail
     }
 
+    /// The user map's cloud height at ground point `p`, the fraction of the layers a column may
+    /// grow to (1 without one; see `CoverageMaps::height`).
+    fn height(&self, maps: &CoverageMaps, p: Vec2) -> f32 {
+        maps.height.as_ref().map_or(1.0, |m| saturate(m.sample(p / self.weather_extent - self.weather_offset)))
+    }
+
     /// The particle of slot (ring, i, j, layer), or `None` where there is none (in the ring's
     /// hole, too light, or culled).
     #[must_use]
@@ -404,7 +410,7 @@ impl FieldParams {
         }
         let centroid = if sum > 0.0 { centroid / sum } else { Vec2::ZERO };
         let area = (sum / (n * n) as f32 / peak.max(AREA_PEAK_FLOOR)).clamp(MIN_AREA, 1.0);
-        let column = peak.max(l.layers as f32 * saturate(top / self.profile.dome_depth));
+        let column = peak.max(l.layers as f32 * self.height(maps, centre) * saturate(top / self.profile.dome_depth));
         Some(CellCover { ring, cell, centre, morph, area, centroid, column })
     }
 

@@ -396,6 +396,11 @@ pub struct Clouds {
     pub weather_map: Option<PathBuf>,
     /// Ground extent of one repeat of the weather map, metres, in `WEATHER_MAP_EXTENT_M`.
     pub weather_map_extent_m: f32,
+    /// Whether the weather map also carries the local cloud height, in its green channel (the
+    /// alpha of a grey + alpha map): the fraction of the layer's thickness the clouds there may
+    /// grow to, from 0 (one layer: flat fair-weather cumulus) to 1 (the whole layer, as the
+    /// type's profile builds it). Needs `weather_map`.
+    pub weather_map_height: bool,
 }
 
 impl Default for Clouds {
@@ -424,6 +429,7 @@ impl Default for Clouds {
             evolution_speed: 1.0,
             weather_map: None,
             weather_map_extent_m: 100_000.0,
+            weather_map_height: false,
         }
     }
 }

@@ -198,7 +198,16 @@ impl Clouds {
         check("clouds.wind_speed_mps", self.wind_speed_mps, WIND_SPEED_MPS)?;
         check("clouds.wind_toward_deg", self.wind_toward_deg, COMPASS_DEG)?;
         check("clouds.evolution_speed", self.evolution_speed, EVOLUTION_SPEED)?;
-        check("clouds.weather_map_extent_m", self.weather_map_extent_m, WEATHER_MAP_EXTENT_M)
+        check("clouds.weather_map_extent_m", self.weather_map_extent_m, WEATHER_MAP_EXTENT_M)?;
+        if self.weather_map_height && self.weather_map.is_none() {
+            return Err(Issue {
+                path: "clouds.weather_map_height",
+                value: "true".into(),
+                allowed: "true only with clouds.weather_map set (the map's second channel is the height)".into(),
+                limited_by: None,
+            });
+        }
+        Ok(())
     }
 }
 

@@ -13,6 +13,8 @@
 @group(0) @binding(4) var<storage, read_write> particles: array<Particle>;
 // [0] particles kept, [1] of them visible.
 @group(0) @binding(5) var<storage, read_write> counts: array<atomic<u32>, 2>;
+// The user weather map's cloud height (FIELD_USER_HEIGHT; a 1x1 stand-in otherwise).
+@group(0) @binding(6) var height_map: texture_2d<f32>;
 
 const EXTENSION: u32 = 4u;
 const DETAIL_PERIOD_M: f32 = 16000.0;
@@ -185,7 +187,11 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         centroid /= sum;
     }
     let area = clamp(sum / f32(n * n) / max(peak, AREA_PEAK_FLOOR), MIN_AREA, 1.0);
-    let column = max(peak, f32(field.layers) * saturate(top / field.shape.x));
+    var height = 1.0;
+    if (field.flags & FIELD_USER_HEIGHT) != 0u {
+        height = saturate(map_sample(height_map, centre / field.weather_extent - field.weather_offset));
+    }
+    let column = max(peak, f32(field.layers) * height * saturate(top / field.shape.x));
     // The cell's cover is shared by its layers.
     for (var layer = 0u; layer < field.layers; layer++) {
         emit(Cell(ring, i, j, layer, cell, centre, morph, column, area, centroid, keep_all));

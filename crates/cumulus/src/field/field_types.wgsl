@@ -34,7 +34,7 @@ struct FieldUniform {
     rings: u32,
     inner: u32,
     layers: u32,
-    // FIELD_KEEP_ALL | FIELD_USER_WEATHER
+    // FIELD_KEEP_ALL | FIELD_USER_WEATHER | FIELD_USER_HEIGHT
     flags: u32,
     // ShapeProfile: dome depth, horizontal spread, base flatness, top taper.
     shape: vec4f,
@@ -43,3 +43,4 @@ struct FieldUniform {
 
 const FIELD_KEEP_ALL: u32 = 1u;
 const FIELD_USER_WEATHER: u32 = 2u;
+const FIELD_USER_HEIGHT: u32 = 4u;

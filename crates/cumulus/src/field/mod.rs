@@ -43,9 +43,23 @@ pub struct FieldUniform {
 
 const FIELD_KEEP_ALL: u32 = 1;
 const FIELD_USER_WEATHER: u32 = 2;
+const FIELD_USER_HEIGHT: u32 = 4;
+
+/// Which user maps generation reads (the uniform's flags).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct UserMaps {
+    pub weather: bool,
+    pub height: bool,
+}
+
+impl UserMaps {
+    pub fn of(maps: &CoverageMaps) -> Self {
+        Self { weather: maps.user_weather, height: maps.height.is_some() }
+    }
+}
 
 impl FieldUniform {
-    pub fn new(p: &FieldParams, user_weather: bool) -> Self {
+    pub fn new(p: &FieldParams, user: UserMaps) -> Self {
         let l = &p.lattice;
         Self {
             camera_ground: p.camera_ground.to_array(),
@@ -64,7 +78,9 @@ impl FieldUniform {
             rings: l.rings,
             inner: l.inner,
             layers: l.layers,
-            flags: (u32::from(p.keep_all) * FIELD_KEEP_ALL) | (u32::from(user_weather) * FIELD_USER_WEATHER),
+            flags: (u32::from(p.keep_all) * FIELD_KEEP_ALL)
+                | (u32::from(user.weather) * FIELD_USER_WEATHER)
+                | (u32::from(user.height) * FIELD_USER_HEIGHT),
             shape: p.profile.to_array(),
             planes: p.frustum.planes.map(|v| v.to_array()),
         }
@@ -85,8 +101,8 @@ pub struct CloudField {
     pub dispatch_args: wgpu::Buffer,
     generate_group: wgpu::BindGroup,
     args_group: wgpu::BindGroup,
-    user_weather: bool,
-    /// Bytes of the two cover maps on the GPU.
+    user: UserMaps,
+    /// Bytes of the cover (and height) maps on the GPU.
     map_bytes: u64,
 }
 
@@ -187,6 +203,8 @@ impl CloudField {
             buffer("cumulus.field.dispatch_args", 16, U::STORAGE | U::INDIRECT | U::COPY_SRC | U::COPY_DST);
         let detail = map_texture(device, queue, "cumulus.field.detail", &maps.detail)?;
         let weather = map_texture(device, queue, "cumulus.field.weather", &maps.weather)?;
+        let stand_in = Map2 { size: [1, 1], data: vec![1.0] };
+        let height = map_texture(device, queue, "cumulus.field.height", maps.height.as_ref().unwrap_or(&stand_in))?;
         let noise = noise_texture(device, queue, &NoiseVolume::new(clouds.seed));
         let generate_group = generate.bind_group0(
             device,
@@ -197,12 +215,16 @@ impl CloudField {
                 (3, wgpu::BindingResource::TextureView(&noise)),
                 (4, particles.as_entire_binding()),
                 (5, counts.as_entire_binding()),
+                (6, wgpu::BindingResource::TextureView(&height)),
             ],
         );
         let args_group =
             args_pass.bind_group0(device, &[(0, counts.as_entire_binding()), (1, dispatch_args.as_entire_binding())]);
-        let map_bytes =
-            [&maps.detail, &maps.weather].iter().map(|m| 4 * u64::from(m.size[0]) * u64::from(m.size[1])).sum();
+        let map_bytes = [Some(&maps.detail), Some(&maps.weather), maps.height.as_ref()]
+            .into_iter()
+            .flatten()
+            .map(|m| 4 * u64::from(m.size[0]) * u64::from(m.size[1]))
+            .sum();
         Ok(Self {
             lattice,
             generate,
@@ -213,7 +235,7 @@ impl CloudField {
             dispatch_args,
             generate_group,
             args_group,
-            user_weather: maps.user_weather,
+            user: UserMaps::of(maps),
             map_bytes,
         })
     }
@@ -221,7 +243,7 @@ impl CloudField {
     /// Uploads the frame's generation parameters (their lattice must be this field's).
     pub fn prepare(&self, queue: &wgpu::Queue, params: &FieldParams) -> FieldUniform {
         debug_assert_eq!(params.lattice, self.lattice);
-        let u = FieldUniform::new(params, self.user_weather);
+        let u = FieldUniform::new(params, self.user);
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&u));
         u
     }

@@ -26,6 +26,7 @@ pub struct FieldKey {
     layers: u32,
     seed: u32,
     weather_map: Option<std::path::PathBuf>,
+    weather_map_height: bool,
 }
 
 impl FieldKey {
@@ -36,6 +37,7 @@ impl FieldKey {
             layers: clouds.layers,
             seed: clouds.seed,
             weather_map: clouds.weather_map.clone(),
+            weather_map_height: clouds.weather_map_height,
         }
     }
 }
