@@ -170,9 +170,9 @@ pub fn load_weather_map(path: &Path) -> Result<Map2, WeatherMapError> {
     Ok(load_weather_channels(path, false)?.0)
 }
 
-/// Reads a weather map's cover (see [`load_weather_map`]) and, with `height`, its second channel
-/// scaled to [0, 1], the local cloud height (`with_height`): the green channel of an RGB or RGBA map, the alpha
-/// of a grey + alpha one.
+/// Reads a weather map's cover (see [`load_weather_map`]) and, `with_height`, its second channel
+/// scaled to [0, 1], the local cloud height: the green channel of an RGB or RGBA map, the alpha of
+/// a grey + alpha one.
 ///
 /// # Errors
 /// As [`load_weather_map`]; `with_height`, also when the map is plain grey (no second channel).

@@ -9,8 +9,9 @@
 //!   rather than one aliased sample: the peak sets the column, the mean/peak ratio the
 //!   particle's footprint (area-preserving), the centroid its position;
 //! - the column's height in layers rises from the cloud's edge to its middle as the type's
-//!   [`ShapeProfile`] says, up to the weather map's local height where it carries one; layer l is present by sat(column − l), which sets the particle's
-//!   density (times 3D shape noise) and size; base particles rest, flattened, on the base;
+//!   [`ShapeProfile`] says, up to the weather map's local height where it carries one; layer l
+//!   is present by sat(column − l), which sets the particle's density (times 3D shape noise)
+//!   and size; base particles rest, flattened, on the base;
 //! - size, jitter and rotation about the local vertical (the random azimuth of the
 //!   optical-depth lookup) come from a hash of the world cell, layer and seed.
 
