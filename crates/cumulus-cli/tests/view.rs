@@ -243,19 +243,8 @@ fn saved_scene_renders_the_same_image_with_cumulus_render() {
     assert!(o.status.success(), "{}", stderr(&o));
     let (a, b) = (rgba(&shot), rgba(&rendered));
     assert_eq!(a.dimensions(), b.dimensions());
-    // Two renders of one scene agree up to the order in which equal tile keys were emitted (GPU
-    // atomics): a few pixels by a level or a few (measured: 14 of 57,600 pixels by 1 level between
-    // runs of `cumulus render`; up to 5 levels seen on a loaded machine). A scene saved wrong (its
-    // time, camera, exposure or tone curve) changes most of the image.
-    let differences: Vec<u8> =
-        a.pixels().zip(b.pixels()).map(|(p, q)| (0..4).map(|c| p[c].abs_diff(q[c])).max().unwrap_or(0)).collect();
-    let mean = differences.iter().map(|&d| f64::from(d)).sum::<f64>() / differences.len() as f64;
-    let beyond_one = differences.iter().filter(|&&d| d > 1).count();
-    let worst = differences.iter().max().copied().unwrap_or(0);
-    assert!(
-        mean < 0.02 && beyond_one <= differences.len() / 500,
-        "viewer and `cumulus render` differ: mean {mean:.4} levels, {beyond_one} pixels by more than 1 (worst {worst})"
-    );
+    let worst = a.pixels().zip(b.pixels()).flat_map(|(p, q)| (0..4).map(move |c| p[c].abs_diff(q[c]))).max().unwrap();
+    assert!(worst <= 1, "viewer and `cumulus render` differ by up to {worst} levels");
 }
 
 #[test]

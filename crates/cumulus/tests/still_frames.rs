@@ -1,6 +1,7 @@
 //! A still view (nothing moved since the last frame) reuses the particles and the light view the
 //! GPU buffers hold instead of recording them again, and gives exactly the image a fresh
-//! renderer gives; once the clouds' time moves, every pass runs again.
+//! renderer gives; once the clouds' time moves, every pass runs again. Two renders of one scene
+//! are the same image, bit for bit.
 
 use cumulus::Renderer;
 use cumulus::gpu::Timer;
@@ -58,9 +59,8 @@ fn a_still_view_reuses_its_field_and_light_view_and_a_moving_one_does_not() {
     }
     assert!(passes.contains(&"raster") && passes.contains(&"compose"), "{passes:?}");
     let (_, fresh) = frame(&ctx, &mut renderer(&ctx, &brighter), &brighter);
-    // Equal up to the order in which equal tile keys were emitted (atomics).
     let d = mean_difference(&reused, &fresh);
-    assert!(d < 0.05, "the reused field gives another image than a fresh renderer: {d:.4} codes");
+    assert!(reused == fresh, "the reused field gives another image than a fresh renderer: {d:.4} codes");
     // The clouds' time moves: everything is recorded again, and the image is that time's.
     let later = scene(&["render.exposure_ev100=13", "clouds.time_s=60"]);
     let (passes, moved) = frame(&ctx, &mut r, &later);
@@ -74,5 +74,28 @@ fn a_still_view_reuses_its_field_and_light_view_and_a_moving_one_does_not() {
         mean_difference(&reused, &fresh)
     );
     assert!(changed > 0.5, "a minute of wind changed nothing: {changed:.3} codes");
-    assert!(d < 0.05, "after moving, the image is not the fresh renderer's: {d:.4} codes");
+    assert!(moved == fresh_later, "after moving, the image is not the fresh renderer's: {d:.4} codes");
+}
+
+/// Particles and tile keys are appended with GPU atomics, in the order the GPU's threads run;
+/// the tile lists put equal keys in the order of their particles' ids (`bin_ties.wgsl`), so the
+/// radiance does not depend on that order. Before, 5 of 8 renders of this scene differed from
+/// the first (14 of 57,600 pixels, by one 8-bit level).
+#[test]
+fn renders_of_one_scene_are_identical() {
+    let Some(ctx) = context() else { return };
+    let scene = scene(&[
+        "clouds.lut_quality=\"low\"",
+        "sun.elevation_deg=20",
+        "render.tonemapper=\"aces\"",
+        "clouds.coverage=0.6",
+        "clouds.time_s=0.37",
+    ]);
+    let size = [320, 180];
+    let first = cumulus::render_image(&ctx, &scene, size, &mut common::luts()).expect("render");
+    for run in 1..6 {
+        let again = cumulus::render_image(&ctx, &scene, size, &mut common::luts()).expect("render");
+        let differing = first.hdr.iter().zip(&again.hdr).filter(|(a, b)| a != b).count();
+        assert_eq!(differing, 0, "render {run} differs from the first in {differing} pixels");
+    }
 }

@@ -29,8 +29,10 @@ pub struct TileBins {
     sort_bindings: SortBindings,
     args_pass: ComputeShader,
     ranges_pass: ComputeShader,
+    ties_pass: ComputeShader,
     args_group: wgpu::BindGroup,
     ranges_group: wgpu::BindGroup,
+    ties_group: wgpu::BindGroup,
 }
 
 /// Most key bits given to depth.
@@ -42,10 +44,17 @@ pub fn bits_for(n: u32) -> u32 {
 }
 
 impl TileBins {
-    /// Bins for `tiles` tiles and up to `capacity` keys; depth gets the key bits the tile index
-    /// leaves, at most [`DEPTH_BITS`]: the sort runs one pass per 4 key bits, and 65,536 depth
-    /// levels order particles finely enough (a level is 1.5 m over a 100 km light view).
-    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, tiles: u32, capacity: u32) -> Result<Self> {
+    /// Bins for `tiles` tiles and up to `capacity` keys of the particles in `particles` (the
+    /// values index it); depth gets the key bits the tile index leaves, at most [`DEPTH_BITS`]:
+    /// the sort runs one pass per 4 key bits, and 65,536 depth levels order particles finely
+    /// enough (a level is 1.5 m over a 100 km light view).
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        tiles: u32,
+        capacity: u32,
+        particles: &wgpu::Buffer,
+    ) -> Result<Self> {
         let tile_bits = bits_for(tiles).max(1);
         let depth_bits = (32 - tile_bits).min(DEPTH_BITS);
         let sort = RadixSort::new(device, capacity)?;
@@ -65,6 +74,7 @@ impl TileBins {
         queue.write_buffer(&shift_uniform, 0, bytemuck::cast_slice(&[depth_bits, 0, 0, 0]));
         let args_pass = ComputeShader::new(device, "bin_args");
         let ranges_pass = ComputeShader::new(device, "bin_ranges");
+        let ties_pass = ComputeShader::new(device, "bin_ties");
         let args_group = args_pass.bind_group0(
             device,
             &[
@@ -80,6 +90,15 @@ impl TileBins {
                 (1, args.as_entire_binding()),
                 (2, shift_uniform.as_entire_binding()),
                 (3, ranges.as_entire_binding()),
+            ],
+        );
+        let ties_group = ties_pass.bind_group0(
+            device,
+            &[
+                (0, keys.as_entire_binding()),
+                (1, args.as_entire_binding()),
+                (2, values.as_entire_binding()),
+                (3, particles.as_entire_binding()),
             ],
         );
         let key_bits = (tile_bits + depth_bits).min(32);
@@ -98,8 +117,10 @@ impl TileBins {
             sort_bindings,
             args_pass,
             ranges_pass,
+            ties_pass,
             args_group,
             ranges_group,
+            ties_group,
         })
     }
 
@@ -108,11 +129,13 @@ impl TileBins {
         encoder.clear_buffer(&self.key_count, 0, None);
     }
 
-    /// Records, after the emitting pass: the dispatch arguments, the sort by (tile, depth), and
-    /// the per-tile ranges.
+    /// Records, after the emitting pass: the dispatch arguments, the sort by (tile, depth), equal
+    /// keys in the order of their particles' ids (`bin_ties.wgsl`: the same lists on every run),
+    /// and the per-tile ranges.
     pub fn encode_sort_and_ranges(&self, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
         self.args_pass.dispatch(encoder, timer, &[&self.args_group], [1, 1, 1]);
         self.sort.encode(encoder, timer, &self.sort_bindings);
+        self.ties_pass.dispatch_indirect(encoder, timer, &[&self.ties_group], &self.args, 0);
         encoder.clear_buffer(&self.ranges, 0, None);
         self.ranges_pass.dispatch_indirect(encoder, timer, &[&self.ranges_group], &self.args, 0);
     }

@@ -57,6 +57,7 @@ pub const PASS_FILES: &[(&str, &str)] = &[
     ("sort_copy", "binning/sort_copy.wgsl"),
     ("bin_args", "binning/bin_args.wgsl"),
     ("bin_ranges", "binning/bin_ranges.wgsl"),
+    ("bin_ties", "binning/bin_ties.wgsl"),
     ("light_bounds", "light/light_bounds.wgsl"),
     ("light_bin", "light/light_bin.wgsl"),
     ("light_occlusion", "light/light_occlusion.wgsl"),

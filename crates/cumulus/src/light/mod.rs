@@ -106,7 +106,7 @@ impl LightOcclusion {
                 allowed: "1..=1024 per side".into(),
             });
         }
-        let bins = TileBins::new(device, queue, settings.tiles * settings.tiles, capacity)?;
+        let bins = TileBins::new(device, queue, settings.tiles * settings.tiles, capacity, &field.particles)?;
         use wgpu::BufferUsages as U;
         let uniform = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("cumulus.light.uniform"),

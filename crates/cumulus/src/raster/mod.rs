@@ -291,7 +291,7 @@ impl Rasterizer {
         }
         let capacity =
             if capacity == 0 { field.lattice.slots().saturating_mul(KEYS_PER_SLOT).max(1 << 16) } else { capacity };
-        let bins = TileBins::new(device, queue, tiles[0] * tiles[1], capacity)?;
+        let bins = TileBins::new(device, queue, tiles[0] * tiles[1], capacity, &field.particles)?;
         let cloud = crate::gpu::storage_texture_2d(device, "cumulus.raster.cloud", size, CLOUD_FORMAT);
         let depth = crate::gpu::storage_texture_2d(device, "cumulus.raster.depth", size, wgpu::TextureFormat::R32Float);
         let (cloud_view, depth_view) = (cloud.create_view(&Default::default()), depth.create_view(&Default::default()));
