@@ -36,10 +36,19 @@ pub fn tile_counts(size: [u32; 2]) -> [u32; 2] {
     [size[0].div_ceil(tile), size[1].div_ceil(tile)]
 }
 
+/// Workgroups of the tile pass across and down a cloud target of `size`: each covers 8 x 8
+/// pixels, one tile or 2 x 2 (raster.wgsl).
+pub fn raster_groups(size: [u32; 2]) -> [u32; 2] {
+    [size[0].div_ceil(8), size[1].div_ceil(8)]
+}
+
 /// The tile passes' define for `tile` pixels per side.
 fn tile_define(tile: u32) -> [(&'static str, &'static str); 1] {
     [("TILE_SIZE_VALUE", if tile == 4 { "4u" } else { "8u" })]
 }
+/// Bytes of one particle's `ParticleShading` (raster_luts.wgsl).
+const SHADING_BYTES: u64 = 32;
+
 /// Most open segments a pixel can keep (WGSL `MAX_PENDING`).
 pub const MAX_PENDING: u32 = 4;
 
@@ -139,6 +148,10 @@ struct Targets {
     depth_view: wgpu::TextureView,
     bins: TileBins,
     bin_group: wgpu::BindGroup,
+    /// The light each particle slot receives (`ParticleShading`, raster_luts.wgsl), written by
+    /// the particle shading pass, read by the tile pass.
+    shading: wgpu::Buffer,
+    shading_group: wgpu::BindGroup,
     raymarch_group: wgpu::BindGroup,
     /// The tile pass's group 1, one per slice of the tile lists (each binds its `RasterSlice`).
     raster_groups: Vec<wgpu::BindGroup>,
@@ -183,6 +196,7 @@ pub struct Rasterizer {
     uniform: wgpu::Buffer,
     luts_uniform: wgpu::Buffer,
     bin_pass: ComputeShader,
+    shading_pass: ComputeShader,
     raster_pass: ComputeShader,
     slices_pass: ComputeShader,
     raymarch_pass: ComputeShader,
@@ -194,6 +208,7 @@ pub struct Rasterizer {
     phase: [f32; 4],
     mean_cosine: f32,
     atmosphere_group: wgpu::BindGroup,
+    shading_atmosphere_group: wgpu::BindGroup,
     raymarch_atmosphere_group: wgpu::BindGroup,
     targets: Option<Targets>,
     blending: Blending,
@@ -214,6 +229,7 @@ impl Rasterizer {
         mean_fill: f32,
     ) -> Self {
         let bin_pass = ComputeShader::new(device, "camera_bin");
+        let shading_pass = ComputeShader::new(device, "particle_shading");
         let raster_pass = ComputeShader::new(device, "raster");
         let slices_pass = ComputeShader::new(device, "raster_slices");
         let raymarch_pass = ComputeShader::new(device, "raymarch");
@@ -224,6 +240,7 @@ impl Rasterizer {
             mapped_at_creation: false,
         });
         let atmosphere_group = atmosphere.bind_group0(device, &raster_pass);
+        let shading_atmosphere_group = atmosphere.bind_group0(device, &shading_pass);
         let raymarch_atmosphere_group = atmosphere.bind_group0(device, &raymarch_pass);
         use wgpu::util::DeviceExt;
         let uniform = device.create_buffer(&wgpu::BufferDescriptor {
@@ -255,6 +272,7 @@ impl Rasterizer {
             uniform,
             luts_uniform,
             bin_pass,
+            shading_pass,
             raster_pass,
             slices_pass,
             raymarch_pass,
@@ -264,6 +282,7 @@ impl Rasterizer {
             phase: phase.gpu_params(),
             mean_cosine: phase.mean_cosine() as f32,
             atmosphere_group,
+            shading_atmosphere_group,
             raymarch_atmosphere_group,
             targets: None,
             blending: Blending::Volume(2),
@@ -358,11 +377,13 @@ impl Rasterizer {
         });
         let slice_params = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("cumulus.raster.slice_params"),
-            size: 16,
+            size: 32,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        queue.write_buffer(&slice_params, 0, bytemuck::cast_slice(&[tiles[0], tiles[1], slice_len, slice_count]));
+        let groups = raster_groups(size);
+        let params = [tiles[0], tiles[1], slice_len, slice_count, groups[0], groups[1], 0, 0];
+        queue.write_buffer(&slice_params, 0, bytemuck::cast_slice(&params));
         let slices_group = self.slices_pass.bind_group0(
             device,
             &[
@@ -378,9 +399,17 @@ impl Rasterizer {
             usage: wgpu::BufferUsages::STORAGE,
             mapped_at_creation: false,
         });
+        let shading = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cumulus.raster.shading"),
+            size: field.particles.size() / crate::field::PARTICLE_BYTES * SHADING_BYTES,
+            usage: wgpu::BufferUsages::STORAGE,
+            mapped_at_creation: false,
+        });
         let mut resources = resources.to_vec();
         resources.push((22, carry.as_entire_binding()));
+        resources.push((24, shading.as_entire_binding()));
         let bin_group = self.bin_pass.bind_group0(device, &resources);
+        let shading_group = self.shading_pass.bind_group(device, 1, &resources);
         // Group 1 of the tile passes (group 0 is the atmosphere's).
         let raster_groups = (0..slice_count)
             .map(|s| {
@@ -403,6 +432,8 @@ impl Rasterizer {
             depth_view,
             bins,
             bin_group,
+            shading,
+            shading_group,
             raymarch_group,
             raster_groups,
             _slice_uniforms: slice_uniforms,
@@ -500,6 +531,14 @@ impl Rasterizer {
             );
             return;
         }
+        // The light every visible particle receives, once for all the tiles that list it.
+        self.shading_pass.dispatch_indirect(
+            encoder,
+            timer,
+            &[&self.shading_atmosphere_group, &t.shading_group],
+            &field.dispatch_args,
+            0,
+        );
         // One dispatch per slice of the tile lists, each as many workgroups as
         // raster_slices.wgsl finds the longest list needs (none past its end).
         self.slices_pass.dispatch(encoder, timer, &[&t.slices_group], [1, 1, 1]);
@@ -536,6 +575,7 @@ impl Rasterizer {
                 + crate::gpu::texture_bytes(&t.cloud)
                 + crate::gpu::texture_bytes(&t.depth)
                 + t.carry.size()
+                + t.shading.size()
                 + t._slice_uniforms.size()
                 + t.slice_args.size()
                 + t.slice_params.size()

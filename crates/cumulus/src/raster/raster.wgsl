@@ -1,5 +1,5 @@
 // The screen tile rasterizer (the talk's "Volume-aware blending", method.md §5), in compute:
-// one workgroup per screen tile (8 x 8 pixels, 4 x 4 on small targets) walks the tile's
+// each screen tile (8 x 8 pixels, 4 x 4 on small targets, four to a workgroup) walks the tile's
 // particles nearest first, loading them into workgroup memory in chunks; each pixel shades
 // each particle it sees from the precomputed LUTs and merges it as a volume. Each pixel keeps up to `pending` open segments, all starting
 // at its committed front f (particles arrive by nearest possible entry, so nothing later starts
@@ -18,22 +18,8 @@
 #import scattering_lookup
 #import raster_blend
 #import caller_depth
-#import particle_light
+#import raster_luts
 
-struct RasterLuts {
-    od_dim: vec4f,
-    phase: PhaseParams,
-    // The reference particle's mean density over its ball: the homogeneous stand-in for the
-    // scattering LUTs' optical radius.
-    mean_fill: f32,
-    // The phase function's mean cosine g and forward-peak fraction f (field::transport).
-    mean_cosine: f32,
-    forward_fraction: f32,
-    _pad: f32,
-    scattering: ScatteringLutInfo,
-}
-
-@group(1) @binding(10) var<uniform> luts: RasterLuts;
 @group(1) @binding(11) var od_lut: texture_3d<f32>;
 @group(1) @binding(12) var od_sampler: sampler;
 @group(1) @binding(13) var scattering_lut: texture_3d<f32>;
@@ -43,6 +29,8 @@ struct RasterLuts {
 @group(1) @binding(22) var<storage, read_write> carry: array<u32>;
 // The slice of every tile's list this dispatch walks.
 @group(1) @binding(23) var<uniform> slice: RasterSlice;
+// The light each particle receives (particle_shading.wgsl).
+@group(1) @binding(24) var<storage, read> shading: array<ParticleShading>;
 
 // A tile's list is walked in slices of at most `count` particles, one dispatch each, so that no
 // invocation runs unboundedly long (the software GPU cuts an invocation off after 65,535 loop
@@ -58,7 +46,14 @@ struct RasterSlice {
     carry_out: u32,
 }
 
+// A workgroup is 8 x 8 pixels: one 8 x 8 tile, or 2 x 2 tiles of 4 x 4 pixels (GROUP_TILES per
+// side), each walking its own list. On small targets small tiles keep the lists short, and a
+// workgroup of four of them keeps the workgroups as few as on 8 x 8 tiles: every workgroup
+// has a fixed cost (its barriers, and on the software GPU its launch: about 9 us, measured).
+const GROUP_TILES: u32 = 8u / TILE_SIZE;
 const CHUNK: u32 = 128u;
+// The part of a chunk each tile of the workgroup loads and walks.
+const PART: u32 = CHUNK / (GROUP_TILES * GROUP_TILES);
 // Particles whose ray tests are written out in a row (`meets`, eight calls).
 const GROUP: u32 = 8u;
 const MIN_T: f32 = 0.01;
@@ -68,34 +63,37 @@ const MAX_HALF: f32 = 65504.0;
 // A loaded particle with what every pixel needs of it and is the same for all of them.
 struct Shared {
     p: Particle,
-    // The sun's beam that reaches the particle (its LUT terms scale it).
-    sun: vec3f,
-    // Diffuse radiance at the particle from other particles, the sky and the ground: an
-    // isotropic source (field::transport).
-    diffuse: vec3f,
+    light: ParticleShading,
     // Direction of the sunlight in the particle's unit-sphere frame.
     light_local: vec3f,
-    // Optical radius of its homogeneous stand-in (the scattering LUTs' thickness axis).
-    tau_radius: f32,
 }
 
 var<workgroup> chunk: array<Shared, CHUNK>;
 var<workgroup> active_pixels: atomic<u32>;
 var<workgroup> remaining: u32;
 
-// 1 if the ray from the eye along `dir` meets loaded particle k (of n) before scene_depth.
-fn meets(k: u32, n: u32, dir: vec3f, scene_depth: f32) -> u32 {
-    if k >= n {
+// 1 if the ray from the eye along `dir` meets loaded particle k (before `end`) before
+// scene_depth.
+fn meets(k: u32, end: u32, dir: vec3f, scene_depth: f32) -> u32 {
+    if k >= end {
         return 0u;
     }
     let t = ray_ellipsoid(chunk[k].p, raster.eye, dir);
     return u32(min(t.y, scene_depth) > max(t.x, 0.0));
 }
 
-@compute @workgroup_size(TILE_SIZE, TILE_SIZE)
+// The part of tile (x, y)'s list this slice walks; empty past the target's tiles.
+fn slice_range(xy: vec2u) -> vec2u {
+    if any(xy >= vec2u(raster.tiles_x, raster.tiles_y)) {
+        return vec2u(0u);
+    }
+    let whole = ranges[xy.x + raster.tiles_x * xy.y];
+    return vec2u(min(whole.x + slice.first, whole.y), min(whole.x + slice.first + slice.count, whole.y));
+}
+
+@compute @workgroup_size(8, 8)
 fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local: u32, @builtin(local_invocation_id) lid: vec3u) {
-    let tile = wg.x + raster.tiles_x * wg.y;
-    let pixel = wg.xy * TILE_SIZE + lid.xy;
+    let pixel = wg.xy * 8u + lid.xy;
     let inside = all(pixel < raster.size);
     let dir = camera_ray(raster, vec2f(pixel) + 0.5);
     let scene_depth = min(ground_distance_m(frame.camera_position.xyz, dir, 1e9), caller_ray_distance_m(caller, caller_depth, raster.size, pixel, dir, raster.forward));
@@ -104,10 +102,19 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
     let phase_value = phase(dot(dir, toward_sun), luts.phase);
     var px = empty_pixel();
     var done = !inside;
-    let whole = ranges[tile];
-    let range = vec2u(min(whole.x + slice.first, whole.y), min(whole.x + slice.first + slice.count, whole.y));
-    if slice.first > 0u && range.x == range.y {
-        // The list ended in an earlier slice, whose output stands.
+    // This pixel's tile (which of the group's tiles: `part`) and the longest list among them.
+    let in_group = lid.xy / TILE_SIZE;
+    let part = in_group.x + GROUP_TILES * in_group.y;
+    let range = slice_range(wg.xy * GROUP_TILES + in_group);
+    var longest = 0u;
+    for (var j = 0u; j < GROUP_TILES; j++) {
+        for (var i = 0u; i < GROUP_TILES; i++) {
+            let r = slice_range(wg.xy * GROUP_TILES + vec2u(i, j));
+            longest = max(longest, r.y - r.x);
+        }
+    }
+    if slice.first > 0u && longest == 0u {
+        // The lists ended in an earlier slice, whose output stands.
         return;
     }
     let pixel_index = pixel.x + raster.size.x * pixel.y;
@@ -128,29 +135,21 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
     if !done {
         atomicAdd(&active_pixels, 1u);
     }
-    for (var base = range.x; base < range.y; base += CHUNK) {
-        // Load a chunk, with the per-particle lighting every pixel shares.
+    // Within its tile, the pixel's invocation index.
+    let local_in_tile = (lid.x % TILE_SIZE) + TILE_SIZE * (lid.y % TILE_SIZE);
+    let first = part * PART;
+    for (var offset = 0u; offset < longest; offset += PART) {
+        // Load a chunk, each tile its part of it, with the light every pixel shares
+        // (particle_shading.wgsl).
         workgroupBarrier();
-        // Each invocation loads every TILE_SIZE^2-th particle of the chunk (two on 8 x 8 tiles,
-        // eight on 4 x 4).
-        for (var slot = local; slot < CHUNK && base + slot < range.y; slot += TILE_SIZE * TILE_SIZE) {
-            let p = particles[values[base + slot]];
-            let km = planet_km_from_world(p.center);
+        let base = range.x + offset;
+        // Each invocation loads every TILE_SIZE^2-th particle of its tile's part (two on 8 x 8
+        // tiles and on 4 x 4).
+        for (var slot = local_in_tile; slot < PART && base + slot < range.y; slot += TILE_SIZE * TILE_SIZE) {
+            let v = values[base + slot];
+            let p = particles[v];
             let light_local = normalize(quat_rotate(quat_conjugate(p.rotation), -toward_sun) / p.semi_axes);
-            let radius = pow(p.semi_axes.x * p.semi_axes.y * p.semi_axes.z, 1.0 / 3.0);
-            let tau_radius = raster.extinction * p.density * p.morph * luts.mean_fill * radius;
-            let sun_sine = dot(normalize(km), toward_sun);
-            let own = 2.0 * tau_radius;
-            let above = p.sun_optical_depth.x;
-            let near = unpack2x16float(bitcast<u32>(p.sun_optical_depth.y));
-            let light = particle_light(above, near, own, luts.mean_cosine, luts.forward_fraction, sun_sine);
-            let sun = sun_illuminance_at(km);
-            let sky = sky_ambient_at(km);
-            // The ground under the particle, lit through the whole column, reflects light up.
-            let ground_e = ground_irradiance(above + own + near.y, luts.mean_cosine, sun_sine);
-            let ground_exitance = atmosphere.ground_albedo.xyz * (sun * ground_e.x + sky * ground_e.y);
-            let diffuse = sun * light.sun_diffuse + sky * light.sky + ground_exitance * light.ground;
-            chunk[slot] = Shared(p, sun * light.beam, diffuse, light_local, tau_radius);
+            chunk[first + slot] = Shared(p, shading[v], light_local);
         }
         workgroupBarrier();
         if local == 0u {
@@ -159,18 +158,18 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
         if workgroupUniformLoad(&remaining) == 0u {
             break;
         }
-        let n = min(CHUNK, range.y - base);
-        for (var g = 0u; g < n && !done; g += GROUP) {
+        let end = first + min(PART, max(range.y, base) - base);
+        for (var g = first; g < end && !done; g += GROUP) {
             // Which of the next GROUP particles the pixel's ray meets, written out rather than
             // looped (compilers may not unroll a loop this size): most of a long tile list
             // misses most pixels, and on the software GPU (Mesa llvmpipe) every loop iteration
             // of an invocation counts against one budget of 65,535 (raster_blend.wgsl), so a
             // miss costs a GROUP-th of one; a slice of a tile's list then costs at most 17
             // iterations per chunk of 128, plus one per particle the pixel shades.
-            let hits = meets(g, n, dir, scene_depth) | (meets(g + 1u, n, dir, scene_depth) << 1u)
-                | (meets(g + 2u, n, dir, scene_depth) << 2u) | (meets(g + 3u, n, dir, scene_depth) << 3u)
-                | (meets(g + 4u, n, dir, scene_depth) << 4u) | (meets(g + 5u, n, dir, scene_depth) << 5u)
-                | (meets(g + 6u, n, dir, scene_depth) << 6u) | (meets(g + 7u, n, dir, scene_depth) << 7u);
+            let hits = meets(g, end, dir, scene_depth) | (meets(g + 1u, end, dir, scene_depth) << 1u)
+                | (meets(g + 2u, end, dir, scene_depth) << 2u) | (meets(g + 3u, end, dir, scene_depth) << 3u)
+                | (meets(g + 4u, end, dir, scene_depth) << 4u) | (meets(g + 5u, end, dir, scene_depth) << 5u)
+                | (meets(g + 6u, end, dir, scene_depth) << 6u) | (meets(g + 7u, end, dir, scene_depth) << 7u);
             var left = hits;
             while left != 0u && !done {
                 let k = g + firstTrailingBit(left);
@@ -189,13 +188,13 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
                 let tau = density * mean_density * (t1 - t0);
                 // Light leaving the particle toward the camera, from the LUTs at the particle's
                 // optical radius (homogeneous stand-in of the same mean optical depth).
-                let ss_ms = scattering_lookup(scattering_lut, scattering_sampler, luts.scattering, chunk[k].tau_radius, entry, local_dir, chunk[k].light_local);
-                let lit = chunk[k].sun * (phase_value * ss_ms.x + ss_ms.y);
+                let ss_ms = scattering_lookup(scattering_lut, scattering_sampler, luts.scattering, chunk[k].light.tau_radius, entry, local_dir, chunk[k].light_local);
+                let lit = chunk[k].light.sun * (phase_value * ss_ms.x + ss_ms.y);
                 // The LUTs give the homogeneous stand-in's radiance: per unit of its own opacity
                 // along this chord, that is the source radiance the noisy chord's opacity then
                 // scales (so thin, low-density rims do not glow).
                 let opacity_h = max(1.0 - exp(-density * luts.mean_fill * (t1 - t0)), 1e-6);
-                let source = lit / opacity_h + chunk[k].diffuse;
+                let source = lit / opacity_h + chunk[k].light.diffuse;
                 add_segment(&px, raster.pending, t0, t1, tau / (t1 - t0), source);
                 if px.transmittance < MIN_T {
                     done = true;

@@ -1,5 +1,5 @@
 // The tile pass's dispatch arguments per slice of the tile lists (Rasterizer::encode): slice s
-// runs on every tile when the longest list reaches past s slices, and on none otherwise, so
+// runs on every workgroup of tiles when the longest list reaches past s slices, and on none otherwise, so
 // recording a slice that no list reaches costs an empty indirect dispatch.
 
 struct SliceParams {
@@ -8,6 +8,10 @@ struct SliceParams {
     // Particles per slice and slices recorded.
     slice_particles: u32,
     slices: u32,
+    // The tile pass's workgroups across and down (each 8 x 8 pixels: one tile or 2 x 2).
+    groups_x: u32,
+    groups_y: u32,
+    _pad: vec2u,
 }
 
 @group(0) @binding(0) var<storage, read> ranges: array<vec2u>;
@@ -33,8 +37,8 @@ fn main(@builtin(local_invocation_index) t: u32) {
     let n = atomicLoad(&longest);
     for (var s = t; s < params.slices; s += 256u) {
         let on = s == 0u || n > s * params.slice_particles;
-        args[3u * s] = select(0u, params.tiles_x, on);
-        args[3u * s + 1u] = params.tiles_y;
+        args[3u * s] = select(0u, params.groups_x, on);
+        args[3u * s + 1u] = params.groups_y;
         args[3u * s + 2u] = 1u;
     }
 }

@@ -1,0 +1,46 @@
+// Particle shading pass: once a frame, per visible particle, the light that reaches it (the
+// sun's beam through the cloud toward the sun, and the diffuse light of other particles, the sky
+// and the ground: field::transport, light/particle_light.wgsl), for the tile pass to read.
+// Every tile whose list holds a particle shades its pixels with the same values; computed there,
+// they were computed once per tile and particle (8 tiles a particle on average in the default
+// view, and on small targets, where tiles have few pixels, more time than the pixels took).
+
+#import bindings
+#import functions
+#import raster_common
+#import particle_light
+#import raster_luts
+
+@group(1) @binding(0) var<uniform> raster: RasterUniform;
+@group(1) @binding(1) var<storage, read> particles: array<Particle>;
+@group(1) @binding(2) var<storage, read> field_args: array<u32, 4>;
+@group(1) @binding(24) var<storage, read_write> shading: array<ParticleShading>;
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3u) {
+    let i = gid.x;
+    if i >= field_args[3] {
+        return;
+    }
+    let p = particles[i];
+    // The particles camera_bin lists (no other is read).
+    if (p.flags & FLAG_VISIBLE) == 0u || p.density * p.morph <= 0.0 {
+        return;
+    }
+    let toward_sun = frame.sun_direction.xyz;
+    let km = planet_km_from_world(p.center);
+    let radius = pow(p.semi_axes.x * p.semi_axes.y * p.semi_axes.z, 1.0 / 3.0);
+    let tau_radius = raster.extinction * p.density * p.morph * luts.mean_fill * radius;
+    let sun_sine = dot(normalize(km), toward_sun);
+    let own = 2.0 * tau_radius;
+    let above = p.sun_optical_depth.x;
+    let near = unpack2x16float(bitcast<u32>(p.sun_optical_depth.y));
+    let light = particle_light(above, near, own, luts.mean_cosine, luts.forward_fraction, sun_sine);
+    let sun = sun_illuminance_at(km);
+    let sky = sky_ambient_at(km);
+    // The ground under the particle, lit through the whole column, reflects light up.
+    let ground_e = ground_irradiance(above + own + near.y, luts.mean_cosine, sun_sine);
+    let ground_exitance = atmosphere.ground_albedo.xyz * (sun * ground_e.x + sky * ground_e.y);
+    let diffuse = sun * light.sun_diffuse + sky * light.sky + ground_exitance * light.ground;
+    shading[i] = ParticleShading(sun * light.beam, tau_radius, diffuse, 0.0);
+}

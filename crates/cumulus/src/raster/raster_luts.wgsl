@@ -1,0 +1,32 @@
+// What the tile pass (raster.wgsl) and the particle shading pass (particle_shading.wgsl) share:
+// the particle LUTs' parameters (Rasterizer::new) and the light each particle receives.
+
+#import phase
+#import scattering_lookup
+
+struct RasterLuts {
+    od_dim: vec4f,
+    phase: PhaseParams,
+    // The reference particle's mean density over its ball: the homogeneous stand-in for the
+    // scattering LUTs' optical radius.
+    mean_fill: f32,
+    // The phase function's mean cosine g and forward-peak fraction f (field::transport).
+    mean_cosine: f32,
+    forward_fraction: f32,
+    _pad: f32,
+    scattering: ScatteringLutInfo,
+}
+
+@group(1) @binding(10) var<uniform> luts: RasterLuts;
+
+// The light that reaches one particle, the same for every pixel that shades it.
+struct ParticleShading {
+    // The sun's beam that reaches the particle (its LUT terms scale it), per channel.
+    sun: vec3f,
+    // Optical radius of its homogeneous stand-in (the scattering LUTs' thickness axis).
+    tau_radius: f32,
+    // Diffuse radiance at the particle from other particles, the sky and the ground: an
+    // isotropic source (field::transport).
+    diffuse: vec3f,
+    _pad: f32,
+}
