@@ -161,3 +161,25 @@ fn ray_march_octaves_add_attenuated_scattering_and_keep_the_transmittance() {
     // lobes (so more where the droplets' peak points away), and the sky light is unchanged.
     assert!(gain > 1.05 && gain < 4.0, "{gain}");
 }
+
+/// A tile list longer than one slice of the tile pass (`raster::slice_particles`: 2,048 on the
+/// software GPU) is walked slice after slice, each blending behind what the earlier ones left:
+/// n identical faint particles in one place have n times one's optical depth, so 3,000 of them
+/// (two slices here) have twice the optical depth of 1,500 (one slice). Skipping the second
+/// slice would give 2,048 / 1,500 of it.
+#[test]
+fn a_tile_list_longer_than_a_slice_blends_every_particle() {
+    let Some(ctx) = common::context() else { return };
+    // A lattice with slots for 3,000 particles.
+    let s = scene(&["clouds.cells_per_ring=32"]);
+    let eye = Vec3::new(0.0, 300.0, 0.0);
+    let p = sphere(eye + s.camera.forward() * 2500.0, 60.0, 2.5e-4);
+    let half = render(&ctx, &s, &vec![p; 1500]);
+    let full = render(&ctx, &s, &vec![p; 3000]);
+    let (i, _) = half.iter().enumerate().min_by(|a, b| a.1[3].total_cmp(&b.1[3])).unwrap();
+    let (t_half, t_full) = (half[i][3], full[i][3]);
+    let ratio = t_full.ln() / t_half.ln();
+    eprintln!("pixel {i}: T = {t_half} (1,500 particles), {t_full} (3,000): optical depth ratio {ratio}");
+    assert!(t_half < 0.7 && t_full > 0.02, "the test's optical depths: T {t_half}, {t_full}");
+    assert!((ratio - 2.0).abs() < 0.02, "3,000 particles have {ratio} times the optical depth of 1,500");
+}

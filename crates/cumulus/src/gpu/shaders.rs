@@ -268,6 +268,27 @@ impl ComputeShader {
         self.record(encoder, timer, bind_groups, |pass| pass.dispatch_workgroups_indirect(args, offset));
     }
 
+    /// Records one timed compute pass of this shader with one indirect dispatch per entry of
+    /// `dispatches`: its bind groups (group 0 up) and the byte offset of its workgroup counts in
+    /// `args`. One pass for all of them, so one timing and, with the wall-clock timer, one
+    /// submission (dispatches that the GPU finds empty then cost what they cost in a frame).
+    pub fn dispatch_indirect_each<'a, const N: usize>(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut super::Timer,
+        dispatches: impl IntoIterator<Item = ([&'a wgpu::BindGroup; N], u64)>,
+        args: &wgpu::Buffer,
+    ) {
+        self.record(encoder, timer, &[], |pass| {
+            for (groups, offset) in dispatches {
+                for (i, group) in groups.iter().enumerate() {
+                    pass.set_bind_group(i as u32, Some(*group), &[]);
+                }
+                pass.dispatch_workgroups_indirect(args, offset);
+            }
+        });
+    }
+
     fn record(
         &self,
         encoder: &mut wgpu::CommandEncoder,

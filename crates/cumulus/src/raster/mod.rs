@@ -539,18 +539,15 @@ impl Rasterizer {
             &field.dispatch_args,
             0,
         );
-        // One dispatch per slice of the tile lists, each as many workgroups as
+        // One dispatch per slice of the tile lists (in one compute pass), each as many workgroups as
         // raster_slices.wgsl finds the longest list needs (none past its end).
         self.slices_pass.dispatch(encoder, timer, &[&t.slices_group], [1, 1, 1]);
-        for (s, group) in t.raster_groups.iter().enumerate() {
-            raster_pass.dispatch_indirect(
-                encoder,
-                timer,
-                &[&self.atmosphere_group, group, &caller.raster],
-                &t.slice_args,
-                12 * s as u64,
-            );
-        }
+        let slices = t
+            .raster_groups
+            .iter()
+            .enumerate()
+            .map(|(s, group)| ([&self.atmosphere_group, group, &caller.raster], 12 * s as u64));
+        raster_pass.dispatch_indirect_each(encoder, timer, slices, &t.slice_args);
     }
 
     /// The cloud radiance + transmittance and depth targets.
