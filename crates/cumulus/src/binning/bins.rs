@@ -37,6 +37,19 @@ pub struct TileBins {
 
 /// Most key bits given to depth.
 pub const DEPTH_BITS: u32 = 16;
+/// Fewest key bits given to depth: 4,096 levels (a level is 24 m over a 100 km light view, whose
+/// occlusion walk allows for two of them; 0.2 % of the distance in the camera's logarithmic
+/// keys, a fraction of the particles there).
+pub const MIN_DEPTH_BITS: u32 = 12;
+
+/// Key bits given to depth beside `tile_bits` of tile index: at least [`MIN_DEPTH_BITS`], and
+/// the rest of the last digit pass those need (the sort runs one pass per 4 key bits, whether
+/// the last digit has 1 or 4), up to [`DEPTH_BITS`]. The light view's 65,536 tiles take 12
+/// (seven digit passes, not eight); the camera's 920 tiles at 640x360 take 14 (six, not seven).
+pub fn depth_bits_for(tile_bits: u32) -> u32 {
+    let passes = (tile_bits + MIN_DEPTH_BITS).div_ceil(super::sort::DIGIT_BITS);
+    (passes * super::sort::DIGIT_BITS).min(32).saturating_sub(tile_bits).min(DEPTH_BITS)
+}
 
 /// Bits needed to index `n` values.
 pub fn bits_for(n: u32) -> u32 {
@@ -45,9 +58,7 @@ pub fn bits_for(n: u32) -> u32 {
 
 impl TileBins {
     /// Bins for `tiles` tiles and up to `capacity` keys of the particles in `particles` (the
-    /// values index it); depth gets the key bits the tile index leaves, at most [`DEPTH_BITS`]:
-    /// the sort runs one pass per 4 key bits, and 65,536 depth levels order particles finely
-    /// enough (a level is 1.5 m over a 100 km light view).
+    /// values index it); depth gets [`depth_bits_for`] the tile index's bits.
     pub fn new(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
@@ -56,7 +67,7 @@ impl TileBins {
         particles: &wgpu::Buffer,
     ) -> Result<Self> {
         let tile_bits = bits_for(tiles).max(1);
-        let depth_bits = (32 - tile_bits).min(DEPTH_BITS);
+        let depth_bits = depth_bits_for(tile_bits);
         let sort = RadixSort::new(device, capacity)?;
         use wgpu::BufferUsages as U;
         let buffer = |label, size: u64, usage| {
