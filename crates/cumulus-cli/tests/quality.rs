@@ -58,16 +58,18 @@ struct Bounds {
 }
 
 /// 64x36, low-quality LUTs, llvmpipe on Mesa 22.3, references with the sun's aureole sampled
-/// (scripts/make-test-references.sh). The errors' bounds are the measured values plus about
+/// (scripts/make-test-references.sh), the aerial perspective added at the clouds' resolution
+/// (before, the compose pass added it per pixel at the nearest of four texels' depths: sunset
+/// mean 0.865, median 0.918, FLIP 0.422). The errors' bounds are the measured values plus about
 /// 10 % for other drivers; the ratios' ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.325 | 0.284 | 0.041 | 0.917 | 1.075 | 0.969 | 1.228 |
-/// | sunset | 0.397 | 0.430 | 0.143 | 0.850 | 0.897 | 1.040 | 0.941 |
-/// | overcast | 1.507 | 0.388 | 0.133 | 0.961 | 1.355 | 0.951 | 0.953 |
-/// | flythrough | 0.515 | 0.343 | 0.081 | 0.845 | 1.046 | 0.984 | 1.041 |
-/// | above | 0.520 | 0.304 | 0.076 | 0.922 | 1.108 | 1.011 | 0.949 |
+/// | default | 0.324 | 0.281 | 0.040 | 0.924 | 1.089 | 0.984 | 1.245 |
+/// | sunset | 0.397 | 0.397 | 0.134 | 0.895 | 0.998 | 1.017 | 0.996 |
+/// | overcast | 1.511 | 0.388 | 0.135 | 0.964 | 1.356 | 0.959 | 0.954 |
+/// | flythrough | 0.509 | 0.342 | 0.079 | 0.843 | 1.045 | 0.983 | 1.039 |
+/// | above | 0.532 | 0.305 | 0.076 | 0.921 | 1.107 | 1.012 | 0.954 |
 ///
 /// Per-pixel relMSE is mostly the references' own noise (rare sun paths at 128 spp), hence the
 /// block figure beside it.
@@ -82,11 +84,11 @@ const BOUNDS: &[Bounds] = &[
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.44, 0.48, 0.16],
-        mean: [0.78, 0.92],
-        median: [0.83, 0.97],
-        blue_red: [0.96, 1.12],
-        ground: Some([0.87, 1.02]),
+        max_error: [0.44, 0.44, 0.15],
+        mean: [0.82, 0.97],
+        median: [0.92, 1.08],
+        blue_red: [0.94, 1.10],
+        ground: Some([0.92, 1.08]),
     },
     Bounds {
         preset: "overcast",

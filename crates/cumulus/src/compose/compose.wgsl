@@ -22,8 +22,8 @@
 @group(1) @binding(3) var<uniform> caller: CallerDepth;
 @group(1) @binding(4) var caller_depth: texture_depth_2d;
 
-// Cloud shadows and the layer's altitudes (compose_inputs); the clouds (raster/): radiance and
-// transmittance, and their representative depth in metres, at the image's size or a fraction of
+// Cloud shadows and the layer's altitudes (compose_inputs); the clouds (raster/): radiance
+// with the air in front of them, transmittance, and their representative depth in metres, at the image's size or a fraction of
 // it; 1 x 1 means no clouds.
 @group(2) @binding(3) var cloud_radiance: texture_2d<f32>;
 @group(2) @binding(4) var cloud_depth: texture_2d<f32>;
@@ -170,14 +170,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let caller_m = caller_ray_distance_m(caller, caller_depth, frame.size, id.xy, dir, forward);
     let ground_m = ground_distance_m(camera, dir, 3.0e38);
     let cloud = clouds_at(pixel, min(ground_m, caller_m));
-    // The clouds in front, with the air between them and the camera: T_air(d) C + (1 - T)
-    // inscatter(0, d), the sky's in-scatter in front of the cloud not being hidden by it.
+    // The clouds in front, with the air between them and the camera (the tile passes add it,
+    // raster/tile_bindings.wgsl).
     let opacity = 1.0 - cloud.radiance.a;
-    var clouds = vec3<f32>(0.0);
-    if opacity > 0.0 {
-        let ap = aerial_perspective(uv, dir, min(cloud.depth_m / 1000.0, 1e4));
-        clouds = ap.transmittance * cloud.radiance.rgb + opacity * ap.inscatter;
-    }
+    let clouds = cloud.radiance.rgb;
     var radiance = vec3<f32>(0.0);
     var alpha = 1.0;
     if caller_m < NO_GEOMETRY_M {

@@ -214,8 +214,6 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
         carry[3u * pixel_index + 2u] = bitcast<u32>(px.depth_sum / max(px.weight_sum, 1e-30));
     }
     if inside {
-        textureStore(cloud_out, pixel, vec4f(px.colour, px.transmittance));
-        let depth = select(3.0e38, px.depth_sum / px.weight_sum, px.weight_sum > 1e-6);
-        textureStore(depth_out, pixel, vec4f(depth, 0.0, 0.0, 0.0));
+        write_clouds(pixel, dir, px.colour, px.transmittance, select(3.0e38, px.depth_sum / px.weight_sum, px.weight_sum > 1e-6));
     }
 }

@@ -190,6 +190,5 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_id) lid: vec
             }
         }
     }
-    textureStore(cloud_out, pixel, vec4f(colour, transmittance));
-    textureStore(depth_out, pixel, vec4f(select(3.0e38, depth_sum / weight_sum, weight_sum > 1e-6), 0.0, 0.0, 0.0));
+    write_clouds(pixel, dir, colour, transmittance, select(3.0e38, depth_sum / weight_sum, weight_sum > 1e-6));
 }

@@ -4,6 +4,7 @@
 
 #import raster_common
 #import caller_depth
+#import functions
 
 // Pixels per tile side, and the tile passes' workgroup size: 8, or 4 for small cloud targets
 // (raster::tile_size); the Rust side builds one pipeline for each.
@@ -18,3 +19,19 @@ const TILE_SIZE: u32 = TILE_SIZE_VALUE;
 // The caller's depth buffer (library API): clouds end at the caller's geometry.
 @group(2) @binding(0) var<uniform> caller: CallerDepth;
 @group(2) @binding(1) var caller_depth: texture_depth_2d;
+
+// Writes a cloud target texel: the clouds' radiance `colour` seen through the air in front of
+// them, T_air(d) C + (1 - T) inscatter(0, d) at their representative depth d (metres; 3e38 for
+// none), the sky's in-scatter in front of the cloud not being hidden by it; and T and d. The
+// air is added here, at the clouds' resolution, and the compose pass upsamples the result: per
+// image pixel it was a fifth of that pass's cost at 1920x1080 on the software GPU.
+fn write_clouds(pixel: vec2u, dir: vec3f, colour: vec3f, transmittance: f32, depth_m: f32) {
+    var seen = colour;
+    if transmittance < 1.0 {
+        let uv = (vec2f(pixel) + 0.5) / vec2f(raster.size);
+        let ap = aerial_perspective(uv, dir, min(depth_m / 1000.0, 1e4));
+        seen = ap.transmittance * colour + (1.0 - transmittance) * ap.inscatter;
+    }
+    textureStore(cloud_out, pixel, vec4f(seen, transmittance));
+    textureStore(depth_out, pixel, vec4f(depth_m, 0.0, 0.0, 0.0));
+}

@@ -403,6 +403,11 @@ impl Renderer {
             });
             self.built_for = Some(frame.atmosphere);
         }
+        // Sky view and aerial perspective follow the camera and the sun; the tile passes add the
+        // aerial perspective to the clouds.
+        debug_group(encoder, self.debug_groups, "sky view and aerial perspective", |encoder| {
+            self.atmosphere.encode_frame(encoder, timer);
+        });
         if let Some(clouds) = &self.clouds {
             // Unless the buffers hold them from the last frame already (a still view), the
             // frame's cloud particles, from the ring lattice around the camera (unless a fixed
@@ -433,10 +438,6 @@ impl Renderer {
         if let Some(clouds) = &mut self.clouds {
             clouds.mark_recorded();
         }
-        // Sky view and aerial perspective follow the camera and the sun.
-        debug_group(encoder, self.debug_groups, "sky view and aerial perspective", |encoder| {
-            self.atmosphere.encode_frame(encoder, timer);
-        });
         // The ground and the light shafts at lower resolution; then sky, sun and ground radiance,
         // the clouds over them; exposure, tonemap, sRGB.
         debug_group(encoder, self.debug_groups, "compose", |encoder| {
