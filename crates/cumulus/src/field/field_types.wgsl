@@ -17,6 +17,12 @@ struct Particle {
 
 const FLAG_VISIBLE: u32 = 1u;
 
+// Whether the camera draws particle p: in the view and not faded out. The camera's tile lists
+// hold these (camera_bin.wgsl), and the particle shading pass lights these.
+fn drawn(p: Particle) -> bool {
+    return (p.flags & FLAG_VISIBLE) != 0u && p.density * p.morph > 0.0;
+}
+
 struct FieldUniform {
     camera_ground: vec2f,
     planet_radius: f32,

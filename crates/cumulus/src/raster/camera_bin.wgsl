@@ -30,7 +30,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         return;
     }
     let p = particles[i];
-    if (p.flags & FLAG_VISIBLE) == 0u || p.density * p.morph <= 0.0 {
+    if !drawn(p) {
         return;
     }
     let d = p.center - raster.eye;

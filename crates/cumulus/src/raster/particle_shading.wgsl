@@ -24,7 +24,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     }
     let p = particles[i];
     // The particles camera_bin lists (no other is read).
-    if (p.flags & FLAG_VISIBLE) == 0u || p.density * p.morph <= 0.0 {
+    if !drawn(p) {
         return;
     }
     let toward_sun = frame.sun_direction.xyz;
