@@ -23,8 +23,8 @@
 @group(1) @binding(4) var caller_depth: texture_depth_2d;
 
 // Cloud shadows and the layer's altitudes (compose_inputs); the clouds (raster/): radiance
-// with the air in front of them, transmittance, and their representative depth in metres, at the image's size or a fraction of
-// it; 1 x 1 means no clouds.
+// with the air in front of them, transmittance, and their representative depth in metres, at
+// the image's size or a fraction of it; 1 x 1 means no clouds.
 @group(2) @binding(3) var cloud_radiance: texture_2d<f32>;
 @group(2) @binding(4) var cloud_depth: texture_2d<f32>;
 // The ground's radiance at lower resolution (ground.wgsl) and the light-shaft volume

@@ -37,7 +37,7 @@ pub fn tile_counts(size: [u32; 2]) -> [u32; 2] {
 }
 
 /// Workgroups of the tile pass across and down a cloud target of `size`: each covers 8 x 8
-/// pixels, one tile or 2 x 2 (raster.wgsl).
+/// pixels (WGSL `GROUP_PIXELS`), one tile or 2 x 2 (raster.wgsl).
 pub fn raster_groups(size: [u32; 2]) -> [u32; 2] {
     [size[0].div_ceil(8), size[1].div_ceil(8)]
 }

@@ -12,7 +12,6 @@
 #import bindings
 #import functions
 #import tile_bindings
-#import light_common
 #import particle
 #import phase
 #import scattering_lookup
@@ -46,11 +45,13 @@ struct RasterSlice {
     carry_out: u32,
 }
 
-// A workgroup is 8 x 8 pixels: one 8 x 8 tile, or 2 x 2 tiles of 4 x 4 pixels (GROUP_TILES per
-// side), each walking its own list. On small targets small tiles keep the lists short, and a
-// workgroup of four of them keeps the workgroups as few as on 8 x 8 tiles: every workgroup
-// has a fixed cost (its barriers, and on the software GPU its launch: about 9 us, measured).
-const GROUP_TILES: u32 = 8u / TILE_SIZE;
+// A workgroup is GROUP_PIXELS x GROUP_PIXELS pixels (raster::raster_groups): one 8 x 8 tile, or
+// 2 x 2 tiles of 4 x 4 pixels (GROUP_TILES per side), each walking its own list. On small
+// targets small tiles keep the lists short, and a workgroup of four of them keeps the
+// workgroups as few as on 8 x 8 tiles: every workgroup has a fixed cost (its barriers, and on
+// the software GPU its launch: about 9 us, measured).
+const GROUP_PIXELS: u32 = 8u;
+const GROUP_TILES: u32 = GROUP_PIXELS / TILE_SIZE;
 const CHUNK: u32 = 128u;
 // The part of a chunk each tile of the workgroup loads and walks.
 const PART: u32 = CHUNK / (GROUP_TILES * GROUP_TILES);
@@ -91,9 +92,9 @@ fn slice_range(xy: vec2u) -> vec2u {
     return vec2u(min(whole.x + slice.first, whole.y), min(whole.x + slice.first + slice.count, whole.y));
 }
 
-@compute @workgroup_size(8, 8)
+@compute @workgroup_size(GROUP_PIXELS, GROUP_PIXELS)
 fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local: u32, @builtin(local_invocation_id) lid: vec3u) {
-    let pixel = wg.xy * 8u + lid.xy;
+    let pixel = wg.xy * GROUP_PIXELS + lid.xy;
     let inside = all(pixel < raster.size);
     let dir = camera_ray(raster, vec2f(pixel) + 0.5);
     let scene_depth = min(ground_distance_m(frame.camera_position.xyz, dir, 1e9), caller_ray_distance_m(caller, caller_depth, raster.size, pixel, dir, raster.forward));
@@ -165,7 +166,8 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
             // misses most pixels, and on the software GPU (Mesa llvmpipe) every loop iteration
             // of an invocation counts against one budget of 65,535 (raster_blend.wgsl), so a
             // miss costs a GROUP-th of one; a slice of a tile's list then costs at most 17
-            // iterations per chunk of 128, plus one per particle the pixel shades.
+            // iterations per 128 particles on 8 x 8 tiles (20 on 4 x 4, whose parts of a chunk
+            // are 32), plus the loads' and one per particle the pixel shades.
             let hits = meets(g, end, dir, scene_depth) | (meets(g + 1u, end, dir, scene_depth) << 1u)
                 | (meets(g + 2u, end, dir, scene_depth) << 2u) | (meets(g + 3u, end, dir, scene_depth) << 3u)
                 | (meets(g + 4u, end, dir, scene_depth) << 4u) | (meets(g + 5u, end, dir, scene_depth) << 5u)
