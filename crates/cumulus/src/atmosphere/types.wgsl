@@ -26,8 +26,8 @@ struct Frame {
     sun_illuminance: vec4<f32>, // xyz: illuminance at the top of the atmosphere, lux per channel
     size: vec2<u32>,            // output image, pixels
     exposure: f32,              // linear multiplier on radiance, from EV100
-    tonemapper: u32,            // TONEMAP_* below
     sun_angular_radius: f32,    // radians
     sun_limb_darkening: f32,    // linear limb-darkening coefficient u
+    _pad0: f32,
     _pad: vec2<f32>,
 }

@@ -69,9 +69,9 @@ pub struct FrameUniform {
     pub sun_illuminance: [f32; 4],
     pub size: [u32; 2],
     pub exposure: f32,
-    pub tonemapper: u32,
     pub sun_angular_radius: f32,
     pub sun_limb_darkening: f32,
+    pub _pad0: f32,
     pub _pad: [f32; 2],
 }
 
@@ -105,21 +105,11 @@ impl FrameUniform {
             sun_illuminance: [e, e, e, 0.0],
             size,
             exposure: scene.render.exposure(),
-            tonemapper: tonemapper_index(scene.render.tonemapper),
             sun_angular_radius: SUN_ANGULAR_RADIUS,
             sun_limb_darkening: SUN_LIMB_DARKENING,
+            _pad0: 0.0,
             _pad: [0.0; 2],
         }
-    }
-}
-
-/// The WGSL `TONEMAP_*` constant of a tonemapper (compose/tonemap.wgsl).
-fn tonemapper_index(t: scene::Tonemapper) -> u32 {
-    match t {
-        scene::Tonemapper::Agx => 0,
-        scene::Tonemapper::Aces => 1,
-        scene::Tonemapper::Reinhard => 2,
-        scene::Tonemapper::Linear => 3,
     }
 }
 
@@ -170,9 +160,9 @@ mod tests {
                 sun_illuminance,
                 size,
                 exposure,
-                tonemapper,
                 sun_angular_radius,
                 sun_limb_darkening,
+                _pad0,
                 _pad,
             ]
         );

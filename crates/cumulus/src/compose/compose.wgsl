@@ -13,6 +13,11 @@
 #import tonemap
 #import caller_depth
 
+// The scene's tonemapper (a TONEMAP_* of tonemap.wgsl): a constant of the pipeline, which is
+// built for it (ComposePass::set_tonemapper), so the pass runs one curve and not all four (a
+// software GPU evaluates every case of a switch for its SIMD lanes).
+const TONEMAPPER: u32 = TONEMAPPER_VALUE;
+
 // Outputs, each written when it has the image's size (1 x 1 stand-ins otherwise): display-encoded
 // 8-bit (ldr_texture, the caller's 8-bit targets), absolute radiance in f32 (hdr_texture, for
 // export), exposed linear radiance in f16 (the caller's Rgba16Float targets).
@@ -72,15 +77,21 @@ fn sun_disk(dir: vec3<f32>) -> f32 {
     return (1.0 - u * (1.0 - mu)) / (solid_angle * (1.0 - u / 3.0));
 }
 
+// Whether a pixel whose centre looks along `dir` may see part of the sun disk: within the
+// disk's angular radius and a pixel and a half (an image's pixels subtend at most about this
+// much anywhere in its field of view).
+fn near_sun(dir: vec3<f32>) -> bool {
+    let pixel_angle = 2.0 * length(frame.camera_up.xyz) / f32(frame.size.y);
+    return dot(dir, frame.sun_direction.xyz) >= cos(frame.sun_angular_radius + 1.5 * pixel_angle);
+}
+
 // The sun disk averaged over the pixel, so a disk smaller than a pixel keeps its energy. The
 // subsample count is 0 away from the disk rather than an early return: a loop bound that is not
 // a constant keeps compilers from unrolling the loops, and a software GPU (Mesa llvmpipe), which
 // runs both sides of every branch for its SIMD lanes, then skips them wherever no lane is near
 // the sun (with the unrolled loops, they were half the cost of the pass there).
 fn sun_disk_pixel(pixel: vec2<f32>, center_dir: vec3<f32>) -> f32 {
-    let pixel_angle = 2.0 * length(frame.camera_up.xyz) / f32(frame.size.y);
-    let angle = acos(clamp(dot(center_dir, frame.sun_direction.xyz), -1.0, 1.0));
-    let n = select(0u, SUN_SUBSAMPLES, angle <= frame.sun_angular_radius + 1.5 * pixel_angle);
+    let n = select(0u, SUN_SUBSAMPLES, near_sun(center_dir));
     var sum = 0.0;
     for (var j = 0u; j < n; j++) {
         for (var i = 0u; i < n; i++) {
@@ -186,7 +197,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         radiance = sky_and_clouds(pixel, uv, dir, ground_m, cloud, clouds);
     }
     if all(textureDimensions(ldr_out) == frame.size) {
-        textureStore(ldr_out, id.xy, vec4<f32>(dither_8bit(tonemap(radiance * frame.exposure, frame.tonemapper), id.xy), alpha));
+        textureStore(ldr_out, id.xy, vec4<f32>(dither_8bit(tonemap(radiance * frame.exposure, TONEMAPPER), id.xy), alpha));
     }
     if all(textureDimensions(hdr_out) == frame.size) {
         textureStore(hdr_out, id.xy, vec4<f32>(radiance, alpha));
@@ -200,7 +211,14 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
 // Sky, sun or ground with the clouds (`cloud` at the pixel, `clouds` their light with the air
 // in front) over them, where the caller has no geometry; `ground_m` is the distance to the
 // ground along `dir` (3e38 where the ray misses it).
-fn sky_and_clouds(pixel: vec2<f32>, uv: vec2<f32>, dir: vec3<f32>, ground_m: f32, cloud: CloudSample, clouds: vec3<f32>) -> vec3<f32> {
+fn sky_and_clouds(
+    pixel: vec2<f32>,
+    uv: vec2<f32>,
+    dir: vec3<f32>,
+    ground_m: f32,
+    cloud: CloudSample,
+    clouds: vec3<f32>,
+) -> vec3<f32> {
     let camera = frame.camera_position.xyz;
     let sun = frame.sun_direction.xyz;
     let e_sun = frame.sun_illuminance.xyz;
@@ -221,13 +239,12 @@ fn sky_and_clouds(pixel: vec2<f32>, uv: vec2<f32>, dir: vec3<f32>, ground_m: f32
     // The sun disk, added after the clouds: it is 10^5 to 10^6 times brighter than the clouds
     // round it, so the bilinear upsampling of the clouds' transmittance would leak it through
     // the fringe of every cloud edge it sits behind; it takes the least transmittance of the
-    // texels the pixel reads instead (sub-texel exactness is lost for the disk alone).
-    if !hits_ground {
-        let disk = sun_disk_pixel(pixel, dir);
-        if disk > 0.0 {
-            let air = transmittance_to_top(length(camera), dot(normalize(camera), dir));
-            radiance += disk * e_sun * air * cloud_transmittance_toward_infinity(pixel);
-        }
+    // texels the pixel reads instead (sub-texel exactness is lost for the disk alone). A loop
+    // run once near the sun and not at all elsewhere, rather than an `if`: a software GPU runs
+    // an `if`'s body for every SIMD lane, but leaves a loop whose lanes all have no iteration.
+    for (var once = select(1u, 0u, !hits_ground && near_sun(dir)); once < 1u; once++) {
+        let air = transmittance_to_top(length(camera), dot(normalize(camera), dir));
+        radiance += sun_disk_pixel(pixel, dir) * e_sun * air * cloud_transmittance_toward_infinity(pixel);
     }
     return radiance;
 }

@@ -7,6 +7,7 @@
 
 use crate::atmosphere::AtmosphereResources;
 use crate::gpu::{ComputeShader, Timer};
+use cumulus_core::scene::Tonemapper;
 
 /// The ground target's resolution is the image's divided by these (x, y).
 pub const GROUND_SCALE: [u32; 2] = [4, 2];
@@ -36,10 +37,23 @@ pub fn shaft_column_pixels(size: [u32; 2]) -> u32 {
     (size[0] / SHAFT_COLUMNS).clamp(8, 16)
 }
 
+/// The WGSL `TONEMAP_*` constant of a tonemapper (tonemap.wgsl).
+fn tonemap_index(t: Tonemapper) -> u32 {
+    match t {
+        Tonemapper::Agx => 0,
+        Tonemapper::Aces => 1,
+        Tonemapper::Reinhard => 2,
+        Tonemapper::Linear => 3,
+    }
+}
+
 pub struct ComposePass {
     ground: ComputeShader,
     shafts: ComputeShader,
+    /// Built for [`AGX`](Tonemapper::Agx); its layouts make every bind group of the pass.
     compose: ComputeShader,
+    /// The pipeline for another tonemapper, on `compose`'s layouts, once one was asked for.
+    compose_for: Option<(Tonemapper, ComputeShader)>,
     inputs: [wgpu::BindGroup; 3],
 }
 
@@ -62,7 +76,18 @@ impl ComposePass {
         let shafts = ComputeShader::new(device, "light_shafts");
         let compose = ComputeShader::new(device, "compose");
         let inputs = [&ground, &shafts, &compose].map(|s| atmosphere.bind_group0(device, s));
-        Self { ground, shafts, compose, inputs }
+        Self { ground, shafts, compose, compose_for: None, inputs }
+    }
+
+    /// Builds the compose pipeline for `tonemapper` unless it exists: the curve is a constant of
+    /// the pipeline (`TONEMAPPER` in compose.wgsl). Cheap when nothing changed.
+    pub fn set_tonemapper(&mut self, device: &wgpu::Device, tonemapper: Tonemapper) {
+        if tonemapper == Tonemapper::Agx {
+            self.compose_for = None;
+        } else if self.compose_for.as_ref().map(|(t, _)| *t) != Some(tonemapper) {
+            let value = format!("{}u", tonemap_index(tonemapper));
+            self.compose_for = Some((tonemapper, self.compose.sibling(device, &[("TONEMAPPER_VALUE", &value)])));
+        }
     }
 
     /// Output bind group (compose.wgsl group 1): the display-encoded `Rgba8Unorm`, absolute
@@ -160,7 +185,8 @@ impl ComposePass {
             &[inputs_shafts, &intermediates.shafts, &clouds.shafts],
             [volume[0].div_ceil(8), volume[1].div_ceil(8), 1],
         );
-        self.compose.dispatch(
+        let compose = self.compose_for.as_ref().map_or(&self.compose, |(_, shader)| shader);
+        compose.dispatch(
             encoder,
             timer,
             &[inputs_compose, target, &clouds.compose],

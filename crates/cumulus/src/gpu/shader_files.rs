@@ -73,17 +73,23 @@ pub const PASS_FILES: &[(&str, &str)] = &[
 /// Words a pass may leave for its Rust side to choose, each with every value it may take (the
 /// first is the default): the storage format of the scattering passes' volume tables
 /// (`rgba16float` where the adapter cannot filter 32-bit floats); whether the embedding pass
-/// decodes sRGB (for sRGB colour targets); the tile passes' tile size (their workgroup size). The build validates and reflects a pass once per
-/// combination of the words it contains.
+/// decodes sRGB (for sRGB colour targets); the tile passes' tile size (their workgroup size);
+/// the compose pass's tonemapper (a `TONEMAP_*` of tonemap.wgsl). The build validates and
+/// reflects a pass once per combination of the words it contains.
 pub const DEFINES: &[(&str, &[&str])] = &[
     ("VOLUME_FORMAT", &["rgba32float", "rgba16float"]),
     ("DECODE_SRGB_VALUE", &["false", "true"]),
     ("TILE_SIZE_VALUE", &["8u", "4u"]),
+    ("TONEMAPPER_VALUE", &["0u", "1u", "2u", "3u"]),
 ];
 
 /// Every word of [`DEFINES`] with its default value.
-pub const DEFAULT_DEFINES: &[(&str, &str)] =
-    &[("VOLUME_FORMAT", "rgba32float"), ("DECODE_SRGB_VALUE", "false"), ("TILE_SIZE_VALUE", "8u")];
+pub const DEFAULT_DEFINES: &[(&str, &str)] = &[
+    ("VOLUME_FORMAT", "rgba32float"),
+    ("DECODE_SRGB_VALUE", "false"),
+    ("TILE_SIZE_VALUE", "8u"),
+    ("TONEMAPPER_VALUE", "0u"),
+];
 
 /// Appends `src` to `out` with every `#import name` line replaced by module `name` of `modules`,
 /// recursively, each module at most once (`included` holds those already in), in dependency

@@ -183,6 +183,7 @@ impl Renderer {
                 allowed: format!("1..={max} pixels per side on this device (its max_texture_dimension_2d)"),
             });
         }
+        self.compose.set_tonemapper(device, scene.render.tonemapper);
         let mut rebound = false;
         if self.targets.as_ref().map(|t| (t.size, t.hdr.is_some())) != Some((size, self.hdr_output)) {
             self.targets = Some(ImageTargets::new(device, size, self.hdr_output, &self.compose, &self.stand_ins));
