@@ -1,5 +1,6 @@
-//! A still view (nothing moved since the last frame) reuses the particles and the light view the
-//! GPU buffers hold instead of recording them again, and gives exactly the image a fresh
+//! A still view (nothing moved since the last frame) reuses the particles, the light view and
+//! the camera's tile lists the GPU buffers hold instead of recording them again, and gives
+//! exactly the image a fresh
 //! renderer gives; once the clouds' time moves, every pass runs again. Two renders of one scene
 //! are the same image, bit for bit.
 
@@ -50,8 +51,11 @@ fn a_still_view_reuses_its_field_and_light_view_and_a_moving_one_does_not() {
     let Some(ctx) = context() else { return };
     let still = scene(&[]);
     let mut r = renderer(&ctx, &still);
-    let field_passes = ["field_generate", "light_bin", "light_occlusion", "light_map"];
-    // Only the exposure changes: the field and the light view are the buffers' already.
+    // The field, the light view, and the camera's tile lists with their sorts (both views'
+    // sorts are the sort_* passes).
+    let field_passes = ["field_generate", "light_bin", "light_occlusion", "light_map", "camera_bin", "sort_scatter"];
+    // Only the exposure changes: the field, the light view and the tile lists are the buffers'
+    // already.
     let brighter = scene(&["render.exposure_ev100=13"]);
     let (passes, reused) = frame(&ctx, &mut r, &brighter);
     for name in field_passes {

@@ -14,6 +14,7 @@ use crate::lut::ParticleLuts;
 use bytemuck::{Pod, Zeroable};
 use cumulus_core::phase::PhaseFunction;
 use glam::Vec3;
+use std::cell::Cell;
 
 /// The clouds' radiance + transmittance target.
 pub const CLOUD_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
@@ -212,6 +213,11 @@ pub struct Rasterizer {
     raymarch_atmosphere_group: wgpu::BindGroup,
     targets: Option<Targets>,
     blending: Blending,
+    /// The camera uniform last uploaded, and the one the tile lists in the bins were sorted
+    /// for (none since the bins were made): when they are equal and the particles are those of
+    /// the last frame, the lists are too, and the binning and its sort are not recorded again.
+    uploaded: Cell<Option<RasterUniform>>,
+    sorted_for: Cell<Option<RasterUniform>>,
 }
 
 /// Tile keys per lattice slot the camera bins start with (they grow on overflow, see
@@ -286,6 +292,8 @@ impl Rasterizer {
             raymarch_atmosphere_group,
             targets: None,
             blending: Blending::Volume(2),
+            uploaded: Cell::new(None),
+            sorted_for: Cell::new(None),
         }
     }
 
@@ -424,6 +432,7 @@ impl Rasterizer {
             })
             .collect();
         let raymarch_group = self.raymarch_pass.bind_group(device, 1, &resources);
+        self.sorted_for.set(None);
         self.targets = Some(Targets {
             size,
             cloud,
@@ -486,6 +495,7 @@ impl Rasterizer {
             pending,
         };
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&u));
+        self.uploaded.set(Some(u));
     }
 
     /// Group 2 of the tile pass and of the ray march: the caller's depth (`uniform`: the
@@ -506,17 +516,25 @@ impl Rasterizer {
 
     /// Records the camera binning, the sort and the tile pass (after the field and the light
     /// occlusion of the frame); the tile pass stops at the caller's depth `caller` binds.
+    /// `same_particles`: the field's buffers hold the particles of the last frame recorded (a
+    /// still view); then, unless the camera uniform changed or the bins were made again since,
+    /// the bins hold this frame's sorted tile lists already and only the tile pass is recorded.
     pub fn encode(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         timer: &mut Timer,
         field: &CloudField,
         caller: &CallerGroups,
+        same_particles: bool,
     ) {
         let t = self.targets.as_ref().expect("Rasterizer::resize before encode");
-        t.bins.clear(encoder);
-        self.bin_pass.dispatch_indirect(encoder, timer, &[&t.bin_group], &field.dispatch_args, 0);
-        t.bins.encode_sort_and_ranges(encoder, timer);
+        let uploaded = self.uploaded.get();
+        if !(same_particles && uploaded.is_some() && self.sorted_for.get() == uploaded) {
+            t.bins.clear(encoder);
+            self.bin_pass.dispatch_indirect(encoder, timer, &[&t.bin_group], &field.dispatch_args, 0);
+            t.bins.encode_sort_and_ranges(encoder, timer);
+            self.sorted_for.set(uploaded);
+        }
         let [x, y] = tile_counts(t.size);
         let (raster_pass, raymarch_pass) = match &self.small_tiles {
             Some((raster, raymarch)) if tile_size(t.size) == 4 => (raster, raymarch),

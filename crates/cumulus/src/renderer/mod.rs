@@ -429,7 +429,7 @@ impl Renderer {
             // caller's depth.
             if let (Some(r), Some(caller)) = (&clouds.raster, raster_caller) {
                 debug_group(encoder, self.debug_groups, "clouds", |encoder| {
-                    r.rasterizer.encode(encoder, timer, &clouds.field, caller);
+                    r.rasterizer.encode(encoder, timer, &clouds.field, caller, current);
                 });
             }
             // The keys the tile lists needed, read back a frame or two later.
