@@ -14,7 +14,8 @@
 //!
 //! A frame whose cloud-field and light-view uniforms equal those of the last frame recorded (a
 //! still view: neither the camera, the sun nor the clouds' time moved) records neither the
-//! field's generation nor the light view's binning, sort, occlusion and map: the buffers hold
+//! field's generation nor the light view's binning, sort, occlusion and map, nor (while the
+//! camera uniform is the one they were sorted for) the camera's tile lists: the buffers hold
 //! them already.
 
 mod cloud_layer;
