@@ -518,7 +518,8 @@ impl Rasterizer {
     /// occlusion of the frame); the tile pass stops at the caller's depth `caller` binds.
     /// `same_particles`: the field's buffers hold the particles of the last frame recorded (a
     /// still view); then, unless the camera uniform changed or the bins were made again since,
-    /// the bins hold this frame's sorted tile lists already and only the tile pass is recorded.
+    /// the bins hold this frame's sorted tile lists already, and only the particle shading and
+    /// the tile passes are recorded.
     pub fn encode(
         &self,
         encoder: &mut wgpu::CommandEncoder,
