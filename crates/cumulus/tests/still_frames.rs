@@ -1,8 +1,7 @@
 //! A still view (nothing moved since the last frame) reuses the particles, the light view and
 //! the camera's tile lists the GPU buffers hold instead of recording them again, and gives
-//! exactly the image a fresh
-//! renderer gives; once the clouds' time moves, every pass runs again. Two renders of one scene
-//! are the same image, bit for bit.
+//! exactly the image a fresh renderer gives; once the clouds' time moves, every pass runs
+//! again. Two renders of one scene are the same image, bit for bit.
 
 use cumulus::Renderer;
 use cumulus::gpu::Timer;

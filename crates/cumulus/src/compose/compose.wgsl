@@ -86,10 +86,9 @@ fn near_sun(dir: vec3<f32>) -> bool {
 }
 
 // The sun disk averaged over the pixel, so a disk smaller than a pixel keeps its energy. The
-// subsample count is 0 away from the disk rather than an early return: a loop bound that is not
-// a constant keeps compilers from unrolling the loops, and a software GPU (Mesa llvmpipe), which
-// runs both sides of every branch for its SIMD lanes, then skips them wherever no lane is near
-// the sun (with the unrolled loops, they were half the cost of the pass there).
+// compose pass calls it only near the sun (sky_and_clouds); the subsample count is still 0
+// elsewhere rather than a constant, since a loop bound that is not a constant keeps compilers
+// from unrolling the loops (unrolled, they were half the cost of the pass on a software GPU).
 fn sun_disk_pixel(pixel: vec2<f32>, center_dir: vec3<f32>) -> f32 {
     let n = select(0u, SUN_SUBSAMPLES, near_sun(center_dir));
     var sum = 0.0;
