@@ -28,6 +28,6 @@ struct Frame {
     exposure: f32,              // linear multiplier on radiance, from EV100
     sun_angular_radius: f32,    // radians
     sun_limb_darkening: f32,    // linear limb-darkening coefficient u
-    _pad0: f32,
-    _pad: vec2<f32>,
+    sun_rect_size: u32,         // the compose pass's sun square (compose/sun_rect.rs): side, px; 0: none
+    sun_rect_origin: vec2<i32>, // its top-left pixel
 }

@@ -5,6 +5,8 @@ use bytemuck::{Pod, Zeroable};
 use cumulus_core::scene::{self, Scene};
 use glam::Vec3;
 
+use crate::compose::sun_rect::{SunRect, sun_rect};
+
 /// Metres per kilometre: the shaders work in km so planet-scale positions keep f32 precision.
 const M_PER_KM: f32 = 1000.0;
 
@@ -71,8 +73,10 @@ pub struct FrameUniform {
     pub exposure: f32,
     pub sun_angular_radius: f32,
     pub sun_limb_darkening: f32,
-    pub _pad0: f32,
-    pub _pad: [f32; 2],
+    /// The square of pixels the sun disk may touch ([`sun_rect`]): its side (0: no pixel sees
+    /// the sun) and top-left pixel.
+    pub sun_rect_size: u32,
+    pub sun_rect_origin: [i32; 2],
 }
 
 fn vec4(v: Vec3) -> [f32; 4] {
@@ -96,20 +100,28 @@ impl FrameUniform {
         let tan_half = cam.tan_half_fov_y();
         let aspect = size[0] as f32 / size[1] as f32;
         let e = scene.sun.illuminance_lux;
+        let (right, up) = (right * tan_half * aspect, up * tan_half);
+        let sun = scene.sun.direction();
+        let rect = sun_rect(forward, right, up, sun, SUN_ANGULAR_RADIUS, size);
         Self {
             camera_position: vec4(planet_position_km(cam.position_m, scene.atmosphere.planet_radius_m)),
             camera_forward: vec4(forward),
-            camera_right: vec4(right * tan_half * aspect),
-            camera_up: vec4(up * tan_half),
-            sun_direction: vec4(scene.sun.direction()),
+            camera_right: vec4(right),
+            camera_up: vec4(up),
+            sun_direction: vec4(sun),
             sun_illuminance: [e, e, e, 0.0],
             size,
             exposure: scene.render.exposure(),
             sun_angular_radius: SUN_ANGULAR_RADIUS,
             sun_limb_darkening: SUN_LIMB_DARKENING,
-            _pad0: 0.0,
-            _pad: [0.0; 2],
+            sun_rect_size: rect.map_or(0, |r| r.size),
+            sun_rect_origin: rect.map_or([0; 2], |r| r.origin),
         }
+    }
+
+    /// The square the compose pass's sun dispatch covers, if any pixel sees the sun.
+    pub fn sun_rect(&self) -> Option<SunRect> {
+        (self.sun_rect_size > 0).then_some(SunRect { origin: self.sun_rect_origin, size: self.sun_rect_size })
     }
 }
 
@@ -162,8 +174,8 @@ mod tests {
                 exposure,
                 sun_angular_radius,
                 sun_limb_darkening,
-                _pad0,
-                _pad,
+                sun_rect_size,
+                sun_rect_origin,
             ]
         );
     }

@@ -18,6 +18,12 @@
 // software GPU evaluates every case of a switch for its SIMD lanes).
 const TONEMAPPER: u32 = TONEMAPPER_VALUE;
 
+// Whether this pipeline is the sun's (compose/sun_rect.rs): the pass runs as two dispatches, the
+// main one over the image without the sun-disk path, skipping the square of pixels the sun may
+// touch (frame.sun_rect_*), and this one over that square alone, with it. The path costs about a
+// quarter of the pass on a software GPU even where no pixel takes it.
+const SUN_PASS: bool = SUN_PASS_VALUE;
+
 // Outputs, each written when it has the image's size (1 x 1 stand-ins otherwise): display-encoded
 // 8-bit (ldr_texture, the caller's 8-bit targets), absolute radiance in f32 (hdr_texture, for
 // export), exposed linear radiance in f16 (the caller's Rgba16Float targets).
@@ -167,17 +173,26 @@ fn cloud_transmittance_toward_infinity(pixel: vec2<f32>) -> f32 {
     return t;
 }
 
+// Whether pixel p lies in the sun's square.
+fn in_sun_rect(p: vec2<i32>) -> bool {
+    let lo = frame.sun_rect_origin;
+    return frame.sun_rect_size > 0u && all(p >= lo) && all(p < lo + i32(frame.sun_rect_size));
+}
+
 @compute @workgroup_size(8, 8)
-fn main(@builtin(global_invocation_id) id: vec3<u32>) {
-    if any(id.xy >= frame.size) {
+fn main(@builtin(global_invocation_id) invocation: vec3<u32>) {
+    // The sun's dispatch covers the square from its origin; the main one the image but it.
+    let p = select(vec2<i32>(invocation.xy), vec2<i32>(invocation.xy) + frame.sun_rect_origin, SUN_PASS);
+    if any(p < vec2<i32>(0)) || any(vec2<u32>(p) >= frame.size) || in_sun_rect(p) != SUN_PASS {
         return;
     }
-    let pixel = vec2<f32>(id.xy) + 0.5;
+    let id = vec2<u32>(p);
+    let pixel = vec2<f32>(id) + 0.5;
     let uv = pixel / vec2<f32>(frame.size);
     let dir = view_direction(pixel);
     let camera = frame.camera_position.xyz;
     let forward = normalize(frame.camera_forward.xyz);
-    let caller_m = caller_ray_distance_m(caller, caller_depth, frame.size, id.xy, dir, forward);
+    let caller_m = caller_ray_distance_m(caller, caller_depth, frame.size, id, dir, forward);
     let ground_m = ground_distance_m(camera, dir, 3.0e38);
     let cloud = clouds_at(pixel, min(ground_m, caller_m));
     // The clouds in front, with the air between them and the camera (the tile passes add it,
@@ -196,14 +211,14 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         radiance = sky_and_clouds(pixel, uv, dir, ground_m, cloud, clouds);
     }
     if all(textureDimensions(ldr_out) == frame.size) {
-        textureStore(ldr_out, id.xy, vec4<f32>(dither_8bit(tonemap(radiance * frame.exposure, TONEMAPPER), id.xy), alpha));
+        textureStore(ldr_out, id, vec4<f32>(dither_8bit(tonemap(radiance * frame.exposure, TONEMAPPER), id), alpha));
     }
     if all(textureDimensions(hdr_out) == frame.size) {
-        textureStore(hdr_out, id.xy, vec4<f32>(radiance, alpha));
+        textureStore(hdr_out, id, vec4<f32>(radiance, alpha));
     }
     if all(textureDimensions(linear_out) == frame.size) {
         // The f16 range (the sun disk exceeds it even exposed).
-        textureStore(linear_out, id.xy, vec4<f32>(min(radiance * frame.exposure, vec3<f32>(65504.0)), alpha));
+        textureStore(linear_out, id, vec4<f32>(min(radiance * frame.exposure, vec3<f32>(65504.0)), alpha));
     }
 }
 
@@ -238,10 +253,9 @@ fn sky_and_clouds(
     // The sun disk, added after the clouds: it is 10^5 to 10^6 times brighter than the clouds
     // round it, so the bilinear upsampling of the clouds' transmittance would leak it through
     // the fringe of every cloud edge it sits behind; it takes the least transmittance of the
-    // texels the pixel reads instead (sub-texel exactness is lost for the disk alone). A loop
-    // run once near the sun and not at all elsewhere, rather than an `if`: a software GPU runs
-    // an `if`'s body for every SIMD lane, but leaves a loop whose lanes all have no iteration.
-    for (var once = select(1u, 0u, !hits_ground && near_sun(dir)); once < 1u; once++) {
+    // texels the pixel reads instead (sub-texel exactness is lost for the disk alone). Only
+    // the sun's pipeline has this code (SUN_PASS).
+    if SUN_PASS && !hits_ground && near_sun(dir) {
         let air = transmittance_to_top(length(camera), dot(normalize(camera), dir));
         radiance += sun_disk_pixel(pixel, dir) * e_sun * air * cloud_transmittance_toward_infinity(pixel);
     }

@@ -5,9 +5,12 @@
 //! has geometry, the clouds in front of it). What the three share in group 2 is in
 //! `compose_inputs.wgsl`.
 
+pub mod sun_rect;
+
 use crate::atmosphere::AtmosphereResources;
 use crate::gpu::{ComputeShader, Timer};
 use cumulus_core::scene::Tonemapper;
+use sun_rect::SunRect;
 
 /// The ground target's resolution is the image's divided by these (x, y).
 pub const GROUND_SCALE: [u32; 2] = [4, 2];
@@ -37,23 +40,35 @@ pub fn shaft_column_pixels(size: [u32; 2]) -> u32 {
     (size[0] / SHAFT_COLUMNS).clamp(8, 16)
 }
 
-/// The WGSL `TONEMAP_*` constant of a tonemapper (tonemap.wgsl).
-fn tonemap_index(t: Tonemapper) -> u32 {
-    match t {
+/// The WGSL `TONEMAP_*` constant of a tonemapper (tonemap.wgsl), as `TONEMAPPER_VALUE`.
+fn tonemap_value(t: Tonemapper) -> String {
+    let index = match t {
         Tonemapper::Agx => 0,
         Tonemapper::Aces => 1,
         Tonemapper::Reinhard => 2,
         Tonemapper::Linear => 3,
-    }
+    };
+    format!("{index}u")
+}
+
+/// The compose pipeline of the sun's square for `tonemapper`, on `compose`'s layouts, timed as
+/// pass `sun_disk`.
+fn sun_pipeline(device: &wgpu::Device, compose: &ComputeShader, tonemapper: Tonemapper) -> ComputeShader {
+    let value = tonemap_value(tonemapper);
+    let mut sun = compose.sibling(device, &[("TONEMAPPER_VALUE", &value), ("SUN_PASS_VALUE", "true")]);
+    sun.name = "sun_disk";
+    sun
 }
 
 pub struct ComposePass {
     ground: ComputeShader,
     shafts: ComputeShader,
-    /// Built for [`AGX`](Tonemapper::Agx); its layouts make every bind group of the pass.
+    /// Built for [`AGX`](Tonemapper::Agx) without the sun disk; its layouts make every bind
+    /// group of the pass.
     compose: ComputeShader,
-    /// The pipeline for another tonemapper, on `compose`'s layouts, once one was asked for.
-    compose_for: Option<(Tonemapper, ComputeShader)>,
+    /// The pipelines of the scene's tonemapper on `compose`'s layouts: the main dispatch's
+    /// (none: `compose` is it) and the sun square's (`SUN_PASS` in compose.wgsl).
+    tonemapped: (Tonemapper, Option<ComputeShader>, ComputeShader),
     inputs: [wgpu::BindGroup; 3],
 }
 
@@ -76,18 +91,19 @@ impl ComposePass {
         let shafts = ComputeShader::new(device, "light_shafts");
         let compose = ComputeShader::new(device, "compose");
         let inputs = [&ground, &shafts, &compose].map(|s| atmosphere.bind_group0(device, s));
-        Self { ground, shafts, compose, compose_for: None, inputs }
+        let sun = sun_pipeline(device, &compose, Tonemapper::Agx);
+        Self { ground, shafts, compose, tonemapped: (Tonemapper::Agx, None, sun), inputs }
     }
 
-    /// Builds the compose pipeline for `tonemapper` unless it exists: the curve is a constant of
-    /// the pipeline (`TONEMAPPER` in compose.wgsl). Cheap when nothing changed.
+    /// Builds the compose pipelines for `tonemapper` unless they exist: the curve is a constant
+    /// of the pipeline (`TONEMAPPER` in compose.wgsl). Cheap when nothing changed.
     pub fn set_tonemapper(&mut self, device: &wgpu::Device, tonemapper: Tonemapper) {
-        if tonemapper == Tonemapper::Agx {
-            self.compose_for = None;
-        } else if self.compose_for.as_ref().map(|(t, _)| *t) != Some(tonemapper) {
-            let value = format!("{}u", tonemap_index(tonemapper));
-            self.compose_for = Some((tonemapper, self.compose.sibling(device, &[("TONEMAPPER_VALUE", &value)])));
+        if self.tonemapped.0 == tonemapper {
+            return;
         }
+        let main = (tonemapper != Tonemapper::Agx)
+            .then(|| self.compose.sibling(device, &[("TONEMAPPER_VALUE", &tonemap_value(tonemapper))]));
+        self.tonemapped = (tonemapper, main, sun_pipeline(device, &self.compose, tonemapper));
     }
 
     /// Output bind group (compose.wgsl group 1): the display-encoded `Rgba8Unorm`, absolute
@@ -160,7 +176,9 @@ impl ComposePass {
         }
     }
 
-    /// Records the ground, shaft and compose passes of an image of `size`.
+    /// Records the ground, shaft and compose passes of an image of `size`, the compose pass as
+    /// two dispatches where `sun` (the frame uniform's square) has pixels that may see the sun.
+    #[allow(clippy::too_many_arguments)]
     pub fn encode(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -169,6 +187,7 @@ impl ComposePass {
         target: &wgpu::BindGroup,
         clouds: &CloudGroups,
         size: [u32; 2],
+        sun: Option<SunRect>,
     ) {
         let [inputs_ground, inputs_shafts, inputs_compose] = &self.inputs;
         let ground = ground_size(size);
@@ -185,12 +204,16 @@ impl ComposePass {
             &[inputs_shafts, &intermediates.shafts, &clouds.shafts],
             [volume[0].div_ceil(8), volume[1].div_ceil(8), 1],
         );
-        let compose = self.compose_for.as_ref().map_or(&self.compose, |(_, shader)| shader);
-        compose.dispatch(
+        let (_, main, sun_pass) = &self.tonemapped;
+        let groups = [inputs_compose, target, &clouds.compose];
+        main.as_ref().unwrap_or(&self.compose).dispatch(
             encoder,
             timer,
-            &[inputs_compose, target, &clouds.compose],
+            &groups,
             [size[0].div_ceil(8), size[1].div_ceil(8), 1],
         );
+        if let Some(rect) = sun {
+            sun_pass.dispatch(encoder, timer, &groups, [rect.size.div_ceil(8), rect.size.div_ceil(8), 1]);
+        }
     }
 }

@@ -74,13 +74,15 @@ pub const PASS_FILES: &[(&str, &str)] = &[
 /// first is the default): the storage format of the scattering passes' volume tables
 /// (`rgba16float` where the adapter cannot filter 32-bit floats); whether the embedding pass
 /// decodes sRGB (for sRGB colour targets); the tile passes' tile size (their workgroup size);
-/// the compose pass's tonemapper (a `TONEMAP_*` of tonemap.wgsl). The build validates and
+/// the compose pass's tonemapper (a `TONEMAP_*` of tonemap.wgsl) and whether it is the pipeline
+/// of its sun-disk dispatch (compose/sun_rect.rs). The build validates and
 /// reflects a pass once per combination of the words it contains.
 pub const DEFINES: &[(&str, &[&str])] = &[
     ("VOLUME_FORMAT", &["rgba32float", "rgba16float"]),
     ("DECODE_SRGB_VALUE", &["false", "true"]),
     ("TILE_SIZE_VALUE", &["8u", "4u"]),
     ("TONEMAPPER_VALUE", &["0u", "1u", "2u", "3u"]),
+    ("SUN_PASS_VALUE", &["false", "true"]),
 ];
 
 /// Every word of [`DEFINES`] with its default value.
@@ -89,6 +91,7 @@ pub const DEFAULT_DEFINES: &[(&str, &str)] = &[
     ("DECODE_SRGB_VALUE", "false"),
     ("TILE_SIZE_VALUE", "8u"),
     ("TONEMAPPER_VALUE", "0u"),
+    ("SUN_PASS_VALUE", "false"),
 ];
 
 /// Appends `src` to `out` with every `#import name` line replaced by module `name` of `modules`,

@@ -31,6 +31,7 @@ pub use still::{Image, render_image};
 
 use crate::atmosphere::{Atmosphere, AtmosphereUniform, FrameUniform};
 use crate::compose::ComposePass;
+use crate::compose::sun_rect::SunRect;
 use crate::embed::EmbedPass;
 use crate::embed::FrameTarget;
 use crate::gpu::Timer;
@@ -59,6 +60,8 @@ pub const MAX_PASSES: u32 = 256;
 struct FrameInput {
     scene: Scene,
     atmosphere: AtmosphereUniform,
+    /// The pixels the sun disk may touch, for the compose pass's sun dispatch.
+    sun_rect: Option<SunRect>,
     /// Light occlusion runs (render.occlusion = "tiling").
     occlusion: bool,
     /// The frame renders a given particle set instead of generating the field; it lies between
@@ -219,7 +222,8 @@ impl Renderer {
     pub fn update(&mut self, queue: &wgpu::Queue, scene: &Scene) {
         let size = self.targets.as_ref().expect("Renderer::configure before update").size;
         let atmosphere = AtmosphereUniform::new(&scene.atmosphere, &scene.ground);
-        self.atmosphere.resources.upload(queue, &atmosphere, &FrameUniform::new(scene, size));
+        let frame = FrameUniform::new(scene, size);
+        self.atmosphere.resources.upload(queue, &atmosphere, &frame);
         let top_m = scene.clouds.altitude_m + scene.clouds.thickness_m;
         let shafts = [scene.clouds.altitude_m.to_bits(), u32::from(scene.render.light_shafts), 0, top_m.to_bits()];
         queue.write_buffer(&self.shafts, 0, bytemuck::cast_slice(&shafts));
@@ -228,7 +232,8 @@ impl Renderer {
         if let Some(clouds) = &mut self.clouds {
             clouds.update(queue, scene, size, occlusion, fixed_shell_m);
         }
-        self.frame = Some(FrameInput { scene: scene.clone(), atmosphere, occlusion, fixed_shell_m });
+        let sun_rect = frame.sun_rect();
+        self.frame = Some(FrameInput { scene: scene.clone(), atmosphere, sun_rect, occlusion, fixed_shell_m });
     }
 
     /// [`Renderer::configure`] then [`Renderer::update`], for a frame that generates its cloud
@@ -398,6 +403,7 @@ impl Renderer {
         let frame = self.frame.as_ref().expect("Renderer::update before render");
         let targets = self.targets.as_ref().expect("Renderer::configure before render");
         let size = targets.size;
+        let sun_rect = frame.sun_rect;
         // Transmittance, multiple scattering and sky irradiance depend on the atmosphere alone.
         if self.built_for != Some(frame.atmosphere) {
             debug_group(encoder, self.debug_groups, "atmosphere LUTs", |encoder| {
@@ -443,7 +449,7 @@ impl Renderer {
         // The ground and the light shafts at lower resolution; then sky, sun and ground radiance,
         // the clouds over them; exposure, tonemap, sRGB.
         debug_group(encoder, self.debug_groups, "compose", |encoder| {
-            self.compose.encode(encoder, timer, &targets.intermediates, outputs, &self.compose_clouds, size);
+            self.compose.encode(encoder, timer, &targets.intermediates, outputs, &self.compose_clouds, size, sun_rect);
         });
     }
 
