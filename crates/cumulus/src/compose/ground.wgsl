@@ -1,11 +1,12 @@
 // Ground pass: the radiance the ground sends to the camera (Lambertian, in cloud shadow, seen
-// through the atmosphere), per unit sun illuminance, at a quarter of the image's resolution
+// through the atmosphere), per unit sun illuminance, at an eighth of the image's resolution
 // across and half of it down (GROUND_SCALE in mod.rs); the compose pass adds it, filtered
 // bilinearly, where a pixel's ray meets the ground. The ground's light changes at the scale of
 // the cloud shadows' map texels (tens of metres and more) and the ground has no texture; only
 // near the horizon do shadows shrink to a few pixels, and there they are foreshortened into
-// horizontal bands, so the vertical axis keeps more resolution. The sky light through the
-// clouds (seven map lookups) and the shadow are then evaluated for an eighth of the pixels.
+// horizontal bands, so the vertical axis keeps more resolution (docs/lighting.md has the FLIP
+// of each choice). The sky light through the clouds (seven map lookups) and the shadow are then
+// evaluated for a sixteenth of the pixels.
 //
 // A texel whose ray misses the ground holds the ground at the horizon instead (its ray lowered
 // to just below it): a full-resolution pixel that meets the ground next to the horizon then

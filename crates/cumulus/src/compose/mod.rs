@@ -12,8 +12,9 @@ use crate::gpu::{ComputeShader, Timer};
 use cumulus_core::scene::Tonemapper;
 use sun_rect::SunRect;
 
-/// The ground target's resolution is the image's divided by these (x, y).
-pub const GROUND_SCALE: [u32; 2] = [4, 2];
+/// The ground target's resolution is the image's divided by these (x, y): the ground's light
+/// changes least across the screen (docs/lighting.md).
+pub const GROUND_SCALE: [u32; 2] = [8, 2];
 /// The light-shaft volume's froxel columns are about this many across the image, each 8 to 16
 /// pixels wide: shafts change across the screen at the scale of the gaps between clouds (FLIP
 /// against a march per pixel in docs/lighting.md).
