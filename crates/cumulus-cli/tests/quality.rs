@@ -60,16 +60,18 @@ struct Bounds {
 /// 64x36, low-quality LUTs, llvmpipe on Mesa 22.3, references with the sun's aureole sampled
 /// (scripts/make-test-references.sh), the aerial perspective added at the clouds' resolution
 /// (before, the compose pass added it per pixel at the nearest of four texels' depths: sunset
-/// mean 0.865, median 0.918, FLIP 0.422). The errors' bounds are the measured values plus about
+/// mean 0.865, median 0.918, FLIP 0.422) and the ground's diffused sunlight from the cloud bases
+/// over its sky (before, along the sun's ray into the shadows: ground 1.245, 0.996, 0.954, 1.039,
+/// 0.954 in the table's order; docs/lighting.md). The errors' bounds are the measured values plus about
 /// 10 % for other drivers; the ratios' ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.324 | 0.281 | 0.040 | 0.924 | 1.089 | 0.984 | 1.245 |
-/// | sunset | 0.397 | 0.397 | 0.134 | 0.895 | 0.998 | 1.017 | 0.996 |
-/// | overcast | 1.511 | 0.388 | 0.135 | 0.964 | 1.356 | 0.959 | 0.954 |
-/// | flythrough | 0.509 | 0.342 | 0.079 | 0.843 | 1.045 | 0.983 | 1.039 |
-/// | above | 0.532 | 0.305 | 0.076 | 0.921 | 1.107 | 1.012 | 0.954 |
+/// | default | 0.324 | 0.281 | 0.040 | 0.924 | 1.089 | 0.984 | 0.810 |
+/// | sunset | 0.397 | 0.397 | 0.134 | 0.895 | 0.998 | 1.017 | 1.060 |
+/// | overcast | 1.511 | 0.390 | 0.135 | 0.964 | 1.356 | 0.959 | 0.865 |
+/// | flythrough | 0.518 | 0.346 | 0.082 | 0.845 | 1.044 | 0.981 | 0.913 |
+/// | above | 0.497 | 0.305 | 0.074 | 0.917 | 1.115 | 1.014 | 0.913 |
 ///
 /// Per-pixel relMSE is mostly the references' own noise (rare sun paths at 128 spp), hence the
 /// block figure beside it.
@@ -80,7 +82,7 @@ const BOUNDS: &[Bounds] = &[
         mean: [0.84, 0.99],
         median: [0.99, 1.16],
         blue_red: [0.89, 1.05],
-        ground: Some([1.13, 1.33]),
+        ground: Some([0.75, 0.87]),
     },
     Bounds {
         preset: "sunset",
@@ -88,7 +90,7 @@ const BOUNDS: &[Bounds] = &[
         mean: [0.82, 0.97],
         median: [0.92, 1.08],
         blue_red: [0.94, 1.10],
-        ground: Some([0.92, 1.08]),
+        ground: Some([0.98, 1.14]),
     },
     Bounds {
         preset: "overcast",
@@ -96,7 +98,7 @@ const BOUNDS: &[Bounds] = &[
         mean: [0.88, 1.04],
         median: [1.25, 1.46],
         blue_red: [0.87, 1.03],
-        ground: Some([0.88, 1.03]),
+        ground: Some([0.80, 0.93]),
     },
     Bounds {
         preset: "flythrough",
@@ -104,7 +106,7 @@ const BOUNDS: &[Bounds] = &[
         mean: [0.78, 0.91],
         median: [0.96, 1.13],
         blue_red: [0.91, 1.06],
-        ground: Some([0.96, 1.12]),
+        ground: Some([0.84, 0.98]),
     },
     Bounds {
         preset: "above",
@@ -112,7 +114,7 @@ const BOUNDS: &[Bounds] = &[
         mean: [0.85, 1.00],
         median: [1.02, 1.20],
         blue_red: [0.93, 1.09],
-        ground: Some([0.87, 1.02]),
+        ground: Some([0.84, 0.98]),
     },
 ];
 

@@ -41,26 +41,37 @@ fn toward_ground(origin: vec3<f32>, dir: vec3<f32>) -> vec3<f32> {
     return normalize(across) * sqrt(1.0 - lowered * lowered) + up * lowered;
 }
 
-// The fraction of the clear sky's irradiance that reaches the ground at world point p through
-// the clouds: the diffuse transmittance of the cloud column (field::transport, the column along
-// the sun turned vertical), averaged over the column above p and six columns where rays 45
-// degrees from the zenith cross the middle of the layer, so a gap next to a cloud lets its sky
-// through.
-fn sky_through_clouds(p: vec3<f32>, cos_sun: f32, bounds: LightBounds) -> f32 {
+// What reaches the ground at world point p from the clouds' undersides, averaged over the
+// column above p and six columns where rays 45 degrees from the zenith cross the middle of the
+// layer (the cosine-weighted hemisphere in seven directions: 1/3 overhead, 1/9 each around):
+// x, the fraction of the clear sky's irradiance the clouds let through (the diffuse
+// transmittance of each column, field::transport, the column along the sun turned vertical),
+// so a gap next to a cloud lets its sky through; y, the sunlight the clouds' bases send down
+// diffusely, per unit sun illuminance (each column's diffuse transmittance less its direct
+// beam). A cloud's diffused sunlight leaves its base under the cloud, not along the sun's ray
+// into its shadow: under an isolated cloud high above, the shadow on the ground lies a slant
+// away from the cloud, and the sky overhead is clear.
+fn light_from_clouds(p: vec3<f32>, cos_sun: f32, bounds: LightBounds) -> vec2<f32> {
     if light.map_size == 0u {
-        return 1.0;
+        return vec2<f32>(1.0, 0.0);
     }
     let k = 0.75 * (1.0 - light.mean_cosine) * max(cos_sun, MIN_SUN_SINE);
     let h = max(0.5 * (shafts.cloud_base_m + shafts.cloud_top_m) - p.y, 0.0);
-    var sum = 0.0;
+    var sky = 0.0;
+    var sun_diffuse = 0.0;
     for (var i = 0; i < 7; i++) {
         let angle = f32(i) * (2.0 * PI / 6.0);
         let offset = select(vec3<f32>(cos(angle) * h, 0.0, sin(angle) * h), vec3<f32>(0.0), i == 6);
         let q = p + offset + vec3<f32>(0.0, h, 0.0);
         let weight = select(2.0 / 18.0, 1.0 / 3.0, i == 6);
-        sum += weight / (1.0 + k * cloud_column(light, bounds, shadow_map, q).y);
+        let column = cloud_column(light, bounds, shadow_map, q);
+        sky += weight / (1.0 + k * column.y);
+        // Both parts at the interpolated depth: the depth of the interpolated transmittance
+        // follows the thinnest texel, and under thick cloud jumps from texel to texel.
+        let direct = exp(-column.y) * max(cos_sun, 0.0);
+        sun_diffuse += weight * max(ground_irradiance(column.y, light.mean_cosine, cos_sun).x - direct, 0.0);
     }
-    return sum;
+    return vec2<f32>(sky, sun_diffuse);
 }
 
 @compute @workgroup_size(8, 8)
@@ -82,14 +93,9 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let world = world_from_planet_km(pg);
     let bounds = decode_bounds(light_bounds);
     let column = cloud_column(light, bounds, shadow_map, world);
-    // The diffusely transmitted sunlight at the optical depth the (bilinearly interpolated)
-    // direct transmittance stands for: between map texels of unequal depth the interpolated
-    // depth would give more diffuse light than either texel, and with the direct light a rim
-    // brighter than unshadowed ground round every shadow.
-    let tau = -log(max(column.x, 1e-30));
-    let through = ground_irradiance(tau, light.mean_cosine, cos_sun);
-    let sun_ground = column.x * max(cos_sun, 0.0) + max(through.x - column.x * max(cos_sun, 0.0), 0.0);
-    let irradiance = sun_transmittance(pg, sun) * sun_ground + sky_irradiance(pg, sun) * sky_through_clouds(world, cos_sun, bounds);
+    let from_clouds = light_from_clouds(world, cos_sun, bounds);
+    let sun_ground = column.x * max(cos_sun, 0.0) + from_clouds.y;
+    let irradiance = sun_transmittance(pg, sun) * sun_ground + sky_irradiance(pg, sun) * from_clouds.x;
     let ground = atmosphere.ground_albedo.xyz / PI * irradiance * transmittance_between(camera, pg);
     textureStore(ground_out, id.xy, vec4<f32>(ground, 1.0));
 }
