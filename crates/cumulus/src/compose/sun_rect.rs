@@ -58,6 +58,9 @@ pub fn sun_rect(
     if theta - beta >= std::f32::consts::FRAC_PI_2 {
         return None;
     }
+    if outside_the_frustum(forward, right, up, sun, beta) {
+        return None;
+    }
     let whole = SunRect { origin: [0, 0], size: width.max(height) };
     if (theta + beta).cos() < MIN_FORWARD_COSINE {
         return Some(whole);
@@ -97,6 +100,18 @@ pub fn sun_rect(
         return Some(whole);
     }
     Some(SunRect { origin: [x0 as i32, y0 as i32], size: side as u32 })
+}
+
+/// Whether the cone of half-angle `beta` round `sun` lies wholly outside one of the view
+/// frustum's four side planes, so that no pixel centre (all inside the frustum) is near the sun.
+/// This rejects a sun beside the view at any angle to the view axis, where the cone's projection
+/// alone cannot (near 90 degrees from the axis it reaches the image plane).
+fn outside_the_frustum(forward: Vec3, right: Vec3, up: Vec3, sun: Vec3, beta: f32) -> bool {
+    // Inward normals: a direction d is inside the right edge when d . right / |right|^2 <=
+    // d . forward, and so on.
+    let (r, u) = (right / right.length_squared(), up / up.length_squared());
+    let sin_beta = beta.sin();
+    [forward - r, forward + r, forward - u, forward + u].into_iter().any(|n| sun.dot(n.normalize()) < -sin_beta - 1e-4)
 }
 
 #[cfg(test)]
@@ -171,6 +186,15 @@ mod tests {
         // Beside the view, well outside the frustum: nothing either.
         let side = (forward + right.normalize() * 3.0).normalize();
         assert_eq!(sun_rect(forward, right, up, side, 0.00465, size), None);
+        // Square to the view axis, beside it or above it: nothing (the cone's projection alone
+        // would give the whole image).
+        for sun in [right.normalize(), -right.normalize(), up.normalize(), (right + up).normalize()] {
+            assert_eq!(sun_rect(forward, right, up, sun, 0.00465, size), None, "{sun}");
+        }
+        // 88 degrees from the view axis but inside a very wide view: a square, not nothing.
+        let (f, r, u) = camera(0.0, 0.0, 178.0, size);
+        let steep = f * 88f32.to_radians().cos() + u.normalize() * 88f32.to_radians().sin();
+        assert!(sun_rect(f, r, u, steep, 0.00465, size).is_some());
         // Ahead: a square of a few pixels round the image centre.
         let r = sun_rect(forward, right, up, forward, 0.00465, size).expect("sun ahead");
         assert!(r.size < 16, "{r:?}");
