@@ -44,10 +44,14 @@ pub fn sun_of(scene: &Scene) -> (DirectionalLight, Transform) {
     (light, Transform::default().looking_to(-Vec3::new(d.x, d.y, d.z), Vec3::Y))
 }
 
-/// Sky light on the meshes: a clear sky's radiance (about 6000 cd/m^2, bluish), which Bevy's
-/// ambient term takes as uniform (Cumulus's own sky and clouds do not light Bevy's meshes).
+/// Sky and ground light on the meshes, which Bevy's ambient term takes as uniform (Cumulus's own
+/// sky, clouds and ground do not light Bevy's meshes): a face in the sun's shadow sees the clear
+/// sky above it (about 6,000 cd/m^2, bluish) and the sunlit ground below (about 7,000 in the
+/// default scene), and Bevy's diffuse ambient term at full roughness passes about 0.45 of the
+/// light it is given (its `EnvBRDFApprox`), hence 29,000. With the sky's 6,000 alone, faces the
+/// sun does not reach came out near black.
 pub fn sky_ambient() -> GlobalAmbientLight {
-    GlobalAmbientLight { color: Color::srgb(0.75, 0.85, 1.0), brightness: 6000.0, ..default() }
+    GlobalAmbientLight { color: Color::srgb(0.85, 0.9, 1.0), brightness: 29000.0, ..default() }
 }
 
 /// A concrete apron (2.4 km square) round the camera's start, a tower 9 km north and 3 km west rising through
