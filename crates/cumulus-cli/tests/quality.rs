@@ -61,9 +61,10 @@ struct Bounds {
 /// (scripts/make-test-references.sh), the aerial perspective added at the clouds' resolution
 /// (before, the compose pass added it per pixel at the nearest of four texels' depths: sunset
 /// mean 0.865, median 0.918, FLIP 0.422) and the ground's diffused sunlight from the cloud bases
-/// over its sky (before, along the sun's ray into the shadows: ground 1.245, 0.996, 0.954, 1.039,
-/// 0.954 in the table's order; docs/lighting.md). The errors' bounds are the measured values plus about
-/// 10 % for other drivers; the ratios' ranges about ±8 % around what was measured:
+/// over its sky (before, along the sun's ray into the shadows: ground 1.245, 0.996, 0.954,
+/// 1.039, 0.954 in the table's order; docs/lighting.md). The errors' bounds are the measured
+/// values plus about 10 % for other drivers; the ratios' ranges about ±8 % around what was
+/// measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|

@@ -55,8 +55,8 @@ fn light_from_clouds(p: vec3<f32>, cos_sun: f32, bounds: LightBounds) -> vec2<f3
     if light.map_size == 0u {
         return vec2<f32>(1.0, 0.0);
     }
-    let k = 0.75 * (1.0 - light.mean_cosine) * max(cos_sun, MIN_SUN_SINE);
     let h = max(0.5 * (shafts.cloud_base_m + shafts.cloud_top_m) - p.y, 0.0);
+    let direct_sun = max(cos_sun, 0.0);
     var sky = 0.0;
     var sun_diffuse = 0.0;
     for (var i = 0; i < 7; i++) {
@@ -64,12 +64,12 @@ fn light_from_clouds(p: vec3<f32>, cos_sun: f32, bounds: LightBounds) -> vec2<f3
         let offset = select(vec3<f32>(cos(angle) * h, 0.0, sin(angle) * h), vec3<f32>(0.0), i == 6);
         let q = p + offset + vec3<f32>(0.0, h, 0.0);
         let weight = select(2.0 / 18.0, 1.0 / 3.0, i == 6);
-        let column = cloud_column(light, bounds, shadow_map, q);
-        sky += weight / (1.0 + k * column.y);
-        // Both parts at the interpolated depth: the depth of the interpolated transmittance
-        // follows the thinnest texel, and under thick cloud jumps from texel to texel.
-        let direct = exp(-column.y) * max(cos_sun, 0.0);
-        sun_diffuse += weight * max(ground_irradiance(column.y, light.mean_cosine, cos_sun).x - direct, 0.0);
+        // At the interpolated depth: the depth of the interpolated transmittance follows the
+        // thinnest texel, and under thick cloud jumps from texel to texel.
+        let tau = cloud_column(light, bounds, shadow_map, q).y;
+        let through = ground_irradiance(tau, light.mean_cosine, cos_sun);
+        sky += weight * through.y;
+        sun_diffuse += weight * max(through.x - exp(-tau) * direct_sun, 0.0);
     }
     return vec2<f32>(sky, sun_diffuse);
 }
