@@ -166,6 +166,10 @@ enum Command {
         /// Samples per pixel per progressive pass; the EXR is rewritten after each (default spp/8).
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
         pass_spp: Option<u32>,
+        /// The air along camera rays: `clear`, the clear sky's in-scatter; `clouds`, below the
+        /// clouds' top their shadows and their light traced (light shafts; about 1.5x slower).
+        #[arg(long, value_enum, default_value_t = reference::Air::Clear)]
+        air: reference::Air,
     },
     /// Compare a linear-radiance EXR with a reference EXR: relMSE, MAPE, RMSE, mean HDR-FLIP,
     /// per pixel and over block averages; the lighting (mean and median luminance, blue/red) of
@@ -317,10 +321,10 @@ fn main() -> ExitCode {
                 stats_columns,
             },
         ),
-        Command::Reference { scene, spp, seed, output, png, pass_spp } => reference::run(
+        Command::Reference { scene, spp, seed, output, png, pass_spp, air } => reference::run(
             &scene,
             &reference::Options {
-                sampling: reference::Sampling { spp, seed, pass_spp, quiet: false },
+                sampling: reference::Sampling { spp, seed, pass_spp, quiet: false, air: air.into() },
                 output: &output,
                 png: png.as_deref(),
             },

@@ -3,7 +3,7 @@
 
 use crate::SceneArgs;
 use anyhow::Context;
-use cumulus_reference::tracer::{Image, Render};
+use cumulus_reference::tracer::{AirLight, Image, Render};
 use std::path::Path;
 use std::time::Instant;
 
@@ -15,6 +15,26 @@ pub struct Sampling {
     pub pass_spp: Option<u32>,
     /// No progress bar.
     pub quiet: bool,
+    /// What the air along camera rays scatters toward the camera.
+    pub air: AirLight,
+}
+
+/// `--air`: the air along camera rays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Air {
+    /// The clear sky's in-scatter.
+    Clear,
+    /// Below the clouds' top, their shadows and their light, traced.
+    Clouds,
+}
+
+impl From<Air> for AirLight {
+    fn from(air: Air) -> Self {
+        match air {
+            Air::Clear => AirLight::Clear,
+            Air::Clouds => AirLight::Clouds,
+        }
+    }
 }
 
 /// `cumulus reference`: the sampling and where the result goes.
@@ -35,6 +55,7 @@ struct Provenance<'a> {
     particles: usize,
     seconds: f64,
     threads: usize,
+    air: AirLight,
 }
 
 /// Renders the reference of `scene` at `size`, calling `on_pass` after each progressive pass;
@@ -46,7 +67,9 @@ pub fn render(
     on_pass: &mut dyn FnMut(&Image) -> anyhow::Result<()>,
 ) -> anyhow::Result<(Image, f64, usize)> {
     let start = Instant::now();
-    let frame = cumulus_reference::frame::from_scene(scene, size).context("building the frame's cloud field failed")?;
+    let mut frame =
+        cumulus_reference::frame::from_scene(scene, size).context("building the frame's cloud field failed")?;
+    frame.air_light = opts.air;
     let particles = frame.medium.len();
     let mut render = Render::new(&frame, opts.seed);
     let pass = opts.pass_spp.unwrap_or((opts.spp / 8).max(1)).clamp(1, opts.spp);
@@ -100,6 +123,7 @@ pub fn run(args: &SceneArgs, opts: &Options) -> anyhow::Result<()> {
         particles,
         seconds,
         threads: rayon::current_num_threads(),
+        air: sampling.air,
     };
     crate::output::write_bytes(&sidecar, serde_json::to_string_pretty(&provenance)?.as_bytes())?;
     if let Some(png) = opts.png {

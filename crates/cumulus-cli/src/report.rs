@@ -108,7 +108,13 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         let scene = Scene::load(&path, opts.overrides)
             .with_context(|| format!("preset {preset}: cannot load {}", path.display()))?;
         eprintln!("{preset}: reference, {} spp at {}x{}", opts.spp, opts.size[0], opts.size[1]);
-        let sampling = crate::reference::Sampling { spp: opts.spp, seed: opts.seed, pass_spp: None, quiet: false };
+        let sampling = crate::reference::Sampling {
+            spp: opts.spp,
+            seed: opts.seed,
+            pass_spp: None,
+            quiet: false,
+            air: cumulus_reference::tracer::AirLight::Clear,
+        };
         let (reference, seconds, particles) = crate::reference::render(&scene, opts.size, &sampling, &mut |_| Ok(()))?;
         let dir = opts.out.join(preset);
         std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;

@@ -5,10 +5,12 @@
 //!
 //! The air is a participating medium only along the camera ray and in the sun's path; between
 //! scattering events inside and below the cloud layer it is taken as clear (a few km of air,
-//! against the clouds' extinction of 1/14 m).
+//! against the clouds' extinction of 1/14 m). Along the camera ray, the air's single scattering
+//! of sunlight is shadowed by the clouds (light shafts, [`Environment::air_sun_scattering`] and
+//! the tracer's estimate of what the shadows take out); its higher orders are the clear sky's.
 
 use cumulus_core::Scene;
-use cumulus_core::atmosphere::AtmosphereModel;
+use cumulus_core::atmosphere::{AtmosphereModel, mie_phase, rayleigh_phase};
 use glam::{DVec3, Vec3};
 use std::f64::consts::PI;
 
@@ -129,17 +131,73 @@ impl AirPath {
         };
         tr * radiance + s
     }
+
+    /// The air's transmittance from the camera to distance `t_m`.
+    #[must_use]
+    pub fn transmittance_at(&self, t_m: f64) -> DVec3 {
+        let k = self.t_m.partition_point(|&t| t <= t_m);
+        if k == 0 {
+            self.transmittance[0]
+        } else if k == self.t_m.len() {
+            self.transmittance[k - 1]
+        } else {
+            let w = (t_m - self.t_m[k - 1]) / (self.t_m[k] - self.t_m[k - 1]);
+            self.transmittance[k - 1].lerp(self.transmittance[k], w)
+        }
+    }
 }
 
 /// The air of the scene: the atmosphere model and how world metres map onto it.
 pub struct Air {
     model: AtmosphereModel,
+    /// Highest altitude any cloud reaches, m: above it no point of the air is in a cloud's
+    /// shadow (the sun is above the horizon wherever it lights the air).
+    cloud_top_m: f64,
 }
 
 impl Air {
     fn km(&self, x: Vec3) -> DVec3 {
         DVec3::new(f64::from(x.x), f64::from(x.y), f64::from(x.z)) / 1000.0
             + DVec3::new(0.0, self.model.params().bottom_radius, 0.0)
+    }
+}
+
+/// The air at one point of a camera ray, per metre of the ray (the medium's coefficients are per
+/// km).
+pub struct AirPoint<'a> {
+    env: &'a Environment,
+    air: &'a Air,
+    /// Planet-centred position, km.
+    p: DVec3,
+    rayleigh: DVec3,
+    mie: DVec3,
+}
+
+impl AirPoint<'_> {
+    /// Scattering coefficient times phase function (per m and steradian) for light arriving
+    /// from direction `from` scattered toward a camera looking along `dir`.
+    #[must_use]
+    pub fn scattering(&self, dir: Vec3, from: Vec3) -> DVec3 {
+        let cos_theta = f64::from(dir.dot(from));
+        (self.rayleigh * rayleigh_phase(cos_theta) + self.mie * mie_phase(cos_theta, self.air.model.params().mie_g))
+            / 1000.0
+    }
+
+    /// The sunlight (before the clouds) this air scatters once toward a camera looking along
+    /// `dir` (cd/m² per channel per m): the clear sky's single-scattering source.
+    #[must_use]
+    pub fn sun_scattering(&self, dir: Vec3) -> DVec3 {
+        let sun = self.env.toward_sun;
+        self.scattering(dir, sun) * self.air.model.sun_transmittance(self.p, sun.as_dvec3()) * self.env.sun_illuminance
+    }
+
+    /// The clear sky's source of light scattered more than once in the air (Hillaire 2020's
+    /// `σ_s Ψ_ms`, isotropic; cd/m² per channel per m), which the sky and aerial perspective hold.
+    #[must_use]
+    pub fn multiple_scattering(&self) -> DVec3 {
+        let r = self.p.length();
+        let psi = self.air.model.tabulated_multiscattering(r, self.p.dot(self.env.toward_sun.as_dvec3()) / r);
+        (self.rayleigh + self.mie) * psi * self.env.sun_illuminance / 1000.0
     }
 }
 
@@ -174,8 +232,45 @@ impl Environment {
             sky,
             ground_albedo: Some(DVec3::from_array(scene.ground.albedo.map(f64::from))),
             planet_radius_m: f64::from(scene.atmosphere.planet_radius_m),
-            air: Some(Air { model }),
+            air: Some(Air { model, cloud_top_m: f64::from(c.altitude_m + c.thickness_m) }),
         }
+    }
+
+    /// Raises the altitude below which the air may lie in a cloud's shadow to `top_m` (the
+    /// highest point of the field's particles) where that is above the layer's top.
+    pub fn include_cloud_top(&mut self, top_m: f64) {
+        if let Some(air) = &mut self.air {
+            air.cloud_top_m = air.cloud_top_m.max(top_m);
+        }
+    }
+
+    /// The air at `x` as a scatterer toward a camera looking along `dir`; `None` without air.
+    #[must_use]
+    pub fn air_at(&self, x: Vec3) -> Option<AirPoint<'_>> {
+        let air = self.air.as_ref()?;
+        let p = air.km(x);
+        let m = air.model.medium_at(p.length() - air.model.params().bottom_radius);
+        Some(AirPoint { env: self, air, p, rayleigh: m.rayleigh_scattering, mie: m.mie_scattering })
+    }
+
+    /// The part of the camera ray from `eye` along unit `dir`, up to `end_m`, that lies below
+    /// the clouds' top (where the air may be in their shadow), as distances in m; `None` if it
+    /// has none or there is no air.
+    #[must_use]
+    pub fn shadowable_span(&self, eye: Vec3, dir: Vec3, end_m: f64) -> Option<(f64, f64)> {
+        let air = self.air.as_ref()?;
+        let o = eye.as_dvec3() + DVec3::new(0.0, self.planet_radius_m, 0.0);
+        let d = dir.as_dvec3();
+        let radius = self.planet_radius_m + air.cloud_top_m;
+        let b = o.dot(d);
+        let c = (o.length() - radius) * (o.length() + radius);
+        let disc = b * b - c;
+        if disc <= 0.0 {
+            return None;
+        }
+        let root = disc.sqrt();
+        let (t0, t1) = ((-b - root).max(0.0), (-b + root).min(end_m).min(AIR_MAX_KM * 1000.0));
+        (t1 > t0).then_some((t0, t1))
     }
 
     /// Sunlight arriving at `x` (lux per channel) before the clouds: the air's transmittance

@@ -4,7 +4,7 @@
 
 use crate::environment::Environment;
 use crate::medium::{Medium, Shape};
-use crate::tracer::{Camera, Frame, SunSampling};
+use crate::tracer::{AirLight, Camera, Frame, SunSampling};
 use cumulus_core::Scene;
 use cumulus_core::field::{CoverageMaps, FieldParams, Frustum, WeatherMapError};
 use cumulus_core::noise::NoiseVolume;
@@ -33,11 +33,18 @@ pub fn from_scene(scene: &Scene, size: [u32; 2]) -> Result<Frame, WeatherMapErro
         Vec::new()
     };
     let sigma = clouds.extinction_per_m * clouds.density;
+    let mut environment = Environment::from_scene(scene);
+    let top = particles.iter().map(|p| {
+        let radius = p.semi_axes.into_iter().fold(0.0f32, f32::max);
+        environment.altitude(glam::Vec3::from_array(p.center)) + f64::from(radius)
+    });
+    environment.include_cloud_top(top.fold(0.0, f64::max));
     Ok(Frame {
         medium: Medium::new(&particles, Shape::Model(clouds.density_model), noise, sigma),
-        environment: Environment::from_scene(scene),
+        environment,
         phase: PhaseFunction::from_clouds(clouds),
         camera: camera(scene, &params, size),
         sun_sampling: SunSampling::Aureole,
+        air_light: AirLight::Clear,
     })
 }

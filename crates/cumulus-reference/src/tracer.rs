@@ -40,6 +40,9 @@ const ROULETTE_AFTER: u32 = 3;
 const GROUND_OFFSET_M: f32 = 0.05;
 /// Farthest any ray is followed, m (beyond the field and any ground in view).
 const FAR_M: f32 = 2.0e6;
+/// Mean cosine of the Henyey-Greenstein lobe about the view direction from which half of the
+/// air's in-scatter directions are drawn (the Mie phase's forward peak; the scene's is 0.8).
+const AIR_LOBE_G: f64 = 0.8;
 /// Share of the continuations [`SunSampling::Aureole`] draws about the sun.
 pub const AUREOLE_SHARE: f64 = 0.1;
 /// How sunlight is gathered at scattering vertices and ground hits.
@@ -85,6 +88,20 @@ pub struct Frame {
     pub phase: PhaseFunction,
     pub camera: Camera,
     pub sun_sampling: SunSampling,
+    pub air_light: AirLight,
+}
+
+/// What light the air along the camera ray scatters toward the camera.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AirLight {
+    /// The clear sky's in-scatter (single scattering of unshadowed sunlight and the sky's `Ψ_ms`),
+    /// as the atmosphere model gives it without clouds.
+    Clear,
+    /// Below the clouds' top, the sunlight the clouds leave (their shadows: light shafts) and
+    /// the in-scatter of the light that is there (the clouds', the ground's, the sky's through
+    /// the gaps), traced: see `Frame::air_correction`. Above it, the clear sky's.
+    Clouds,
 }
 
 /// One path's result.
@@ -205,6 +222,47 @@ impl Frame {
             let cos_theta = self.phase.sample(rng.next_f64(), rng.next_f64());
             around(self.environment.toward_sun, cos_theta, 2.0 * PI * rng.next_f64())
         })
+    }
+
+    /// What the clouds change in the light the air sends into the camera ray from `eye` along
+    /// `dir` before its first event at `end_m` (`None`: it escapes), as an unbiased estimate to
+    /// add to the clear air's in-scatter the image takes from [`AirPath`] and the sky: below the
+    /// clouds' top the air's single scattering of sunlight is shadowed by them (light shafts),
+    /// and its higher orders are not the clear sky's `Ψ_ms` but the in-scatter of the light
+    /// that is there (the clouds' scattered light, the ground, the sky through the gaps). One
+    /// point drawn uniformly over the ray's part below the clouds' top; there, the clouds'
+    /// transmittance toward a point of the sun disk by ratio tracking, and one path traced from
+    /// a direction drawn half uniformly, half from a Henyey-Greenstein lobe about the view
+    /// direction (the Mie forward peak), weighted by the air's phase functions over that
+    /// mixture. Above the top the air stays clear.
+    fn air_correction(&self, eye: Vec3, dir: Vec3, end_m: Option<f64>, air: &AirPath, rng: &mut Pcg32) -> DVec3 {
+        let env = &self.environment;
+        let Some((t0, t1)) = env.shadowable_span(eye, dir, end_m.unwrap_or(f64::INFINITY)) else {
+            return DVec3::ZERO;
+        };
+        let t = t0 + (t1 - t0) * rng.next_f64();
+        let x = (eye.as_dvec3() + dir.as_dvec3() * t).as_vec3();
+        let Some(point) = env.air_at(x) else { return DVec3::ZERO };
+        let mut change = -point.multiple_scattering();
+        let sun = point.sun_scattering(dir);
+        if sun != DVec3::ZERO {
+            let toward = sample_sun_disk(env.toward_sun, rng);
+            change -= sun * (1.0 - self.sun_transmittance(x, toward, rng));
+        }
+        let lobe = PhaseFunction::henyey_greenstein(AIR_LOBE_G);
+        let from = if rng.next_f64() < 0.5 {
+            around(dir, 2.0 * rng.next_f64() - 1.0, 2.0 * PI * rng.next_f64())
+        } else {
+            around(dir, lobe.sample(rng.next_f64(), rng.next_f64()), 2.0 * PI * rng.next_f64())
+        };
+        let density = 0.5 / (4.0 * PI) + 0.5 * lobe.eval(f64::from(dir.dot(from)));
+        let path = self.trace(x, from, rng);
+        let arriving = match path.first_event_m {
+            Some(_) => path.radiance,
+            None => env.sky(env.altitude(x), from),
+        };
+        change += point.scattering(dir, from) * arriving / density;
+        air.transmittance_at(t) * change * (t1 - t0)
     }
 
     /// One path from `origin` along unit `dir`.
@@ -371,10 +429,16 @@ impl<'a> Render<'a> {
                         let jitter = [rng.next_f64() as f32, rng.next_f64() as f32];
                         let dir = cam.ray([x as f32 + jitter[0], y as f32 + jitter[1]]);
                         let sample = frame.trace(cam.eye, dir, &mut rng);
-                        sums[x] += match sample.first_event_m {
+                        let seen = match sample.first_event_m {
                             Some(t) => pixel.air.apply(t, sample.radiance),
                             // The sun disk is sampled by the jittered rays, averaging it over the pixel.
                             None => pixel.sky + frame.environment.sun_disk(cam.eye, dir),
+                        };
+                        sums[x] += match frame.air_light {
+                            AirLight::Clear => seen,
+                            AirLight::Clouds => {
+                                seen + frame.air_correction(cam.eye, dir, sample.first_event_m, &pixel.air, &mut rng)
+                            }
                         };
                         hits[x] += u32::from(sample.cloud);
                         ground_hits[x] += u32::from(sample.first_event_m.is_some() && !sample.cloud);

@@ -9,7 +9,7 @@ use cumulus_core::phase::PhaseFunction;
 use cumulus_reference::Pcg32;
 use cumulus_reference::environment::{Environment, Sky};
 use cumulus_reference::medium::{Medium, Shape};
-use cumulus_reference::tracer::{Camera, Frame, Render, SunSampling};
+use cumulus_reference::tracer::{AirLight, Camera, Frame, Render, SunSampling};
 use glam::{DVec3, Vec3};
 use std::f64::consts::PI;
 
@@ -42,6 +42,7 @@ fn frame(sigma: f32, toward_sun: Vec3, sky: Sky, phase: PhaseFunction) -> Frame 
             size: [16, 16],
         },
         sun_sampling: SunSampling::Mis,
+        air_light: AirLight::Clear,
     }
 }
 

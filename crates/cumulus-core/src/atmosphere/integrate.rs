@@ -206,7 +206,7 @@ impl AtmosphereModel {
 
     /// `Psi_ms` sampled from [`Self::multiscattering_lut`] as the GPU samples its LUT (WGSL
     /// `multiscattering`).
-    fn tabulated_multiscattering(&self, r: f64, mu_s: f64) -> DVec3 {
+    pub fn tabulated_multiscattering(&self, r: f64, mu_s: f64) -> DVec3 {
         self.multiscattering_lut().sample(self.multiscattering_uv(self.clamp_radius(r), mu_s))
     }
 
