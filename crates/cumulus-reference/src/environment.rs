@@ -120,29 +120,26 @@ impl AirPath {
     /// `radiance` arriving from distance `t_m` as seen through the air: T(t)·L + S(t).
     #[must_use]
     pub fn apply(&self, t_m: f64, radiance: DVec3) -> DVec3 {
-        let k = self.t_m.partition_point(|&t| t <= t_m);
-        let (s, tr) = if k == 0 {
-            (self.inscatter[0], self.transmittance[0])
-        } else if k == self.t_m.len() {
-            (self.inscatter[k - 1], self.transmittance[k - 1])
-        } else {
-            let w = (t_m - self.t_m[k - 1]) / (self.t_m[k] - self.t_m[k - 1]);
-            (self.inscatter[k - 1].lerp(self.inscatter[k], w), self.transmittance[k - 1].lerp(self.transmittance[k], w))
-        };
+        let (s, tr) = self.at(t_m);
         tr * radiance + s
     }
 
     /// The air's transmittance from the camera to distance `t_m`.
     #[must_use]
     pub fn transmittance_at(&self, t_m: f64) -> DVec3 {
+        self.at(t_m).1
+    }
+
+    /// In-scatter and transmittance to distance `t_m`, interpolated between the checkpoints.
+    fn at(&self, t_m: f64) -> (DVec3, DVec3) {
         let k = self.t_m.partition_point(|&t| t <= t_m);
         if k == 0 {
-            self.transmittance[0]
+            (self.inscatter[0], self.transmittance[0])
         } else if k == self.t_m.len() {
-            self.transmittance[k - 1]
+            (self.inscatter[k - 1], self.transmittance[k - 1])
         } else {
             let w = (t_m - self.t_m[k - 1]) / (self.t_m[k] - self.t_m[k - 1]);
-            self.transmittance[k - 1].lerp(self.transmittance[k], w)
+            (self.inscatter[k - 1].lerp(self.inscatter[k], w), self.transmittance[k - 1].lerp(self.transmittance[k], w))
         }
     }
 }
