@@ -5,9 +5,9 @@
 //!
 //! The air is a participating medium only along the camera ray and in the sun's path; between
 //! scattering events inside and below the cloud layer it is taken as clear (a few km of air,
-//! against the clouds' extinction of 1/14 m). Along the camera ray, the air's single scattering
-//! of sunlight is shadowed by the clouds (light shafts, [`Environment::air_sun_scattering`] and
-//! the tracer's estimate of what the shadows take out); its higher orders are the clear sky's.
+//! against the clouds' extinction of 1/14 m). Along the camera ray the air's in-scatter is the
+//! clear sky's ([`AirPath`]); the tracer's `AirLight::Clouds` corrects it below the clouds' top
+//! with their shadows and their light, from the air's coefficients at a point ([`AirPoint`]).
 
 use cumulus_core::Scene;
 use cumulus_core::atmosphere::{AtmosphereModel, mie_phase, rayleigh_phase};
@@ -241,7 +241,7 @@ impl Environment {
         }
     }
 
-    /// The air at `x` as a scatterer toward a camera looking along `dir`; `None` without air.
+    /// The air at `x` as a scatterer; `None` without air.
     #[must_use]
     pub fn air_at(&self, x: Vec3) -> Option<AirPoint<'_>> {
         let air = self.air.as_ref()?;
