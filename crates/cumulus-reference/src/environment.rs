@@ -258,15 +258,8 @@ impl Environment {
         let air = self.air.as_ref()?;
         let o = eye.as_dvec3() + DVec3::new(0.0, self.planet_radius_m, 0.0);
         let d = dir.as_dvec3();
-        let radius = self.planet_radius_m + air.cloud_top_m;
-        let b = o.dot(d);
-        let c = (o.length() - radius) * (o.length() + radius);
-        let disc = b * b - c;
-        if disc <= 0.0 {
-            return None;
-        }
-        let root = disc.sqrt();
-        let (t0, t1) = ((-b - root).max(0.0), (-b + root).min(end_m).min(AIR_MAX_KM * 1000.0));
+        let (t0, t1) = ray_sphere(o, d, self.planet_radius_m + air.cloud_top_m)?;
+        let (t0, t1) = (t0.max(0.0), t1.min(end_m).min(AIR_MAX_KM * 1000.0));
         (t1 > t0).then_some((t0, t1))
     }
 
@@ -296,15 +289,8 @@ impl Environment {
         self.ground_albedo?;
         let o = origin.as_dvec3() + DVec3::new(0.0, self.planet_radius_m, 0.0);
         let d = dir.as_dvec3();
-        let b = o.dot(d);
-        // |o|² − R², computed as (|o| − R)(|o| + R) to keep the height's precision.
-        let c = (o.length() - self.planet_radius_m) * (o.length() + self.planet_radius_m);
-        let disc = b * b - c;
-        if disc < 0.0 || b > 0.0 && c > 0.0 {
-            return None;
-        }
-        let root = disc.sqrt();
-        let t = if c > 0.0 { c / (-b + root) } else { -b + root };
+        let (t0, t1) = ray_sphere(o, d, self.planet_radius_m)?;
+        let t = if t0 > 0.0 { t0 } else { t1 };
         (t > 0.0).then_some(t)
     }
 
@@ -380,5 +366,70 @@ impl Environment {
             }
             None => self.sky(self.altitude(eye), dir),
         }
+    }
+}
+
+/// Where the line `o + t d` (unit `d`, `o` relative to the sphere's centre) crosses the sphere of
+/// `radius`: the distances `(near, far)`, negative behind `o`, or `None` when it misses. Both
+/// roots of `t² + 2bt + c = 0` without cancellation: `c = |o|² − R²` as `(|o| − R)(|o| + R)`
+/// keeps the height's precision a few metres above a 6,360 km sphere, and the smaller root in
+/// magnitude comes from `c / q` (the product of the roots), not from a difference of near-equal
+/// terms.
+fn ray_sphere(o: DVec3, d: DVec3, radius: f64) -> Option<(f64, f64)> {
+    let b = o.dot(d);
+    let c = (o.length() - radius) * (o.length() + radius);
+    let disc = b * b - c;
+    if disc < 0.0 {
+        return None;
+    }
+    let root = disc.sqrt();
+    if b > 0.0 {
+        let near = -b - root;
+        Some((near, c / near))
+    } else {
+        let far = -b + root;
+        Some((if far > 0.0 { c / far } else { 0.0 }, far))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const R: f64 = 6_360_000.0;
+
+    #[test]
+    fn a_ray_down_from_a_few_metres_meets_the_ground_at_that_height() {
+        let o = DVec3::new(0.0, R + 3.0, 0.0);
+        let (near, far) = ray_sphere(o, DVec3::NEG_Y, R).unwrap();
+        assert!((near - 3.0).abs() < 1e-6, "near {near}");
+        assert!((far - (2.0 * R + 3.0)).abs() < 1e-3, "far {far}");
+        // Looking up, both crossings lie behind the eye.
+        let (near, far) = ray_sphere(o, DVec3::Y, R).unwrap();
+        assert!(near < 0.0 && far < 0.0 && (far + 3.0).abs() < 1e-6, "{near} {far}");
+    }
+
+    #[test]
+    fn from_inside_the_sphere_the_far_crossing_is_ahead_and_the_near_behind() {
+        let o = DVec3::new(0.0, R - 1_000.0, 0.0);
+        for d in [DVec3::Y, DVec3::NEG_Y, DVec3::X, DVec3::new(0.6, 0.8, 0.0)] {
+            let (near, far) = ray_sphere(o, d, R).unwrap();
+            assert!(near < 0.0 && far > 0.0, "{d}: {near} {far}");
+            for t in [near, far] {
+                assert!(((o + t * d).length() - R).abs() < 1e-3, "{d}: {t}");
+            }
+        }
+        let (_, far) = ray_sphere(o, DVec3::Y, R).unwrap();
+        assert!((far - 1_000.0).abs() < 1e-6, "far {far}");
+    }
+
+    #[test]
+    fn a_ray_that_passes_above_the_sphere_misses_it() {
+        let o = DVec3::new(0.0, R + 100.0, 0.0);
+        assert_eq!(ray_sphere(o, DVec3::X, R), None);
+        // Slightly downward, it grazes the sphere twice, both crossings ahead.
+        let d = DVec3::new(1.0, -0.01, 0.0).normalize();
+        let (near, far) = ray_sphere(o, d, R).unwrap();
+        assert!(0.0 < near && near < far, "{near} {far}");
     }
 }
