@@ -166,8 +166,9 @@ enum Command {
         /// Samples per pixel per progressive pass; the EXR is rewritten after each (default spp/8).
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
         pass_spp: Option<u32>,
-        /// The air along camera rays: `clear`, the clear sky's in-scatter; `clouds`, below the
-        /// clouds' top their shadows and their light traced (light shafts; about 1.5x slower).
+        /// The air along camera rays: `clear`, the clear sky's in-scatter; `shadowed`, below the
+        /// clouds' top less the single scattering their shadows take out (light shafts);
+        /// `clouds`, their shadows and their light traced there (about 1.5x slower, and noisier).
         #[arg(long, value_enum, default_value_t = reference::Air::Clear)]
         air: reference::Air,
     },

@@ -24,6 +24,8 @@ pub struct Sampling {
 pub enum Air {
     /// The clear sky's in-scatter.
     Clear,
+    /// Below the clouds' top, the clear sky's less the single scattering their shadows take out.
+    Shadowed,
     /// Below the clouds' top, their shadows and their light, traced.
     Clouds,
 }
@@ -32,6 +34,7 @@ impl From<Air> for AirLight {
     fn from(air: Air) -> Self {
         match air {
             Air::Clear => AirLight::Clear,
+            Air::Shadowed => AirLight::Shadowed,
             Air::Clouds => AirLight::Clouds,
         }
     }

@@ -98,6 +98,11 @@ pub enum AirLight {
     /// The clear sky's in-scatter (single scattering of unshadowed sunlight and the sky's `Ψ_ms`),
     /// as the atmosphere model gives it without clouds.
     Clear,
+    /// Below the clouds' top, the clear sky's in-scatter less the single scattering of the
+    /// sunlight the clouds' shadows take out of it (light shafts); its higher orders stay the
+    /// clear sky's `Ψ_ms`. What the renderer's light shafts model; it converges as fast as the
+    /// clear air, where `Clouds` needs many more samples.
+    Shadowed,
     /// Below the clouds' top, the sunlight the clouds leave (their shadows: light shafts) and
     /// the in-scatter of the light that is there (the clouds', the ground's, the sky's through
     /// the gaps), traced: see `Frame::air_correction`. Above it, the clear sky's.
@@ -234,7 +239,8 @@ impl Frame {
     /// transmittance toward a point of the sun disk by ratio tracking, and one path traced from
     /// a direction drawn half uniformly, half from a Henyey-Greenstein lobe about the view
     /// direction (the Mie forward peak), weighted by the air's phase functions over that
-    /// mixture. Above the top the air stays clear.
+    /// mixture. Above the top the air stays clear. With [`AirLight::Shadowed`], the shadowed
+    /// single scattering alone.
     fn air_correction(&self, eye: Vec3, dir: Vec3, end_m: Option<f64>, air: &AirPath, rng: &mut Pcg32) -> DVec3 {
         let env = &self.environment;
         let Some((t0, t1)) = env.shadowable_span(eye, dir, end_m.unwrap_or(f64::INFINITY)) else {
@@ -243,12 +249,16 @@ impl Frame {
         let t = t0 + (t1 - t0) * rng.next_f64();
         let x = (eye.as_dvec3() + dir.as_dvec3() * t).as_vec3();
         let Some(point) = env.air_at(x) else { return DVec3::ZERO };
-        let mut change = -point.multiple_scattering();
+        let mut change = DVec3::ZERO;
         let sun = point.sun_scattering(dir);
         if sun != DVec3::ZERO {
             let toward = sample_sun_disk(env.toward_sun, rng);
             change -= sun * (1.0 - self.sun_transmittance(x, toward, rng));
         }
+        if self.air_light != AirLight::Clouds {
+            return air.transmittance_at(t) * change * (t1 - t0);
+        }
+        change -= point.multiple_scattering();
         let lobe = PhaseFunction::henyey_greenstein(AIR_LOBE_G);
         let from = if rng.next_f64() < 0.5 {
             around(dir, 2.0 * rng.next_f64() - 1.0, 2.0 * PI * rng.next_f64())
@@ -436,7 +446,7 @@ impl<'a> Render<'a> {
                         };
                         sums[x] += match frame.air_light {
                             AirLight::Clear => seen,
-                            AirLight::Clouds => {
+                            AirLight::Shadowed | AirLight::Clouds => {
                                 seen + frame.air_correction(cam.eye, dir, sample.first_event_m, &pixel.air, &mut rng)
                             }
                         };
