@@ -21,4 +21,4 @@ pub use cumulus_core;
 pub use embed::{CallerDepth, DepthProjection, FrameTarget};
 pub use error::{Error, Result};
 pub use lut::{LutEvent, LutStore};
-pub use renderer::{Image, LightMap, Renderer, SegmentCounts, TileLists, render_image};
+pub use renderer::{Image, LightMap, Renderer, SegmentCounts, TileLists, render_image, render_image_with};

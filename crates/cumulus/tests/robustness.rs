@@ -165,8 +165,17 @@ struct Counts {
 /// pixels, pixels black with occlusion that are not black without it, black sunlit ground
 /// (sun above the horizon), and, in daylight from within the lower atmosphere (where every
 /// view ray ends on lit sky, ground or cloud), any black pixel.
+/// The grid's two renderers, one for the frames with occlusion and one for those without, each
+/// kept from scene to scene as the viewer keeps its one (pipelines built once: a fresh renderer
+/// per frame made the grid several minutes long on the software GPU).
+struct GridRenderers {
+    shaded: cumulus::Renderer,
+    plain: cumulus::Renderer,
+}
+
 fn grid_case(
     ctx: &cumulus::gpu::GpuContext,
+    renderers: &mut GridRenderers,
     overrides: &[String],
     size: [u32; 2],
     sun_deg: f32,
@@ -178,8 +187,8 @@ fn grid_case(
     unshadowed.push("render.occlusion=\"none\"");
     let (shaded_scene, plain_scene) = (scene(&overrides), scene(&unshadowed));
     let (shaded, plain) = match (
-        cumulus::render_image(ctx, &shaded_scene, size, &mut common::luts()),
-        cumulus::render_image(ctx, &plain_scene, size, &mut common::luts()),
+        cumulus::render_image_with(&mut renderers.shaded, ctx, &shaded_scene, size, &mut common::luts()),
+        cumulus::render_image_with(&mut renderers.plain, ctx, &plain_scene, size, &mut common::luts()),
     ) {
         (Ok(a), Ok(b)) => (a, b),
         (a, b) => {
@@ -262,8 +271,10 @@ fn extreme_scenes_grid() {
     }
     let size = [32, 18];
     let mut counts = Counts::default();
+    let mut renderers =
+        GridRenderers { shaded: cumulus::Renderer::new(&ctx.device), plain: cumulus::Renderer::new(&ctx.device) };
     for (i, case) in cases.iter().enumerate() {
-        grid_case(&ctx, &case.overrides(), size, case.sun_deg, case.altitude_m, &mut counts);
+        grid_case(&ctx, &mut renderers, &case.overrides(), size, case.sun_deg, case.altitude_m, &mut counts);
         if (i + 1) % 20 == 0 {
             eprintln!("{} of {} scenes: {counts:?}", i + 1, cases.len());
         }
@@ -277,17 +288,17 @@ fn extreme_scenes_grid() {
     let mut dense: Vec<String> = base.overrides();
     dense.extend(lattices.iter().map(|s| s.to_string()));
     dense.push("clouds.coverage=1".to_owned());
-    grid_case(&ctx, &dense, size, base.sun_deg, base.altitude_m, &mut counts);
+    grid_case(&ctx, &mut renderers, &dense, size, base.sun_deg, base.altitude_m, &mut counts);
     let smallest: Vec<String> = ["clouds.rings=1", "clouds.cells_per_ring=8", "clouds.layers=1"]
         .iter()
         .map(|s| s.to_string())
         .chain(base.overrides())
         .collect();
-    grid_case(&ctx, &smallest, size, base.sun_deg, base.altitude_m, &mut counts);
+    grid_case(&ctx, &mut renderers, &smallest, size, base.sun_deg, base.altitude_m, &mut counts);
     // Sizes from one pixel to the device's limit (one row of it).
     let limit = ctx.device.limits().max_texture_dimension_2d;
     for size in [[1, 1], [7, 3], [17, 17], [1, 33], [limit, 1]] {
-        grid_case(&ctx, &base.overrides(), size, base.sun_deg, base.altitude_m, &mut counts);
+        grid_case(&ctx, &mut renderers, &base.overrides(), size, base.sun_deg, base.altitude_m, &mut counts);
     }
     // One pixel past it is refused with an error naming the limit, never a panic.
     let past = cumulus::render_image(&ctx, &scene(&[]), [limit + 1, 1], &mut common::luts());

@@ -27,7 +27,7 @@ mod targets;
 
 pub use inspect::{LightMap, SegmentCounts, TileLists};
 pub use key_counts::Needed as TileKeys;
-pub use still::{Image, render_image};
+pub use still::{Image, render_image, render_image_with};
 
 use crate::atmosphere::{Atmosphere, AtmosphereUniform, FrameUniform};
 use crate::compose::ComposePass;

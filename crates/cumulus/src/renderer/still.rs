@@ -15,7 +15,18 @@ pub struct Image {
 
 /// Renders one exact still of `scene` at `size` (particle LUTs from `luts`) and reads it back.
 pub fn render_image(ctx: &GpuContext, scene: &Scene, size: [u32; 2], luts: &mut LutStore) -> Result<Image> {
-    let mut renderer = Renderer::new(&ctx.device);
+    render_image_with(&mut Renderer::new(&ctx.device), ctx, scene, size, luts)
+}
+
+/// [`render_image`] with a renderer kept between stills: its pipelines are built once (most of
+/// a small still's time on a software GPU), and what the scene does not change is reused.
+pub fn render_image_with(
+    renderer: &mut Renderer,
+    ctx: &GpuContext,
+    scene: &Scene,
+    size: [u32; 2],
+    luts: &mut LutStore,
+) -> Result<Image> {
     renderer.set_hdr_output(true);
     renderer.prepare(&ctx.device, &ctx.queue, scene, size, luts)?;
     renderer.render_still(&ctx.device, &ctx.queue, &mut Timer::disabled())?;
