@@ -161,18 +161,20 @@ struct Counts {
     errors: usize,
 }
 
+/// The grid's two renderers, one for the frames with occlusion and one for those without, each
+/// kept from scene to scene as the viewer keeps its one (pipelines built once: a fresh renderer
+/// per frame made the grid several minutes long on the software GPU), and the LUT store they
+/// share (read from the cache once, not once a frame).
+struct GridRenderers {
+    shaded: cumulus::Renderer,
+    plain: cumulus::Renderer,
+    luts: cumulus::LutStore,
+}
+
 /// Renders one case with occlusion and without, adding what is wrong to `counts`: NaN or Inf
 /// pixels, pixels black with occlusion that are not black without it, black sunlit ground
 /// (sun above the horizon), and, in daylight from within the lower atmosphere (where every
 /// view ray ends on lit sky, ground or cloud), any black pixel.
-/// The grid's two renderers, one for the frames with occlusion and one for those without, each
-/// kept from scene to scene as the viewer keeps its one (pipelines built once: a fresh renderer
-/// per frame made the grid several minutes long on the software GPU).
-struct GridRenderers {
-    shaded: cumulus::Renderer,
-    plain: cumulus::Renderer,
-}
-
 fn grid_case(
     ctx: &cumulus::gpu::GpuContext,
     renderers: &mut GridRenderers,
@@ -187,8 +189,8 @@ fn grid_case(
     unshadowed.push("render.occlusion=\"none\"");
     let (shaded_scene, plain_scene) = (scene(&overrides), scene(&unshadowed));
     let (shaded, plain) = match (
-        cumulus::render_image_with(&mut renderers.shaded, ctx, &shaded_scene, size, &mut common::luts()),
-        cumulus::render_image_with(&mut renderers.plain, ctx, &plain_scene, size, &mut common::luts()),
+        cumulus::render_image_with(&mut renderers.shaded, ctx, &shaded_scene, size, &mut renderers.luts),
+        cumulus::render_image_with(&mut renderers.plain, ctx, &plain_scene, size, &mut renderers.luts),
     ) {
         (Ok(a), Ok(b)) => (a, b),
         (a, b) => {
@@ -271,8 +273,11 @@ fn extreme_scenes_grid() {
     }
     let size = [32, 18];
     let mut counts = Counts::default();
-    let mut renderers =
-        GridRenderers { shaded: cumulus::Renderer::new(&ctx.device), plain: cumulus::Renderer::new(&ctx.device) };
+    let mut renderers = GridRenderers {
+        shaded: cumulus::Renderer::new(&ctx.device),
+        plain: cumulus::Renderer::new(&ctx.device),
+        luts: common::luts(),
+    };
     for (i, case) in cases.iter().enumerate() {
         grid_case(&ctx, &mut renderers, &case.overrides(), size, case.sun_deg, case.altitude_m, &mut counts);
         if (i + 1) % 20 == 0 {
