@@ -112,21 +112,27 @@ pub fn slab_transmittance(s: f32, mu: f32) -> f32 {
 /// vanish with the sun's.
 pub const MIN_SUN_SINE: f32 = 0.1;
 
-/// The light that reaches a particle through `column` (see the module docs).
+/// The light that reaches a particle through `column` (see the module docs), at `along`: where
+/// in the particle along the sun's ray, from −1 at its side away from the sun to +1 at its
+/// sunward side (0 at its centre). The particle's own depth splits there between the column
+/// above and the column below, so the diffuse light of a stack of particles runs on from one
+/// particle to the next (the top of the lower one sees what the bottom of the upper one sees)
+/// instead of stepping at each particle's outline.
 #[must_use]
-pub fn particle_light(column: Column, params: TransportParams) -> ParticleLight {
+pub fn particle_light(column: Column, params: TransportParams, along: f32) -> ParticleLight {
     let k = 1.0 - params.mean_cosine;
     let beam = (-(1.0 - params.forward_fraction) * column.above).exp();
-    // The near column, scaled, measured to the particle's centre; farther cloud toward the sun
+    // The near column, scaled, measured to the point `along`; farther cloud toward the sun
     // screens it, and what that lets through (direct or diffuse) lights it.
-    let half = 0.5 * k * column.own;
+    let own_above = 0.5 * k * column.own * (1.0 - along);
+    let own_below = 0.5 * k * column.own * (1.0 + along);
     let incident = slab_transmittance(k * (column.above - column.above_near).max(0.0), 1.0);
-    let (s_above, s_below) = (k * column.above_near + half, k * column.below_near + half);
-    let own = slab_mean_radiance(half, half);
+    let (s_above, s_below) = (k * column.above_near + own_above, k * column.below_near + own_below);
+    let own = slab_mean_radiance(own_above, own_below);
     let sun_diffuse = (incident * slab_mean_radiance(s_above, s_below) - beam * own).max(0.0) / std::f32::consts::PI;
     // The same column turned vertical, for the sky above and the ground below.
     let mu = params.sun_sine.max(MIN_SUN_SINE);
-    let (up, down) = (k * column.above_near * mu + half, k * column.below_near * mu + half);
+    let (up, down) = (k * column.above_near * mu + own_above, k * column.below_near * mu + own_below);
     let sky = slab_mean_radiance(up, down) / std::f32::consts::PI;
     let ground = slab_mean_radiance(down, up) / std::f32::consts::PI;
     ParticleLight { beam, sun_diffuse, sky, ground }
@@ -156,23 +162,25 @@ mod tests {
     #[test]
     fn an_isolated_particle_is_its_luts() {
         for own in [0.0, 1.0, 10.0, 100.0] {
-            let light = particle_light(Column::alone(own), TransportParams::new(G, 0.6));
-            assert_eq!(light.beam, 1.0);
-            assert!(light.sun_diffuse.abs() < 1e-6, "own {own}: {light:?}");
+            for along in [-1.0, -0.3, 0.0, 0.5, 1.0] {
+                let light = particle_light(Column::alone(own), TransportParams::new(G, 0.6), along);
+                assert_eq!(light.beam, 1.0);
+                assert!(light.sun_diffuse.abs() < 1e-6, "own {own} at {along}: {light:?}");
+            }
         }
     }
 
     #[test]
     fn cloud_below_brightens_and_cloud_above_darkens() {
         let p = TransportParams::new(G, 0.6);
-        let alone = particle_light(Column::alone(5.0), p);
-        let on_top = particle_light(Column { below_near: 50.0, ..Column::alone(5.0) }, p);
-        let under = particle_light(Column { above: 50.0, above_near: 50.0, ..Column::alone(5.0) }, p);
+        let alone = particle_light(Column::alone(5.0), p, 0.0);
+        let on_top = particle_light(Column { below_near: 50.0, ..Column::alone(5.0) }, p, 0.0);
+        let under = particle_light(Column { above: 50.0, above_near: 50.0, ..Column::alone(5.0) }, p, 0.0);
         assert!(on_top.sun_diffuse > 0.1 / std::f32::consts::PI, "{on_top:?}");
         assert!(on_top.sky > alone.sky && under.sky < alone.sky);
         assert!(under.beam < 1e-5 && under.sun_diffuse < on_top.sun_diffuse);
         // Deep under a thick cloud the diffuse light is the transmitted radiance, ~1/S.
-        let deep = particle_light(Column { above: 500.0, above_near: 500.0, ..Column::alone(5.0) }, p);
+        let deep = particle_light(Column { above: 500.0, above_near: 500.0, ..Column::alone(5.0) }, p, 0.0);
         let s = (1.0 - G) * 505.0;
         assert!(
             (deep.sun_diffuse * std::f32::consts::PI * (s + 4.0 / 3.0) - (2.0 / 3.0 + 0.375)).abs() < 0.05,
@@ -180,8 +188,35 @@ mod tests {
         );
         // The same cloud far toward the sun only screens the particle: its diffuse transmittance
         // lights the particle's own (empty) surroundings, and the sky above it stays open.
-        let screened = particle_light(Column { above: 500.0, ..Column::alone(5.0) }, p);
+        let screened = particle_light(Column { above: 500.0, ..Column::alone(5.0) }, p, 0.0);
         assert!(screened.sun_diffuse < 0.05 && screened.sky > under.sky, "{screened:?}");
+    }
+
+    #[test]
+    fn a_stack_of_two_particles_meets_in_the_same_light() {
+        // The sun straight up; the upper particle's side away from the sun touches the lower
+        // one's sunward side: both points have the same cloud above and below them.
+        let p = TransportParams::new(G, 1.0);
+        let (upper_own, lower_own) = (6.0, 10.0);
+        let upper = Column { below_near: lower_own, ..Column::alone(upper_own) };
+        let lower = Column { above: upper_own, above_near: upper_own, ..Column::alone(lower_own) };
+        let (k, pi) = (1.0 - G, std::f32::consts::PI);
+        // The light at each point with the particle's own scattering of its beam added back: the
+        // whole slab's mean radiance there.
+        let total = |light: ParticleLight, own_above: f32, own_below: f32| {
+            light.sun_diffuse * pi + light.beam * slab_mean_radiance(k * own_above, k * own_below)
+        };
+        let top = particle_light(upper, p, -1.0);
+        let bottom = particle_light(lower, p, 1.0);
+        let (a, b) = (total(top, upper_own, 0.0), total(bottom, 0.0, lower_own));
+        let slab = slab_mean_radiance(k * upper_own, k * lower_own);
+        assert!((a - slab).abs() < 1e-5, "upper particle's far side {a}, slab {slab}");
+        assert!((b - slab).abs() < 1e-5, "lower particle's sunward side {b}, slab {slab}");
+        assert!((top.sky - bottom.sky).abs() < 1e-6 && (top.ground - bottom.ground).abs() < 1e-6);
+        // Through one particle the diffuse light falls from its sunward side to its far side.
+        let column = Column { above: 20.0, above_near: 20.0, below_near: 30.0, own: 8.0 };
+        let (sunward, far) = (particle_light(column, p, 1.0), particle_light(column, p, -1.0));
+        assert!(sunward.sun_diffuse > far.sun_diffuse && sunward.sky > far.sky && sunward.ground < far.ground);
     }
 
     #[test]

@@ -33,19 +33,23 @@ fn slab_transmittance(s: f32, mu_in: f32) -> f32 {
 // `above`: other particles' optical depth toward the sun; `near`: the same toward and away from
 // the sun weighted by nearness (the cloud the particle exchanges diffused light with); `own`:
 // the particle's optical diameter; g: the phase function's mean cosine; f: its forward-peak
-// fraction; sun_sine: the sun's elevation sine at the particle.
-fn particle_light(above: f32, near: vec2f, own: f32, g: f32, f: f32, sun_sine: f32) -> ParticleLight {
+// fraction; sun_sine: the sun's elevation sine at the particle; `along`: where in the particle,
+// from -1 at the side away from the sun to +1 at its sunward side (its own depth splits there
+// between above and below, so the diffuse light of a stack of particles runs on from one to the
+// next instead of stepping at each particle's outline).
+fn particle_light(above: f32, near: vec2f, own: f32, g: f32, f: f32, sun_sine: f32, along: f32) -> ParticleLight {
     let k = 1.0 - g;
     let beam = exp(-(1.0 - f) * above);
-    let half = 0.5 * k * own;
+    let own_above = 0.5 * k * own * (1.0 - along);
+    let own_below = 0.5 * k * own * (1.0 + along);
     // Farther cloud toward the sun screens the near cloud: what it lets through, direct or
     // diffuse, lights it.
     let incident = slab_transmittance(k * max(above - near.x, 0.0), 1.0);
-    let self_radiance = slab_mean_radiance(half, half);
-    let sun_diffuse = max(incident * slab_mean_radiance(k * near.x + half, k * near.y + half) - beam * self_radiance, 0.0) * INV_PI;
+    let self_radiance = slab_mean_radiance(own_above, own_below);
+    let sun_diffuse = max(incident * slab_mean_radiance(k * near.x + own_above, k * near.y + own_below) - beam * self_radiance, 0.0) * INV_PI;
     let mu = max(sun_sine, MIN_SUN_SINE);
-    let up = k * near.x * mu + half;
-    let down = k * near.y * mu + half;
+    let up = k * near.x * mu + own_above;
+    let down = k * near.y * mu + own_below;
     return ParticleLight(beam, sun_diffuse, slab_mean_radiance(up, down) * INV_PI, slab_mean_radiance(down, up) * INV_PI);
 }
 

@@ -35,12 +35,29 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let own = 2.0 * tau_radius;
     let above = p.sun_optical_depth.x;
     let near = unpack2x16float(bitcast<u32>(p.sun_optical_depth.y));
-    let light = particle_light(above, near, own, luts.mean_cosine, luts.forward_fraction, sun_sine);
+    let g = luts.mean_cosine;
+    let f = luts.forward_fraction;
+    // The light at the particle's sunward side and at its far side: the tile pass runs the
+    // diffuse part linearly between them (particle_light is linear in `along` where the sun's
+    // diffuse part is positive), so that it runs on from one particle of a stack to the next.
+    let sunward = particle_light(above, near, own, g, f, sun_sine, 1.0);
+    let far = particle_light(above, near, own, g, f, sun_sine, -1.0);
     let sun = sun_illuminance_at(km);
     let sky = sky_ambient_at(km);
     // The ground under the particle, lit through the whole column, reflects light up.
-    let ground_e = ground_irradiance(above + own + near.y, luts.mean_cosine, sun_sine);
+    let ground_e = ground_irradiance(above + own + near.y, g, sun_sine);
     let ground_exitance = atmosphere.ground_albedo.xyz * (sun * ground_e.x + sky * ground_e.y);
-    let diffuse = sun * light.sun_diffuse + sky * light.sky + ground_exitance * light.ground;
-    shading[i] = ParticleShading(sun * light.beam, tau_radius, diffuse, 0.0);
+    let diffuse_sunward = sun * sunward.sun_diffuse + sky * sunward.sky + ground_exitance * sunward.ground;
+    let diffuse_far = sun * far.sun_diffuse + sky * far.sky + ground_exitance * far.ground;
+    // Per metre toward the sun from the centre, over the particle's reach along the sun's ray.
+    let reach = length(p.semi_axes * quat_rotate(quat_conjugate(p.rotation), toward_sun));
+    let change = (diffuse_sunward - diffuse_far) / (2.0 * max(reach, 1e-3));
+    // Halves: kept below the largest (a sun far brighter than Earth's could pass it).
+    let diffuse = min(0.5 * (diffuse_sunward + diffuse_far), vec3f(65504.0));
+    shading[i] = ParticleShading(
+        sun * sunward.beam,
+        tau_radius,
+        vec3u(pack2x16float(diffuse.rg), pack2x16float(vec2f(diffuse.b, change.r)), pack2x16float(change.gb)),
+        0u,
+    );
 }

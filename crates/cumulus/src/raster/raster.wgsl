@@ -196,7 +196,11 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
                 // along this chord, that is the source radiance the noisy chord's opacity then
                 // scales (so thin, low-density rims do not glow).
                 let opacity_h = max(1.0 - exp(-density * luts.mean_fill * (t1 - t0)), 1e-6);
-                let source = lit / opacity_h + chunk[k].light.diffuse;
+                // The diffuse light where this pixel sees the particle (within the first unit
+                // of optical depth along its chord), not one value for the whole particle.
+                let seen = t0 + 0.5 * min(t1 - t0, 1.0 / max(density * luts.mean_fill, 1e-9));
+                let diffuse = diffuse_at(chunk[k].light, q.center, toward_sun, raster.eye + dir * seen);
+                let source = lit / opacity_h + diffuse;
                 add_segment(&px, raster.pending, t0, t1, tau / (t1 - t0), source);
                 if px.transmittance < MIN_T {
                     done = true;

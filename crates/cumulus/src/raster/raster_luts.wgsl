@@ -25,8 +25,18 @@ struct ParticleShading {
     sun: vec3f,
     // Optical radius of its homogeneous stand-in (the scattering LUTs' thickness axis).
     tau_radius: f32,
-    // Diffuse radiance at the particle from other particles, the sky and the ground: an
-    // isotropic source (field::transport).
-    diffuse: vec3f,
-    _pad: f32,
+    // Diffuse radiance from other particles, the sky and the ground (an isotropic source,
+    // field::transport) at the particle's centre, and how it changes per metre toward the sun,
+    // as six f16: centre r, g | centre b, change r | change g, b (diffuse_at).
+    diffuse: vec3u,
+    _pad: u32,
+}
+
+// The diffuse radiance of the particle centred at `center`, shaded as `light`, at world point
+// `at` inside it: linear along the sun's ray through it, never negative.
+fn diffuse_at(light: ParticleShading, center: vec3f, toward_sun: vec3f, at: vec3f) -> vec3f {
+    let a = unpack2x16float(light.diffuse.x);
+    let b = unpack2x16float(light.diffuse.y);
+    let c = unpack2x16float(light.diffuse.z);
+    return max(vec3f(a, b.x) + vec3f(b.y, c) * dot(at - center, toward_sun), vec3f(0.0));
 }
