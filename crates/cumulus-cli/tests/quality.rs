@@ -62,61 +62,62 @@ struct Bounds {
 /// (before, the compose pass added it per pixel at the nearest of four texels' depths: sunset
 /// mean 0.865, median 0.918, FLIP 0.422) and the ground's diffused sunlight from the cloud bases
 /// over its sky (before, along the sun's ray into the shadows: ground 1.245, 0.996, 0.954,
-/// 1.039, 0.954 in the table's order; docs/lighting.md) and the diffuse light running along the
+/// 1.039, 0.954 in the table's order; docs/lighting.md), the diffuse light running along the
 /// sun's ray through each particle (before, one value per particle: default block relMSE 0.040,
-/// sunset 0.134, overcast 0.135, flythrough 0.082, above 0.074; docs/lighting.md). The errors'
-/// bounds are the measured values plus about 10 % for other drivers; the ratios' ranges about
-/// ±8 % around what was measured:
+/// sunset 0.134, overcast 0.135, flythrough 0.082, above 0.074) and the sunlight entering the
+/// column as a beam (before, as diffuse light: 0.039, 0.122, 0.106, 0.085, 0.076;
+/// docs/lighting.md). The errors' bounds are the measured values plus about 10 % for other
+/// drivers; the ratios' ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.303 | 0.278 | 0.039 | 0.915 | 1.079 | 0.988 | 0.810 |
-/// | sunset | 0.353 | 0.395 | 0.122 | 0.860 | 0.945 | 1.013 | 1.060 |
-/// | overcast | 1.197 | 0.374 | 0.106 | 0.909 | 1.261 | 0.964 | 0.865 |
-/// | flythrough | 0.496 | 0.340 | 0.085 | 0.842 | 1.063 | 0.978 | 0.912 |
-/// | above | 0.505 | 0.298 | 0.076 | 0.909 | 1.110 | 1.028 | 0.912 |
+/// | default | 0.264 | 0.278 | 0.042 | 0.874 | 1.034 | 1.012 | 0.810 |
+/// | sunset | 0.346 | 0.394 | 0.120 | 0.856 | 0.945 | 1.019 | 1.060 |
+/// | overcast | 0.987 | 0.369 | 0.099 | 0.842 | 1.149 | 0.984 | 0.865 |
+/// | flythrough | 0.376 | 0.322 | 0.067 | 0.800 | 0.977 | 0.990 | 0.908 |
+/// | above | 0.411 | 0.303 | 0.067 | 0.863 | 1.040 | 1.045 | 0.910 |
 ///
 /// Per-pixel relMSE is mostly the references' own noise (rare sun paths at 128 spp), hence the
 /// block figure beside it.
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.34, 0.31, 0.045],
-        mean: [0.84, 0.99],
-        median: [0.99, 1.17],
-        blue_red: [0.91, 1.07],
+        max_error: [0.30, 0.31, 0.047],
+        mean: [0.80, 0.95],
+        median: [0.95, 1.12],
+        blue_red: [0.93, 1.09],
         ground: Some([0.75, 0.87]),
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.39, 0.44, 0.135],
+        max_error: [0.39, 0.44, 0.133],
         mean: [0.79, 0.93],
         median: [0.87, 1.02],
-        blue_red: [0.93, 1.09],
+        blue_red: [0.94, 1.10],
         ground: Some([0.98, 1.14]),
     },
     Bounds {
         preset: "overcast",
-        max_error: [1.32, 0.41, 0.12],
-        mean: [0.84, 0.98],
-        median: [1.16, 1.36],
-        blue_red: [0.89, 1.04],
+        max_error: [1.09, 0.41, 0.11],
+        mean: [0.77, 0.91],
+        median: [1.06, 1.24],
+        blue_red: [0.90, 1.06],
         ground: Some([0.80, 0.93]),
     },
     Bounds {
         preset: "flythrough",
-        max_error: [0.55, 0.38, 0.094],
-        mean: [0.78, 0.91],
-        median: [0.98, 1.15],
-        blue_red: [0.90, 1.06],
+        max_error: [0.42, 0.36, 0.075],
+        mean: [0.74, 0.86],
+        median: [0.90, 1.06],
+        blue_red: [0.91, 1.07],
         ground: Some([0.84, 0.98]),
     },
     Bounds {
         preset: "above",
-        max_error: [0.56, 0.33, 0.084],
-        mean: [0.84, 0.98],
-        median: [1.02, 1.20],
-        blue_red: [0.95, 1.11],
+        max_error: [0.46, 0.34, 0.075],
+        mean: [0.79, 0.94],
+        median: [0.96, 1.13],
+        blue_red: [0.96, 1.13],
         ground: Some([0.84, 0.98]),
     },
 ];

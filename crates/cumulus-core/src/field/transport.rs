@@ -20,9 +20,13 @@
 //!   forward-peak fraction `f` of the phase function taken out of the extinction
 //!   (delta-Eddington, `f = g²`): light scattered by a few degrees in the droplets' diffraction
 //!   peak still arrives as sunlight;
-//! - the environment's diffuse radiance at the particle is the slab's `J` at the particle's
-//!   centre less what the particle's own LUT already holds (its own slab `J`, lit by that beam),
-//!   so an isolated particle is exactly the LUTs and nothing is counted twice;
+//! - sunlight enters the column as a beam, so the slab's diffuse `J` is that of a collimated
+//!   beam decaying as `e^{−s}` ([`slab_mean_radiance_collimated`]: half the diffuse-light form's
+//!   at a thick slab's top, 5/4 of it deep inside), and the diffuse-light form for what far
+//!   cloud toward the sun lets through scattered;
+//! - the environment's diffuse radiance at a point of the particle is the slab's `J` there less
+//!   what the particle's own LUT already holds (its own slab `J`, lit by that beam), so an
+//!   isolated particle is exactly the LUTs and nothing is counted twice;
 //! - sky light from above and light reflected by the ground from below diffuse through the same
 //!   column, turned vertical (`τ_v = τ μ₀` for a slab under a sun of elevation sine `μ₀`);
 //! - diffused light is exchanged with *nearby* cloud: the column's depths are weighted by
@@ -99,6 +103,20 @@ pub fn slab_mean_radiance(s_above: f32, s_below: f32) -> f32 {
     (s_below + 2.0 / 3.0) / (s_above + s_below + 4.0 / 3.0)
 }
 
+/// [`slab_mean_radiance`] for a collimated beam of flux `F` along the slab's axis instead of
+/// diffuse light, the beam decaying as `e^{−s}` in the scaled depth (the similarity scaling's
+/// isotropic equivalent): the diffuse part of the mean radiance (the beam itself not counted),
+/// per unit flux, times π. With `I = I₀ + μ I₁`, `dI₁/ds = (3F/4π) e^{−s}`, `dI₀/ds = −I₁` and
+/// Marshak's conditions (no diffuse light entering at the top or the bottom):
+/// `(5 − (5 − e^{−S}) (s_a + 2/3) / (S + 4/3) − 3 e^{−s_a}) / 4`. It is 0 in an empty slab, ½
+/// at the top of a thick one (where the diffuse-light form gives 1: light entering as a beam
+/// has not yet scattered back out), and `5/4` of the diffuse-light form deep inside.
+#[must_use]
+pub fn slab_mean_radiance_collimated(s_above: f32, s_below: f32) -> f32 {
+    let s = s_above + s_below;
+    0.25 * (5.0 - (5.0 - (-s).exp()) * (s_above + 2.0 / 3.0) / (s + 4.0 / 3.0) - 3.0 * (-s_above).exp())
+}
+
 /// Total (direct + diffuse) transmittance of a conservative slab of scaled vertical optical
 /// depth `s` for a collimated beam at incidence cosine `mu` (Eddington):
 /// `((2/3 + μ) + (2/3 − μ) e^{−s/μ}) / (4/3 + s)`; 1 at `s = 0`.
@@ -126,10 +144,16 @@ pub fn particle_light(column: Column, params: TransportParams, along: f32) -> Pa
     // screens it, and what that lets through (direct or diffuse) lights it.
     let own_above = 0.5 * k * column.own * (1.0 - along);
     let own_below = 0.5 * k * column.own * (1.0 + along);
-    let incident = slab_transmittance(k * (column.above - column.above_near).max(0.0), 1.0);
+    let far = k * (column.above - column.above_near).max(0.0);
+    let incident = slab_transmittance(far, 1.0);
+    // Sunlight reaches the near column collimated where the far cloud lets it through
+    // unscattered, diffuse for the rest of what it transmits.
+    let collimated = (-far).exp();
     let (s_above, s_below) = (k * column.above_near + own_above, k * column.below_near + own_below);
-    let own = slab_mean_radiance(own_above, own_below);
-    let sun_diffuse = (incident * slab_mean_radiance(s_above, s_below) - beam * own).max(0.0) / std::f32::consts::PI;
+    let environment = collimated * slab_mean_radiance_collimated(s_above, s_below)
+        + (incident - collimated) * slab_mean_radiance(s_above, s_below);
+    let own = slab_mean_radiance_collimated(own_above, own_below);
+    let sun_diffuse = (environment - beam * own).max(0.0) / std::f32::consts::PI;
     // The same column turned vertical, for the sky above and the ground below.
     let mu = params.sun_sine.max(MIN_SUN_SINE);
     let (up, down) = (k * column.above_near * mu + own_above, k * column.below_near * mu + own_below);
@@ -179,11 +203,12 @@ mod tests {
         assert!(on_top.sun_diffuse > 0.1 / std::f32::consts::PI, "{on_top:?}");
         assert!(on_top.sky > alone.sky && under.sky < alone.sky);
         assert!(under.beam < 1e-5 && under.sun_diffuse < on_top.sun_diffuse);
-        // Deep under a thick cloud the diffuse light is the transmitted radiance, ~1/S.
+        // Deep under a thick cloud the diffuse light is the transmitted radiance, ~1/S: 5/4 of
+        // what diffuse light on the slab's top would leave there.
         let deep = particle_light(Column { above: 500.0, above_near: 500.0, ..Column::alone(5.0) }, p, 0.0);
         let s = (1.0 - G) * 505.0;
         assert!(
-            (deep.sun_diffuse * std::f32::consts::PI * (s + 4.0 / 3.0) - (2.0 / 3.0 + 0.375)).abs() < 0.05,
+            (deep.sun_diffuse * std::f32::consts::PI * (s + 4.0 / 3.0) - 1.25 * (2.0 / 3.0 + 0.375)).abs() < 0.05,
             "{deep:?}"
         );
         // The same cloud far toward the sun only screens the particle: its diffuse transmittance
@@ -204,12 +229,12 @@ mod tests {
         // The light at each point with the particle's own scattering of its beam added back: the
         // whole slab's mean radiance there.
         let total = |light: ParticleLight, own_above: f32, own_below: f32| {
-            light.sun_diffuse * pi + light.beam * slab_mean_radiance(k * own_above, k * own_below)
+            light.sun_diffuse * pi + light.beam * slab_mean_radiance_collimated(k * own_above, k * own_below)
         };
         let top = particle_light(upper, p, -1.0);
         let bottom = particle_light(lower, p, 1.0);
         let (a, b) = (total(top, upper_own, 0.0), total(bottom, 0.0, lower_own));
-        let slab = slab_mean_radiance(k * upper_own, k * lower_own);
+        let slab = slab_mean_radiance_collimated(k * upper_own, k * lower_own);
         assert!((a - slab).abs() < 1e-5, "upper particle's far side {a}, slab {slab}");
         assert!((b - slab).abs() < 1e-5, "lower particle's sunward side {b}, slab {slab}");
         assert!((top.sky - bottom.sky).abs() < 1e-6 && (top.ground - bottom.ground).abs() < 1e-6);
@@ -217,6 +242,33 @@ mod tests {
         let column = Column { above: 20.0, above_near: 20.0, below_near: 30.0, own: 8.0 };
         let (sunward, far) = (particle_light(column, p, 1.0), particle_light(column, p, -1.0));
         assert!(sunward.sun_diffuse > far.sun_diffuse && sunward.sky > far.sky && sunward.ground < far.ground);
+    }
+
+    #[test]
+    fn a_collimated_beam_diffuses_into_the_slab() {
+        // Empty slab: nothing scattered. Thick slab: half the diffuse form at the top, 5/4 of it
+        // deep inside, and no diffuse light entering at the top (Marshak: I0 + 2/3 I1 = 0).
+        assert!(slab_mean_radiance_collimated(0.0, 0.0).abs() < 1e-6);
+        assert!((slab_mean_radiance_collimated(0.0, 1e4) - 0.5).abs() < 1e-3);
+        let (s_a, s_b) = (30.0, 40.0);
+        let ratio = slab_mean_radiance_collimated(s_a, s_b) / slab_mean_radiance(s_a, s_b);
+        assert!((ratio - 1.25).abs() < 1e-3, "{ratio}");
+        // The closed form solves the two-stream equations (dI0/ds = -I1, checked by a central
+        // difference, with dI1/ds = 3 e^-s in I1's form) under both boundary conditions.
+        let s_total = 3.0f32;
+        for s_a in [0.0, 0.5, 1.5, 3.0] {
+            let m = slab_mean_radiance_collimated(s_a, s_total - s_a);
+            // Per unit F/4π: I0 = 5 − C (s + 2/3) − 3 e^-s, I1 = C − 3 e^-s.
+            let c = (5.0 - (-s_total).exp()) / (s_total + 4.0 / 3.0);
+            let i1 = |s: f32| c - 3.0 * (-s).exp();
+            let i0 = |s: f32| 5.0 - c * (s + 2.0 / 3.0) - 3.0 * (-s).exp();
+            assert!((m - 0.25 * i0(s_a)).abs() < 1e-5);
+            assert!((i0(0.0) + 2.0 / 3.0 * i1(0.0)).abs() < 1e-5);
+            assert!((i0(s_total) - 2.0 / 3.0 * i1(s_total)).abs() < 1e-5);
+            let h = 1e-2;
+            let slope = (i0(s_a + h) - i0(s_a - h)) / (2.0 * h);
+            assert!((slope + i1(s_a)).abs() < 1e-2, "dI0/ds {slope}, -I1 {}", -i1(s_a));
+        }
     }
 
     #[test]

@@ -24,6 +24,15 @@ fn slab_mean_radiance(s_above: f32, s_below: f32) -> f32 {
     return (s_below + 2.0 / 3.0) / (s_above + s_below + 4.0 / 3.0);
 }
 
+// The same for a collimated beam along the slab's axis instead of diffuse light, the beam
+// decaying as exp(-s) in the scaled depth: the diffuse part of the mean radiance (the beam not
+// counted), (5 - (5 - e^-S)(s_a + 2/3) / (S + 4/3) - 3 e^-s_a) / 4; 1/2 at the top of a thick
+// slab, where the diffuse-light form gives 1 (transport::slab_mean_radiance_collimated).
+fn slab_mean_radiance_collimated(s_above: f32, s_below: f32) -> f32 {
+    let s = s_above + s_below;
+    return 0.25 * (5.0 - (5.0 - exp(-s)) * (s_above + 2.0 / 3.0) / (s + 4.0 / 3.0) - 3.0 * exp(-s_above));
+}
+
 // Total transmittance of a conservative slab of scaled vertical depth s for a beam at cosine mu.
 fn slab_transmittance(s: f32, mu_in: f32) -> f32 {
     let mu = max(mu_in, 0.02);
@@ -44,9 +53,17 @@ fn particle_light(above: f32, near: vec2f, own: f32, g: f32, f: f32, sun_sine: f
     let own_below = 0.5 * k * own * (1.0 + along);
     // Farther cloud toward the sun screens the near cloud: what it lets through, direct or
     // diffuse, lights it.
-    let incident = slab_transmittance(k * max(above - near.x, 0.0), 1.0);
-    let self_radiance = slab_mean_radiance(own_above, own_below);
-    let sun_diffuse = max(incident * slab_mean_radiance(k * near.x + own_above, k * near.y + own_below) - beam * self_radiance, 0.0) * INV_PI;
+    let far = k * max(above - near.x, 0.0);
+    let incident = slab_transmittance(far, 1.0);
+    // Sunlight reaches the near column collimated where the far cloud lets it through
+    // unscattered, diffuse for the rest of what it transmits.
+    let collimated = exp(-far);
+    let s_above = k * near.x + own_above;
+    let s_below = k * near.y + own_below;
+    let environment = collimated * slab_mean_radiance_collimated(s_above, s_below)
+        + (incident - collimated) * slab_mean_radiance(s_above, s_below);
+    let self_radiance = slab_mean_radiance_collimated(own_above, own_below);
+    let sun_diffuse = max(environment - beam * self_radiance, 0.0) * INV_PI;
     let mu = max(sun_sine, MIN_SUN_SINE);
     let up = k * near.x * mu + own_above;
     let down = k * near.y * mu + own_below;

@@ -38,8 +38,9 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let g = luts.mean_cosine;
     let f = luts.forward_fraction;
     // The light at the particle's sunward side and at its far side: the tile pass runs the
-    // diffuse part linearly between them (particle_light is linear in `along` where the sun's
-    // diffuse part is positive), so that it runs on from one particle of a stack to the next.
+    // diffuse part linearly between them (particle_light is linear in `along` for diffuse light
+    // and close to it for the collimated beam's e^-s over one particle), so that it runs on from
+    // one particle of a stack to the next.
     let sunward = particle_light(above, near, own, g, f, sun_sine, 1.0);
     let far = particle_light(above, near, own, g, f, sun_sine, -1.0);
     let sun = sun_illuminance_at(km);
