@@ -4,6 +4,12 @@
 #import math
 #import field_types
 
+// How far the particle's ellipsoid reaches from its centre along unit direction `dir`: the
+// support function |diag(axes) R^T dir| (also its half-extent along `dir` in an orthographic view).
+fn ellipsoid_reach(p: Particle, dir: vec3f) -> f32 {
+    return length(p.semi_axes * quat_rotate(quat_conjugate(p.rotation), dir));
+}
+
 // Entry and exit distances of origin + t dir (unit dir) through the ellipsoid; x > y if missed.
 fn ray_ellipsoid(p: Particle, origin: vec3f, dir: vec3f) -> vec2f {
     let inverse = quat_conjugate(p.rotation);

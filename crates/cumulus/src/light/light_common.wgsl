@@ -50,10 +50,9 @@ fn light_space(light: LightUniform, p: vec3f) -> vec3f {
 }
 
 // Half-extents of the particle's ellipsoid along the light's x and y axes (exact for an
-// orthographic view: the support function |diag(axes) R^T v|).
+// orthographic view).
 fn light_extent(light: LightUniform, p: Particle) -> vec2f {
-    let inverse = quat_conjugate(p.rotation);
-    return vec2f(length(p.semi_axes * quat_rotate(inverse, light.right)), length(p.semi_axes * quat_rotate(inverse, light.up)));
+    return vec2f(ellipsoid_reach(p, light.right), ellipsoid_reach(p, light.up));
 }
 
 // Tile of light-space point (x, y) in the N x N grid over the bounds.

@@ -32,8 +32,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let bounds = decode_bounds(bounds_raw);
     // Measured where sunlight enters and leaves the particle (field::occlusion::sun_point).
     let me = particles[i];
-    let local = quat_rotate(quat_conjugate(me.rotation), light.toward_sun);
-    let reach = length(me.semi_axes * local) * SUN_POINT_DEPTH;
+    let reach = ellipsoid_reach(me, light.toward_sun) * SUN_POINT_DEPTH;
     let entry = me.center + light.toward_sun * reach;
     let exit = me.center - light.toward_sun * reach;
     let c = light_space(light, entry);

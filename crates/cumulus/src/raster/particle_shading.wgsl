@@ -51,10 +51,10 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let diffuse_sunward = sun * sunward.sun_diffuse + sky * sunward.sky + ground_exitance * sunward.ground;
     let diffuse_far = sun * far.sun_diffuse + sky * far.sky + ground_exitance * far.ground;
     // Per metre toward the sun from the centre, over the particle's reach along the sun's ray.
-    let reach = length(p.semi_axes * quat_rotate(quat_conjugate(p.rotation), toward_sun));
+    let reach = ellipsoid_reach(p, toward_sun);
     let change = (diffuse_sunward - diffuse_far) / (2.0 * max(reach, 1e-3));
     // Halves: kept below the largest (a sun far brighter than Earth's could pass it).
-    let diffuse = min(0.5 * (diffuse_sunward + diffuse_far), vec3f(65504.0));
+    let diffuse = min(0.5 * (diffuse_sunward + diffuse_far), vec3f(MAX_HALF));
     shading[i] = ParticleShading(
         sun * sunward.beam,
         tau_radius,

@@ -58,8 +58,6 @@ const PART: u32 = CHUNK / (GROUP_TILES * GROUP_TILES);
 // Particles whose ray tests are written out in a row (`meets`, eight calls).
 const GROUP: u32 = 8u;
 const MIN_T: f32 = 0.01;
-// The largest finite f16.
-const MAX_HALF: f32 = 65504.0;
 
 // A loaded particle with what every pixel needs of it and is the same for all of them.
 struct Shared {

@@ -19,6 +19,9 @@ struct RasterLuts {
 
 @group(1) @binding(10) var<uniform> luts: RasterLuts;
 
+// The largest finite f16 (the halves of the shading and of the tile pass's targets).
+const MAX_HALF: f32 = 65504.0;
+
 // The light that reaches one particle, the same for every pixel that shades it.
 struct ParticleShading {
     // The sun's beam that reaches the particle (its LUT terms scale it), per channel.
