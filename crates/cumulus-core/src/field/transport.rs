@@ -177,6 +177,16 @@ pub fn ground_irradiance(tau: f32, mean_cosine: f32, sun_sine: f32) -> [f32; 2] 
     [sun, sky]
 }
 
+/// The factor by which light bouncing between the ground and the cloud bases above it raises
+/// the ground's irradiance: the ground (albedo `albedo`) sends up `albedo E`, the clouds above
+/// reflect `reflectance` of that back down (for a conservative slab lit diffusely from below,
+/// one less its diffuse transmittance `1 / (1 + ¾ s)`), and so on: `1 / (1 − albedo ·
+/// reflectance)`, the sum of the bounces.
+#[must_use]
+pub fn ground_bounce(albedo: f32, reflectance: f32) -> f32 {
+    1.0 / (1.0 - (albedo * reflectance).clamp(0.0, 0.99))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -269,6 +279,22 @@ mod tests {
             let slope = (i0(s_a + h) - i0(s_a - h)) / (2.0 * h);
             assert!((slope + i1(s_a)).abs() < 1e-2, "dI0/ds {slope}, -I1 {}", -i1(s_a));
         }
+    }
+
+    #[test]
+    fn light_bounces_between_the_ground_and_the_cloud_bases() {
+        // Clear sky: nothing comes back; black ground: nothing goes up.
+        assert_eq!(ground_bounce(0.3, 0.0), 1.0);
+        assert_eq!(ground_bounce(0.0, 0.9), 1.0);
+        // The closed form is the sum of the bounces.
+        let (a, r) = (0.3f32, 0.8f32);
+        let series: f32 = (0..60).map(|n| (a * r).powi(n)).sum();
+        assert!((ground_bounce(a, r) - series).abs() < 1e-5);
+        // Under a thick cloud layer (scaled depth 15) the reflectance is the slab's, one less its
+        // transmittance 1 / (1 + 11.25): a ground of albedo 0.3 gets 38 % more light.
+        let [_, sky] = ground_irradiance(100.0, G, 1.0);
+        let bounce = ground_bounce(0.3, 1.0 - sky);
+        assert!((bounce - 1.0 / (1.0 - 0.3 * 11.25 / 12.25)).abs() < 1e-4, "{bounce}");
     }
 
     #[test]

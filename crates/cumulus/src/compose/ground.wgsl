@@ -48,17 +48,20 @@ fn toward_ground(origin: vec3<f32>, dir: vec3<f32>) -> vec3<f32> {
 // transmittance of each column, field::transport, the column along the sun turned vertical),
 // so a gap next to a cloud lets its sky through; y, the sunlight the clouds' bases send down
 // diffusely, per unit sun illuminance (each column's diffuse transmittance less its direct
-// beam). A cloud's diffused sunlight leaves its base under the cloud, not along the sun's ray
-// into its shadow: under an isolated cloud high above, the shadow on the ground lies a slant
-// away from the cloud, and the sky overhead is clear.
-fn light_from_clouds(p: vec3<f32>, cos_sun: f32, bounds: LightBounds) -> vec2<f32> {
+// beam); z, the light the clouds' bases reflect back down of what the ground sends up (each
+// column's diffuse reflectance, one less its diffuse transmittance). A cloud's diffused
+// sunlight leaves its base under the cloud, not along the sun's ray into its shadow: under an
+// isolated cloud high above, the shadow on the ground lies a slant away from the cloud, and the
+// sky overhead is clear.
+fn light_from_clouds(p: vec3<f32>, cos_sun: f32, bounds: LightBounds) -> vec3<f32> {
     if light.map_size == 0u {
-        return vec2<f32>(1.0, 0.0);
+        return vec3<f32>(1.0, 0.0, 0.0);
     }
     let h = max(0.5 * (shafts.cloud_base_m + shafts.cloud_top_m) - p.y, 0.0);
     let direct_sun = max(cos_sun, 0.0);
     var sky = 0.0;
     var sun_diffuse = 0.0;
+    var reflected = 0.0;
     for (var i = 0; i < 7; i++) {
         let angle = f32(i) * (2.0 * PI / 6.0);
         let offset = select(vec3<f32>(cos(angle) * h, 0.0, sin(angle) * h), vec3<f32>(0.0), i == 6);
@@ -70,8 +73,9 @@ fn light_from_clouds(p: vec3<f32>, cos_sun: f32, bounds: LightBounds) -> vec2<f3
         let through = ground_irradiance(tau, light.mean_cosine, cos_sun);
         sky += weight * through.y;
         sun_diffuse += weight * max(through.x - exp(-tau) * direct_sun, 0.0);
+        reflected += weight * (1.0 - through.y);
     }
-    return vec2<f32>(sky, sun_diffuse);
+    return vec3<f32>(sky, sun_diffuse, reflected);
 }
 
 @compute @workgroup_size(8, 8)
@@ -95,7 +99,9 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let column = cloud_column(light, bounds, shadow_map, world);
     let from_clouds = light_from_clouds(world, cos_sun, bounds);
     let sun_ground = column.x * max(cos_sun, 0.0) + from_clouds.y;
-    let irradiance = sun_transmittance(pg, sun) * sun_ground + sky_irradiance(pg, sun) * from_clouds.x;
+    // The light that bounces between the ground and the cloud bases adds to it.
+    let bounce = ground_bounce(atmosphere.ground_albedo.xyz, from_clouds.z);
+    let irradiance = (sun_transmittance(pg, sun) * sun_ground + sky_irradiance(pg, sun) * from_clouds.x) * bounce;
     let ground = atmosphere.ground_albedo.xyz / PI * irradiance * transmittance_between(camera, pg);
     textureStore(ground_out, id.xy, vec4<f32>(ground, 1.0));
 }

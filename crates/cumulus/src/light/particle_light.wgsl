@@ -79,3 +79,10 @@ fn ground_irradiance(tau: f32, g: f32, sun_sine: f32) -> vec2f {
     let sun = max(slab_transmittance(s_vertical, mu), exp(-tau)) * max(sun_sine, 0.0);
     return vec2f(sun, 1.0 / (1.0 + 0.75 * s_vertical));
 }
+
+// Light bouncing between the ground (albedo `albedo`) and the cloud bases above it, which reflect
+// `reflectance` of what the ground sends up: the factor on the ground's irradiance,
+// 1 / (1 - albedo reflectance) (transport::ground_bounce).
+fn ground_bounce(albedo: vec3f, reflectance: f32) -> vec3f {
+    return 1.0 / (1.0 - clamp(albedo * reflectance, vec3f(0.0), vec3f(0.99)));
+}
