@@ -67,59 +67,59 @@ struct Bounds {
 /// sunset 0.134, overcast 0.135, flythrough 0.082, above 0.074) and the sunlight entering the
 /// column as a beam (before, as diffuse light: 0.039, 0.122, 0.106, 0.085, 0.076;
 /// docs/lighting.md) and the light bouncing between the ground and the cloud bases (before:
-/// cloud means 0.874, 0.856, 0.842, 0.800, 0.863, ground 0.810, 1.060, 0.865, 0.908, 0.910,
-/// block relMSE 0.042, 0.120, 0.099, 0.067, 0.067). The errors' bounds are the measured values plus about 10 % for other
+/// ground 0.810, 1.060, 0.865, 0.908, 0.910). The errors' bounds are the measured values plus
+/// about 10 % for other
 /// drivers; the ratios' ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.283 | 0.279 | 0.041 | 0.893 | 1.060 | 1.003 | 0.830 |
-/// | sunset | 0.355 | 0.394 | 0.123 | 0.864 | 0.959 | 1.024 | 1.135 |
-/// | overcast | 1.131 | 0.371 | 0.105 | 0.882 | 1.208 | 0.975 | 0.973 |
-/// | flythrough | 0.406 | 0.326 | 0.070 | 0.812 | 0.992 | 0.989 | 0.944 |
-/// | above | 0.445 | 0.302 | 0.068 | 0.880 | 1.061 | 1.039 | 0.934 |
+/// | default | 0.264 | 0.277 | 0.042 | 0.874 | 1.034 | 1.012 | 0.830 |
+/// | sunset | 0.346 | 0.394 | 0.120 | 0.856 | 0.945 | 1.019 | 1.135 |
+/// | overcast | 0.987 | 0.368 | 0.099 | 0.842 | 1.149 | 0.984 | 0.973 |
+/// | flythrough | 0.379 | 0.323 | 0.068 | 0.801 | 0.977 | 0.989 | 0.944 |
+/// | above | 0.413 | 0.302 | 0.066 | 0.865 | 1.041 | 1.044 | 0.934 |
 ///
 /// Per-pixel relMSE is mostly the references' own noise (rare sun paths at 128 spp), hence the
 /// block figure beside it.
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.31, 0.31, 0.046],
-        mean: [0.82, 0.97],
-        median: [0.98, 1.15],
-        blue_red: [0.93, 1.08],
+        max_error: [0.30, 0.31, 0.047],
+        mean: [0.80, 0.95],
+        median: [0.95, 1.12],
+        blue_red: [0.93, 1.09],
         ground: Some([0.77, 0.90]),
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.39, 0.44, 0.136],
-        mean: [0.80, 0.94],
-        median: [0.88, 1.04],
-        blue_red: [0.94, 1.11],
+        max_error: [0.39, 0.44, 0.133],
+        mean: [0.79, 0.93],
+        median: [0.87, 1.02],
+        blue_red: [0.94, 1.10],
         ground: Some([1.05, 1.23]),
     },
     Bounds {
         preset: "overcast",
-        max_error: [1.25, 0.41, 0.116],
-        mean: [0.81, 0.95],
-        median: [1.11, 1.31],
+        max_error: [1.09, 0.41, 0.11],
+        mean: [0.77, 0.91],
+        median: [1.06, 1.24],
         blue_red: [0.90, 1.06],
         ground: Some([0.89, 1.06]),
     },
     Bounds {
         preset: "flythrough",
-        max_error: [0.45, 0.36, 0.077],
-        mean: [0.75, 0.88],
-        median: [0.91, 1.08],
+        max_error: [0.42, 0.36, 0.075],
+        mean: [0.74, 0.86],
+        median: [0.90, 1.06],
         blue_red: [0.91, 1.07],
         ground: Some([0.87, 1.02]),
     },
     Bounds {
         preset: "above",
-        max_error: [0.49, 0.34, 0.075],
-        mean: [0.81, 0.95],
-        median: [0.98, 1.15],
-        blue_red: [0.96, 1.12],
+        max_error: [0.46, 0.34, 0.075],
+        mean: [0.79, 0.94],
+        median: [0.96, 1.13],
+        blue_red: [0.96, 1.13],
         ground: Some([0.86, 1.01]),
     },
 ];

@@ -47,9 +47,10 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let sky = sky_ambient_at(km);
     // The ground under the particle, lit through the whole column, reflects light up.
     let ground_e = ground_irradiance(above + own + near.y, g, sun_sine);
-    // With the light that bounces between the ground and the column's base (ground.wgsl).
-    let albedo = atmosphere.ground_albedo.xyz;
-    let ground_exitance = albedo * (sun * ground_e.x + sky * ground_e.y) * ground_bounce(albedo, 1.0 - ground_e.y);
+    // (Without the light that bounces between the ground and the cloud bases, which the ground
+    // pass adds: here it brightens bases the model already makes too bright against the sunlit
+    // faces; docs/lighting.md.)
+    let ground_exitance = atmosphere.ground_albedo.xyz * (sun * ground_e.x + sky * ground_e.y);
     let diffuse_sunward = sun * sunward.sun_diffuse + sky * sunward.sky + ground_exitance * sunward.ground;
     let diffuse_far = sun * far.sun_diffuse + sky * far.sky + ground_exitance * far.ground;
     // Per metre toward the sun from the centre, over the particle's reach along the sun's ray.
