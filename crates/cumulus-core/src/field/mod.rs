@@ -5,6 +5,7 @@
 
 pub mod coverage;
 pub mod density;
+pub mod diffusion;
 pub mod generate;
 pub mod lattice;
 pub mod occlusion;
