@@ -85,17 +85,25 @@ pub fn scaled_beam(grid: &Grid, toward_sun: [f32; 3], mean_cosine: f32) -> Vec<f
 
 /// The diffuse fluence per unit sun flux at every cell, by red-black over-relaxed Gauss-Seidel
 /// (`iterations` sweeps), from `beam` ([`scaled_beam`]). Cells of no extinction take a floor of
-/// `1e-6`/m, so `D` stays finite.
+/// `1e-6`/m, so `D` stays finite. With `limited`, `D` is flux-limited (Larsen's limiter,
+/// `D = 1 / √((3 σ_tr)² + (|∇φ| / φ)²)`, lagged one sweep): in clear air light then streams at
+/// most at the speed of free flight (`|F| ≤ φ`) instead of diffusing through a medium of
+/// almost infinite `D`, so clouds apart do not light each other as if they touched.
 #[must_use]
-pub fn solve(grid: &Grid, beam: &[f32], mean_cosine: f32, iterations: usize) -> Vec<f32> {
+pub fn solve(grid: &Grid, beam: &[f32], mean_cosine: f32, iterations: usize, limited: bool) -> Vec<f32> {
     let n = grid.cells();
     let sigma_tr: Vec<f32> = grid.sigma.iter().map(|s| ((1.0 - mean_cosine) * s).max(1e-6)).collect();
-    let d: Vec<f32> = sigma_tr.iter().map(|s| 1.0 / (3.0 * s)).collect();
+    let mut d: Vec<f32> = sigma_tr.iter().map(|s| 1.0 / (3.0 * s)).collect();
     let source: Vec<f32> = (0..n).map(|i| sigma_tr[i] * beam[i]).collect();
     let mut phi = vec![0.0f32; n];
-    let omega = 1.85;
+    // Over-relaxation speeds the linear solve; the limited one, whose D follows the fluence, is
+    // only stable without it.
+    let omega = if limited { 1.0 } else { 1.85 };
     let [nx, ny, nz] = grid.res;
     for _ in 0..iterations {
+        if limited {
+            limit_diffusion(grid, &phi, &sigma_tr, &mut d);
+        }
         for colour in 0..2 {
             for z in 0..nz {
                 for y in 0..ny {
@@ -127,13 +135,49 @@ pub fn solve(grid: &Grid, beam: &[f32], mean_cosine: f32, iterations: usize) -> 
                             }
                         }
                         let target = (source[i] + off) / diagonal;
-                        phi[i] += omega * (target - phi[i]);
+                        phi[i] = (phi[i] + omega * (target - phi[i])).max(0.0);
                     }
                 }
             }
         }
     }
     phi
+}
+
+/// Larsen's flux-limited diffusion coefficient from the current fluence (central differences,
+/// one-sided at the grid's faces).
+fn limit_diffusion(grid: &Grid, phi: &[f32], sigma_tr: &[f32], d: &mut [f32]) {
+    let [nx, ny, nz] = grid.res;
+    let finest = grid.cell.iter().copied().fold(f32::INFINITY, f32::min);
+    for z in 0..nz {
+        for y in 0..ny {
+            for x in 0..nx {
+                let i = grid.index(x, y, z);
+                let c = [x, y, z];
+                let mut gradient_squared = 0.0;
+                for a in 0..3 {
+                    let at = |j: i64| {
+                        let mut cj = c;
+                        if grid.periodic[a] {
+                            cj[a] = j.rem_euclid(grid.res[a] as i64) as usize;
+                        } else {
+                            cj[a] = j.clamp(0, grid.res[a] as i64 - 1) as usize;
+                        }
+                        (phi[grid.index(cj[0], cj[1], cj[2])], cj[a])
+                    };
+                    let (lo, lo_at) = at(c[a] as i64 - 1);
+                    let (hi, hi_at) = at(c[a] as i64 + 1);
+                    let span = if grid.periodic[a] { 2.0 } else { (hi_at - lo_at).max(1) as f32 };
+                    let g = (hi - lo) / (span * grid.cell[a]);
+                    gradient_squared += g * g;
+                }
+                // |∇φ| / φ no steeper than the grid resolves: where the light has not arrived
+                // yet (φ = 0) the cell would otherwise shut itself off for good.
+                let ratio = (gradient_squared.sqrt() / phi[i].max(1e-30)).min(1.0 / finest);
+                d[i] = 1.0 / (3.0 * sigma_tr[i] + ratio);
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -157,7 +201,7 @@ mod tests {
         // 1 km of cloud at 0.07/m: scaled depth 9.8, sun overhead.
         let grid = column(160, 0.07, 1000.0);
         let beam = scaled_beam(&grid, [0.0, 1.0, 0.0], G);
-        let phi = solve(&grid, &beam, G, 4000);
+        let phi = solve(&grid, &beam, G, 4000, false);
         let s_total = (1.0 - G) * 0.07 * 1000.0;
         for y in [0usize, 20, 80, 140, 159] {
             let s_above = s_total * (1.0 - (y as f32 + 0.5) / 160.0);
@@ -179,7 +223,7 @@ mod tests {
         let sun = [0.0, e.sin(), e.cos()];
         let beam = scaled_beam(&grid, sun, G);
         let away = scaled_beam(&grid, sun.map(|c| -c), G);
-        let phi = solve(&grid, &beam, G, 600);
+        let phi = solve(&grid, &beam, G, 600, false);
         let m = n / 2;
         let cells = [
             ("top", m, n - 1, m),
@@ -202,5 +246,41 @@ mod tests {
         assert!(ratios[0] < 0.9 && ratios[1] < 0.9, "lit faces: {ratios:?}");
         assert!(ratios[2] < 0.6 && ratios[3] < 0.6, "shaded faces: {ratios:?}");
         assert!(ratios[4] < 0.3 && ratios.iter().all(|r| *r > 0.05), "{ratios:?}");
+    }
+
+    #[test]
+    fn clear_air_around_a_cloud_is_not_a_conductor() {
+        // The same cube in a box with 500 m of clear air round it: flux-limited, the cube's faces
+        // hold what they hold in vacuum; with plain diffusion the air (D all but infinite) evens
+        // the light out between the faces.
+        let (inner, margin) = (12usize, 6usize);
+        let cell = 1000.0 / inner as f32;
+        let e = 40f32.to_radians();
+        let sun = [0.0, e.sin(), e.cos()];
+        let vacuum = Grid { res: [inner; 3], cell: [cell; 3], sigma: vec![0.07; inner.pow(3)], periodic: [false; 3] };
+        let faces = |grid: &Grid, phi: &[f32], o: usize| {
+            let m = o + inner / 2;
+            let hi = o + inner - 1;
+            [(m, hi, m), (m, m, hi), (m, m, o), (m, o, m), (o, m, m)].map(|(x, y, z)| phi[grid.index(x, y, z)] / 4.0)
+        };
+        let reference = faces(&vacuum, &solve(&vacuum, &scaled_beam(&vacuum, sun, G), G, 400, false), 0);
+        let n = inner + 2 * margin;
+        let mut boxed = Grid { res: [n; 3], cell: [cell; 3], sigma: vec![0.0; n.pow(3)], periodic: [false; 3] };
+        for z in margin..margin + inner {
+            for y in margin..margin + inner {
+                for x in margin..margin + inner {
+                    let i = boxed.index(x, y, z);
+                    boxed.sigma[i] = 0.07;
+                }
+            }
+        }
+        let beam = scaled_beam(&boxed, sun, G);
+        let limited = faces(&boxed, &solve(&boxed, &beam, G, 800, true), margin);
+        let plain = faces(&boxed, &solve(&boxed, &beam, G, 800, false), margin);
+        for k in 0..5 {
+            let r = limited[k] / reference[k];
+            assert!(r > 0.85 && r < 1.2, "face {k}: limited {} against vacuum {}", limited[k], reference[k]);
+            assert!(plain[k] < 0.6 * reference[k], "face {k}: plain {} against vacuum {}", plain[k], reference[k]);
+        }
     }
 }
