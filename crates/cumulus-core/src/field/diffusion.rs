@@ -85,8 +85,8 @@ pub fn scaled_beam(grid: &Grid, toward_sun: [f32; 3], mean_cosine: f32) -> Vec<f
 
 /// The diffuse fluence per unit sun flux at every cell, by red-black over-relaxed Gauss-Seidel
 /// (`iterations` sweeps), from `beam` ([`scaled_beam`]). Cells of no extinction take a floor of
-/// `1e-6`/m, so `D` stays finite. With `limited`, `D` is flux-limited (Larsen's limiter,
-/// `D = 1 / √((3 σ_tr)² + (|∇φ| / φ)²)`, lagged one sweep): in clear air light then streams at
+/// `1e-6`/m, so `D` stays finite. With `limited`, `D` is flux-limited (Larsen's limiter in its
+/// sum form, `D = 1 / (3 σ_tr + |∇φ| / φ)`, lagged one sweep): in clear air light then streams at
 /// most at the speed of free flight (`|F| ≤ φ`) instead of diffusing through a medium of
 /// almost infinite `D`, so clouds apart do not light each other as if they touched.
 #[must_use]
