@@ -32,6 +32,19 @@ impl Grid {
     fn cells(&self) -> usize {
         self.res.iter().product()
     }
+
+    /// The cell `step` cells from `c` along `axis`: wrapped on a periodic axis, `None` past an
+    /// open face.
+    fn neighbour(&self, c: [usize; 3], axis: usize, step: i64) -> Option<[usize; 3]> {
+        let j = c[axis] as i64 + step;
+        let n = self.res[axis] as i64;
+        if !self.periodic[axis] && !(0..n).contains(&j) {
+            return None;
+        }
+        let mut cj = c;
+        cj[axis] = j.rem_euclid(n) as usize;
+        Some(cj)
+    }
 }
 
 /// The scaled beam `e^{−(1 − g) τ}` at every cell centre, `τ` the optical depth toward the sun
@@ -118,11 +131,7 @@ pub fn solve(grid: &Grid, beam: &[f32], mean_cosine: f32, iterations: usize, lim
                         for a in 0..3 {
                             let h = grid.cell[a];
                             for dir in [-1i64, 1] {
-                                let j = c[a] as i64 + dir;
-                                let inside = j >= 0 && (j as usize) < grid.res[a];
-                                if inside || grid.periodic[a] {
-                                    let mut cj = c;
-                                    cj[a] = j.rem_euclid(grid.res[a] as i64) as usize;
+                                if let Some(cj) = grid.neighbour(c, a, dir) {
                                     let k = grid.index(cj[0], cj[1], cj[2]);
                                     // Face coefficient: the two half cells in series.
                                     let face = 2.0 / (h / d[i] + h / d[k]);
@@ -156,19 +165,14 @@ fn limit_diffusion(grid: &Grid, phi: &[f32], sigma_tr: &[f32], d: &mut [f32]) {
                 let c = [x, y, z];
                 let mut gradient_squared = 0.0;
                 for a in 0..3 {
-                    let at = |j: i64| {
-                        let mut cj = c;
-                        if grid.periodic[a] {
-                            cj[a] = j.rem_euclid(grid.res[a] as i64) as usize;
-                        } else {
-                            cj[a] = j.clamp(0, grid.res[a] as i64 - 1) as usize;
-                        }
-                        (phi[grid.index(cj[0], cj[1], cj[2])], cj[a])
+                    // Past an open face the cell itself stands in: a one-sided difference.
+                    let (lo, hi) = (grid.neighbour(c, a, -1), grid.neighbour(c, a, 1));
+                    let at = |cj: Option<[usize; 3]>| {
+                        let cj = cj.unwrap_or(c);
+                        phi[grid.index(cj[0], cj[1], cj[2])]
                     };
-                    let (lo, lo_at) = at(c[a] as i64 - 1);
-                    let (hi, hi_at) = at(c[a] as i64 + 1);
-                    let span = if grid.periodic[a] { 2.0 } else { (hi_at - lo_at).max(1) as f32 };
-                    let g = (hi - lo) / (span * grid.cell[a]);
+                    let span = (usize::from(lo.is_some()) + usize::from(hi.is_some())).max(1) as f32;
+                    let g = (at(hi) - at(lo)) / (span * grid.cell[a]);
                     gradient_squared += g * g;
                 }
                 // |∇φ| / φ no steeper than the grid resolves: where the light has not arrived
