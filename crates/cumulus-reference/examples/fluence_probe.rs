@@ -1,0 +1,209 @@
+//! The light at particles: the path tracer's against the renderer's column model
+//! (`field::transport`), particle by particle, so that where the model is wrong can be read off
+//! the particles' geometry rather than off pixels (docs/lighting.md, "The light at the
+//! particles").
+//!
+//! `cargo run --release -p cumulus-reference --example fluence_probe -- SCENE PARTICLES PATHS
+//! [KEY=VALUE ...]` probes up to PARTICLES solid particles within 8 km of the eye that it sees
+//! through less than `MAX_DEPTH_TO_EYE` of other cloud, and prints one CSV row each: its height
+//! in the layer, the column the renderer measures for it (`above`, `above_near`, `below_near`,
+//! its own optical diameter, the beam), the model's mean radiance of scattered sunlight at its
+//! centre (`model`: its own slab lit by its beam, which its LUTs hold as the model counts it,
+//! plus the diffused light of its neighbours), and the path tracer's, per unit sun illuminance
+//! (1/sr) with standard errors:
+//! - `reference`: the radiance arriving at the centre from directions drawn uniformly over the
+//!   sphere (`Frame::trace`, every order of scattered light, no unscattered sun);
+//! - `off_peak`: the same without the cone of `OFF_PEAK_DEG` round the sun's direction, where
+//!   the droplets' forward peak sends light that the model counts as beam;
+//! - `toward_eye`: the radiance travelling toward the eye at the centre (a cone of
+//!   `EYE_CONE_DEG`), and `face`: the same at the particle's side facing the eye, with the
+//!   model's mean radiance there (`model_face`, at its `along`): what a pixel that sees the
+//!   particle takes, against what the renderer gives it.
+//!
+//! Run it with the sky and the ground off (zero atmosphere coefficients, ground albedo 0) to see
+//! the clouds' transport of sunlight alone.
+
+use std::path::Path;
+
+use cumulus_core::Scene;
+use cumulus_core::field::occlusion::{mean_fill, optical_depth_toward_sun, particle_sun_optical_depth};
+use cumulus_core::field::transport::{Column, TransportParams, particle_light, slab_mean_radiance_collimated};
+use cumulus_core::field::{CoverageMaps, FieldParams, Frustum};
+use cumulus_core::noise::NoiseVolume;
+use cumulus_reference::Pcg32;
+use cumulus_reference::frame::from_scene;
+use glam::Vec3;
+use rayon::prelude::*;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let [scene_path, count, paths, overrides @ ..] = args.as_slice() else {
+        return Err("usage: fluence_probe SCENE PARTICLES PATHS [KEY=VALUE ...]".into());
+    };
+    let count: usize = count.parse()?;
+    let paths: u32 = paths.parse()?;
+    let scene = Scene::load(Path::new(scene_path), overrides)?;
+    let frame = from_scene(&scene, [64, 36])?;
+    let clouds = &scene.clouds;
+    let noise = NoiseVolume::new(clouds.seed);
+    let params = FieldParams::new(&scene, 64.0 / 36.0);
+    let maps = CoverageMaps::new(clouds)?;
+    let particles = FieldParams { frustum: Frustum::everything(), ..params.clone() }.generate(&maps, &noise);
+    let extinction = clouds.extinction_per_m * clouds.density;
+    let fill = mean_fill(clouds.density_model, &noise, 24);
+    let sigma = extinction * fill;
+    let toward_sun = params.toward_sun;
+    let mean_cosine = frame.phase.mean_cosine() as f32;
+    let eye = params.eye;
+    // The optical depth between a particle's centre and the eye, through the other particles.
+    let to_eye = |i: usize| {
+        let c = Vec3::from(particles[i].center);
+        let d = eye - c;
+        let t = optical_depth_toward_sun(&particles, Some(i), c, d.normalize(), sigma);
+        // Only what lies before the eye (the walk counts the whole ray beyond the centre).
+        let beyond = optical_depth_toward_sun(&particles, Some(i), eye, d.normalize(), sigma);
+        t - beyond
+    };
+    // Probe solid particles within 8 km of the eye that it sees through less than
+    // MAX_DEPTH_TO_EYE of other cloud, spread evenly through the list.
+    let candidates: Vec<usize> = (0..particles.len())
+        .into_par_iter()
+        .filter(|&i| {
+            let p = &particles[i];
+            p.density * p.morph > 0.5 && (Vec3::from(p.center) - eye).length() < 8000.0 && to_eye(i) < MAX_DEPTH_TO_EYE
+        })
+        .collect();
+    let stride = (candidates.len() / count.max(1)).max(1);
+    let probes: Vec<usize> = candidates.iter().step_by(stride).take(count).copied().collect();
+    println!(
+        "index,height,radius,own,above,above_near,below_near,beam,model,reference,stderr,off_peak,off_peak_err,toward_eye,toward_eye_err,to_eye,mu_eye,along,model_face,face,face_err"
+    );
+    let rows: Vec<String> = probes
+        .par_iter()
+        .map(|&i| {
+            let p = &particles[i];
+            let center = Vec3::from(p.center);
+            let [above, above_near, below_near] =
+                particle_sun_optical_depth(&particles, i, toward_sun, sigma, clouds.thickness_m);
+            let radius = (p.semi_axes[0] * p.semi_axes[1] * p.semi_axes[2]).cbrt();
+            let own = 2.0 * extinction * p.density * p.morph * fill * radius;
+            let up = center.normalize();
+            let sun_sine = up.dot(toward_sun);
+            let light = particle_light(
+                Column { above, above_near, below_near, own },
+                TransportParams::new(mean_cosine, sun_sine),
+                0.0,
+            );
+            let half = 0.5 * (1.0 - mean_cosine) * own;
+            let model = light.beam * slab_mean_radiance_collimated(half, half) / std::f32::consts::PI + light.sun_diffuse;
+            let mut rng = Pcg32::new(0x5eed, i as u64);
+            let sun_at = frame.environment.sun_at(center).y;
+            let radiance_at = |origin: Vec3, dir: Vec3, rng: &mut Pcg32| {
+                let l = frame.trace(origin, dir, rng).radiance;
+                (0.2126 * l.x + 0.7152 * l.y + 0.0722 * l.z) / sun_at
+            };
+            // Over the sphere (all of it, and without the cone of OFF_PEAK_DEG round the sun's
+            // direction, where the droplets' forward peak sends the light the model counts as
+            // beam), and over a cone of EYE_CONE_DEG round the light travelling toward the eye.
+            let off_peak = OFF_PEAK_DEG.to_radians().cos();
+            let mut all = Mean::default();
+            let mut off = Mean::default();
+            for _ in 0..paths {
+                let dir = cone(Vec3::Y, -1.0, &mut rng);
+                // `dir` looks toward where the light comes from.
+                let y = radiance_at(center, dir, &mut rng);
+                all.add(y);
+                if f64::from(dir.dot(toward_sun)) < off_peak {
+                    off.add(y);
+                }
+            }
+            let away_from_eye = (center - eye).normalize();
+            let mut seen = Mean::default();
+            for _ in 0..paths / 2 {
+                let dir = cone(away_from_eye, EYE_CONE_DEG.to_radians().cos(), &mut rng);
+                seen.add(radiance_at(center, dir, &mut rng));
+            }
+            // The same at the particle's side facing the eye (SURFACE_DEPTH of the way out from
+            // the centre), where the pixels that see it look, against the model there.
+            let reach = |d: Vec3| (Vec3::from(p.semi_axes) * (glam::Quat::from_array(p.rotation).inverse() * d)).length();
+            let toward_eye = -away_from_eye;
+            let face = center + toward_eye * reach(toward_eye) * SURFACE_DEPTH;
+            let along = ((face - center).dot(toward_sun) / reach(toward_sun)).clamp(-1.0, 1.0);
+            let light_face = particle_light(
+                Column { above, above_near, below_near, own },
+                TransportParams::new(mean_cosine, sun_sine),
+                along,
+            );
+            let k = 1.0 - mean_cosine;
+            let model_face = light_face.beam
+                * slab_mean_radiance_collimated(0.5 * k * own * (1.0 - along), 0.5 * k * own * (1.0 + along))
+                / std::f32::consts::PI
+                + light_face.sun_diffuse;
+            let mut seen_face = Mean::default();
+            for _ in 0..paths / 2 {
+                let dir = cone(away_from_eye, EYE_CONE_DEG.to_radians().cos(), &mut rng);
+                seen_face.add(radiance_at(face, dir, &mut rng));
+            }
+            let (face_mean, face_err) = seen_face.get();
+            let (mean, stderr) = all.get();
+            let (off_mean, off_err) = off.get();
+            let (seen_mean, seen_err) = seen.get();
+            let front = to_eye(i);
+            let mu_eye = f64::from((eye - center).normalize().dot(toward_sun));
+            let height = frame.environment.altitude(center) - f64::from(clouds.altitude_m);
+            format!(
+                "{i},{height:.1},{radius:.1},{own:.3},{above:.3},{above_near:.3},{below_near:.3},{:.4},{model:.5},{mean:.5},{stderr:.5},{off_mean:.5},{off_err:.5},{seen_mean:.5},{seen_err:.5},{front:.3},{mu_eye:.3},{along:.3},{model_face:.5},{face_mean:.5},{face_err:.5}",
+                light.beam
+            )
+        })
+        .collect();
+    for row in rows {
+        println!("{row}");
+    }
+    Ok(())
+}
+
+/// Most optical depth of other cloud between a probed particle and the eye.
+const MAX_DEPTH_TO_EYE: f32 = 3.0;
+
+/// Fraction of the way from a particle's centre to its surface toward the eye where the
+/// surface probe sits.
+const SURFACE_DEPTH: f32 = 0.8;
+
+/// Half-angle of the cone round the sun's direction left out of the off-peak mean, degrees.
+const OFF_PEAK_DEG: f64 = 30.0;
+
+/// Half-angle of the cone round the direction away from the eye, degrees.
+const EYE_CONE_DEG: f32 = 25.0;
+
+/// A running mean and its standard error.
+#[derive(Default)]
+struct Mean {
+    n: f64,
+    sum: f64,
+    sum2: f64,
+}
+
+impl Mean {
+    fn add(&mut self, y: f64) {
+        self.n += 1.0;
+        self.sum += y;
+        self.sum2 += y * y;
+    }
+
+    fn get(&self) -> (f64, f64) {
+        let n = self.n.max(1.0);
+        let mean = self.sum / n;
+        (mean, ((self.sum2 / n - mean * mean).max(0.0) / n).sqrt())
+    }
+}
+
+/// A direction drawn uniformly from the cone of directions within `acos(cos_max)` of `axis`
+/// (the whole sphere for `cos_max = -1`).
+fn cone(axis: Vec3, cos_max: f32, rng: &mut Pcg32) -> Vec3 {
+    let z = 1.0 - (1.0 - cos_max) * rng.next_f64() as f32;
+    let phi = 2.0 * std::f32::consts::PI * rng.next_f64() as f32;
+    let s = (1.0 - z * z).max(0.0).sqrt();
+    let (t, b) = axis.any_orthonormal_pair();
+    (t * (s * phi.cos()) + b * (s * phi.sin()) + axis * z).normalize()
+}
