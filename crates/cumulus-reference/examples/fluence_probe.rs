@@ -26,7 +26,9 @@
 use std::path::Path;
 
 use cumulus_core::Scene;
-use cumulus_core::field::occlusion::{mean_fill, optical_depth_toward_sun, particle_sun_optical_depth};
+use cumulus_core::field::occlusion::{
+    SUN_POINT_DEPTH, mean_fill, optical_depth_toward_sun, particle_sun_optical_depth, reach,
+};
 use cumulus_core::field::transport::{Column, TransportParams, particle_light, slab_mean_radiance_collimated};
 use cumulus_core::field::{CoverageMaps, FieldParams, Frustum};
 use cumulus_core::noise::NoiseVolume;
@@ -58,44 +60,47 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // The optical depth between a particle's centre and the eye, through the other particles.
     let to_eye = |i: usize| {
         let c = Vec3::from(particles[i].center);
-        let d = eye - c;
-        let t = optical_depth_toward_sun(&particles, Some(i), c, d.normalize(), sigma);
+        let dir = (eye - c).normalize();
+        let t = optical_depth_toward_sun(&particles, Some(i), c, dir, sigma);
         // Only what lies before the eye (the walk counts the whole ray beyond the centre).
-        let beyond = optical_depth_toward_sun(&particles, Some(i), eye, d.normalize(), sigma);
-        t - beyond
+        t - optical_depth_toward_sun(&particles, Some(i), eye, dir, sigma)
     };
     // Probe solid particles within 8 km of the eye that it sees through less than
-    // MAX_DEPTH_TO_EYE of other cloud, spread evenly through the list.
-    let candidates: Vec<usize> = (0..particles.len())
+    // MAX_DEPTH_TO_EYE of other cloud, spread evenly through the list: (index, that depth).
+    let candidates: Vec<(usize, f32)> = (0..particles.len())
         .into_par_iter()
         .filter(|&i| {
             let p = &particles[i];
-            p.density * p.morph > 0.5 && (Vec3::from(p.center) - eye).length() < 8000.0 && to_eye(i) < MAX_DEPTH_TO_EYE
+            p.density * p.morph > 0.5 && (Vec3::from(p.center) - eye).length() < 8000.0
         })
+        .map(|i| (i, to_eye(i)))
+        .filter(|&(_, front)| front < MAX_DEPTH_TO_EYE)
         .collect();
     let stride = (candidates.len() / count.max(1)).max(1);
-    let probes: Vec<usize> = candidates.iter().step_by(stride).take(count).copied().collect();
+    let probes: Vec<(usize, f32)> = candidates.iter().step_by(stride).take(count).copied().collect();
     println!(
         "index,height,radius,own,above,above_near,below_near,beam,model,reference,stderr,off_peak,off_peak_err,toward_eye,toward_eye_err,to_eye,mu_eye,along,model_face,face,face_err"
     );
     let rows: Vec<String> = probes
         .par_iter()
-        .map(|&i| {
+        .map(|&(i, front)| {
             let p = &particles[i];
             let center = Vec3::from(p.center);
             let [above, above_near, below_near] =
                 particle_sun_optical_depth(&particles, i, toward_sun, sigma, clouds.thickness_m);
             let radius = (p.semi_axes[0] * p.semi_axes[1] * p.semi_axes[2]).cbrt();
             let own = 2.0 * extinction * p.density * p.morph * fill * radius;
-            let up = center.normalize();
-            let sun_sine = up.dot(toward_sun);
-            let light = particle_light(
-                Column { above, above_near, below_near, own },
-                TransportParams::new(mean_cosine, sun_sine),
-                0.0,
-            );
-            let half = 0.5 * (1.0 - mean_cosine) * own;
-            let model = light.beam * slab_mean_radiance_collimated(half, half) / std::f32::consts::PI + light.sun_diffuse;
+            let column = Column { above, above_near, below_near, own };
+            let params = TransportParams::new(mean_cosine, center.normalize().dot(toward_sun));
+            // The model's mean radiance at `along` (and the beam): the particle's own slab, split
+            // there, lit by its beam, plus its neighbours' diffused light.
+            let model_at = |along: f32| {
+                let light = particle_light(column, params, along);
+                let k = 1.0 - mean_cosine;
+                let own_slab = slab_mean_radiance_collimated(0.5 * k * own * (1.0 - along), 0.5 * k * own * (1.0 + along));
+                (light.beam * own_slab / std::f32::consts::PI + light.sun_diffuse, light.beam)
+            };
+            let (model, beam) = model_at(0.0);
             let mut rng = Pcg32::new(0x5eed, i as u64);
             let sun_at = frame.environment.sun_at(center).y;
             let radiance_at = |origin: Vec3, dir: Vec3, rng: &mut Pcg32| {
@@ -118,42 +123,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 }
             }
             let away_from_eye = (center - eye).normalize();
-            let mut seen = Mean::default();
-            for _ in 0..paths / 2 {
-                let dir = cone(away_from_eye, EYE_CONE_DEG.to_radians().cos(), &mut rng);
-                seen.add(radiance_at(center, dir, &mut rng));
-            }
-            // The same at the particle's side facing the eye (SURFACE_DEPTH of the way out from
-            // the centre), where the pixels that see it look, against the model there.
-            let reach = |d: Vec3| (Vec3::from(p.semi_axes) * (glam::Quat::from_array(p.rotation).inverse() * d)).length();
+            let mut toward_eye_at = |origin: Vec3| {
+                let mut seen = Mean::default();
+                for _ in 0..paths / 2 {
+                    let dir = cone(away_from_eye, EYE_CONE_DEG.to_radians().cos(), &mut rng);
+                    seen.add(radiance_at(origin, dir, &mut rng));
+                }
+                seen.get()
+            };
+            let (seen_mean, seen_err) = toward_eye_at(center);
+            // The same at the particle's side facing the eye (as deep inside it as light
+            // occlusion's sun point), where the pixels that see it look, against the model there.
             let toward_eye = -away_from_eye;
-            let face = center + toward_eye * reach(toward_eye) * SURFACE_DEPTH;
-            let along = ((face - center).dot(toward_sun) / reach(toward_sun)).clamp(-1.0, 1.0);
-            let light_face = particle_light(
-                Column { above, above_near, below_near, own },
-                TransportParams::new(mean_cosine, sun_sine),
-                along,
-            );
-            let k = 1.0 - mean_cosine;
-            let model_face = light_face.beam
-                * slab_mean_radiance_collimated(0.5 * k * own * (1.0 - along), 0.5 * k * own * (1.0 + along))
-                / std::f32::consts::PI
-                + light_face.sun_diffuse;
-            let mut seen_face = Mean::default();
-            for _ in 0..paths / 2 {
-                let dir = cone(away_from_eye, EYE_CONE_DEG.to_radians().cos(), &mut rng);
-                seen_face.add(radiance_at(face, dir, &mut rng));
-            }
-            let (face_mean, face_err) = seen_face.get();
+            let face = center + toward_eye * reach(p, toward_eye) * SUN_POINT_DEPTH;
+            let along = ((face - center).dot(toward_sun) / reach(p, toward_sun)).clamp(-1.0, 1.0);
+            let (model_face, _) = model_at(along);
+            let (face_mean, face_err) = toward_eye_at(face);
             let (mean, stderr) = all.get();
             let (off_mean, off_err) = off.get();
-            let (seen_mean, seen_err) = seen.get();
-            let front = to_eye(i);
             let mu_eye = f64::from((eye - center).normalize().dot(toward_sun));
             let height = frame.environment.altitude(center) - f64::from(clouds.altitude_m);
             format!(
                 "{i},{height:.1},{radius:.1},{own:.3},{above:.3},{above_near:.3},{below_near:.3},{:.4},{model:.5},{mean:.5},{stderr:.5},{off_mean:.5},{off_err:.5},{seen_mean:.5},{seen_err:.5},{front:.3},{mu_eye:.3},{along:.3},{model_face:.5},{face_mean:.5},{face_err:.5}",
-                light.beam
+                beam
             )
         })
         .collect();
@@ -165,10 +157,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
 /// Most optical depth of other cloud between a probed particle and the eye.
 const MAX_DEPTH_TO_EYE: f32 = 3.0;
-
-/// Fraction of the way from a particle's centre to its surface toward the eye where the
-/// surface probe sits.
-const SURFACE_DEPTH: f32 = 0.8;
 
 /// Half-angle of the cone round the sun's direction left out of the off-peak mean, degrees.
 const OFF_PEAK_DEG: f64 = 30.0;

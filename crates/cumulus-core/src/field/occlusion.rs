@@ -93,9 +93,14 @@ fn weighted_optical_depth(
 /// particles lies deep inside its neighbours even at the sunlit top.
 #[must_use]
 pub fn sun_point(p: &Particle, toward_sun: Vec3) -> Vec3 {
-    let local = Quat::from_array(p.rotation).inverse() * toward_sun;
-    let reach = (Vec3::from(p.semi_axes) * local).length();
-    Vec3::from(p.center) + toward_sun * reach * SUN_POINT_DEPTH
+    Vec3::from(p.center) + toward_sun * reach(p, toward_sun) * SUN_POINT_DEPTH
+}
+
+/// How far the particle's ellipsoid reaches from its centre along unit `dir`: the distance to
+/// its support point, `|S R⁻¹ dir|` (semi-axes `S`, rotation `R`).
+#[must_use]
+pub fn reach(p: &Particle, dir: Vec3) -> f32 {
+    (Vec3::from(p.semi_axes) * (Quat::from_array(p.rotation).inverse() * dir)).length()
 }
 
 /// Fraction of the way from the centre to the sunward surface where occlusion is measured.
