@@ -171,6 +171,12 @@ enum Command {
         /// `clouds`, their shadows and their light traced there (about 1.5x slower, and noisier).
         #[arg(long, value_enum, default_value_t = reference::Air::Clear)]
         air: reference::Air,
+        /// Light scattered into the droplets' forward peak after a path's first scattering:
+        /// `truncated`, nine tenths of the peak's lobe taken as unscattered light (the same
+        /// transport outside a few degrees of the sun, 45–70 times less variance per path);
+        /// `exact`, the phase function as it is (many fireflies at low sample counts).
+        #[arg(long, value_enum, default_value_t = reference::ForwardPeak::Truncated)]
+        forward_peak: reference::ForwardPeak,
     },
     /// Compare a linear-radiance EXR with a reference EXR: relMSE, MAPE, RMSE, mean HDR-FLIP,
     /// per pixel and over block averages; the lighting (mean and median luminance, blue/red) of
@@ -322,10 +328,10 @@ fn main() -> ExitCode {
                 stats_columns,
             },
         ),
-        Command::Reference { scene, spp, seed, output, png, pass_spp, air } => reference::run(
+        Command::Reference { scene, spp, seed, output, png, pass_spp, air, forward_peak } => reference::run(
             &scene,
             &reference::Options {
-                sampling: reference::Sampling { spp, seed, pass_spp, quiet: false, air: air.into() },
+                sampling: reference::Sampling { spp, seed, pass_spp, quiet: false, air: air.into(), forward_peak },
                 output: &output,
                 png: png.as_deref(),
             },

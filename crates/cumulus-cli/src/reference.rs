@@ -3,7 +3,7 @@
 
 use crate::SceneArgs;
 use anyhow::Context;
-use cumulus_reference::tracer::{AirLight, Image, Render};
+use cumulus_reference::tracer::{AirLight, FORWARD_PEAK_SHARE, Image, Render};
 use std::path::Path;
 use std::time::Instant;
 
@@ -17,6 +17,19 @@ pub struct Sampling {
     pub quiet: bool,
     /// What the air along camera rays scatters toward the camera.
     pub air: AirLight,
+    /// How paths scatter into the droplets' forward peak after their first scattering.
+    pub forward_peak: ForwardPeak,
+}
+
+/// `--forward-peak`: the droplets' forward peak after a path's first scattering.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ForwardPeak {
+    /// The phase function as it is.
+    Exact,
+    /// `FORWARD_PEAK_SHARE` of its HG lobe taken as unscattered light
+    /// (`Frame::truncate_forward_peak`).
+    Truncated,
 }
 
 /// `--air`: the air along camera rays.
@@ -59,6 +72,7 @@ struct Provenance<'a> {
     seconds: f64,
     threads: usize,
     air: AirLight,
+    forward_peak: ForwardPeak,
 }
 
 /// Renders the reference of `scene` at `size`, calling `on_pass` after each progressive pass;
@@ -73,6 +87,9 @@ pub fn render(
     let mut frame =
         cumulus_reference::frame::from_scene(scene, size).context("building the frame's cloud field failed")?;
     frame.air_light = opts.air;
+    if opts.forward_peak == ForwardPeak::Truncated {
+        frame.truncate_forward_peak(FORWARD_PEAK_SHARE);
+    }
     let particles = frame.medium.len();
     let mut render = Render::new(&frame, opts.seed);
     let pass = opts.pass_spp.unwrap_or((opts.spp / 8).max(1)).clamp(1, opts.spp);
@@ -127,6 +144,7 @@ pub fn run(args: &SceneArgs, opts: &Options) -> anyhow::Result<()> {
         seconds,
         threads: rayon::current_num_threads(),
         air: sampling.air,
+        forward_peak: sampling.forward_peak,
     };
     crate::output::write_bytes(&sidecar, serde_json::to_string_pretty(&provenance)?.as_bytes())?;
     if let Some(png) = opts.png {

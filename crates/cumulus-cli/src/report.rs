@@ -114,6 +114,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             pass_spp: None,
             quiet: false,
             air: cumulus_reference::tracer::AirLight::Clear,
+            forward_peak: crate::reference::ForwardPeak::Truncated,
         };
         let (reference, seconds, particles) = crate::reference::render(&scene, opts.size, &sampling, &mut |_| Ok(()))?;
         let dir = opts.out.join(preset);

@@ -1,7 +1,7 @@
 //! The renderer against the path-traced ground truth, and the comparison tools.
 //!
 //! `tests/data/reference/PRESET.exr` are references made by `scripts/make-test-references.sh`
-//! (64x36, 128 spp, seed 1; the .json beside each records how). Each preset's `volume` frame
+//! (64x36, 256 spp, seed 1; the .json beside each records how). Each preset's `volume` frame
 //! (low-quality LUTs, as the other CLI tests) must stay within the error measured for it when
 //! the references were made: a regression of the renderer fails here.
 
@@ -57,70 +57,65 @@ struct Bounds {
     ground: Option<[f64; 2]>,
 }
 
-/// 64x36, low-quality LUTs, llvmpipe on Mesa 22.3, references with the sun's aureole sampled
-/// (scripts/make-test-references.sh), the aerial perspective added at the clouds' resolution
-/// (before, the compose pass added it per pixel at the nearest of four texels' depths: sunset
-/// mean 0.865, median 0.918, FLIP 0.422) and the ground's diffused sunlight from the cloud bases
-/// over its sky (before, along the sun's ray into the shadows: ground 1.245, 0.996, 0.954,
-/// 1.039, 0.954 in the table's order; docs/lighting.md), the diffuse light running along the
-/// sun's ray through each particle (before, one value per particle: default block relMSE 0.040,
-/// sunset 0.134, overcast 0.135, flythrough 0.082, above 0.074) and the sunlight entering the
-/// column as a beam (before, as diffuse light: 0.039, 0.122, 0.106, 0.085, 0.076;
-/// docs/lighting.md) and the light bouncing between the ground and the cloud bases (before:
-/// ground 0.810, 1.060, 0.865, 0.908, 0.910). The errors' bounds are the measured values plus
-/// about 10 % for other
-/// drivers; the ratios' ranges about ±8 % around what was measured:
+/// 64x36, low-quality LUTs, llvmpipe on Mesa 22.3, against references with the droplets'
+/// forward peak truncated after the first scattering (scripts/make-test-references.sh, 256 spp;
+/// a second seed is within 0.011–0.022 block relMSE and 0.4–1.7 % in the means of them). Before,
+/// the references were 128-spp ones of the exact phase function, whose rare paths into the
+/// peak toward the sun made the per-pixel relMSE mostly their noise and moved the means by
+/// 5–9 % between seeds (the table of the last of those: default 0.264, 0.277, 0.042, 0.874,
+/// 1.034, 1.012, 0.830; sunset 0.346, 0.394, 0.120, 0.856, 0.945, 1.019, 1.135; overcast 0.987,
+/// 0.368, 0.099, 0.842, 1.149, 0.984, 0.973; flythrough 0.379, 0.323, 0.068, 0.801, 0.977,
+/// 0.989, 0.944; above 0.413, 0.302, 0.066, 0.865, 1.041, 1.044, 0.934). The history of the
+/// renderer's figures is in docs/lighting.md. The errors' bounds are the measured values plus
+/// about 10 % for other drivers; the ratios' ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.264 | 0.277 | 0.042 | 0.874 | 1.034 | 1.012 | 0.830 |
-/// | sunset | 0.346 | 0.394 | 0.120 | 0.856 | 0.945 | 1.019 | 1.135 |
-/// | overcast | 0.987 | 0.368 | 0.099 | 0.842 | 1.149 | 0.984 | 0.973 |
-/// | flythrough | 0.379 | 0.323 | 0.068 | 0.801 | 0.977 | 0.989 | 0.944 |
-/// | above | 0.413 | 0.302 | 0.066 | 0.865 | 1.041 | 1.044 | 0.934 |
-///
-/// Per-pixel relMSE is mostly the references' own noise (rare sun paths at 128 spp), hence the
-/// block figure beside it.
+/// | default | 0.090 | 0.198 | 0.035 | 0.839 | 0.847 | 1.029 | 0.835 |
+/// | sunset | 0.170 | 0.377 | 0.081 | 0.818 | 0.852 | 1.067 | 1.106 |
+/// | overcast | 0.101 | 0.231 | 0.068 | 0.765 | 0.804 | 1.016 | 0.886 |
+/// | flythrough | 0.085 | 0.212 | 0.030 | 0.825 | 0.944 | 0.989 | 0.901 |
+/// | above | 0.110 | 0.234 | 0.062 | 0.826 | 0.811 | 1.063 | 0.952 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.30, 0.31, 0.047],
-        mean: [0.80, 0.95],
-        median: [0.95, 1.12],
-        blue_red: [0.93, 1.09],
+        max_error: [0.10, 0.22, 0.039],
+        mean: [0.77, 0.91],
+        median: [0.78, 0.92],
+        blue_red: [0.95, 1.11],
         ground: Some([0.77, 0.90]),
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.39, 0.44, 0.133],
-        mean: [0.79, 0.93],
-        median: [0.87, 1.02],
-        blue_red: [0.94, 1.10],
-        ground: Some([1.05, 1.23]),
+        max_error: [0.19, 0.415, 0.09],
+        mean: [0.75, 0.89],
+        median: [0.78, 0.92],
+        blue_red: [0.98, 1.15],
+        ground: Some([1.02, 1.19]),
     },
     Bounds {
         preset: "overcast",
-        max_error: [1.09, 0.41, 0.11],
-        mean: [0.77, 0.91],
-        median: [1.06, 1.24],
-        blue_red: [0.90, 1.06],
-        ground: Some([0.89, 1.06]),
+        max_error: [0.112, 0.255, 0.075],
+        mean: [0.70, 0.83],
+        median: [0.74, 0.87],
+        blue_red: [0.93, 1.10],
+        ground: Some([0.82, 0.96]),
     },
     Bounds {
         preset: "flythrough",
-        max_error: [0.42, 0.36, 0.075],
-        mean: [0.74, 0.86],
-        median: [0.90, 1.06],
+        max_error: [0.094, 0.234, 0.033],
+        mean: [0.76, 0.89],
+        median: [0.87, 1.02],
         blue_red: [0.91, 1.07],
-        ground: Some([0.87, 1.02]),
+        ground: Some([0.83, 0.97]),
     },
     Bounds {
         preset: "above",
-        max_error: [0.46, 0.34, 0.075],
-        mean: [0.79, 0.94],
-        median: [0.96, 1.13],
-        blue_red: [0.96, 1.13],
-        ground: Some([0.86, 1.01]),
+        max_error: [0.121, 0.258, 0.069],
+        mean: [0.76, 0.89],
+        median: [0.75, 0.88],
+        blue_red: [0.98, 1.15],
+        ground: Some([0.88, 1.03]),
     },
 ];
 

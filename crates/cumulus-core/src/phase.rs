@@ -137,10 +137,22 @@ impl PhaseFunction {
     #[must_use]
     pub fn delta_truncated(&self) -> (PhaseFunction, f64) {
         let g = self.g_hg.max(0.0);
-        let f = g * g;
+        self.peak_truncated(g * g)
+    }
+
+    /// The HG lobe HG(g) replaced by `f` δ(forward) + (1 - f) HG((g - f) / (1 - f)), which keeps
+    /// its mean cosine, for a share `f` in `[0, g)` (clamped there; 0 for a lobe with g ≤ 0):
+    /// [`PhaseFunction::delta_truncated`] is `f = g²`. A smaller `f` keeps the lobe's shape
+    /// beyond a wider angle: for the droplets' HG(0.9946), `f = 0.9` leaves HG(0.946), within
+    /// 10 % of the lobe beyond 7° and 100 times lower at 0°. Returns the remaining phase
+    /// function (renormalised) and the truncated fraction `(1 - w_D) f` of all scattering.
+    #[must_use]
+    pub fn peak_truncated(&self, f: f64) -> (PhaseFunction, f64) {
+        let g = self.g_hg.max(0.0);
+        let f = if f.is_nan() { 0.0 } else { f.clamp(0.0, g * (1.0 - 1e-9)) };
         let fraction = (1.0 - self.w_d) * f;
         let smooth = Self {
-            g_hg: self.g_hg / (1.0 + g),
+            g_hg: if f > 0.0 { (g - f) / (1.0 - f) } else { self.g_hg },
             g_d: self.g_d,
             alpha: self.alpha,
             w_d: if fraction < 1.0 { self.w_d / (1.0 - fraction) } else { 1.0 },
@@ -503,5 +515,31 @@ mod tests {
         assert_eq!(PhaseFunction::from_clouds(&clouds), PhaseFunction::henyey_greenstein(f64::from(0.6_f32)));
         let clouds = scene::Clouds { droplet_diameter_um: 12.0, ..Default::default() };
         assert_eq!(PhaseFunction::from_clouds(&clouds), PhaseFunction::hg_draine(12.0));
+    }
+
+    /// The truncated functions keep the mean cosine of all scattering (the peak's share counted
+    /// as forward, cosine 1), stay normalised, match the lobe beyond 7° for `f = 0.9` within
+    /// 10 %, and `f = g²` is the delta-Eddington truncation.
+    #[test]
+    fn a_truncated_peak_keeps_the_mean_cosine_and_the_lobe_beyond_it() {
+        let f = PhaseFunction::hg_draine(20.0);
+        let g = f.g_hg;
+        assert_eq!(f.peak_truncated(g * g), f.delta_truncated());
+        for share in [0.0, 0.5, 0.9, g * g] {
+            let (smooth, fraction) = f.peak_truncated(share);
+            let kept = fraction + (1.0 - fraction) * smooth.mean_cosine();
+            assert!((kept - f.mean_cosine()).abs() < 1e-9, "f = {share}: mean cosine {kept} vs {}", f.mean_cosine());
+            assert!((integrate_sphere(|c| smooth.eval(c)) - 1.0).abs() < 1e-6, "f = {share}");
+        }
+        let (smooth, fraction) = f.peak_truncated(0.9);
+        assert!(smooth.eval(1.0) < 0.01 * f.eval(1.0), "peak {} of {}", smooth.eval(1.0), f.eval(1.0));
+        for degrees in [7.0f64, 10.0, 20.0, 45.0, 90.0, 150.0] {
+            let c = degrees.to_radians().cos();
+            let ratio = (1.0 - fraction) * smooth.eval(c) / f.eval(c);
+            assert!((ratio - 1.0).abs() < 0.1, "{degrees}°: truncated / exact {ratio}");
+        }
+        // Out-of-range shares are clamped below the lobe's g.
+        assert!(f.peak_truncated(2.0).0.g_hg >= 0.0);
+        assert_eq!(f.peak_truncated(f64::NAN), f.peak_truncated(0.0));
     }
 }

@@ -46,5 +46,6 @@ pub fn from_scene(scene: &Scene, size: [u32; 2]) -> Result<Frame, WeatherMapErro
         camera: camera(scene, &params, size),
         sun_sampling: SunSampling::Aureole,
         air_light: AirLight::Clear,
+        scattered: None,
     })
 }

@@ -57,6 +57,7 @@ impl Ellipsoid {
 }
 
 /// The medium: particles, their hierarchy, the density model and the extinction scale.
+#[derive(Clone)]
 pub struct Medium {
     particles: Vec<Ellipsoid>,
     bvh: Bvh,
@@ -121,6 +122,12 @@ impl Medium {
             .collect();
         let bvh = Bvh::build(&boxes);
         Self { particles, bvh, shape, noise, sigma }
+    }
+
+    /// The same particles with every extinction scaled by `factor`.
+    #[must_use]
+    pub fn with_extinction_scaled(&self, factor: f32) -> Self {
+        Self { sigma: self.sigma * factor, ..self.clone() }
     }
 
     /// Particles with density.

@@ -1,4 +1,4 @@
-//! The path tracer: unbiased Monte-Carlo transport of sunlight and skylight through the cloud
+//! The path tracer: Monte-Carlo transport of sunlight and skylight through the cloud
 //! medium, with all scattering orders.
 //!
 //! Per camera sample: delta tracking finds the first real collision; every collision
@@ -24,6 +24,13 @@
 //! sun instead of the vertex's own lobe (one-sample MIS over the mixture, the throughput
 //! weighted by the lobe over the mixture's density), so a path that heads into the forward peak
 //! toward the sun is found often and carries a small weight rather than rarely with a huge one.
+//!
+//! That still leaves the heaviest tail: a path deep in a cloud whose direction, after many
+//! scatterings, comes within a degree of the sun's gathers a thousand times a pixel's mean at
+//! once. [`Frame::truncate_forward_peak`] (what `cumulus reference` does by default) removes it
+//! by the similarity principle: after the first scattering, most of the peak is taken as
+//! unscattered light, with the extinction scaled to match, which leaves the transport the same
+//! outside a few degrees of the sun.
 
 use crate::environment::{AirPath, Environment};
 use crate::medium::{Collision, Medium};
@@ -89,7 +96,23 @@ pub struct Frame {
     pub camera: Camera,
     pub sun_sampling: SunSampling,
     pub air_light: AirLight,
+    /// Where set, the transport after a path's first scattering, with the droplets' forward
+    /// peak truncated: see [`Frame::truncate_forward_peak`].
+    pub scattered: Option<Scattered>,
 }
+
+/// The medium and phase function of a path after its first scattering, with the forward peak
+/// truncated ([`Frame::truncate_forward_peak`]).
+pub struct Scattered {
+    pub medium: Medium,
+    pub phase: PhaseFunction,
+}
+
+/// The share of the droplets' HG lobe that [`Frame::truncate_forward_peak`] takes as unscattered
+/// light by default: for the default droplets' HG(0.9946) it leaves HG(0.946), whose peak is a
+/// hundredth of the lobe's and whose shape beyond 7° is the lobe's within 10 %
+/// ([`PhaseFunction::peak_truncated`]). Half the clouds' scattering is then smooth.
+pub const FORWARD_PEAK_SHARE: f64 = 0.9;
 
 /// What light the air along the camera ray scatters toward the camera.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -192,18 +215,44 @@ enum Drawn {
 }
 
 impl Frame {
-    /// Unbiased estimate of the clouds' transmittance from `x` along `dir` (toward the sun).
+    /// Treats the share `f` of the phase function's HG lobe (in `[0, g)`) that lies in its
+    /// forward peak as unscattered light after a path's first scattering: the lobe becomes `f`
+    /// δ(forward) + (1 − f) HG((g − f)/(1 − f)), with the same mean cosine, and the extinction is
+    /// scaled by one less the truncated fraction of all scattering (the similarity principle;
+    /// Wiscombe 1977's δ-M method for radiances outside the peak). The camera ray and its first
+    /// scattering keep the exact phase function, so what the camera sees of the peak (the glow
+    /// round the sun through thin cloud) stays exact but for the sunlight reaching that first
+    /// vertex: its beam then includes the light the truncated peak scattered by a few degrees.
+    ///
+    /// Why: with the droplets' peak of ~2700 per steradian, a path deep in a cloud whose
+    /// direction happens to come within a degree of the sun's after many scatterings gathers a
+    /// thousand times a pixel's mean at once. At 4,096 paths a pixel of 19 cloud pixels of the
+    /// default view (96x54), a tenth of a percent of the paths carried 7–72 % of the light (a
+    /// fifth in the median pixel); with `f = 0.9` they carry 2–7 %, and in two pixels of
+    /// 262,144 paths the per-path variance is 45–70 times lower, the means 1.002 and 1.079 of
+    /// the exact ones (0.05 and 2.5 of the exact's standard errors, which its tail
+    /// understates).
+    pub fn truncate_forward_peak(&mut self, f: f64) {
+        let (phase, fraction) = self.phase.peak_truncated(f);
+        let medium = self.medium.with_extinction_scaled((1.0 - fraction) as f32);
+        self.scattered = Some(Scattered { medium, phase });
+    }
+
+    /// Unbiased estimate of the clouds' transmittance from `x` along `dir` (toward the sun), in
+    /// the medium after the first scattering (its beam feeds every vertex).
     fn sun_transmittance(&self, x: Vec3, dir: Vec3, rng: &mut Pcg32) -> f64 {
-        self.medium.segments(x, dir, FAR_M).ratio_track(&mut || rng.next_f64())
+        let medium = self.scattered.as_ref().map_or(&self.medium, |s| &s.medium);
+        medium.segments(x, dir, FAR_M).ratio_track(&mut || rng.next_f64())
     }
 
     /// The sunlight gathered at a cloud vertex `x` reached along `d` by next-event estimation
-    /// toward a point of the disk (its radiance over its density is the illuminance), weighted
-    /// against the continuation's escape through the disk when `mis`; per unit throughput.
-    fn sun_at_vertex(&self, x: Vec3, d: Vec3, mis: bool, aureole: f64, rng: &mut Pcg32) -> DVec3 {
+    /// toward a point of the disk (its radiance over its density is the illuminance), scattered
+    /// by `lobe`, weighted against the continuation's escape through the disk when `mis`; per
+    /// unit throughput.
+    fn sun_at_vertex(&self, x: Vec3, d: Vec3, mis: bool, aureole: f64, lobe: &PhaseFunction, rng: &mut Pcg32) -> DVec3 {
         let sun = self.environment.toward_sun;
         let toward = sample_sun_disk(sun, rng);
-        let phase = self.phase.eval(angle(d, toward).cos());
+        let phase = lobe.eval(angle(d, toward).cos());
         let continuation = self.continuation_density(phase, aureole, toward);
         let weight = if mis { balance(sun_density(sun, toward), continuation) } else { 1.0 };
         self.environment.sun_at(x) * (phase * self.sun_transmittance(x, toward, rng) * weight)
@@ -281,7 +330,12 @@ impl Frame {
         let sun = env.toward_sun;
         let has_sun = env.sun_illuminance != DVec3::ZERO;
         let mis = self.sun_sampling != SunSampling::NextEvent;
-        let aureole = if has_sun && self.sun_sampling == SunSampling::Aureole { AUREOLE_SHARE } else { 0.0 };
+        // Without the peak after the first scattering there is no aureole to draw toward.
+        let aureole = if has_sun && self.sun_sampling == SunSampling::Aureole && self.scattered.is_none() {
+            AUREOLE_SHARE
+        } else {
+            0.0
+        };
         let (mut o, mut d) = (origin, dir);
         let mut throughput = DVec3::ONE;
         let mut radiance = DVec3::ZERO;
@@ -293,9 +347,14 @@ impl Frame {
         // a rare survival at full weight would bring back the fireflies the aureole removes.
         let mut mixture_weight = 1.0f64;
         for bounce in 0u32.. {
+            // After the first scattering, the truncated transport where the frame has one.
+            let (medium, phase) = match (&self.scattered, bounce) {
+                (Some(s), 1..) => (&s.medium, &s.phase),
+                _ => (&self.medium, &self.phase),
+            };
             let ground = env.ground_distance(o, d);
             let t_max = ground.map_or(FAR_M, |t| t as f32);
-            let collision = self.medium.segments(o, d, t_max).delta_track(&mut || rng.next_f64());
+            let collision = medium.segments(o, d, t_max).delta_track(&mut || rng.next_f64());
             match (collision, ground) {
                 (Collision::At(t), _) => {
                     let x = o + d * t;
@@ -304,13 +363,13 @@ impl Frame {
                         cloud = true;
                     }
                     if has_sun {
-                        radiance += throughput * self.sun_at_vertex(x, d, mis, aureole, rng);
+                        radiance += throughput * self.sun_at_vertex(x, d, mis, aureole, phase, rng);
                     }
                     let next = self.draw_aureole(aureole, rng).unwrap_or_else(|| {
-                        around(d, self.phase.sample(rng.next_f64(), rng.next_f64()), 2.0 * PI * rng.next_f64())
+                        around(d, phase.sample(rng.next_f64(), rng.next_f64()), 2.0 * PI * rng.next_f64())
                     });
                     // The droplets' albedo is 1: the phase function over the draw's density.
-                    let lobe = self.phase.eval(angle(d, next).cos());
+                    let lobe = phase.eval(angle(d, next).cos());
                     let density = self.continuation_density(lobe, aureole, next);
                     throughput *= lobe / density;
                     mixture_weight *= lobe / density;
