@@ -59,7 +59,8 @@ struct Bounds {
 
 /// 64x36, low-quality LUTs, llvmpipe on Mesa 22.3, against references with the droplets'
 /// forward peak truncated after the first scattering (scripts/make-test-references.sh, 256 spp;
-/// a second seed is within 0.011–0.022 block relMSE and 0.4–1.7 % in the means of them). Before,
+/// against a second seed: relMSE 0.039–0.054, block relMSE 0.0018–0.0035, means within 0.7 %,
+/// blue/red within 0.5 %). Before,
 /// the references were 128-spp ones of the exact phase function, whose rare paths into the
 /// peak toward the sun made the per-pixel relMSE mostly their noise and moved the means by
 /// 5–9 % between seeds (the table of the last of those: default 0.264, 0.277, 0.042, 0.874,
