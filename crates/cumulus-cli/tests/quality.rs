@@ -67,23 +67,27 @@ struct Bounds {
 /// 1.034, 1.012, 0.830; sunset 0.346, 0.394, 0.120, 0.856, 0.945, 1.019, 1.135; overcast 0.987,
 /// 0.368, 0.099, 0.842, 1.149, 0.984, 0.973; flythrough 0.379, 0.323, 0.068, 0.801, 0.977,
 /// 0.989, 0.944; above 0.413, 0.302, 0.066, 0.865, 1.041, 1.044, 0.934). The history of the
-/// renderer's figures is in docs/lighting.md. The errors' bounds are the measured values plus
+/// renderer's figures is in docs/lighting.md. Since then: the sun's diffused light that a sunlit
+/// face sends back toward an eye on the sun's side (`transport::sun_diffuse_toward`; before:
+/// default 0.090, 0.198, 0.035, 0.839, 0.847, 1.029; overcast 0.101, 0.231, 0.068, 0.765, 0.804,
+/// 1.016; above 0.110, 0.234, 0.062, 0.826, 0.811, 1.063; the others unchanged). The errors'
+/// bounds are the measured values plus
 /// about 10 % for other drivers; the ratios' ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.090 | 0.198 | 0.035 | 0.839 | 0.847 | 1.029 | 0.835 |
+/// | default | 0.114 | 0.188 | 0.029 | 0.886 | 0.888 | 0.999 | 0.835 |
 /// | sunset | 0.170 | 0.377 | 0.081 | 0.818 | 0.852 | 1.067 | 1.106 |
-/// | overcast | 0.101 | 0.231 | 0.068 | 0.765 | 0.804 | 1.016 | 0.886 |
+/// | overcast | 0.100 | 0.230 | 0.066 | 0.771 | 0.805 | 1.012 | 0.886 |
 /// | flythrough | 0.085 | 0.212 | 0.030 | 0.825 | 0.944 | 0.989 | 0.901 |
-/// | above | 0.110 | 0.234 | 0.062 | 0.826 | 0.811 | 1.063 | 0.952 |
+/// | above | 0.109 | 0.209 | 0.052 | 0.885 | 0.843 | 1.030 | 0.953 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.10, 0.22, 0.039],
-        mean: [0.77, 0.91],
-        median: [0.78, 0.92],
-        blue_red: [0.95, 1.11],
+        max_error: [0.126, 0.207, 0.032],
+        mean: [0.82, 0.96],
+        median: [0.82, 0.96],
+        blue_red: [0.92, 1.08],
         ground: Some([0.77, 0.90]),
     },
     Bounds {
@@ -96,8 +100,8 @@ const BOUNDS: &[Bounds] = &[
     },
     Bounds {
         preset: "overcast",
-        max_error: [0.112, 0.255, 0.075],
-        mean: [0.70, 0.83],
+        max_error: [0.11, 0.253, 0.073],
+        mean: [0.71, 0.83],
         median: [0.74, 0.87],
         blue_red: [0.93, 1.10],
         ground: Some([0.82, 0.96]),
@@ -112,10 +116,10 @@ const BOUNDS: &[Bounds] = &[
     },
     Bounds {
         preset: "above",
-        max_error: [0.121, 0.258, 0.069],
-        mean: [0.76, 0.89],
-        median: [0.75, 0.88],
-        blue_red: [0.98, 1.15],
+        max_error: [0.12, 0.23, 0.057],
+        mean: [0.81, 0.96],
+        median: [0.78, 0.91],
+        blue_red: [0.95, 1.11],
         ground: Some([0.88, 1.03]),
     },
 ];

@@ -68,6 +68,10 @@ pub struct ParticleLight {
     /// Diffuse radiance from the sun's light scattered in other particles, per unit sun
     /// illuminance (1/sr).
     pub sun_diffuse: f32,
+    /// The first moment of that light along the sun's rays, `I₁` of `I(ω) = I₀ + (ω · ŝ) I₁`
+    /// (`ŝ` the direction the sunlight travels), per unit sun illuminance (1/sr): negative where
+    /// the column sends more of it back toward the sun than on (a sunlit face reflecting).
+    pub sun_flux: f32,
     /// Mean radiance of sky light at the particle, per unit horizontal sky irradiance (1/sr).
     pub sky: f32,
     /// Mean radiance of light from the ground at the particle, per unit of the ground's
@@ -117,6 +121,36 @@ pub fn slab_mean_radiance_collimated(s_above: f32, s_below: f32) -> f32 {
     0.25 * (5.0 - (5.0 - (-s).exp()) * (s_above + 2.0 / 3.0) / (s + 4.0 / 3.0) - 3.0 * (-s_above).exp())
 }
 
+/// The first moment `I₁` of [`slab_mean_radiance`]'s radiance field (`I = I₀ + μ I₁`, `μ` the
+/// cosine from the slab's axis into it), per unit incident flux, times π: `1 / (S + 4/3)`,
+/// constant through the slab (its net flux `(4π/3) I₁` is the slab's transmitted flux).
+#[must_use]
+pub fn slab_first_moment(s_above: f32, s_below: f32) -> f32 {
+    1.0 / (s_above + s_below + 4.0 / 3.0)
+}
+
+/// The first moment `I₁ = −dI₀/ds` of [`slab_mean_radiance_collimated`]'s diffuse field, per
+/// unit flux, times π: `((5 − e^{−S}) / (S + 4/3) − 3 e^{−s_a}) / 4`. At the top of a thick slab
+/// it is `−3/4`: the diffuse light there flows back out toward the beam's source, and the
+/// radiance it sends back along the beam is `I₀ − I₁`, two and a half times the mean.
+#[must_use]
+pub fn slab_first_moment_collimated(s_above: f32, s_below: f32) -> f32 {
+    let s = s_above + s_below;
+    0.25 * ((5.0 - (-s).exp()) / (s + 4.0 / 3.0) - 3.0 * (-s_above).exp())
+}
+
+/// The diffuse radiance of the sun's light from other particles travelling along `mu`, the
+/// cosine between the direction it travels and the sunlight's (`−1`: straight back toward the
+/// sun): the mean plus the first moment where the light flows back toward the sun and the
+/// direction is on the sun's side, `I₀ + max(−μ, 0) max(−I₁, 0)`. That half of the moment is
+/// the light a sunlit face reflects, which the column along the sun's ray gets right; the
+/// other half, the light flowing on along the rays, leaves a finite cloud through its sides
+/// and base as much as along the rays, and is left out (docs/lighting.md).
+#[must_use]
+pub fn sun_diffuse_toward(light: &ParticleLight, mu: f32) -> f32 {
+    light.sun_diffuse + (-mu).max(0.0) * (-light.sun_flux).max(0.0)
+}
+
 /// Total (direct + diffuse) transmittance of a conservative slab of scaled vertical optical
 /// depth `s` for a collimated beam at incidence cosine `mu` (Eddington):
 /// `((2/3 + μ) + (2/3 − μ) e^{−s/μ}) / (4/3 + s)`; 1 at `s = 0`.
@@ -154,12 +188,17 @@ pub fn particle_light(column: Column, params: TransportParams, along: f32) -> Pa
         + (incident - collimated) * slab_mean_radiance(s_above, s_below);
     let own = slab_mean_radiance_collimated(own_above, own_below);
     let sun_diffuse = (environment - beam * own).max(0.0) / std::f32::consts::PI;
+    // Its first moment, the same way (the particle's own share out).
+    let sun_flux = (collimated * slab_first_moment_collimated(s_above, s_below)
+        + (incident - collimated) * slab_first_moment(s_above, s_below)
+        - beam * slab_first_moment_collimated(own_above, own_below))
+        / std::f32::consts::PI;
     // The same column turned vertical, for the sky above and the ground below.
     let mu = params.sun_sine.max(MIN_SUN_SINE);
     let (up, down) = (k * column.above_near * mu + own_above, k * column.below_near * mu + own_below);
     let sky = slab_mean_radiance(up, down) / std::f32::consts::PI;
     let ground = slab_mean_radiance(down, up) / std::f32::consts::PI;
-    ParticleLight { beam, sun_diffuse, sky, ground }
+    ParticleLight { beam, sun_diffuse, sun_flux, sky, ground }
 }
 
 /// Irradiance on the ground under a column of cloud of optical depth `tau` along the sun, per
@@ -278,7 +317,35 @@ mod tests {
             let h = 1e-2;
             let slope = (i0(s_a + h) - i0(s_a - h)) / (2.0 * h);
             assert!((slope + i1(s_a)).abs() < 1e-2, "dI0/ds {slope}, -I1 {}", -i1(s_a));
+            // Its first moment is that I1, and the diffuse-light form's is minus its slope.
+            assert!((slab_first_moment_collimated(s_a, s_total - s_a) - 0.25 * i1(s_a)).abs() < 1e-5);
+            let diffuse_slope = (slab_mean_radiance(s_a + h, s_total - s_a - h)
+                - slab_mean_radiance(s_a - h, s_total - s_a + h))
+                / (2.0 * h);
+            assert!((slab_first_moment(s_a, s_total - s_a) + diffuse_slope).abs() < 1e-4);
         }
+        // At a thick slab's top the diffuse light flows back out: I1 = −3/4, I0 = 1/2.
+        assert!((slab_first_moment_collimated(0.0, 1e4) + 0.75).abs() < 1e-3);
+    }
+
+    #[test]
+    fn a_sunlit_face_seen_from_the_sun_sends_back_more_than_the_mean() {
+        let p = TransportParams::new(G, 0.6);
+        // Alone: no light of other particles, no moment.
+        let alone = particle_light(Column::alone(5.0), p, 1.0);
+        assert!(alone.sun_flux.abs() < 1e-6 && sun_diffuse_toward(&alone, -1.0).abs() < 1e-6, "{alone:?}");
+        // On top of a thick cloud, at its sunward side: the cloud below reflects the light back
+        // toward the sun.
+        let on_top = particle_light(Column { below_near: 200.0, ..Column::alone(5.0) }, p, 1.0);
+        assert!(on_top.sun_flux < 0.0, "{on_top:?}");
+        let back = sun_diffuse_toward(&on_top, -1.0);
+        assert!((back - (on_top.sun_diffuse - on_top.sun_flux)).abs() < 1e-6 && back > 1.5 * on_top.sun_diffuse);
+        // Seen across the rays or from the far side: the mean.
+        assert_eq!(sun_diffuse_toward(&on_top, 0.0), on_top.sun_diffuse);
+        assert_eq!(sun_diffuse_toward(&on_top, 0.7), on_top.sun_diffuse);
+        // Deep under a thick cloud the light flows on along the rays: the mean from either side.
+        let under = particle_light(Column { above: 500.0, above_near: 500.0, ..Column::alone(5.0) }, p, 0.0);
+        assert!(under.sun_flux > 0.0 && sun_diffuse_toward(&under, -1.0) == under.sun_diffuse, "{under:?}");
     }
 
     #[test]

@@ -12,6 +12,8 @@ struct ParticleLight {
     beam: f32,
     // Diffuse radiance of sunlight scattered in other particles, per unit sun illuminance.
     sun_diffuse: f32,
+    // Its first moment along the sunlight's direction (negative: flowing back toward the sun).
+    sun_flux: f32,
     // Mean radiance of sky light, per unit horizontal sky irradiance.
     sky: f32,
     // Mean radiance of light from the ground, per unit of its upward exitance.
@@ -31,6 +33,24 @@ fn slab_mean_radiance(s_above: f32, s_below: f32) -> f32 {
 fn slab_mean_radiance_collimated(s_above: f32, s_below: f32) -> f32 {
     let s = s_above + s_below;
     return 0.25 * (5.0 - (5.0 - exp(-s)) * (s_above + 2.0 / 3.0) / (s + 4.0 / 3.0) - 3.0 * exp(-s_above));
+}
+
+// First moments I1 of the two slab fields (I = I0 + mu I1, times pi per unit flux):
+// transport::slab_first_moment and slab_first_moment_collimated.
+fn slab_first_moment(s_above: f32, s_below: f32) -> f32 {
+    return 1.0 / (s_above + s_below + 4.0 / 3.0);
+}
+
+fn slab_first_moment_collimated(s_above: f32, s_below: f32) -> f32 {
+    let s = s_above + s_below;
+    return 0.25 * ((5.0 - exp(-s)) / (s + 4.0 / 3.0) - 3.0 * exp(-s_above));
+}
+
+// The sun's diffused light travelling along cosine mu from the sunlight's direction: the mean
+// plus the moment of the light a sunlit face reflects back toward the sun's side
+// (transport::sun_diffuse_toward).
+fn sun_diffuse_toward(light: ParticleLight, mu: f32) -> f32 {
+    return light.sun_diffuse + max(-mu, 0.0) * max(-light.sun_flux, 0.0);
 }
 
 // Total transmittance of a conservative slab of scaled vertical depth s for a beam at cosine mu.
@@ -64,10 +84,19 @@ fn particle_light(above: f32, near: vec2f, own: f32, g: f32, f: f32, sun_sine: f
         + (incident - collimated) * slab_mean_radiance(s_above, s_below);
     let self_radiance = slab_mean_radiance_collimated(own_above, own_below);
     let sun_diffuse = max(environment - beam * self_radiance, 0.0) * INV_PI;
+    let sun_flux = (collimated * slab_first_moment_collimated(s_above, s_below)
+        + (incident - collimated) * slab_first_moment(s_above, s_below)
+        - beam * slab_first_moment_collimated(own_above, own_below)) * INV_PI;
     let mu = max(sun_sine, MIN_SUN_SINE);
     let up = k * near.x * mu + own_above;
     let down = k * near.y * mu + own_below;
-    return ParticleLight(beam, sun_diffuse, slab_mean_radiance(up, down) * INV_PI, slab_mean_radiance(down, up) * INV_PI);
+    return ParticleLight(
+        beam,
+        sun_diffuse,
+        sun_flux,
+        slab_mean_radiance(up, down) * INV_PI,
+        slab_mean_radiance(down, up) * INV_PI,
+    );
 }
 
 // Ground irradiance under a column of optical depth tau along the sun: (sun, sky) per unit sun

@@ -51,8 +51,11 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     // pass adds: here it brightens bases the model already makes too bright against the sunlit
     // faces; docs/lighting.md.)
     let ground_exitance = atmosphere.ground_albedo.xyz * (sun * ground_e.x + sky * ground_e.y);
-    let diffuse_sunward = sun * sunward.sun_diffuse + sky * sunward.sky + ground_exitance * sunward.ground;
-    let diffuse_far = sun * far.sun_diffuse + sky * far.sky + ground_exitance * far.ground;
+    // The sun's diffused light toward the eye: a sunlit face seen from the sun's side sends
+    // back more than the mean (sun_diffuse_toward).
+    let mu = -dot(normalize(raster.eye - p.center), toward_sun);
+    let diffuse_sunward = sun * sun_diffuse_toward(sunward, mu) + sky * sunward.sky + ground_exitance * sunward.ground;
+    let diffuse_far = sun * sun_diffuse_toward(far, mu) + sky * far.sky + ground_exitance * far.ground;
     // Per metre toward the sun from the centre, over the particle's reach along the sun's ray.
     let reach = ellipsoid_reach(p, toward_sun);
     let change = (diffuse_sunward - diffuse_far) / (2.0 * max(reach, 1e-3));
