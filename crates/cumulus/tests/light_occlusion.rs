@@ -207,7 +207,10 @@ fn the_map_matches_brute_force_ray_casting_at_random_texels() {
 #[test]
 fn tile_ranges_hold_their_tiles_keys_sorted_from_the_sun() {
     let Some(ctx) = common::context() else { return };
-    let particles = random_field(200, 4);
+    // With eight copies of one particle, their ids descending: keys that tie in every tile.
+    let mut particles = random_field(200, 4);
+    let copies: Vec<Particle> = (0..8).map(|k| Particle { id: 1100 - k, ..particles[0] }).collect();
+    particles.extend(copies);
     let (_, light) =
         run(&ctx, &particles, Vec3::new(0.1, 0.7, 0.5).normalize(), LightSettings { tiles: 16, map_size: 16 });
     let bins = &light.bins;
@@ -218,17 +221,34 @@ fn tile_ranges_hold_their_tiles_keys_sorted_from_the_sun() {
         )
     };
     let keys = read(&bins.keys, 4 * u64::from(n));
+    let values = read(&bins.values, 4 * u64::from(n));
     let ranges = read(&bins.ranges, 8 * u64::from(bins.tiles));
     assert!(keys.windows(2).all(|w| w[0] <= w[1]), "keys sorted");
     let mut covered = 0;
+    let mut particles_binned = vec![0; particles.len()];
+    let mut ties = 0;
     for t in 0..bins.tiles {
         let (first, end) = (ranges[2 * t as usize], ranges[2 * t as usize + 1]);
         for k in first..end {
             assert_eq!(keys[k as usize] >> bins.depth_bits, t);
+            particles_binned[values[k as usize] as usize] += 1;
+        }
+        // Equal keys (one tile, one depth) in the order of their particles' ids.
+        for k in first..end.saturating_sub(1) {
+            let (a, b) = (k as usize, k as usize + 1);
+            if keys[a] == keys[b] {
+                assert!(
+                    particles[values[a] as usize].id < particles[values[b] as usize].id,
+                    "tile {t}: a tie out of id order"
+                );
+            }
         }
         covered += end - first;
+        ties += keys[first as usize..end as usize].windows(2).filter(|w| w[0] == w[1]).count();
     }
+    assert!(ties >= 7, "the copies tie: {ties}");
     assert_eq!(covered, n, "every key is in its tile's range");
+    assert!(particles_binned.iter().all(|&c| c > 0), "every particle is in some tile's list");
 }
 
 #[test]

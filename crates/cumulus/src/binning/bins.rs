@@ -23,16 +23,50 @@ pub struct TileBins {
     pub args: wgpu::Buffer,
     /// Per tile (first, end) into the sorted keys.
     pub ranges: wgpu::Buffer,
-    /// Capacity and depth-bit shift, read by the passes.
+    /// Capacity and (depth-bit shift, tiles), read by the passes.
     _uniforms: [wgpu::Buffer; 2],
+    args_pass: ComputeShader,
+    args_group: wgpu::BindGroup,
+    order: Ordering,
+}
+
+/// How a view's keys are put in (tile, depth) order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TileOrder {
+    /// A radix sort of every key through its tile and depth bits, then equal keys by particle
+    /// id: for views of few tiles with long lists (the camera's).
+    Radix,
+    /// A counting sort by tile (count, scan, place) and each tile's keys ordered by insertion:
+    /// for views of many small tiles that each hold few keys (the light view's 65,536), where a
+    /// radix sort spends seven passes over every key.
+    Counting,
+}
+
+/// The passes and buffers of [`TileOrder::Radix`].
+struct RadixOrder {
     sort: RadixSort,
     sort_bindings: SortBindings,
-    args_pass: ComputeShader,
     ranges_pass: ComputeShader,
     ties_pass: ComputeShader,
-    args_group: wgpu::BindGroup,
     ranges_group: wgpu::BindGroup,
     ties_group: wgpu::BindGroup,
+}
+
+/// The passes and buffers of [`TileOrder::Counting`].
+struct CountingOrder {
+    /// Per tile: its key count, then its first slot, then the place pass's cursor.
+    counts: wgpu::Buffer,
+    /// The keys and values placed by tile, before each tile's are ordered.
+    placed: [wgpu::Buffer; 2],
+    /// bin_count, bin_starts, bin_place, bin_order, and their bind groups.
+    passes: [ComputeShader; 4],
+    groups: [wgpu::BindGroup; 4],
+}
+
+/// The passes and buffers of a [`TileOrder`].
+enum Ordering {
+    Radix(Box<RadixOrder>),
+    Counting(Box<CountingOrder>),
 }
 
 /// Most key bits given to depth.
@@ -51,6 +85,12 @@ pub fn depth_bits_for(tile_bits: u32) -> u32 {
     (passes * super::sort::DIGIT_BITS).min(32).saturating_sub(tile_bits).min(DEPTH_BITS)
 }
 
+/// Key bits given to depth beside `tile_bits` of tile index in a counting sort, which costs the
+/// same whatever the key's width: all the rest of the word, up to [`DEPTH_BITS`].
+pub fn counting_depth_bits(tile_bits: u32) -> u32 {
+    32u32.saturating_sub(tile_bits).min(DEPTH_BITS)
+}
+
 /// Bits needed to index `n` values.
 pub fn bits_for(n: u32) -> u32 {
     32 - n.saturating_sub(1).leading_zeros()
@@ -58,17 +98,21 @@ pub fn bits_for(n: u32) -> u32 {
 
 impl TileBins {
     /// Bins for `tiles` tiles and up to `capacity` keys of the particles in `particles` (the
-    /// values index it); depth gets [`depth_bits_for`] the tile index's bits.
+    /// values index it), put in order by `order`; depth gets [`depth_bits_for`] the tile
+    /// index's bits in a radix sort, [`counting_depth_bits`] in a counting sort.
     pub fn new(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         tiles: u32,
         capacity: u32,
         particles: &wgpu::Buffer,
+        order: TileOrder,
     ) -> Result<Self> {
         let tile_bits = bits_for(tiles).max(1);
-        let depth_bits = depth_bits_for(tile_bits);
-        let sort = RadixSort::new(device, capacity)?;
+        let depth_bits = match order {
+            TileOrder::Radix => depth_bits_for(tile_bits),
+            TileOrder::Counting => counting_depth_bits(tile_bits),
+        };
         use wgpu::BufferUsages as U;
         let buffer = |label, size: u64, usage| {
             device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage, mapped_at_creation: false })
@@ -82,10 +126,8 @@ impl TileBins {
         let capacity_uniform = buffer("cumulus.bins.capacity", 16, U::UNIFORM | U::COPY_DST);
         let shift_uniform = buffer("cumulus.bins.shift", 16, U::UNIFORM | U::COPY_DST);
         queue.write_buffer(&capacity_uniform, 0, bytemuck::cast_slice(&[capacity, 0, 0, 0]));
-        queue.write_buffer(&shift_uniform, 0, bytemuck::cast_slice(&[depth_bits, 0, 0, 0]));
+        queue.write_buffer(&shift_uniform, 0, bytemuck::cast_slice(&[depth_bits, tiles, 0, 0]));
         let args_pass = ComputeShader::new(device, "bin_args");
-        let ranges_pass = ComputeShader::new(device, "bin_ranges");
-        let ties_pass = ComputeShader::new(device, "bin_ties");
         let args_group = args_pass.bind_group0(
             device,
             &[
@@ -94,26 +136,65 @@ impl TileBins {
                 (2, capacity_uniform.as_entire_binding()),
             ],
         );
-        let ranges_group = ranges_pass.bind_group0(
-            device,
-            &[
-                (0, keys.as_entire_binding()),
-                (1, args.as_entire_binding()),
-                (2, shift_uniform.as_entire_binding()),
-                (3, ranges.as_entire_binding()),
-            ],
-        );
-        let ties_group = ties_pass.bind_group0(
-            device,
-            &[
-                (0, keys.as_entire_binding()),
-                (1, args.as_entire_binding()),
-                (2, values.as_entire_binding()),
-                (3, particles.as_entire_binding()),
-            ],
-        );
-        let key_bits = (tile_bits + depth_bits).min(32);
-        let sort_bindings = sort.bind(device, &keys, &values, &key_count, 0, key_bits);
+        let order = match order {
+            TileOrder::Radix => {
+                let sort = RadixSort::new(device, capacity)?;
+                let ranges_pass = ComputeShader::new(device, "bin_ranges");
+                let ties_pass = ComputeShader::new(device, "bin_ties");
+                let ranges_group = ranges_pass.bind_group0(
+                    device,
+                    &[
+                        (0, keys.as_entire_binding()),
+                        (1, args.as_entire_binding()),
+                        (2, shift_uniform.as_entire_binding()),
+                        (3, ranges.as_entire_binding()),
+                    ],
+                );
+                let ties_group = ties_pass.bind_group0(
+                    device,
+                    &[
+                        (0, keys.as_entire_binding()),
+                        (1, args.as_entire_binding()),
+                        (2, values.as_entire_binding()),
+                        (3, particles.as_entire_binding()),
+                    ],
+                );
+                let key_bits = (tile_bits + depth_bits).min(32);
+                let sort_bindings = sort.bind(device, &keys, &values, &key_count, 0, key_bits);
+                Ordering::Radix(Box::new(RadixOrder {
+                    sort,
+                    sort_bindings,
+                    ranges_pass,
+                    ties_pass,
+                    ranges_group,
+                    ties_group,
+                }))
+            }
+            TileOrder::Counting => {
+                let counts = buffer("cumulus.bins.tile_counts", 4 * u64::from(tiles.max(1)), U::STORAGE | U::COPY_DST);
+                let placed = [
+                    buffer("cumulus.bins.placed_keys", 4 * n, U::STORAGE),
+                    buffer("cumulus.bins.placed_values", 4 * n, U::STORAGE),
+                ];
+                let passes =
+                    ["bin_count", "bin_starts", "bin_place", "bin_order"].map(|name| ComputeShader::new(device, name));
+                // One table for the four passes (bin_*.wgsl); each binds what it uses. The
+                // counts' buffer is the place pass's cursors (binding 3 in both).
+                let table = [
+                    (0, keys.as_entire_binding()),
+                    (1, args.as_entire_binding()),
+                    (2, shift_uniform.as_entire_binding()),
+                    (3, counts.as_entire_binding()),
+                    (4, ranges.as_entire_binding()),
+                    (5, placed[0].as_entire_binding()),
+                    (6, placed[1].as_entire_binding()),
+                    (7, values.as_entire_binding()),
+                    (8, particles.as_entire_binding()),
+                ];
+                let groups = [0, 1, 2, 3].map(|i| passes[i].bind_group0(device, &table));
+                Ordering::Counting(Box::new(CountingOrder { counts, placed, passes, groups }))
+            }
+        };
         Ok(Self {
             tiles,
             depth_bits,
@@ -124,14 +205,9 @@ impl TileBins {
             args,
             ranges,
             _uniforms: [capacity_uniform, shift_uniform],
-            sort,
-            sort_bindings,
             args_pass,
-            ranges_pass,
-            ties_pass,
             args_group,
-            ranges_group,
-            ties_group,
+            order,
         })
     }
 
@@ -140,15 +216,27 @@ impl TileBins {
         encoder.clear_buffer(&self.key_count, 0, None);
     }
 
-    /// Records, after the emitting pass: the dispatch arguments, the sort by (tile, depth), equal
-    /// keys in the order of their particles' ids (`bin_ties.wgsl`: the same lists on every run),
-    /// and the per-tile ranges.
+    /// Records, after the emitting pass: the dispatch arguments, the keys in (tile, depth)
+    /// order, equal keys in the order of their particles' ids (the same lists on every run), and
+    /// the per-tile ranges.
     pub fn encode_sort_and_ranges(&self, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
         self.args_pass.dispatch(encoder, timer, &[&self.args_group], [1, 1, 1]);
-        self.sort.encode(encoder, timer, &self.sort_bindings);
-        self.ties_pass.dispatch_indirect(encoder, timer, &[&self.ties_group], &self.args, 0);
-        encoder.clear_buffer(&self.ranges, 0, None);
-        self.ranges_pass.dispatch_indirect(encoder, timer, &[&self.ranges_group], &self.args, 0);
+        match &self.order {
+            Ordering::Radix(radix) => {
+                radix.sort.encode(encoder, timer, &radix.sort_bindings);
+                radix.ties_pass.dispatch_indirect(encoder, timer, &[&radix.ties_group], &self.args, 0);
+                encoder.clear_buffer(&self.ranges, 0, None);
+                radix.ranges_pass.dispatch_indirect(encoder, timer, &[&radix.ranges_group], &self.args, 0);
+            }
+            Ordering::Counting(counting) => {
+                let CountingOrder { counts, passes: [count, starts, place, order], groups: group, .. } = &**counting;
+                encoder.clear_buffer(counts, 0, None);
+                count.dispatch_indirect(encoder, timer, &[&group[0]], &self.args, 0);
+                starts.dispatch(encoder, timer, &[&group[1]], [1, 1, 1]);
+                place.dispatch_indirect(encoder, timer, &[&group[2]], &self.args, 0);
+                order.dispatch(encoder, timer, &[&group[3]], [self.tiles.div_ceil(64), 1, 1]);
+            }
+        }
     }
 
     /// Keys the last frame needed, read back (for growing the buffers after an overflow; tests).
@@ -165,6 +253,11 @@ impl TileBins {
             + self.args.size()
             + self.ranges.size()
             + 32
-            + self.sort.bytes()
+            + match &self.order {
+                Ordering::Radix(radix) => radix.sort.bytes(),
+                Ordering::Counting(counting) => {
+                    counting.counts.size() + counting.placed.iter().map(wgpu::Buffer::size).sum::<u64>()
+                }
+            }
     }
 }

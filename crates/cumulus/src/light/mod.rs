@@ -8,7 +8,7 @@
 //! brute-force CPU twin.
 
 use crate::Result;
-use crate::binning::bins::TileBins;
+use crate::binning::bins::{TileBins, TileOrder};
 use crate::field::CloudField;
 use crate::gpu::{ComputeShader, Timer};
 use bytemuck::{Pod, Zeroable};
@@ -106,7 +106,14 @@ impl LightOcclusion {
                 allowed: "1..=1024 per side".into(),
             });
         }
-        let bins = TileBins::new(device, queue, settings.tiles * settings.tiles, capacity, &field.particles)?;
+        let bins = TileBins::new(
+            device,
+            queue,
+            settings.tiles * settings.tiles,
+            capacity,
+            &field.particles,
+            TileOrder::Counting,
+        )?;
         use wgpu::BufferUsages as U;
         let uniform = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("cumulus.light.uniform"),

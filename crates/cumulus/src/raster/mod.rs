@@ -7,7 +7,7 @@
 //! representative cloud depth (R32F) per pixel, which the compose pass composes.
 
 use crate::Result;
-use crate::binning::bins::TileBins;
+use crate::binning::bins::{TileBins, TileOrder};
 use crate::field::CloudField;
 use crate::gpu::{ComputeShader, Timer};
 use crate::lut::ParticleLuts;
@@ -318,7 +318,7 @@ impl Rasterizer {
         }
         let capacity =
             if capacity == 0 { field.lattice.slots().saturating_mul(KEYS_PER_SLOT).max(1 << 16) } else { capacity };
-        let bins = TileBins::new(device, queue, tiles[0] * tiles[1], capacity, &field.particles)?;
+        let bins = TileBins::new(device, queue, tiles[0] * tiles[1], capacity, &field.particles, TileOrder::Radix)?;
         let cloud = crate::gpu::storage_texture_2d(device, "cumulus.raster.cloud", size, CLOUD_FORMAT);
         let depth = crate::gpu::storage_texture_2d(device, "cumulus.raster.depth", size, wgpu::TextureFormat::R32Float);
         let (cloud_view, depth_view) = (cloud.create_view(&Default::default()), depth.create_view(&Default::default()));
