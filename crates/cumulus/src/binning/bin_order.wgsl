@@ -13,6 +13,9 @@
 @group(0) @binding(7) var<storage, read_write> values: array<u32>;
 @group(0) @binding(8) var<storage, read> particles: array<Particle>;
 
+// Not an id: ids index lattice slots, far fewer than 2^32.
+const NO_ID: u32 = 0xffffffffu;
+
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u) {
     if gid.x >= shift.y {
@@ -22,10 +25,26 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     for (var i = range.x; i < range.y; i++) {
         let key = placed_keys[i];
         let value = placed_values[i];
-        let id = particles[value].id;
+        // The particle's id is read only where its key ties with another's.
+        var id = NO_ID;
         var j = i;
-        while j > range.x && (keys[j - 1u] > key || (keys[j - 1u] == key && particles[values[j - 1u]].id > id)) {
-            keys[j] = keys[j - 1u];
+        loop {
+            if j == range.x {
+                break;
+            }
+            let before = keys[j - 1u];
+            if before < key {
+                break;
+            }
+            if before == key {
+                if id == NO_ID {
+                    id = particles[value].id;
+                }
+                if particles[values[j - 1u]].id < id {
+                    break;
+                }
+            }
+            keys[j] = before;
             values[j] = values[j - 1u];
             j--;
         }
