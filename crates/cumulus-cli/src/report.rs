@@ -113,7 +113,9 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             seed: opts.seed,
             pass_spp: None,
             quiet: false,
-            air: cumulus_reference::tracer::AirLight::Clear,
+            // The air below the clouds' top in their shadows: what the renderer's light shafts
+            // model (the clear air has no shadows; the traced air converges far slower).
+            air: cumulus_reference::tracer::AirLight::Shadowed,
             forward_peak: crate::reference::ForwardPeak::Truncated,
         };
         let (reference, seconds, particles) = crate::reference::render(&scene, opts.size, &sampling, &mut |_| Ok(()))?;
@@ -208,7 +210,8 @@ fn markdown(r: &Report, opts: &Options) -> String {
     let _ = writeln!(md, "# Cumulus quality report\n");
     let _ = writeln!(
         md,
-        "Adapter: {}. Size {}x{}. Reference: the CPU path tracer, {} spp, seed {}. Errors over the clouds \
+        "Adapter: {}. Size {}x{}. Reference: the CPU path tracer, {} spp, seed {}, the droplets' forward peak truncated after \
+         the first scattering, the air below the clouds' top in their shadows (`--air shadowed`). Errors over the clouds \
          (pixels whose reference cloud opacity exceeds 0.1), linear radiance; ms: wall clock per pass on this adapter.\n",
         r.adapter, r.size[0], r.size[1], r.spp, opts.seed
     );

@@ -58,69 +58,73 @@ struct Bounds {
 }
 
 /// 64x36, low-quality LUTs, llvmpipe on Mesa 22.3, against references with the droplets'
-/// forward peak truncated after the first scattering (scripts/make-test-references.sh, 256 spp;
-/// against a second seed: relMSE 0.039–0.054, block relMSE 0.0018–0.0035, means within 0.7 %,
-/// blue/red within 0.5 %). Before,
-/// the references were 128-spp ones of the exact phase function, whose rare paths into the
-/// peak toward the sun made the per-pixel relMSE mostly their noise and moved the means by
-/// 5–9 % between seeds (the table of the last of those: default 0.264, 0.277, 0.042, 0.874,
-/// 1.034, 1.012, 0.830; sunset 0.346, 0.394, 0.120, 0.856, 0.945, 1.019, 1.135; overcast 0.987,
-/// 0.368, 0.099, 0.842, 1.149, 0.984, 0.973; flythrough 0.379, 0.323, 0.068, 0.801, 0.977,
-/// 0.989, 0.944; above 0.413, 0.302, 0.066, 0.865, 1.041, 1.044, 0.934). The history of the
-/// renderer's figures is in docs/lighting.md. Since then: the sun's diffused light that a sunlit
-/// face sends back toward an eye on the sun's side (`transport::sun_diffuse_toward`; before:
-/// default 0.090, 0.198, 0.035, 0.839, 0.847, 1.029; overcast 0.101, 0.231, 0.068, 0.765, 0.804,
-/// 1.016; above 0.110, 0.234, 0.062, 0.826, 0.811, 1.063; the others unchanged). The errors'
-/// bounds are the measured values plus
-/// about 10 % for other drivers; the ratios' ranges about ±8 % around what was measured:
+/// forward peak truncated after the first scattering and the air below the clouds' top in their
+/// shadows (`--air shadowed`: what the renderer's light shafts model; scripts/make-test-references.sh,
+/// 256 spp; against a second seed: relMSE 0.042–0.059, sunset 0.193, whose shadowed air is one
+/// point a sample; block relMSE 0.0019–0.0055, means within 0.7 %, blue/red within 0.6 %).
+/// Before, the references' air was the clear sky's (`--air clear`), without the shadows the
+/// renderer's shafts take out: against those the sunset, whose air toward the sun is mostly in
+/// shadow, looked 0.82 as bright as the path tracer where it is 1.44 to 1.55 times (table of
+/// the clear-air references, this renderer: default 0.114, 0.190, 0.030, 0.881, 0.880, 0.995,
+/// 0.835; sunset 0.186, 0.420, 0.092, 0.758, 0.785, 1.151, 1.106; overcast 0.101, 0.235, 0.067,
+/// 0.765, 0.801, 1.007, 0.886; flythrough 0.084, 0.212, 0.030, 0.824, 0.944, 0.988, 0.898; above
+/// 0.108, 0.211, 0.052, 0.878, 0.839, 1.025, 0.951). Since then: the shafts composed as the air's
+/// in-scatter is (compose.wgsl: the clouds' opacity of them in front of the clouds'
+/// opacity-weighted depth, their transmittance behind; before, all in front of the nearest of
+/// the pixel's texels: default 0.124, 0.187, 0.029, 0.925, 0.946, 1.049, 0.879; sunset 2.152,
+/// 0.556, 0.559, 1.551, 1.636, 0.543, 1.279; overcast 0.106, 0.230, 0.060, 0.800, 0.827, 1.066,
+/// 0.922; flythrough 0.089, 0.210, 0.031, 0.828, 0.951, 0.994, 0.933; above 0.114, 0.211, 0.052,
+/// 0.887, 0.843, 1.033, 0.963). The history of the renderer's figures is in docs/lighting.md.
+/// The errors' bounds are the measured values plus about 10 % for other drivers; the ratios'
+/// ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.114 | 0.188 | 0.029 | 0.886 | 0.888 | 0.999 | 0.835 |
-/// | sunset | 0.170 | 0.377 | 0.081 | 0.818 | 0.852 | 1.067 | 1.106 |
-/// | overcast | 0.100 | 0.230 | 0.066 | 0.771 | 0.805 | 1.012 | 0.886 |
-/// | flythrough | 0.085 | 0.212 | 0.030 | 0.825 | 0.944 | 0.989 | 0.901 |
-/// | above | 0.109 | 0.209 | 0.052 | 0.885 | 0.843 | 1.030 | 0.953 |
+/// | default | 0.122 | 0.186 | 0.029 | 0.919 | 0.938 | 1.044 | 0.879 |
+/// | sunset | 1.484 | 0.517 | 0.443 | 1.438 | 1.507 | 0.586 | 1.279 |
+/// | overcast | 0.104 | 0.227 | 0.060 | 0.794 | 0.823 | 1.060 | 0.922 |
+/// | flythrough | 0.088 | 0.210 | 0.030 | 0.827 | 0.951 | 0.993 | 0.929 |
+/// | above | 0.113 | 0.211 | 0.052 | 0.881 | 0.839 | 1.028 | 0.961 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.126, 0.207, 0.032],
-        mean: [0.82, 0.96],
-        median: [0.82, 0.96],
-        blue_red: [0.92, 1.08],
-        ground: Some([0.77, 0.90]),
+        max_error: [0.134, 0.205, 0.032],
+        mean: [0.85, 0.99],
+        median: [0.86, 1.01],
+        blue_red: [0.96, 1.13],
+        ground: Some([0.81, 0.95]),
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.19, 0.415, 0.09],
-        mean: [0.75, 0.89],
-        median: [0.78, 0.92],
-        blue_red: [0.98, 1.15],
-        ground: Some([1.02, 1.19]),
+        max_error: [1.63, 0.57, 0.49],
+        mean: [1.32, 1.55],
+        median: [1.39, 1.63],
+        blue_red: [0.54, 0.63],
+        ground: Some([1.18, 1.38]),
     },
     Bounds {
         preset: "overcast",
-        max_error: [0.11, 0.253, 0.073],
-        mean: [0.71, 0.83],
-        median: [0.74, 0.87],
-        blue_red: [0.93, 1.10],
-        ground: Some([0.82, 0.96]),
+        max_error: [0.115, 0.25, 0.066],
+        mean: [0.73, 0.86],
+        median: [0.76, 0.89],
+        blue_red: [0.98, 1.14],
+        ground: Some([0.85, 1.00]),
     },
     Bounds {
         preset: "flythrough",
-        max_error: [0.094, 0.234, 0.033],
+        max_error: [0.097, 0.231, 0.033],
         mean: [0.76, 0.89],
-        median: [0.87, 1.02],
+        median: [0.87, 1.03],
         blue_red: [0.91, 1.07],
-        ground: Some([0.83, 0.97]),
+        ground: Some([0.85, 1.00]),
     },
     Bounds {
         preset: "above",
-        max_error: [0.12, 0.23, 0.057],
-        mean: [0.81, 0.96],
-        median: [0.78, 0.91],
+        max_error: [0.124, 0.232, 0.057],
+        mean: [0.81, 0.95],
+        median: [0.77, 0.91],
         blue_red: [0.95, 1.11],
-        ground: Some([0.88, 1.03]),
+        ground: Some([0.88, 1.04]),
     },
 ];
 

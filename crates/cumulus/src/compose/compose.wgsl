@@ -129,7 +129,7 @@ fn clouds_at(pixel: vec2<f32>, scene_depth_m: f32) -> CloudSample {
     let f = q - base;
     var sum = vec4<f32>(0.0);
     var weight = 0.0;
-    var depth = 3.0e38;
+    var depth_sum = 0.0;
     for (var j = 0; j < 2; j++) {
         for (var i = 0; i < 2; i++) {
             let texel = clamp(vec2<i32>(base) + vec2<i32>(i, j), vec2<i32>(0), vec2<i32>(dims) - 1);
@@ -141,9 +141,9 @@ fn clouds_at(pixel: vec2<f32>, scene_depth_m: f32) -> CloudSample {
             }
             sum += w * c;
             weight += w;
-            if c.a < 1.0 {
-                depth = min(depth, d);
-            }
+            // The depth of the clouds the pixel blends: their representative depths weighted as
+            // their opacities are.
+            depth_sum += w * (1.0 - c.a) * select(0.0, d, c.a < 1.0);
         }
     }
     if weight < 0.01 {
@@ -151,7 +151,8 @@ fn clouds_at(pixel: vec2<f32>, scene_depth_m: f32) -> CloudSample {
     }
     var s: CloudSample;
     s.radiance = sum / weight;
-    s.depth_m = depth;
+    let opacity_sum = weight * (1.0 - s.radiance.a);
+    s.depth_m = select(3.0e38, depth_sum / opacity_sum, opacity_sum > 1e-6 * weight);
     return s;
 }
 
@@ -246,10 +247,16 @@ fn sky_and_clouds(
         radiance += textureSampleLevel(ground_radiance, lut_sampler, uv, 0.0).rgb;
     }
     radiance = radiance * e_sun * cloud.radiance.a + clouds;
-    // Shafts: in-scatter in front of the ground and the clouds (whichever is nearer) loses what
-    // the cloud shadows take out of it.
-    let shaft_end_km = min(min(ground_m, cloud.depth_m) / 1000.0, SHAFT_MAX_KM);
-    radiance = max(radiance - shadowed_inscatter(uv, shaft_end_km), vec3<f32>(0.0));
+    // Shafts: the in-scatter loses what the cloud shadows take out of it, composed as the air's
+    // in-scatter is (tile_bindings.wgsl, above): the clouds' opacity 1 - T of it in front of
+    // their representative depth, T of it to the ground or into space behind them.
+    let open_km = min(ground_m / 1000.0, SHAFT_MAX_KM);
+    var removed = shadowed_inscatter(uv, open_km);
+    let opacity = 1.0 - cloud.radiance.a;
+    if opacity > 0.0 {
+        removed = mix(removed, shadowed_inscatter(uv, min(cloud.depth_m / 1000.0, open_km)), opacity);
+    }
+    radiance = max(radiance - removed, vec3<f32>(0.0));
     // The sun disk, added after the clouds: it is 10^5 to 10^6 times brighter than the clouds
     // round it, so the bilinear upsampling of the clouds' transmittance would leak it through
     // the fringe of every cloud edge it sits behind; it takes the least transmittance of the
