@@ -179,10 +179,11 @@ pub fn particle_light(column: Column, params: TransportParams, along: f32) -> Pa
     let own_above = 0.5 * k * column.own * (1.0 - along);
     let own_below = 0.5 * k * column.own * (1.0 + along);
     let far = k * (column.above - column.above_near).max(0.0);
-    let incident = slab_transmittance(far, 1.0);
     // Sunlight reaches the near column collimated where the far cloud lets it through
-    // unscattered, diffuse for the rest of what it transmits.
+    // unscattered, diffuse for the rest of what it transmits: of that, the share the sun's
+    // elevation sine gives (`far_diffuse_share`).
     let collimated = (-far).exp();
+    let incident = collimated + (slab_transmittance(far, 1.0) - collimated) * far_diffuse_share(params.sun_sine);
     let (s_above, s_below) = (k * column.above_near + own_above, k * column.below_near + own_below);
     let environment = collimated * slab_mean_radiance_collimated(s_above, s_below)
         + (incident - collimated) * slab_mean_radiance(s_above, s_below);
@@ -199,6 +200,19 @@ pub fn particle_light(column: Column, params: TransportParams, along: f32) -> Pa
     let sky = slab_mean_radiance(up, down) / std::f32::consts::PI;
     let ground = slab_mean_radiance(down, up) / std::f32::consts::PI;
     ParticleLight { beam, sun_diffuse, sun_flux, sky, ground }
+}
+
+/// The share of the diffused sunlight that the cloud farther along the sun's ray lets through
+/// which reaches the near cloud: the elevation sine `sin e`. Diffused light spreads about the
+/// sun's direction and leaves the layer through its top and base within about the layer's
+/// thickness, while the sun's ray crosses `1 / sin e` times that thickness in it: under a high
+/// sun the far cloud lies over the particle and its light comes down to it, under a sun a few
+/// degrees high it lies kilometres away across the clouds' gaps, and a slab along the ray would
+/// hand its light on as if the gaps were cloud (the sunset's clouds 1.44 times the path
+/// tracer's and orange, docs/lighting.md).
+#[must_use]
+pub fn far_diffuse_share(sun_sine: f32) -> f32 {
+    sun_sine.clamp(0.0, 1.0)
 }
 
 /// Irradiance on the ground under a column of cloud of optical depth `tau` along the sun, per
@@ -264,6 +278,23 @@ mod tests {
         // lights the particle's own (empty) surroundings, and the sky above it stays open.
         let screened = particle_light(Column { above: 500.0, ..Column::alone(5.0) }, p, 0.0);
         assert!(screened.sun_diffuse < 0.05 && screened.sky > under.sky, "{screened:?}");
+    }
+
+    #[test]
+    fn a_far_cloud_under_a_low_sun_hands_on_less_diffused_light() {
+        // Cloud far along the sun's ray (its depth beyond the near window) and a little near it.
+        let far = Column { above: 60.0, above_near: 2.0, ..Column::alone(5.0) };
+        let high = particle_light(far, TransportParams::new(G, 1.0), 0.0);
+        let low = particle_light(far, TransportParams::new(G, 0.05), 0.0);
+        assert!(low.sun_diffuse < 0.1 * high.sun_diffuse, "{low:?} against {high:?}");
+        assert!(low.sun_diffuse > 0.0);
+        // Without far cloud the sun's elevation changes nothing along the ray.
+        let near = Column { above: 2.0, above_near: 2.0, ..Column::alone(5.0) };
+        let (high, low) = (
+            particle_light(near, TransportParams::new(G, 1.0), 0.0),
+            particle_light(near, TransportParams::new(G, 0.05), 0.0),
+        );
+        assert!((high.sun_diffuse - low.sun_diffuse).abs() < 1e-6, "{low:?} against {high:?}");
     }
 
     #[test]

@@ -74,10 +74,12 @@ fn particle_light(above: f32, near: vec2f, own: f32, g: f32, f: f32, sun_sine: f
     // Farther cloud toward the sun screens the near cloud: what it lets through, direct or
     // diffuse, lights it.
     let far = k * max(above - near.x, 0.0);
-    let incident = slab_transmittance(far, 1.0);
     // Sunlight reaches the near column collimated where the far cloud lets it through
-    // unscattered, diffuse for the rest of what it transmits.
+    // unscattered, diffuse for the rest of what it transmits: of that, the share
+    // transport::far_diffuse_share gives (the sun's elevation sine: the rest leaves the layer
+    // before it gets here).
     let collimated = exp(-far);
+    let incident = collimated + (slab_transmittance(far, 1.0) - collimated) * clamp(sun_sine, 0.0, 1.0);
     let s_above = k * near.x + own_above;
     let s_below = k * near.y + own_below;
     let environment = collimated * slab_mean_radiance_collimated(s_above, s_below)
