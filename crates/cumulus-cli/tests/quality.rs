@@ -75,8 +75,9 @@ struct Bounds {
 /// 0.556, 0.559, 1.551, 1.636, 0.543, 1.279; overcast 0.106, 0.230, 0.060, 0.800, 0.827, 1.066,
 /// 0.922; flythrough 0.089, 0.210, 0.031, 0.828, 0.951, 0.994, 0.933; above 0.114, 0.211, 0.052,
 /// 0.887, 0.843, 1.033, 0.963). Then the diffused sunlight that cloud far along the sun's ray
-/// lets through taken at the share the sun's elevation sine gives (`transport::far_diffuse_share`;
-/// before: default 0.122, 0.186, 0.029, 0.919, 0.938, 1.044, 0.879; sunset 1.484, 0.517, 0.443,
+/// lets through taken at the share `min(1, 2 sin e)` of a low sun's elevation, in the
+/// particles' light and the ground's (`transport::far_diffuse_share`; the views with the sun
+/// above 30° unchanged; before: default 0.122, 0.186, 0.029, 0.919, 0.938, 1.044, 0.879; sunset 1.484, 0.517, 0.443,
 /// 1.438, 1.507, 0.586, 1.279; overcast 0.104, 0.227, 0.060, 0.794, 0.823, 1.060, 0.922;
 /// flythrough 0.088, 0.210, 0.030, 0.827, 0.951, 0.993, 0.929; above 0.113, 0.211, 0.052, 0.881,
 /// 0.839, 1.028, 0.961). The history of the renderer's figures is in docs/lighting.md.
@@ -85,49 +86,49 @@ struct Bounds {
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.121 | 0.190 | 0.029 | 0.908 | 0.918 | 1.051 | 0.879 |
-/// | sunset | 0.582 | 0.367 | 0.148 | 1.046 | 0.847 | 0.904 | 1.279 |
-/// | overcast | 0.103 | 0.231 | 0.062 | 0.784 | 0.811 | 1.065 | 0.922 |
-/// | flythrough | 0.081 | 0.204 | 0.030 | 0.809 | 0.915 | 0.998 | 0.928 |
-/// | above | 0.104 | 0.210 | 0.048 | 0.874 | 0.828 | 1.031 | 0.960 |
+/// | default | 0.122 | 0.186 | 0.029 | 0.919 | 0.938 | 1.044 | 0.879 |
+/// | sunset | 0.597 | 0.357 | 0.147 | 1.068 | 0.880 | 0.876 | 1.013 |
+/// | overcast | 0.104 | 0.227 | 0.060 | 0.794 | 0.823 | 1.060 | 0.922 |
+/// | flythrough | 0.088 | 0.210 | 0.030 | 0.827 | 0.951 | 0.993 | 0.929 |
+/// | above | 0.113 | 0.211 | 0.052 | 0.881 | 0.839 | 1.028 | 0.961 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.133, 0.209, 0.032],
-        mean: [0.84, 0.98],
-        median: [0.85, 0.99],
-        blue_red: [0.97, 1.14],
+        max_error: [0.134, 0.205, 0.032],
+        mean: [0.85, 0.99],
+        median: [0.86, 1.01],
+        blue_red: [0.96, 1.13],
         ground: Some([0.81, 0.95]),
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.64, 0.404, 0.163],
-        mean: [0.96, 1.13],
-        median: [0.78, 0.91],
-        blue_red: [0.83, 0.98],
-        ground: Some([1.18, 1.38]),
+        max_error: [0.66, 0.393, 0.162],
+        mean: [0.98, 1.15],
+        median: [0.81, 0.95],
+        blue_red: [0.80, 0.95],
+        ground: Some([0.93, 1.09]),
     },
     Bounds {
         preset: "overcast",
-        max_error: [0.114, 0.254, 0.068],
-        mean: [0.72, 0.85],
-        median: [0.75, 0.88],
-        blue_red: [0.98, 1.15],
+        max_error: [0.115, 0.25, 0.066],
+        mean: [0.73, 0.86],
+        median: [0.76, 0.89],
+        blue_red: [0.98, 1.14],
         ground: Some([0.85, 1.00]),
     },
     Bounds {
         preset: "flythrough",
-        max_error: [0.09, 0.225, 0.033],
-        mean: [0.74, 0.87],
-        median: [0.84, 0.99],
-        blue_red: [0.92, 1.08],
+        max_error: [0.097, 0.231, 0.033],
+        mean: [0.76, 0.89],
+        median: [0.87, 1.03],
+        blue_red: [0.91, 1.07],
         ground: Some([0.85, 1.00]),
     },
     Bounds {
         preset: "above",
-        max_error: [0.115, 0.231, 0.053],
-        mean: [0.80, 0.94],
-        median: [0.76, 0.89],
+        max_error: [0.124, 0.232, 0.057],
+        mean: [0.81, 0.95],
+        median: [0.77, 0.91],
         blue_red: [0.95, 1.11],
         ground: Some([0.88, 1.04]),
     },

@@ -202,17 +202,18 @@ pub fn particle_light(column: Column, params: TransportParams, along: f32) -> Pa
     ParticleLight { beam, sun_diffuse, sun_flux, sky, ground }
 }
 
-/// The share of the diffused sunlight that the cloud farther along the sun's ray lets through
-/// which reaches the near cloud: the elevation sine `sin e`. Diffused light spreads about the
-/// sun's direction and leaves the layer through its top and base within about the layer's
-/// thickness, while the sun's ray crosses `1 / sin e` times that thickness in it: under a high
-/// sun the far cloud lies over the particle and its light comes down to it, under a sun a few
-/// degrees high it lies kilometres away across the clouds' gaps, and a slab along the ray would
-/// hand its light on as if the gaps were cloud (the sunset's clouds 1.44 times the path
-/// tracer's and orange, docs/lighting.md).
+/// The share of the diffused sunlight that cloud far along the sun's ray lets through which
+/// reaches what lies under it (the near cloud of a particle, the ground): `min(1, 2 sin e)` of
+/// the sun's elevation `e`. Diffused light spreads about the sun's direction and leaves the
+/// layer through its top and base within about twice its thickness (a constant of order one;
+/// 2 measured better than 1, docs/lighting.md), while the sun's ray crosses `1 / sin e` times
+/// that thickness in it: above 30° of elevation the far cloud lies over what it lights and all
+/// of its light comes down; under a sun a few degrees high it lies kilometres away across the
+/// clouds' gaps, and a slab along the ray would hand its light on as if the gaps were cloud
+/// (the sunset's clouds 1.44 times the path tracer's and orange, its ground 1.28 times).
 #[must_use]
 pub fn far_diffuse_share(sun_sine: f32) -> f32 {
-    sun_sine.clamp(0.0, 1.0)
+    (2.0 * sun_sine).clamp(0.0, 1.0)
 }
 
 /// Irradiance on the ground under a column of cloud of optical depth `tau` along the sun, per
@@ -286,8 +287,11 @@ mod tests {
         let far = Column { above: 60.0, above_near: 2.0, ..Column::alone(5.0) };
         let high = particle_light(far, TransportParams::new(G, 1.0), 0.0);
         let low = particle_light(far, TransportParams::new(G, 0.05), 0.0);
-        assert!(low.sun_diffuse < 0.1 * high.sun_diffuse, "{low:?} against {high:?}");
+        assert!(low.sun_diffuse < 0.2 * high.sun_diffuse, "{low:?} against {high:?}");
         assert!(low.sun_diffuse > 0.0);
+        // Above 30° of elevation all of it comes down.
+        let thirty = particle_light(far, TransportParams::new(G, 0.5), 0.0);
+        assert!((thirty.sun_diffuse - high.sun_diffuse).abs() < 1e-6, "{thirty:?} against {high:?}");
         // Without far cloud the sun's elevation changes nothing along the ray.
         let near = Column { above: 2.0, above_near: 2.0, ..Column::alone(5.0) };
         let (high, low) = (

@@ -48,7 +48,7 @@ fn toward_ground(origin: vec3<f32>, dir: vec3<f32>) -> vec3<f32> {
 // transmittance of each column, field::transport, the column along the sun turned vertical),
 // so a gap next to a cloud lets its sky through; y, the sunlight the clouds' bases send down
 // diffusely, per unit sun illuminance (each column's diffuse transmittance less its direct
-// beam); z, the light the clouds' bases reflect back down of what the ground sends up (each
+// beam, at the share far_diffuse_share of a low sun); z, the light the clouds' bases reflect back down of what the ground sends up (each
 // column's diffuse reflectance, one less its diffuse transmittance). A cloud's diffused
 // sunlight leaves its base under the cloud, not along the sun's ray into its shadow: under an
 // isolated cloud high above, the shadow on the ground lies a slant away from the cloud, and the
@@ -72,7 +72,7 @@ fn light_from_clouds(p: vec3<f32>, cos_sun: f32, bounds: LightBounds) -> vec3<f3
         let tau = cloud_column(light, bounds, shadow_map, q).y;
         let through = ground_irradiance(tau, light.mean_cosine, cos_sun);
         sky += weight * through.y;
-        sun_diffuse += weight * max(through.x - exp(-tau) * direct_sun, 0.0);
+        sun_diffuse += weight * max(through.x - exp(-tau) * direct_sun, 0.0) * far_diffuse_share(cos_sun);
         reflected += weight * (1.0 - through.y);
     }
     return vec3<f32>(sky, sun_diffuse, reflected);

@@ -59,6 +59,13 @@ fn slab_transmittance(s: f32, mu_in: f32) -> f32 {
     return ((2.0 / 3.0 + mu) + (2.0 / 3.0 - mu) * exp(-s / mu)) / (4.0 / 3.0 + s);
 }
 
+// The share of the diffused sunlight that cloud far along the sun's ray lets through which
+// reaches what lies under it, min(1, 2 sin e) (transport::far_diffuse_share): the rest leaves
+// the layer through its top and base before it gets there under a low sun.
+fn far_diffuse_share(sun_sine: f32) -> f32 {
+    return clamp(2.0 * sun_sine, 0.0, 1.0);
+}
+
 // `above`: other particles' optical depth toward the sun; `near`: the same toward and away from
 // the sun weighted by nearness (the cloud the particle exchanges diffused light with); `own`:
 // the particle's optical diameter; g: the phase function's mean cosine; f: its forward-peak
@@ -75,11 +82,9 @@ fn particle_light(above: f32, near: vec2f, own: f32, g: f32, f: f32, sun_sine: f
     // diffuse, lights it.
     let far = k * max(above - near.x, 0.0);
     // Sunlight reaches the near column collimated where the far cloud lets it through
-    // unscattered, diffuse for the rest of what it transmits: of that, the share
-    // transport::far_diffuse_share gives (the sun's elevation sine: the rest leaves the layer
-    // before it gets here).
+    // unscattered, diffuse for the rest of what it transmits: of that, far_diffuse_share.
     let collimated = exp(-far);
-    let incident = collimated + (slab_transmittance(far, 1.0) - collimated) * clamp(sun_sine, 0.0, 1.0);
+    let incident = collimated + (slab_transmittance(far, 1.0) - collimated) * far_diffuse_share(sun_sine);
     let s_above = k * near.x + own_above;
     let s_below = k * near.y + own_below;
     let environment = collimated * slab_mean_radiance_collimated(s_above, s_below)
