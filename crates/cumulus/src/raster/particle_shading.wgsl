@@ -47,10 +47,11 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let sky = sky_ambient_at(km);
     // The ground under the particle, lit through the whole column, reflects light up.
     let ground_e = ground_irradiance(above + own + near.y, g, sun_sine);
-    // (Without the light that bounces between the ground and the cloud bases, which the ground
-    // pass adds: here it brightens bases the model already makes too bright against the sunlit
-    // faces; docs/lighting.md.)
-    let ground_exitance = atmosphere.ground_albedo.xyz * (sun * ground_e.x + sky * ground_e.y);
+    // With the light that bounces between the ground and the cloud bases, as the ground pass
+    // has it (transport::ground_bounce, the column's diffuse reflectance 1 - its diffuse
+    // transmittance of the sky's light).
+    let bounce = ground_bounce(atmosphere.ground_albedo.xyz, 1.0 - ground_e.y);
+    let ground_exitance = atmosphere.ground_albedo.xyz * (sun * ground_e.x + sky * ground_e.y) * bounce;
     // The sun's diffused light toward the eye: a sunlit face seen from the sun's side sends
     // back more than the mean (sun_diffuse_toward).
     let mu = -dot(normalize(raster.eye - p.center), toward_sun);
