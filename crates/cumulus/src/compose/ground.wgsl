@@ -48,8 +48,9 @@ fn toward_ground(origin: vec3<f32>, dir: vec3<f32>) -> vec3<f32> {
 // transmittance of each column, field::transport, the column along the sun turned vertical),
 // so a gap next to a cloud lets its sky through; y, the sunlight the clouds' bases send down
 // diffusely, per unit sun illuminance (each column's diffuse transmittance less its direct
-// beam, at the share far_diffuse_share of a low sun); z, the light the clouds' bases reflect back down of what the ground sends up (each
-// column's diffuse reflectance, one less its diffuse transmittance). A cloud's diffused
+// beam, at the share far_diffuse_share of a low sun); z, the light the clouds' bases reflect
+// back down of what the ground sends up (each column's diffuse reflectance, one less its
+// diffuse transmittance). A cloud's diffused
 // sunlight leaves its base under the cloud, not along the sun's ray into its shadow: under an
 // isolated cloud high above, the shadow on the ground lies a slant away from the cloud, and the
 // sky overhead is clear.
