@@ -180,18 +180,18 @@ pub fn particle_light(column: Column, params: TransportParams, along: f32) -> Pa
     let own_below = 0.5 * k * column.own * (1.0 + along);
     let far = k * (column.above - column.above_near).max(0.0);
     // Sunlight reaches the near column collimated where the far cloud lets it through
-    // unscattered, diffuse for the rest of what it transmits: of that, the share the sun's
-    // elevation sine gives (`far_diffuse_share`).
+    // unscattered, diffuse for the rest of what it transmits: of that, the share
+    // `far_diffuse_share` gives.
     let collimated = (-far).exp();
-    let incident = collimated + (slab_transmittance(far, 1.0) - collimated) * far_diffuse_share(params.sun_sine);
+    let diffused = (slab_transmittance(far, 1.0) - collimated) * far_diffuse_share(params.sun_sine);
     let (s_above, s_below) = (k * column.above_near + own_above, k * column.below_near + own_below);
-    let environment = collimated * slab_mean_radiance_collimated(s_above, s_below)
-        + (incident - collimated) * slab_mean_radiance(s_above, s_below);
+    let environment =
+        collimated * slab_mean_radiance_collimated(s_above, s_below) + diffused * slab_mean_radiance(s_above, s_below);
     let own = slab_mean_radiance_collimated(own_above, own_below);
     let sun_diffuse = (environment - beam * own).max(0.0) / std::f32::consts::PI;
     // Its first moment, the same way (the particle's own share out).
     let sun_flux = (collimated * slab_first_moment_collimated(s_above, s_below)
-        + (incident - collimated) * slab_first_moment(s_above, s_below)
+        + diffused * slab_first_moment(s_above, s_below)
         - beam * slab_first_moment_collimated(own_above, own_below))
         / std::f32::consts::PI;
     // The same column turned vertical, for the sky above and the ground below.

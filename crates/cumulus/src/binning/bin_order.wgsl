@@ -1,7 +1,7 @@
 // Counting sort by tile, step 4: one thread per tile orders its placed keys by depth, equal
 // depths by their particles' lattice ids (unique and fixed by the scene, so the lists, and the
-// image, are the same on every run), by insertion into the output. A light-view tile holds a
-// few to a few hundred keys.
+// image, are the same on every run), by insertion into the output. A light-view tile holds two
+// keys on average in the default view.
 
 #import field_types
 

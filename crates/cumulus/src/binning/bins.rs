@@ -229,12 +229,13 @@ impl TileBins {
                 radix.ranges_pass.dispatch_indirect(encoder, timer, &[&radix.ranges_group], &self.args, 0);
             }
             Ordering::Counting(counting) => {
-                let CountingOrder { counts, passes: [count, starts, place, order], groups: group, .. } = &**counting;
+                let CountingOrder { counts, passes: [count, starts, place, order], groups: [g0, g1, g2, g3], .. } =
+                    &**counting;
                 encoder.clear_buffer(counts, 0, None);
-                count.dispatch_indirect(encoder, timer, &[&group[0]], &self.args, 0);
-                starts.dispatch(encoder, timer, &[&group[1]], [1, 1, 1]);
-                place.dispatch_indirect(encoder, timer, &[&group[2]], &self.args, 0);
-                order.dispatch(encoder, timer, &[&group[3]], [self.tiles.div_ceil(64), 1, 1]);
+                count.dispatch_indirect(encoder, timer, &[g0], &self.args, 0);
+                starts.dispatch(encoder, timer, &[g1], [1, 1, 1]);
+                place.dispatch_indirect(encoder, timer, &[g2], &self.args, 0);
+                order.dispatch(encoder, timer, &[g3], [self.tiles.div_ceil(64), 1, 1]);
             }
         }
     }

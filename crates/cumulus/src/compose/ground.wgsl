@@ -73,10 +73,10 @@ fn light_from_clouds(p: vec3<f32>, cos_sun: f32, bounds: LightBounds) -> vec3<f3
         let tau = cloud_column(light, bounds, shadow_map, q).y;
         let through = ground_irradiance(tau, light.mean_cosine, cos_sun);
         sky += weight * through.y;
-        sun_diffuse += weight * max(through.x - exp(-tau) * direct_sun, 0.0) * far_diffuse_share(cos_sun);
+        sun_diffuse += weight * max(through.x - exp(-tau) * direct_sun, 0.0);
         reflected += weight * (1.0 - through.y);
     }
-    return vec3<f32>(sky, sun_diffuse, reflected);
+    return vec3<f32>(sky, sun_diffuse * far_diffuse_share(cos_sun), reflected);
 }
 
 @compute @workgroup_size(8, 8)

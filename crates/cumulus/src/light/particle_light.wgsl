@@ -84,15 +84,15 @@ fn particle_light(above: f32, near: vec2f, own: f32, g: f32, f: f32, sun_sine: f
     // Sunlight reaches the near column collimated where the far cloud lets it through
     // unscattered, diffuse for the rest of what it transmits: of that, far_diffuse_share.
     let collimated = exp(-far);
-    let incident = collimated + (slab_transmittance(far, 1.0) - collimated) * far_diffuse_share(sun_sine);
+    let diffused = (slab_transmittance(far, 1.0) - collimated) * far_diffuse_share(sun_sine);
     let s_above = k * near.x + own_above;
     let s_below = k * near.y + own_below;
     let environment = collimated * slab_mean_radiance_collimated(s_above, s_below)
-        + (incident - collimated) * slab_mean_radiance(s_above, s_below);
+        + diffused * slab_mean_radiance(s_above, s_below);
     let self_radiance = slab_mean_radiance_collimated(own_above, own_below);
     let sun_diffuse = max(environment - beam * self_radiance, 0.0) * INV_PI;
     let sun_flux = (collimated * slab_first_moment_collimated(s_above, s_below)
-        + (incident - collimated) * slab_first_moment(s_above, s_below)
+        + diffused * slab_first_moment(s_above, s_below)
         - beam * slab_first_moment_collimated(own_above, own_below)) * INV_PI;
     let mu = max(sun_sine, MIN_SUN_SINE);
     let up = k * near.x * mu + own_above;
