@@ -2,7 +2,6 @@
 
 mod bench;
 mod compare;
-mod display;
 mod export;
 mod info;
 mod output;

@@ -148,7 +148,7 @@ pub fn run(args: &SceneArgs, opts: &Options) -> anyhow::Result<()> {
     };
     crate::output::write_bytes(&sidecar, serde_json::to_string_pretty(&provenance)?.as_bytes())?;
     if let Some(png) = opts.png {
-        let pixels = crate::display::tonemap(&image.radiance, &scene);
+        let pixels = cumulus_core::display::display_pixels(&image.radiance, size[0], &scene.render);
         crate::output::write_png(png, size, &pixels)?;
     }
     eprintln!(

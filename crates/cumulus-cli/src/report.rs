@@ -128,7 +128,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             alpha: Some(reference.cloud_opacity),
             ground: Some(reference.ground_fraction),
         };
-        let mut images = vec![crate::display::tonemap(&reference.rgb, &scene)];
+        let mut images = vec![cumulus_core::display::display_pixels(&reference.rgb, opts.size[0], &scene.render)];
         let mut heats = vec![vec![[0, 0, 0, 255]; (opts.size[0] * opts.size[1]) as usize]];
         let mut modes = Vec::new();
         let mut runs: Vec<(BlendMode, u32)> = vec![(BlendMode::Volume, 0), (BlendMode::Alpha, 0)];
@@ -152,7 +152,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
                 "  {name:>13}: relMSE {:.4}, FLIP {:.4}, cloud luminance ratio {clouds:.3}, frame {frame_ms:.1} ms",
                 metrics.relmse, metrics.flip_mean
             );
-            images.push(crate::display::tonemap(&test.rgb, &scene));
+            images.push(cumulus_core::display::display_pixels(&test.rgb, opts.size[0], &scene.render));
             heats.push(heatmap(&flip, opts.size));
             modes.push(ModeRow {
                 mode: name,

@@ -3,6 +3,7 @@
 //! can use it without a device.
 
 pub mod atmosphere;
+pub mod display;
 pub mod field;
 pub mod noise;
 pub mod particle;

@@ -156,3 +156,32 @@ fn the_clear_sky_shows_no_bands_in_8_bit_outputs() {
         }
     }
 }
+
+/// The CPU twin of the display transform (`cumulus_core::display`, which shows path-traced
+/// references and contact sheets) gives the renderer's own 8-bit image from its radiance, under
+/// every tonemapper: a default frame with sun, clouds, ground and sky, codes within one of each
+/// other (f32 rounding next to a code's edge), most of them equal.
+#[test]
+fn the_cpu_display_transform_is_the_compose_pass_s() {
+    let Some(ctx) = common::context() else { return };
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/default.toml");
+    let mut luts = common::luts();
+    for tonemapper in cumulus_core::scene::Tonemapper::ALL {
+        let sets = [format!("render.tonemapper=\"{}\"", tonemapper.name()), "clouds.lut_quality=\"low\"".into()];
+        let scene = Scene::load(std::path::Path::new(path), &sets).expect("default scene loads");
+        let size = [96, 54];
+        let image = cumulus::render_image(&ctx, &scene, size, &mut luts).expect("renders");
+        let rgb: Vec<[f32; 3]> = image.hdr.iter().map(|p| [p[0], p[1], p[2]]).collect();
+        let cpu = cumulus_core::display::display_pixels(&rgb, size[0], &scene.render);
+        let (mut worst, mut equal) = (0, 0);
+        for (a, b) in cpu.iter().zip(&image.ldr) {
+            let d = (0..3).map(|c| a[c].abs_diff(b[c])).max().unwrap_or(0);
+            worst = worst.max(d);
+            equal += usize::from(d == 0);
+        }
+        let share = equal as f64 / cpu.len() as f64;
+        eprintln!("{}: largest difference {worst} codes, {:.1} % of pixels equal", tonemapper.name(), 100.0 * share);
+        assert!(worst <= 1, "{}: the CPU display differs by {worst} codes", tonemapper.name());
+        assert!(share > 0.95, "{}: only {:.1} % of pixels equal", tonemapper.name(), 100.0 * share);
+    }
+}
