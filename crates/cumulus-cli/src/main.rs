@@ -159,7 +159,8 @@ enum Command {
         /// Output OpenEXR.
         #[arg(short, long, default_value = "ref.exr")]
         output: PathBuf,
-        /// Also write a tonemapped PNG.
+        /// Also write a PNG, shown as `render` shows its frames (the scene's exposure, tonemapper
+        /// and 8-bit dither).
         #[arg(long, value_name = "FILE")]
         png: Option<PathBuf>,
         /// Samples per pixel per progressive pass; the EXR is rewritten after each (default spp/8).
