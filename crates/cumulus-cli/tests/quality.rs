@@ -84,58 +84,62 @@ struct Bounds {
 /// 0.876, 1.013). Then the light that bounces between the ground and the cloud bases in the
 /// ground light the particles receive from below, as the ground pass has it (before: default
 /// 0.122, 0.186, 0.029, 0.919, 0.938, 1.044, 0.879; sunset as just given; overcast 0.104, 0.227, 0.060, 0.794, 0.823, 1.060, 0.922; flythrough 0.088, 0.210, 0.030,
-/// 0.827, 0.951, 0.993, 0.929; above 0.113, 0.211, 0.052, 0.881, 0.839, 1.028, 0.961). The
-/// history of the renderer's figures is in docs/lighting.md.
+/// 0.827, 0.951, 0.993, 0.929; above 0.113, 0.211, 0.052, 0.881, 0.839, 1.028, 0.961). Then
+/// the particles' LUTs read along their central chord for every pixel (before: default 0.126,
+/// 0.182, 0.028, 0.938, 0.958, 1.035, 0.879; sunset 0.607, 0.353, 0.147, 1.083, 0.903, 0.877,
+/// 1.013; overcast 0.103, 0.212, 0.051, 0.832, 0.866, 1.050, 0.922; flythrough 0.091, 0.210,
+/// 0.030, 0.839, 0.967, 0.992, 0.930; above 0.119, 0.208, 0.053, 0.895, 0.859, 1.024, 0.961).
+/// The history of the renderer's figures is in docs/lighting.md.
 /// The errors' bounds are the measured values plus about 10 % for other drivers; the ratios'
 /// ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.126 | 0.182 | 0.028 | 0.938 | 0.958 | 1.035 | 0.879 |
-/// | sunset | 0.607 | 0.353 | 0.147 | 1.083 | 0.903 | 0.877 | 1.013 |
-/// | overcast | 0.103 | 0.212 | 0.051 | 0.832 | 0.866 | 1.050 | 0.922 |
-/// | flythrough | 0.091 | 0.210 | 0.030 | 0.839 | 0.967 | 0.992 | 0.930 |
-/// | above | 0.119 | 0.208 | 0.053 | 0.895 | 0.859 | 1.024 | 0.961 |
+/// | default | 0.134 | 0.181 | 0.028 | 0.974 | 1.002 | 1.011 | 0.879 |
+/// | sunset | 0.616 | 0.354 | 0.151 | 1.086 | 0.903 | 0.871 | 1.013 |
+/// | overcast | 0.101 | 0.204 | 0.045 | 0.852 | 0.885 | 1.042 | 0.922 |
+/// | flythrough | 0.088 | 0.204 | 0.025 | 0.871 | 0.995 | 0.985 | 0.931 |
+/// | above | 0.119 | 0.202 | 0.049 | 0.929 | 0.892 | 1.006 | 0.962 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.139, 0.2, 0.031],
-        mean: [0.86, 1.01],
-        median: [0.88, 1.03],
-        blue_red: [0.95, 1.12],
+        max_error: [0.147, 0.2, 0.031],
+        mean: [0.9, 1.05],
+        median: [0.92, 1.08],
+        blue_red: [0.93, 1.09],
         ground: Some([0.81, 0.95]),
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.67, 0.39, 0.162],
+        max_error: [0.678, 0.39, 0.166],
         mean: [1.0, 1.17],
         median: [0.83, 0.98],
-        blue_red: [0.81, 0.95],
+        blue_red: [0.8, 0.94],
         ground: Some([0.93, 1.09]),
     },
     Bounds {
         preset: "overcast",
-        max_error: [0.114, 0.233, 0.056],
-        mean: [0.77, 0.90],
-        median: [0.80, 0.94],
-        blue_red: [0.97, 1.13],
+        max_error: [0.111, 0.224, 0.05],
+        mean: [0.78, 0.92],
+        median: [0.81, 0.96],
+        blue_red: [0.96, 1.13],
         ground: Some([0.85, 1.00]),
     },
     Bounds {
         preset: "flythrough",
-        max_error: [0.1, 0.231, 0.033],
-        mean: [0.77, 0.91],
-        median: [0.89, 1.04],
-        blue_red: [0.91, 1.07],
-        ground: Some([0.86, 1.00]),
+        max_error: [0.097, 0.224, 0.028],
+        mean: [0.8, 0.94],
+        median: [0.92, 1.08],
+        blue_red: [0.91, 1.06],
+        ground: Some([0.86, 1.01]),
     },
     Bounds {
         preset: "above",
-        max_error: [0.131, 0.229, 0.058],
-        mean: [0.82, 0.97],
-        median: [0.79, 0.93],
-        blue_red: [0.94, 1.11],
-        ground: Some([0.88, 1.04]),
+        max_error: [0.13, 0.222, 0.054],
+        mean: [0.86, 1.0],
+        median: [0.82, 0.96],
+        blue_red: [0.93, 1.09],
+        ground: Some([0.89, 1.04]),
     },
 ];
 

@@ -187,13 +187,18 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
                 let density = raster.extinction * q.density * q.morph;
                 let tau = density * mean_density * (t1 - t0);
                 // Light leaving the particle toward the camera, from the LUTs at the particle's
-                // optical radius (homogeneous stand-in of the same mean optical depth).
-                let ss_ms = scattering_lookup(scattering_lut, scattering_sampler, luts.scattering, chunk[k].light.tau_radius, entry, local_dir, chunk[k].light_local);
+                // optical radius (homogeneous stand-in of the same mean optical depth), read
+                // along the particle's central chord in this direction (entry point -local_dir)
+                // for every pixel of it: the LUTs hold an isolated sphere's light, bright sunward
+                // and dark at its far side and rims, and inside a cloud those rims outlined every
+                // particle against its neighbours (docs/lighting.md, "The LUTs along the central
+                // chord").
+                let ss_ms = scattering_lookup(scattering_lut, scattering_sampler, luts.scattering, chunk[k].light.tau_radius, -local_dir, local_dir, chunk[k].light_local);
                 let lit = chunk[k].light.sun * (phase_value * ss_ms.x + ss_ms.y);
-                // The LUTs give the homogeneous stand-in's radiance: per unit of its own opacity
-                // along this chord, that is the source radiance the noisy chord's opacity then
-                // scales (so thin, low-density rims do not glow).
-                let opacity_h = max(1.0 - exp(-density * luts.mean_fill * (t1 - t0)), 1e-6);
+                // Per unit of the stand-in's opacity along that chord (the unit sphere's diameter,
+                // 2 / |scaled| in metres): the particle's source radiance toward the eye, which
+                // the pixel's own (noisy) chord's opacity then scales, so thin rims do not glow.
+                let opacity_h = max(1.0 - exp(-density * luts.mean_fill * 2.0 / length(scaled)), 1e-6);
                 // The diffuse light where this pixel sees the particle (within the first unit
                 // of optical depth along its chord), not one value for the whole particle.
                 let seen = t0 + 0.5 * min(t1 - t0, 1.0 / max(density * luts.mean_fill, 1e-9));
