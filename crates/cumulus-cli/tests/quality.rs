@@ -89,56 +89,60 @@ struct Bounds {
 /// 0.182, 0.028, 0.938, 0.958, 1.035, 0.879; sunset 0.607, 0.353, 0.147, 1.083, 0.903, 0.877,
 /// 1.013; overcast 0.103, 0.212, 0.051, 0.832, 0.866, 1.050, 0.922; flythrough 0.091, 0.210,
 /// 0.030, 0.839, 0.967, 0.992, 0.930; above 0.119, 0.208, 0.053, 0.895, 0.859, 1.024, 0.961).
-/// The history of the renderer's figures is in docs/lighting.md.
+/// Then the diffused sunlight shared between neighbouring particles through a grid (before:
+/// default 0.134, 0.181, 0.028, 0.974, 1.002, 1.011, 0.879; sunset 0.616, 0.354, 0.151, 1.086,
+/// 0.903, 0.871, 1.013; overcast 0.101, 0.204, 0.045, 0.852, 0.885, 1.042, 0.922; flythrough
+/// 0.088, 0.204, 0.025, 0.871, 0.995, 0.985, 0.931; above 0.119, 0.202, 0.049, 0.929, 0.892,
+/// 1.006, 0.962). The history of the renderer's figures is in docs/lighting.md.
 /// The errors' bounds are the measured values plus about 10 % for other drivers; the ratios'
 /// ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.134 | 0.181 | 0.028 | 0.974 | 1.002 | 1.011 | 0.879 |
-/// | sunset | 0.616 | 0.354 | 0.151 | 1.086 | 0.903 | 0.871 | 1.013 |
-/// | overcast | 0.101 | 0.204 | 0.045 | 0.852 | 0.885 | 1.042 | 0.922 |
-/// | flythrough | 0.088 | 0.204 | 0.025 | 0.871 | 0.995 | 0.985 | 0.931 |
-/// | above | 0.119 | 0.202 | 0.049 | 0.929 | 0.892 | 1.006 | 0.962 |
+/// | default | 0.143 | 0.179 | 0.028 | 1.003 | 1.028 | 0.997 | 0.879 |
+/// | sunset | 0.614 | 0.348 | 0.147 | 1.093 | 0.940 | 0.862 | 1.013 |
+/// | overcast | 0.100 | 0.182 | 0.036 | 0.898 | 0.925 | 1.027 | 0.922 |
+/// | flythrough | 0.089 | 0.200 | 0.021 | 0.905 | 0.977 | 0.978 | 0.931 |
+/// | above | 0.115 | 0.185 | 0.043 | 0.958 | 0.930 | 0.998 | 0.965 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.147, 0.2, 0.031],
-        mean: [0.9, 1.05],
-        median: [0.92, 1.08],
-        blue_red: [0.93, 1.09],
+        max_error: [0.158, 0.197, 0.031],
+        mean: [0.92, 1.08],
+        median: [0.95, 1.11],
+        blue_red: [0.92, 1.08],
         ground: Some([0.81, 0.95]),
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.678, 0.39, 0.166],
-        mean: [1.0, 1.17],
-        median: [0.83, 0.98],
-        blue_red: [0.8, 0.94],
+        max_error: [0.675, 0.383, 0.162],
+        mean: [1.01, 1.18],
+        median: [0.86, 1.02],
+        blue_red: [0.79, 0.93],
         ground: Some([0.93, 1.09]),
     },
     Bounds {
         preset: "overcast",
-        max_error: [0.111, 0.224, 0.05],
-        mean: [0.78, 0.92],
-        median: [0.81, 0.96],
-        blue_red: [0.96, 1.13],
+        max_error: [0.11, 0.201, 0.04],
+        mean: [0.83, 0.97],
+        median: [0.85, 1.0],
+        blue_red: [0.94, 1.11],
         ground: Some([0.85, 1.00]),
     },
     Bounds {
         preset: "flythrough",
-        max_error: [0.097, 0.224, 0.028],
-        mean: [0.8, 0.94],
-        median: [0.92, 1.08],
-        blue_red: [0.91, 1.06],
+        max_error: [0.097, 0.22, 0.023],
+        mean: [0.83, 0.98],
+        median: [0.9, 1.06],
+        blue_red: [0.9, 1.06],
         ground: Some([0.86, 1.01]),
     },
     Bounds {
         preset: "above",
-        max_error: [0.13, 0.222, 0.054],
-        mean: [0.86, 1.0],
-        median: [0.82, 0.96],
-        blue_red: [0.93, 1.09],
+        max_error: [0.127, 0.204, 0.047],
+        mean: [0.88, 1.03],
+        median: [0.86, 1.0],
+        blue_red: [0.92, 1.08],
         ground: Some([0.89, 1.04]),
     },
 ];

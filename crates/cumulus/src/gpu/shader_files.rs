@@ -87,6 +87,7 @@ pub const DEFINES: &[(&str, &[&str])] = &[
     ("TILE_SIZE_VALUE", &["8u", "4u"]),
     ("TONEMAPPER_VALUE", &["0u", "1u", "2u", "3u"]),
     ("SUN_PASS_VALUE", &["false", "true"]),
+    ("SMOOTH_PASS_VALUE", &["false", "true"]),
 ];
 
 /// Every word of [`DEFINES`] with its default value.
@@ -96,6 +97,7 @@ pub const DEFAULT_DEFINES: &[(&str, &str)] = &[
     ("TILE_SIZE_VALUE", "8u"),
     ("TONEMAPPER_VALUE", "0u"),
     ("SUN_PASS_VALUE", "false"),
+    ("SMOOTH_PASS_VALUE", "false"),
 ];
 
 /// Appends `src` to `out` with every `#import name` line replaced by module `name` of `modules`,

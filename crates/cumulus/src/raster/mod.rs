@@ -47,6 +47,10 @@ pub fn raster_groups(size: [u32; 2]) -> [u32; 2] {
 fn tile_define(tile: u32) -> [(&'static str, &'static str); 1] {
     [("TILE_SIZE_VALUE", if tile == 4 { "4u" } else { "8u" })]
 }
+/// The shading pass's smoothing grid (particle_shading.wgsl, GRID_DIM): 128 x 16 x 128 cells
+/// of 250 m, two u32 each.
+const SMOOTH_GRID_BYTES: u64 = 128 * 16 * 128 * 8;
+
 /// Bytes of one particle's `ParticleShading` (raster_luts.wgsl).
 const SHADING_BYTES: u64 = 32;
 
@@ -100,6 +104,11 @@ pub struct RasterUniform {
     pub capacity: u32,
     pub extinction: f32,
     pub pending: u32,
+    /// The cloud layer's base altitude, where the shading pass's smoothing grids start.
+    pub layer_base_m: f32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
 }
 
 /// WGSL `RasterLuts` (raster.wgsl).
@@ -153,6 +162,9 @@ struct Targets {
     /// the particle shading pass, read by the tile pass.
     shading: wgpu::Buffer,
     shading_group: wgpu::BindGroup,
+    /// The particles' diffused sunlight splatted into a camera-centred grid by the shading
+    /// pass and read back by its smoothing dispatch (particle_shading.wgsl), cleared each frame.
+    smooth_grid: wgpu::Buffer,
     raymarch_group: wgpu::BindGroup,
     /// The tile pass's group 1, one per slice of the tile lists (each binds its `RasterSlice`).
     raster_groups: Vec<wgpu::BindGroup>,
@@ -198,6 +210,8 @@ pub struct Rasterizer {
     luts_uniform: wgpu::Buffer,
     bin_pass: ComputeShader,
     shading_pass: ComputeShader,
+    /// The shading pass's second dispatch (`SMOOTH_PASS`), on the same layouts.
+    smoothing_pass: ComputeShader,
     raster_pass: ComputeShader,
     slices_pass: ComputeShader,
     raymarch_pass: ComputeShader,
@@ -236,6 +250,8 @@ impl Rasterizer {
     ) -> Self {
         let bin_pass = ComputeShader::new(device, "camera_bin");
         let shading_pass = ComputeShader::new(device, "particle_shading");
+        let mut smoothing_pass = shading_pass.sibling(device, &[("SMOOTH_PASS_VALUE", "true")]);
+        smoothing_pass.name = "particle_smoothing";
         let raster_pass = ComputeShader::new(device, "raster");
         let slices_pass = ComputeShader::new(device, "raster_slices");
         let raymarch_pass = ComputeShader::new(device, "raymarch");
@@ -279,6 +295,7 @@ impl Rasterizer {
             luts_uniform,
             bin_pass,
             shading_pass,
+            smoothing_pass,
             raster_pass,
             slices_pass,
             raymarch_pass,
@@ -413,9 +430,16 @@ impl Rasterizer {
             usage: wgpu::BufferUsages::STORAGE,
             mapped_at_creation: false,
         });
+        let smooth_grid = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cumulus.raster.smooth_grid"),
+            size: SMOOTH_GRID_BYTES,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         let mut resources = resources.to_vec();
         resources.push((22, carry.as_entire_binding()));
         resources.push((24, shading.as_entire_binding()));
+        resources.push((25, smooth_grid.as_entire_binding()));
         let bin_group = self.bin_pass.bind_group0(device, &resources);
         let shading_group = self.shading_pass.bind_group(device, 1, &resources);
         // Group 1 of the tile passes (group 0 is the atmosphere's).
@@ -443,6 +467,7 @@ impl Rasterizer {
             bin_group,
             shading,
             shading_group,
+            smooth_grid,
             raymarch_group,
             raster_groups,
             _slice_uniforms: slice_uniforms,
@@ -458,8 +483,9 @@ impl Rasterizer {
         self.blending = blending;
     }
 
-    /// Uploads the frame's camera view (after [`Rasterizer::resize`]).
-    pub fn prepare(&self, queue: &wgpu::Queue, view: &CameraView, extinction: f32) {
+    /// Uploads the frame's camera view (after [`Rasterizer::resize`]); `layer_base_m` is the
+    /// cloud layer's base altitude, where the smoothing grid starts.
+    pub fn prepare(&self, queue: &wgpu::Queue, view: &CameraView, extinction: f32, layer_base_m: f32) {
         let t = self.targets.as_ref().expect("Rasterizer::resize before prepare");
         let pending = match self.blending {
             Blending::Volume(k) => k.clamp(1, MAX_PENDING),
@@ -493,6 +519,10 @@ impl Rasterizer {
             capacity: t.bins.capacity,
             extinction,
             pending,
+            layer_base_m,
+            _pad0: 0,
+            _pad1: 0,
+            _pad2: 0,
         };
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&u));
         self.uploaded.set(Some(u));
@@ -550,14 +580,18 @@ impl Rasterizer {
             );
             return;
         }
-        // The light every visible particle receives, once for all the tiles that list it.
-        self.shading_pass.dispatch_indirect(
-            encoder,
-            timer,
-            &[&self.shading_atmosphere_group, &t.shading_group],
-            &field.dispatch_args,
-            0,
-        );
+        // The light every visible particle receives, once for all the tiles that list it: its
+        // own, splatted into the grid, then the grid's where it sees the particle.
+        encoder.clear_buffer(&t.smooth_grid, 0, None);
+        for pass in [&self.shading_pass, &self.smoothing_pass] {
+            pass.dispatch_indirect(
+                encoder,
+                timer,
+                &[&self.shading_atmosphere_group, &t.shading_group],
+                &field.dispatch_args,
+                0,
+            );
+        }
         // One dispatch per slice of the tile lists (in one compute pass), each as many workgroups as
         // raster_slices.wgsl finds the longest list needs (none past its end).
         self.slices_pass.dispatch(encoder, timer, &[&t.slices_group], [1, 1, 1]);
@@ -592,6 +626,7 @@ impl Rasterizer {
                 + crate::gpu::texture_bytes(&t.depth)
                 + t.carry.size()
                 + t.shading.size()
+                + t.smooth_grid.size()
                 + t._slice_uniforms.size()
                 + t.slice_args.size()
                 + t.slice_params.size()
@@ -613,8 +648,24 @@ mod tests {
             RasterUniform,
             "RasterUniform",
             [
-                eye, tile_size, right, tiles_x, up, tiles_y, forward, depth_bits, tan_half, size, far, capacity,
-                extinction, pending,
+                eye,
+                tile_size,
+                right,
+                tiles_x,
+                up,
+                tiles_y,
+                forward,
+                depth_bits,
+                tan_half,
+                size,
+                far,
+                capacity,
+                extinction,
+                pending,
+                layer_base_m,
+                _pad0,
+                _pad1,
+                _pad2,
             ]
         );
         assert_wgsl_layout!(&raster, RasterSlice, "RasterSlice", [first, count, carry_in, carry_out]);

@@ -15,6 +15,73 @@
 @group(1) @binding(1) var<storage, read> particles: array<Particle>;
 @group(1) @binding(2) var<storage, read> field_args: array<u32, 4>;
 @group(1) @binding(24) var<storage, read_write> shading: array<ParticleShading>;
+// The particles' diffused sunlight splatted into a camera-centred grid (weight times light and
+// weight, fixed point, two words a cell): the first dispatch writes it, the second (SMOOTH_PASS)
+// reads it back at each particle's two ends, so that particles at one place share one light
+// instead of each its own column's (docs/lighting.md, "Light shared between neighbours").
+// Particles outside the grid keep their own.
+@group(1) @binding(25) var<storage, read_write> smooth_grid: array<atomic<u32>>;
+
+const SMOOTH_PASS: bool = SMOOTH_PASS_VALUE;
+// 250 m cells, 32 km across and 4 km up from a cell below the layer's base (Rasterizer's
+// SMOOTH_GRID_BYTES).
+const GRID_CELL_M: f32 = 250.0;
+const GRID_DIM: vec3i = vec3i(128, 16, 128);
+const GRID_FIXED: f32 = 1048576.0;
+
+// The grid's corner (world metres): centred on the eye across, snapped to its cells so that a
+// moving eye does not move them.
+fn grid_origin() -> vec3f {
+    let c = floor(raster.eye / GRID_CELL_M) * GRID_CELL_M;
+    let half = 0.5 * vec3f(GRID_DIM) * GRID_CELL_M;
+    return vec3f(c.x - half.x, raster.layer_base_m - GRID_CELL_M, c.z - half.z);
+}
+
+fn grid_index(c: vec3i) -> i32 {
+    if any(c < vec3i(0)) || any(c >= GRID_DIM) {
+        return -1;
+    }
+    return c.x + GRID_DIM.x * (c.y + GRID_DIM.y * c.z);
+}
+
+// Adds `weight` of light `value` at world point x, trilinearly over the eight cells round it.
+fn splat(x: vec3f, weight: f32, value: f32) {
+    let q = (x - grid_origin()) / GRID_CELL_M - 0.5;
+    let base = vec3i(floor(q));
+    let f = q - floor(q);
+    for (var k = 0; k < 8; k++) {
+        let o = vec3i(k & 1, (k >> 1) & 1, (k >> 2) & 1);
+        let i = grid_index(base + o);
+        if i < 0 {
+            continue;
+        }
+        let t = select(1.0 - f, f, o == vec3i(1));
+        let w = weight * t.x * t.y * t.z;
+        atomicAdd(&smooth_grid[2 * i], u32(w * value * GRID_FIXED + 0.5));
+        atomicAdd(&smooth_grid[2 * i + 1], u32(w * GRID_FIXED + 0.5));
+    }
+}
+
+// The grid's light at world point x (trilinear), or `own` where it holds too little weight.
+fn gather(x: vec3f, own: f32) -> f32 {
+    let q = (x - grid_origin()) / GRID_CELL_M - 0.5;
+    let base = vec3i(floor(q));
+    let f = q - floor(q);
+    var sum = 0.0;
+    var weight = 0.0;
+    for (var k = 0; k < 8; k++) {
+        let o = vec3i(k & 1, (k >> 1) & 1, (k >> 2) & 1);
+        let i = grid_index(base + o);
+        if i < 0 {
+            continue;
+        }
+        let t = select(1.0 - f, f, o == vec3i(1));
+        let w = t.x * t.y * t.z;
+        sum += w * f32(atomicLoad(&smooth_grid[2 * i]));
+        weight += w * f32(atomicLoad(&smooth_grid[2 * i + 1]));
+    }
+    return select(own, sum / weight, weight > 0.01 * GRID_FIXED);
+}
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u) {
@@ -55,10 +122,23 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     // The sun's diffused light toward the eye: a sunlit face seen from the sun's side sends
     // back more than the mean (sun_diffuse_toward).
     let mu = -dot(normalize(raster.eye - p.center), toward_sun);
-    let diffuse_sunward = sun * sun_diffuse_toward(sunward, mu) + sky * sunward.sky + ground_exitance * sunward.ground;
-    let diffuse_far = sun * sun_diffuse_toward(far, mu) + sky * far.sky + ground_exitance * far.ground;
     // Per metre toward the sun from the centre, over the particle's reach along the sun's ray.
     let reach = ellipsoid_reach(p, toward_sun);
+    var sun_sunward = sun_diffuse_toward(sunward, mu);
+    var sun_far = sun_diffuse_toward(far, mu);
+    let end_sunward = p.center + reach * toward_sun;
+    let end_far = p.center - reach * toward_sun;
+    if SMOOTH_PASS {
+        sun_sunward = gather(end_sunward, sun_sunward);
+        sun_far = gather(end_far, sun_far);
+    } else {
+        // Weighted by the particle's optical mass: its density times its volume in cells.
+        let mass = p.density * p.morph * p.semi_axes.x * p.semi_axes.y * p.semi_axes.z / (GRID_CELL_M * GRID_CELL_M * GRID_CELL_M);
+        splat(end_sunward, 0.5 * mass, sun_sunward);
+        splat(end_far, 0.5 * mass, sun_far);
+    }
+    let diffuse_sunward = sun * sun_sunward + sky * sunward.sky + ground_exitance * sunward.ground;
+    let diffuse_far = sun * sun_far + sky * far.sky + ground_exitance * far.ground;
     let change = (diffuse_sunward - diffuse_far) / (2.0 * max(reach, 1e-3));
     // Halves: kept below the largest (a sun far brighter than Earth's could pass it).
     let diffuse = min(0.5 * (diffuse_sunward + diffuse_far), vec3f(MAX_HALF));

@@ -20,6 +20,12 @@ struct RasterUniform {
     extinction: f32,
     // Pending segments per pixel in volume mode (0: alpha blending).
     pending: u32,
+    // The cloud layer's base altitude (world metres), where the shading pass's smoothing
+    // grids start (particle_shading.wgsl).
+    layer_base_m: f32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 const DEPTH_SCALE_M: f32 = 10.0;
