@@ -104,7 +104,7 @@ pub struct RasterUniform {
     pub capacity: u32,
     pub extinction: f32,
     pub pending: u32,
-    /// The cloud layer's base altitude, where the shading pass's smoothing grids start.
+    /// The cloud layer's base altitude, where the shading pass's smoothing grid starts.
     pub layer_base_m: f32,
     pub _pad0: u32,
     pub _pad1: u32,

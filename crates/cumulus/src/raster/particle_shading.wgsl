@@ -27,7 +27,11 @@ const SMOOTH_PASS: bool = SMOOTH_PASS_VALUE;
 // SMOOTH_GRID_BYTES).
 const GRID_CELL_M: f32 = 250.0;
 const GRID_DIM: vec3i = vec3i(128, 16, 128);
+// Fixed point of the sums: 2^20 per unit of weight. A particle's weight is at most MAX_MASS and
+// its light (per unit sun illuminance) about 1, so a cell holds some 250 of the heaviest before
+// a u32 overflows.
 const GRID_FIXED: f32 = 1048576.0;
+const MAX_MASS: f32 = 16.0;
 
 // The grid's corner (world metres): centred on the eye across, snapped to its cells so that a
 // moving eye does not move them.
@@ -57,7 +61,7 @@ fn splat(x: vec3f, weight: f32, value: f32) {
         }
         let t = select(1.0 - f, f, o == vec3i(1));
         let w = weight * t.x * t.y * t.z;
-        atomicAdd(&smooth_grid[2 * i], u32(w * value * GRID_FIXED + 0.5));
+        atomicAdd(&smooth_grid[2 * i], u32(w * max(value, 0.0) * GRID_FIXED + 0.5));
         atomicAdd(&smooth_grid[2 * i + 1], u32(w * GRID_FIXED + 0.5));
     }
 }
@@ -133,7 +137,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         sun_far = gather(end_far, sun_far);
     } else {
         // Weighted by the particle's optical mass: its density times its volume in cells.
-        let mass = p.density * p.morph * p.semi_axes.x * p.semi_axes.y * p.semi_axes.z / (GRID_CELL_M * GRID_CELL_M * GRID_CELL_M);
+        let volume = p.semi_axes.x * p.semi_axes.y * p.semi_axes.z / (GRID_CELL_M * GRID_CELL_M * GRID_CELL_M);
+        let mass = min(p.density * p.morph * volume, MAX_MASS);
         splat(end_sunward, 0.5 * mass, sun_sunward);
         splat(end_far, 0.5 * mass, sun_far);
     }

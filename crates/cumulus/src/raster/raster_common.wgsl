@@ -21,7 +21,7 @@ struct RasterUniform {
     // Pending segments per pixel in volume mode (0: alpha blending).
     pending: u32,
     // The cloud layer's base altitude (world metres), where the shading pass's smoothing
-    // grids start (particle_shading.wgsl).
+    // grid starts (particle_shading.wgsl).
     layer_base_m: f32,
     _pad0: u32,
     _pad1: u32,
