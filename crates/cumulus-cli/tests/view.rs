@@ -64,14 +64,16 @@ fn display(slot: u32) -> Option<Display> {
     }
     // A display number unlikely to be taken: from the process id, past the usual ones. A server
     // that exits before its socket appears (the number was taken after all) is retried on the
-    // next free one.
+    // next free one. Every number a slot tries is its slot modulo 4, so two tests of this
+    // process never race for one number (the loser would find the winner's socket and use its
+    // server, whose end breaks the loser's connection).
     let base = 100 + (std::process::id() % 500) * 4 + slot;
     let free = |n: &u32| {
         !Path::new(&format!("/tmp/.X{n}-lock")).exists() && !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
     };
     let mut next = base;
     for _ in 0..5 {
-        let number = (next..base + 400).find(free).expect("a free X display number");
+        let number = (next..base + 400).step_by(4).find(free).expect("a free X display number");
         next = number + 4;
         let server = Command::new("Xvfb")
             .args([format!(":{number}").as_str(), "-screen", "0", "1280x1024x24", "-nolisten", "tcp"])
