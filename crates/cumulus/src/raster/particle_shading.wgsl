@@ -48,41 +48,45 @@ fn grid_index(c: vec3i) -> i32 {
     return c.x + GRID_DIM.x * (c.y + GRID_DIM.y * c.z);
 }
 
+// Corner k (0-7) of the eight cells round world point x: its index (-1 outside the grid) and
+// its trilinear weight.
+struct GridCorner {
+    index: i32,
+    weight: f32,
+}
+
+fn grid_corner(x: vec3f, k: i32) -> GridCorner {
+    let q = (x - grid_origin()) / GRID_CELL_M - 0.5;
+    let o = vec3i(k & 1, (k >> 1) & 1, (k >> 2) & 1);
+    let f = q - floor(q);
+    let t = select(1.0 - f, f, o == vec3i(1));
+    return GridCorner(grid_index(vec3i(floor(q)) + o), t.x * t.y * t.z);
+}
+
 // Adds `weight` of light `value` at world point x, trilinearly over the eight cells round it.
 fn splat(x: vec3f, weight: f32, value: f32) {
-    let q = (x - grid_origin()) / GRID_CELL_M - 0.5;
-    let base = vec3i(floor(q));
-    let f = q - floor(q);
     for (var k = 0; k < 8; k++) {
-        let o = vec3i(k & 1, (k >> 1) & 1, (k >> 2) & 1);
-        let i = grid_index(base + o);
-        if i < 0 {
+        let c = grid_corner(x, k);
+        if c.index < 0 {
             continue;
         }
-        let t = select(1.0 - f, f, o == vec3i(1));
-        let w = weight * t.x * t.y * t.z;
-        atomicAdd(&smooth_grid[2 * i], u32(w * max(value, 0.0) * GRID_FIXED + 0.5));
-        atomicAdd(&smooth_grid[2 * i + 1], u32(w * GRID_FIXED + 0.5));
+        let w = weight * c.weight;
+        atomicAdd(&smooth_grid[2 * c.index], u32(w * max(value, 0.0) * GRID_FIXED + 0.5));
+        atomicAdd(&smooth_grid[2 * c.index + 1], u32(w * GRID_FIXED + 0.5));
     }
 }
 
 // The grid's light at world point x (trilinear), or `own` where it holds too little weight.
 fn gather(x: vec3f, own: f32) -> f32 {
-    let q = (x - grid_origin()) / GRID_CELL_M - 0.5;
-    let base = vec3i(floor(q));
-    let f = q - floor(q);
     var sum = 0.0;
     var weight = 0.0;
     for (var k = 0; k < 8; k++) {
-        let o = vec3i(k & 1, (k >> 1) & 1, (k >> 2) & 1);
-        let i = grid_index(base + o);
-        if i < 0 {
+        let c = grid_corner(x, k);
+        if c.index < 0 {
             continue;
         }
-        let t = select(1.0 - f, f, o == vec3i(1));
-        let w = t.x * t.y * t.z;
-        sum += w * f32(atomicLoad(&smooth_grid[2 * i]));
-        weight += w * f32(atomicLoad(&smooth_grid[2 * i + 1]));
+        sum += c.weight * f32(atomicLoad(&smooth_grid[2 * c.index]));
+        weight += c.weight * f32(atomicLoad(&smooth_grid[2 * c.index + 1]));
     }
     return select(own, sum / weight, weight > 0.01 * GRID_FIXED);
 }
