@@ -118,6 +118,25 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     // one particle of a stack to the next.
     let sunward = particle_light(above, near, own, g, f, sun_sine, 1.0);
     let far = particle_light(above, near, own, g, f, sun_sine, -1.0);
+    // The sun's diffused light toward the eye: a sunlit face seen from the sun's side sends
+    // back more than the mean (sun_diffuse_toward).
+    let mu = -dot(normalize(raster.eye - p.center), toward_sun);
+    var sun_sunward = sun_diffuse_toward(sunward, mu);
+    var sun_far = sun_diffuse_toward(far, mu);
+    let reach = ellipsoid_reach(p, toward_sun);
+    let end_sunward = p.center + reach * toward_sun;
+    let end_far = p.center - reach * toward_sun;
+    if !SMOOTH_PASS {
+        // The first dispatch only adds the particle's light to the grid, weighted by its
+        // optical mass: its density times its volume in cells. The second writes its shading.
+        let volume = p.semi_axes.x * p.semi_axes.y * p.semi_axes.z / (GRID_CELL_M * GRID_CELL_M * GRID_CELL_M);
+        let mass = min(p.density * p.morph * volume, MAX_MASS);
+        splat(end_sunward, 0.5 * mass, sun_sunward);
+        splat(end_far, 0.5 * mass, sun_far);
+        return;
+    }
+    sun_sunward = gather(end_sunward, sun_sunward);
+    sun_far = gather(end_far, sun_far);
     let sun = sun_illuminance_at(km);
     let sky = sky_ambient_at(km);
     // The ground under the particle, lit through the whole column, reflects light up.
@@ -127,27 +146,9 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     // transmittance of the sky's light).
     let bounce = ground_bounce(atmosphere.ground_albedo.xyz, 1.0 - ground_e.y);
     let ground_exitance = atmosphere.ground_albedo.xyz * (sun * ground_e.x + sky * ground_e.y) * bounce;
-    // The sun's diffused light toward the eye: a sunlit face seen from the sun's side sends
-    // back more than the mean (sun_diffuse_toward).
-    let mu = -dot(normalize(raster.eye - p.center), toward_sun);
-    // Per metre toward the sun from the centre, over the particle's reach along the sun's ray.
-    let reach = ellipsoid_reach(p, toward_sun);
-    var sun_sunward = sun_diffuse_toward(sunward, mu);
-    var sun_far = sun_diffuse_toward(far, mu);
-    let end_sunward = p.center + reach * toward_sun;
-    let end_far = p.center - reach * toward_sun;
-    if SMOOTH_PASS {
-        sun_sunward = gather(end_sunward, sun_sunward);
-        sun_far = gather(end_far, sun_far);
-    } else {
-        // Weighted by the particle's optical mass: its density times its volume in cells.
-        let volume = p.semi_axes.x * p.semi_axes.y * p.semi_axes.z / (GRID_CELL_M * GRID_CELL_M * GRID_CELL_M);
-        let mass = min(p.density * p.morph * volume, MAX_MASS);
-        splat(end_sunward, 0.5 * mass, sun_sunward);
-        splat(end_far, 0.5 * mass, sun_far);
-    }
     let diffuse_sunward = sun * sun_sunward + sky * sunward.sky + ground_exitance * sunward.ground;
     let diffuse_far = sun * sun_far + sky * far.sky + ground_exitance * far.ground;
+    // Per metre toward the sun from the centre, over the particle's reach along the sun's ray.
     let change = (diffuse_sunward - diffuse_far) / (2.0 * max(reach, 1e-3));
     // Halves: kept below the largest (a sun far brighter than Earth's could pass it).
     let diffuse = min(0.5 * (diffuse_sunward + diffuse_far), vec3f(MAX_HALF));
