@@ -47,9 +47,10 @@ pub fn raster_groups(size: [u32; 2]) -> [u32; 2] {
 fn tile_define(tile: u32) -> [(&'static str, &'static str); 1] {
     [("TILE_SIZE_VALUE", if tile == 4 { "4u" } else { "8u" })]
 }
-/// The shading pass's smoothing grid (particle_shading.wgsl, GRID_DIM): 128 x 16 x 128 cells
-/// of 250 m, two u32 each.
-const SMOOTH_GRID_BYTES: u64 = 128 * 16 * 128 * 8;
+/// The shading pass's smoothing grid (particle_shading.wgsl, GRID_DIM, held to it by a test):
+/// 128 x 16 x 128 cells of 250 m, two u32 each.
+const SMOOTH_GRID_DIM: [u64; 3] = [128, 16, 128];
+const SMOOTH_GRID_BYTES: u64 = SMOOTH_GRID_DIM[0] * SMOOTH_GRID_DIM[1] * SMOOTH_GRID_DIM[2] * 8;
 
 /// Bytes of one particle's `ParticleShading` (raster_luts.wgsl).
 const SHADING_BYTES: u64 = 32;
@@ -669,6 +670,9 @@ mod tests {
             ]
         );
         assert_wgsl_layout!(&raster, RasterSlice, "RasterSlice", [first, count, carry_in, carry_out]);
+        let [x, y, z] = SMOOTH_GRID_DIM;
+        let grid = format!("const GRID_DIM: vec3i = vec3i({x}, {y}, {z});");
+        assert!(source("particle_shading").contains(&grid), "particle_shading.wgsl's grid is not {grid}");
         assert_wgsl_offsets!(&raster, RasterLuts, "RasterLuts", [
             od_dim => "od_dim", phase => "phase", mean_fill => "mean_fill", mean_cosine => "mean_cosine",
             forward_fraction => "forward_fraction", scattering_size => "scattering",
