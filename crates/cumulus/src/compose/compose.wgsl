@@ -24,9 +24,17 @@ const TONEMAPPER: u32 = TONEMAPPER_VALUE;
 // quarter of the pass on a software GPU even where no pixel takes it.
 const SUN_PASS: bool = SUN_PASS_VALUE;
 
-// Outputs, each written when it has the image's size (1 x 1 stand-ins otherwise): display-encoded
-// 8-bit (ldr_texture, the caller's 8-bit targets), absolute radiance in f32 (hdr_texture, for
-// export), exposed linear radiance in f16 (the caller's Rgba16Float targets).
+// What the pipeline writes and reads (compose::ComposeOutputs), constants of it: a software GPU
+// runs every check and store of an output it does not write, and the caller-depth lookup
+// where there is none, for every pixel. The display output is the exposed linear radiance in
+// f16 (a caller's Rgba16Float target) if WRITE_LINEAR, else display-encoded 8-bit (ldr_texture,
+// a caller's 8-bit target); with WRITE_HDR also absolute radiance in f32 (hdr_texture, for
+// export). CALLER_DEPTH: the caller's depth buffer hides part of the image.
+const WRITE_LINEAR: bool = OUTPUT_LINEAR_VALUE;
+const WRITE_HDR: bool = OUTPUT_HDR_VALUE;
+const CALLER_DEPTH: bool = CALLER_DEPTH_VALUE;
+
+// Outputs, each a 1 x 1 stand-in where the pipeline does not write it.
 @group(1) @binding(0) var ldr_out: texture_storage_2d<rgba8unorm, write>;
 @group(1) @binding(1) var hdr_out: texture_storage_2d<rgba32float, write>;
 @group(1) @binding(2) var linear_out: texture_storage_2d<rgba16float, write>;
@@ -193,7 +201,10 @@ fn main(@builtin(global_invocation_id) invocation: vec3<u32>) {
     let dir = view_direction(pixel);
     let camera = frame.camera_position.xyz;
     let forward = normalize(frame.camera_forward.xyz);
-    let caller_m = caller_ray_distance_m(caller, caller_depth, frame.size, id, dir, forward);
+    var caller_m = NO_GEOMETRY_M;
+    if CALLER_DEPTH {
+        caller_m = caller_ray_distance_m(caller, caller_depth, frame.size, id, dir, forward);
+    }
     let ground_m = ground_distance_m(camera, dir, 3.0e38);
     let cloud = clouds_at(pixel, min(ground_m, caller_m));
     // The clouds in front, with the air between them and the camera (the tile passes add it,
@@ -211,15 +222,14 @@ fn main(@builtin(global_invocation_id) invocation: vec3<u32>) {
     } else {
         radiance = sky_and_clouds(pixel, uv, dir, ground_m, cloud, clouds);
     }
-    if all(textureDimensions(ldr_out) == frame.size) {
-        textureStore(ldr_out, id, vec4<f32>(dither_8bit(tonemap(radiance * frame.exposure, TONEMAPPER), id), alpha));
-    }
-    if all(textureDimensions(hdr_out) == frame.size) {
-        textureStore(hdr_out, id, vec4<f32>(radiance, alpha));
-    }
-    if all(textureDimensions(linear_out) == frame.size) {
+    if WRITE_LINEAR {
         // The f16 range (the sun disk exceeds it even exposed).
         textureStore(linear_out, id, vec4<f32>(min(radiance * frame.exposure, vec3<f32>(65504.0)), alpha));
+    } else {
+        textureStore(ldr_out, id, vec4<f32>(dither_8bit(tonemap(radiance * frame.exposure, TONEMAPPER), id), alpha));
+    }
+    if WRITE_HDR {
+        textureStore(hdr_out, id, vec4<f32>(radiance, alpha));
     }
 }
 

@@ -10,6 +10,7 @@ pub mod sun_rect;
 use crate::atmosphere::AtmosphereResources;
 use crate::gpu::{ComputeShader, Timer};
 use cumulus_core::scene::Tonemapper;
+use std::collections::HashMap;
 use sun_rect::SunRect;
 
 /// The ground target's resolution is the image's divided by these (x, y): the ground's light
@@ -52,24 +53,60 @@ fn tonemap_value(t: Tonemapper) -> String {
     format!("{index}u")
 }
 
-/// The compose pipeline of the sun's square for `tonemapper`, on `compose`'s layouts, timed as
-/// pass `sun_disk`.
-fn sun_pipeline(device: &wgpu::Device, compose: &ComputeShader, tonemapper: Tonemapper) -> ComputeShader {
+/// What a compose dispatch writes and reads besides the sky: its display output (8-bit
+/// display-encoded, or exposed linear radiance in f16 for a caller's `Rgba16Float` target),
+/// whether it also keeps absolute radiance in f32, and whether the caller's depth buffer hides
+/// part of the image. Constants of the pipeline (compose.wgsl's `WRITE_LINEAR`, `WRITE_HDR`,
+/// `CALLER_DEPTH`): on a software GPU the outputs' checks and stores and the caller-depth
+/// lookup cost a seventh of the pass even where they do nothing (docs/lighting.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct ComposeOutputs {
+    pub linear: bool,
+    pub hdr: bool,
+    pub caller_depth: bool,
+}
+
+/// The compose pass's group 1 and what its pipelines must write for it.
+#[derive(Clone)]
+pub struct ComposeTarget {
+    group: wgpu::BindGroup,
+    outputs: ComposeOutputs,
+}
+
+/// The compose pipelines for `tonemapper` and `outputs` on `compose`'s layouts: the main
+/// dispatch's and the sun square's (timed as pass `sun_disk`).
+fn pipelines(
+    device: &wgpu::Device,
+    compose: &ComputeShader,
+    tonemapper: Tonemapper,
+    o: ComposeOutputs,
+) -> [ComputeShader; 2] {
     let value = tonemap_value(tonemapper);
-    let mut sun = compose.sibling(device, &[("TONEMAPPER_VALUE", &value), ("SUN_PASS_VALUE", "true")]);
+    let flag = |b: bool| if b { "true" } else { "false" };
+    let defines = |sun: bool| {
+        [
+            ("TONEMAPPER_VALUE", value.as_str()),
+            ("SUN_PASS_VALUE", flag(sun)),
+            ("OUTPUT_LINEAR_VALUE", flag(o.linear)),
+            ("OUTPUT_HDR_VALUE", flag(o.hdr)),
+            ("CALLER_DEPTH_VALUE", flag(o.caller_depth)),
+        ]
+    };
+    let main = compose.sibling(device, &defines(false));
+    let mut sun = compose.sibling(device, &defines(true));
     sun.name = "sun_disk";
-    sun
+    [main, sun]
 }
 
 pub struct ComposePass {
     ground: ComputeShader,
     shafts: ComputeShader,
-    /// Built for [`AGX`](Tonemapper::Agx) without the sun disk; its layouts make every bind
-    /// group of the pass.
+    /// Built with the default constants; its layouts make every bind group of the pass.
     compose: ComputeShader,
-    /// The pipelines of the scene's tonemapper on `compose`'s layouts: the main dispatch's
-    /// (none: `compose` is it) and the sun square's (`SUN_PASS` in compose.wgsl).
-    tonemapped: (Tonemapper, Option<ComputeShader>, ComputeShader),
+    /// The scene's tonemapper, and for each kind of target bound so far its pipelines (main,
+    /// sun square) for that tonemapper.
+    tonemapper: Tonemapper,
+    pipelines: HashMap<ComposeOutputs, [ComputeShader; 2]>,
     inputs: [wgpu::BindGroup; 3],
 }
 
@@ -92,36 +129,39 @@ impl ComposePass {
         let shafts = ComputeShader::new(device, "light_shafts");
         let compose = ComputeShader::new(device, "compose");
         let inputs = [&ground, &shafts, &compose].map(|s| atmosphere.bind_group0(device, s));
-        let sun = sun_pipeline(device, &compose, Tonemapper::Agx);
-        Self { ground, shafts, compose, tonemapped: (Tonemapper::Agx, None, sun), inputs }
+        Self { ground, shafts, compose, tonemapper: Tonemapper::Agx, pipelines: HashMap::new(), inputs }
     }
 
-    /// Builds the compose pipelines for `tonemapper` unless they exist: the curve is a constant
-    /// of the pipeline (`TONEMAPPER` in compose.wgsl). Cheap when nothing changed.
+    /// Rebuilds the compose pipelines for `tonemapper` unless they are for it already: the curve
+    /// is a constant of the pipeline (`TONEMAPPER` in compose.wgsl). Cheap when nothing changed.
     pub fn set_tonemapper(&mut self, device: &wgpu::Device, tonemapper: Tonemapper) {
-        if self.tonemapped.0 == tonemapper {
+        if self.tonemapper == tonemapper {
             return;
         }
-        let main = (tonemapper != Tonemapper::Agx)
-            .then(|| self.compose.sibling(device, &[("TONEMAPPER_VALUE", &tonemap_value(tonemapper))]));
-        self.tonemapped = (tonemapper, main, sun_pipeline(device, &self.compose, tonemapper));
+        self.tonemapper = tonemapper;
+        for (outputs, p) in &mut self.pipelines {
+            *p = pipelines(device, &self.compose, tonemapper, *outputs);
+        }
     }
 
     /// Output bind group (compose.wgsl group 1): the display-encoded `Rgba8Unorm`, absolute
-    /// `Rgba32Float` and exposed `Rgba16Float` targets (each written when it has the image's
-    /// size), the caller-depth uniform and the caller's depth view, and the ground target and
-    /// shaft volume the other two passes write.
+    /// `Rgba32Float` and exposed `Rgba16Float` targets (those `written` names are written, the
+    /// others may be stand-ins), the caller-depth uniform and the caller's depth view, and the
+    /// ground target and shaft volume the other two passes write; with the pipelines for it.
     pub fn bind_outputs(
-        &self,
+        &mut self,
         device: &wgpu::Device,
         outputs: [&wgpu::TextureView; 3],
-        caller: &wgpu::Buffer,
-        caller_depth: &wgpu::TextureView,
+        written: ComposeOutputs,
+        caller: (&wgpu::Buffer, &wgpu::TextureView),
         intermediates: (&wgpu::TextureView, &wgpu::TextureView),
-    ) -> wgpu::BindGroup {
+    ) -> ComposeTarget {
         let [ldr, hdr, linear] = outputs;
+        let (caller, caller_depth) = caller;
+        let (compose, tonemapper) = (&self.compose, self.tonemapper);
+        self.pipelines.entry(written).or_insert_with(|| pipelines(device, compose, tonemapper, written));
         use wgpu::BindingResource::TextureView;
-        self.compose.bind_group(
+        let group = self.compose.bind_group(
             device,
             1,
             &[
@@ -133,7 +173,8 @@ impl ComposePass {
                 (5, TextureView(intermediates.0)),
                 (6, TextureView(intermediates.1)),
             ],
-        )
+        );
+        ComposeTarget { group, outputs: written }
     }
 
     /// The ground and shaft passes' output groups: the ground target (of [`ground_size`]) and
@@ -185,7 +226,7 @@ impl ComposePass {
         encoder: &mut wgpu::CommandEncoder,
         timer: &mut Timer,
         intermediates: &IntermediateGroups,
-        target: &wgpu::BindGroup,
+        target: &ComposeTarget,
         clouds: &CloudGroups,
         size: [u32; 2],
         sun: Option<SunRect>,
@@ -205,14 +246,9 @@ impl ComposePass {
             &[inputs_shafts, &intermediates.shafts, &clouds.shafts],
             [volume[0].div_ceil(8), volume[1].div_ceil(8), 1],
         );
-        let (_, main, sun_pass) = &self.tonemapped;
-        let groups = [inputs_compose, target, &clouds.compose];
-        main.as_ref().unwrap_or(&self.compose).dispatch(
-            encoder,
-            timer,
-            &groups,
-            [size[0].div_ceil(8), size[1].div_ceil(8), 1],
-        );
+        let [main, sun_pass] = &self.pipelines[&target.outputs];
+        let groups = [inputs_compose, &target.group, &clouds.compose];
+        main.dispatch(encoder, timer, &groups, [size[0].div_ceil(8), size[1].div_ceil(8), 1]);
         if let Some(rect) = sun {
             sun_pass.dispatch(encoder, timer, &groups, [rect.size.div_ceil(8), rect.size.div_ceil(8), 1]);
         }

@@ -79,7 +79,8 @@ pub const PASS_FILES: &[(&str, &str)] = &[
 /// (`rgba16float` where the adapter cannot filter 32-bit floats); whether the embedding pass
 /// decodes sRGB (for sRGB colour targets); the tile passes' tile size (their workgroup size);
 /// the compose pass's tonemapper (a `TONEMAP_*` of tonemap.wgsl) and whether it is the pipeline
-/// of its sun-disk dispatch (compose/sun_rect.rs). The build validates and
+/// of its sun-disk dispatch (compose/sun_rect.rs), and what it writes and reads
+/// (compose::ComposeOutputs). The build validates and
 /// reflects a pass once per combination of the words it contains.
 pub const DEFINES: &[(&str, &[&str])] = &[
     ("VOLUME_FORMAT", &["rgba32float", "rgba16float"]),
@@ -88,6 +89,9 @@ pub const DEFINES: &[(&str, &[&str])] = &[
     ("TONEMAPPER_VALUE", &["0u", "1u", "2u", "3u"]),
     ("SUN_PASS_VALUE", &["false", "true"]),
     ("SMOOTH_PASS_VALUE", &["false", "true"]),
+    ("OUTPUT_LINEAR_VALUE", &["false", "true"]),
+    ("OUTPUT_HDR_VALUE", &["false", "true"]),
+    ("CALLER_DEPTH_VALUE", &["false", "true"]),
 ];
 
 /// Every word of [`DEFINES`] with its default value.
@@ -98,6 +102,9 @@ pub const DEFAULT_DEFINES: &[(&str, &str)] = &[
     ("TONEMAPPER_VALUE", "0u"),
     ("SUN_PASS_VALUE", "false"),
     ("SMOOTH_PASS_VALUE", "false"),
+    ("OUTPUT_LINEAR_VALUE", "false"),
+    ("OUTPUT_HDR_VALUE", "false"),
+    ("CALLER_DEPTH_VALUE", "false"),
 ];
 
 /// Appends `src` to `out` with every `#import name` line replaced by module `name` of `modules`,

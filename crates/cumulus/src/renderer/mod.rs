@@ -190,7 +190,7 @@ impl Renderer {
         self.compose.set_tonemapper(device, scene.render.tonemapper);
         let mut rebound = false;
         if self.targets.as_ref().map(|t| (t.size, t.hdr.is_some())) != Some((size, self.hdr_output)) {
-            self.targets = Some(ImageTargets::new(device, size, self.hdr_output, &self.compose, &self.stand_ins));
+            self.targets = Some(ImageTargets::new(device, size, self.hdr_output, &mut self.compose, &self.stand_ins));
             rebound = true;
         }
         if !scene.clouds.enabled {
@@ -330,7 +330,7 @@ impl Renderer {
         let key = self.target_key(target)?;
         if self.caller.as_ref().map(|c| &c.key) != Some(&key) {
             let parts = CallerParts {
-                compose: &self.compose,
+                compose: &mut self.compose,
                 embed: &mut self.embed,
                 stand_ins: &self.stand_ins,
                 rasterizer: self.clouds.as_ref().and_then(|c| c.raster.as_ref()).map(|r| &r.rasterizer),
@@ -397,7 +397,7 @@ impl Renderer {
         &mut self,
         encoder: &mut wgpu::CommandEncoder,
         timer: &mut Timer,
-        outputs: &wgpu::BindGroup,
+        outputs: &crate::compose::ComposeTarget,
         raster_caller: Option<&CallerGroups>,
     ) {
         let frame = self.frame.as_ref().expect("Renderer::update before render");

@@ -4,7 +4,7 @@
 
 use super::stand_ins::StandIns;
 use super::{HDR_FORMAT, LDR_FORMAT, LINEAR_FORMAT};
-use crate::compose::{ComposePass, IntermediateGroups};
+use crate::compose::{ComposeOutputs, ComposePass, ComposeTarget, IntermediateGroups};
 use crate::embed::EmbedPass;
 use crate::embed::{CallerDepthUniform, DepthProjection};
 use crate::raster::CallerGroups;
@@ -40,11 +40,11 @@ pub struct ImageTargets {
     pub shaft_volume: ImageTarget,
     pub intermediates: IntermediateGroups,
     /// The compose pass's group 1 for [`crate::Renderer::render`].
-    pub own_outputs: wgpu::BindGroup,
+    pub own_outputs: ComposeTarget,
 }
 
 impl ImageTargets {
-    pub fn new(device: &wgpu::Device, size: [u32; 2], keep_hdr: bool, compose: &ComposePass, s: &StandIns) -> Self {
+    pub fn new(device: &wgpu::Device, size: [u32; 2], keep_hdr: bool, compose: &mut ComposePass, s: &StandIns) -> Self {
         let ldr = ImageTarget::new(device, "cumulus.ldr", size, LDR_FORMAT);
         let hdr = keep_hdr.then(|| ImageTarget::new(device, "cumulus.hdr", size, HDR_FORMAT));
         let format = crate::compose::INTERMEDIATE_FORMAT;
@@ -58,8 +58,9 @@ impl ImageTargets {
         let shaft_volume = ImageTarget { view: texture.create_view(&Default::default()), texture };
         let intermediates = compose.bind_intermediates(device, &ground.view, &shaft_volume.view);
         let outputs = [&ldr.view, hdr.as_ref().map_or(&s.hdr, |h| &h.view), &s.linear];
-        let own_outputs =
-            compose.bind_outputs(device, outputs, &s.no_caller, &s.depth, (&ground.view, &shaft_volume.view));
+        let written = ComposeOutputs { linear: false, hdr: keep_hdr, caller_depth: false };
+        let views = (&ground.view, &shaft_volume.view);
+        let own_outputs = compose.bind_outputs(device, outputs, written, (&s.no_caller, &s.depth), views);
         Self { size, ldr, hdr, linear: None, ground, shaft_volume, intermediates, own_outputs }
     }
 
@@ -93,7 +94,7 @@ pub struct CallerBindings {
     pub key: CallerKey,
     /// The caller-depth uniform (when the caller has a depth buffer).
     uniform: Option<wgpu::Buffer>,
-    pub sky_outputs: wgpu::BindGroup,
+    pub sky_outputs: ComposeTarget,
     /// The tile pass's caller-depth groups (when there are clouds).
     pub raster: Option<CallerGroups>,
     /// The embedding pass's input: the compose pass's output the caller's target gets.
@@ -102,7 +103,7 @@ pub struct CallerBindings {
 
 /// The renderer's parts a caller's bindings are made from.
 pub struct CallerParts<'a> {
-    pub compose: &'a ComposePass,
+    pub compose: &'a mut ComposePass,
     pub embed: &'a mut EmbedPass,
     pub stand_ins: &'a StandIns,
     pub rasterizer: Option<&'a crate::raster::Rasterizer>,
@@ -135,7 +136,9 @@ impl CallerBindings {
             (&targets.ldr.view, [&targets.ldr.view, hdr, &s.linear])
         };
         let intermediates = (&targets.ground.view, &targets.shaft_volume.view);
-        let sky_outputs = parts.compose.bind_outputs(device, outputs, uniform_ref, depth_ref, intermediates);
+        let written =
+            ComposeOutputs { linear: key.linear(), hdr: targets.hdr.is_some(), caller_depth: uniform.is_some() };
+        let sky_outputs = parts.compose.bind_outputs(device, outputs, written, (uniform_ref, depth_ref), intermediates);
         let raster = parts.rasterizer.map(|r| r.bind_caller(device, uniform_ref, depth_ref));
         parts.embed.add_format(device, key.format);
         let embed = parts.embed.bind_source(device, source);
