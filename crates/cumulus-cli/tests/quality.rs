@@ -93,14 +93,19 @@ struct Bounds {
 /// default 0.134, 0.181, 0.028, 0.974, 1.002, 1.011, 0.879; sunset 0.616, 0.354, 0.151, 1.086,
 /// 0.903, 0.871, 1.013; overcast 0.101, 0.204, 0.045, 0.852, 0.885, 1.042, 0.922; flythrough
 /// 0.088, 0.204, 0.025, 0.871, 0.995, 0.985, 0.931; above 0.119, 0.202, 0.049, 0.929, 0.892,
-/// 1.006, 0.962). The history of the renderer's figures is in docs/lighting.md.
+/// 1.006, 0.962). Then the shafts in front of the clouds taken out per cloud texel by the tile
+/// passes instead of per pixel at the texels' opacity-weighted depth by the compose pass, and
+/// the air's in-scatter behind the clouds read at the background pass's resolution (the others
+/// within 0.001 but default's block relMSE 0.028 -> 0.028 and relMSE 0.143 -> 0.144; before:
+/// sunset 0.614, 0.348, 0.147, 1.093, 0.940, 0.862, 1.013). The history of the renderer's
+/// figures is in docs/lighting.md.
 /// The errors' bounds are the measured values plus about 10 % for other drivers; the ratios'
 /// ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
 /// | default | 0.143 | 0.179 | 0.028 | 1.003 | 1.028 | 0.997 | 0.879 |
-/// | sunset | 0.614 | 0.348 | 0.147 | 1.093 | 0.940 | 0.862 | 1.013 |
+/// | sunset | 0.682 | 0.351 | 0.152 | 1.097 | 0.927 | 0.858 | 1.013 |
 /// | overcast | 0.100 | 0.182 | 0.036 | 0.898 | 0.925 | 1.027 | 0.922 |
 /// | flythrough | 0.089 | 0.200 | 0.021 | 0.905 | 0.977 | 0.978 | 0.931 |
 /// | above | 0.115 | 0.185 | 0.043 | 0.958 | 0.930 | 0.998 | 0.965 |
@@ -115,7 +120,7 @@ const BOUNDS: &[Bounds] = &[
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.675, 0.383, 0.162],
+        max_error: [0.75, 0.386, 0.167],
         mean: [1.01, 1.18],
         median: [0.86, 1.02],
         blue_red: [0.79, 0.93],

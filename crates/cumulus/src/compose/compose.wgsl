@@ -46,23 +46,9 @@ const CALLER_DEPTH: bool = CALLER_DEPTH_VALUE;
 // the image's size or a fraction of it; 1 x 1 means no clouds.
 @group(2) @binding(3) var cloud_radiance: texture_2d<f32>;
 @group(2) @binding(4) var cloud_depth: texture_2d<f32>;
-// The ground's radiance at lower resolution (ground.wgsl) and the light-shaft volume
-// (light_shafts.wgsl), both per unit sun illuminance.
-@group(1) @binding(5) var ground_radiance: texture_2d<f32>;
-@group(1) @binding(6) var shaft_volume: texture_3d<f32>;
-
-// The single-scattered sunlight the cloud shadows take out of the air between the camera and
-// `distance_km` along the ray through screen position uv, from the shaft volume (absolute units).
-fn shadowed_inscatter(uv: vec2<f32>, distance_km: f32) -> vec3<f32> {
-    if shafts.enabled == 0u || light.map_size == 0u {
-        return vec3<f32>(0.0);
-    }
-    let w = sqrt(clamp(distance_km / SHAFT_MAX_KM, 0.0, 1.0));
-    let first = 0.5 / f32(SHAFT_SLICES);
-    let removed = textureSampleLevel(shaft_volume, lut_sampler, vec3<f32>(uv, max(w, first)), 0.0).rgb;
-    // Before the first slice centre, fade to nothing at the camera.
-    return removed * clamp(w / first, 0.0, 1.0) * frame.sun_illuminance.xyz;
-}
+// What lies behind the clouds at lower resolution, per unit sun illuminance, in two layers:
+// toward the ground and toward space (background.wgsl).
+@group(1) @binding(5) var background: texture_2d_array<f32>;
 
 // Sub-pixel samples per axis where the sun disk may cover part of a pixel.
 const SUN_SUBSAMPLES: u32 = 8u;
@@ -115,53 +101,53 @@ fn sun_disk_pixel(pixel: vec2<f32>, center_dir: vec3<f32>) -> f32 {
     return sum / f32(max(n * n, 1u));
 }
 
-struct CloudSample {
-    radiance: vec4<f32>,
-    depth_m: f32,
-}
+// The depth target's "no clouds" (raster/tile_bindings.wgsl).
+const NO_CLOUD_KM: f32 = 65504.0;
 
-// The clouds at full-resolution pixel centre `pixel`. The cloud targets may be smaller than the
-// image (render.cloud_scale): then a depth-aware bilinear upsample of the 2 x 2 texels around
-// it, each weighted by its bilinear weight and dropped where its cloud lies behind this pixel's
-// ground (or is the 1 x 1 "no clouds" target).
-fn clouds_at(pixel: vec2<f32>, scene_depth_m: f32) -> CloudSample {
-    let dims = textureDimensions(cloud_radiance);
-    var none: CloudSample;
-    none.radiance = vec4<f32>(0.0, 0.0, 0.0, 1.0);
-    none.depth_m = 3.0e38;
-    if all(dims == vec2<u32>(1u)) && any(frame.size != vec2<u32>(1u)) {
+// The clouds at full-resolution pixel centre `pixel`: their radiance with the air in front of
+// them (the tile passes add it, with the shafts' part of it; raster/tile_bindings.wgsl) and
+// their transmittance. The cloud targets may be smaller than the image (render.cloud_scale):
+// then a depth-aware bilinear upsample of the 2 x 2 texels around the pixel, a texel dropped
+// where its cloud lies behind this pixel's ground or the caller's geometry (`scene_depth_m`):
+// next to the horizon a texel may hold clouds beyond the ground of the pixel below it, and next
+// to the caller's geometry clouds behind it. One gather of the four texels' depths and one
+// filtered lookup at a position moved so the dropped texels get no weight: exact where a row or
+// a column of the four is dropped (the horizon, the edges of geometry), and where two diagonal
+// texels are, the nearest kept texel alone (eight loads, the four texels' radiance and depth,
+// were a quarter of this pass on a software GPU). A 1 x 1 target is "no clouds".
+fn clouds_at(pixel: vec2<f32>, scene_depth_m: f32) -> vec4<f32> {
+    let dims = vec2<f32>(textureDimensions(cloud_radiance));
+    let none = vec4<f32>(0.0, 0.0, 0.0, 1.0);
+    if all(dims == vec2<f32>(1.0)) && any(frame.size != vec2<u32>(1u)) {
         return none;
     }
-    let q = pixel * vec2<f32>(dims) / vec2<f32>(frame.size) - 0.5;
+    // The sample position in texels (texel centres at integers), its footprint's first texel
+    // and the bilinear fractions.
+    let q = pixel * dims / vec2<f32>(frame.size) - 0.5;
     let base = floor(q);
-    let f = q - base;
-    var sum = vec4<f32>(0.0);
-    var weight = 0.0;
-    var depth_sum = 0.0;
-    for (var j = 0; j < 2; j++) {
-        for (var i = 0; i < 2; i++) {
-            let texel = clamp(vec2<i32>(base) + vec2<i32>(i, j), vec2<i32>(0), vec2<i32>(dims) - 1);
-            let w = select(1.0 - f.x, f.x, i == 1) * select(1.0 - f.y, f.y, j == 1);
-            let c = textureLoad(cloud_radiance, texel, 0);
-            let d = textureLoad(cloud_depth, texel, 0).r;
-            if c.a < 1.0 && d > scene_depth_m {
-                continue;
-            }
-            sum += w * c;
-            weight += w;
-            // The depth of the clouds the pixel blends: their representative depths weighted as
-            // their opacities are.
-            depth_sum += w * (1.0 - c.a) * select(0.0, d, c.a < 1.0);
+    var f = q - base;
+    // The footprint's depths at the corner the four texels share, in textureGather's order:
+    // (0, 1), (1, 1), (1, 0), (0, 0).
+    let depth_km = textureGather(0, cloud_depth, lut_sampler, (base + 1.0) / dims);
+    let behind = depth_km * 1000.0 > vec4<f32>(scene_depth_m * 1.001) & depth_km < vec4<f32>(NO_CLOUD_KM);
+    let top = behind.w || behind.z;
+    let bottom = behind.x || behind.y;
+    let left = behind.w || behind.x;
+    let right = behind.z || behind.y;
+    f.y = select(select(f.y, 0.0, bottom && !top), 1.0, top && !bottom);
+    f.x = select(select(f.x, 0.0, right && !left), 1.0, left && !right);
+    // A dropped texel still weighted (two diagonal ones, or all four): the kept texel of most
+    // weight, if any.
+    let weights = vec4<f32>((1.0 - f.x) * f.y, f.x * f.y, f.x * (1.0 - f.y), (1.0 - f.x) * (1.0 - f.y));
+    let kept = select(weights, vec4<f32>(-1.0), behind);
+    if any(behind & weights > vec4<f32>(0.0)) {
+        let best = max(max(kept.x, kept.y), max(kept.z, kept.w));
+        if best < 0.0 {
+            return none;
         }
+        f = select(select(select(vec2<f32>(0.0, 0.0), vec2<f32>(1.0, 0.0), kept.z == best), vec2<f32>(1.0, 1.0), kept.y == best), vec2<f32>(0.0, 1.0), kept.x == best);
     }
-    if weight < 0.01 {
-        return none;
-    }
-    var s: CloudSample;
-    s.radiance = sum / weight;
-    let opacity_sum = weight * (1.0 - s.radiance.a);
-    s.depth_m = select(3.0e38, depth_sum / opacity_sum, opacity_sum > 1e-6 * weight);
-    return s;
+    return textureSampleLevel(cloud_radiance, lut_sampler, (base + 0.5 + f) / dims, 0.0);
 }
 
 // The least cloud transmittance among the texels clouds_at blends for this pixel (what lies
@@ -207,10 +193,9 @@ fn main(@builtin(global_invocation_id) invocation: vec3<u32>) {
     }
     let ground_m = ground_distance_m(camera, dir, 3.0e38);
     let cloud = clouds_at(pixel, min(ground_m, caller_m));
-    // The clouds in front, with the air between them and the camera (the tile passes add it,
-    // raster/tile_bindings.wgsl).
-    let opacity = 1.0 - cloud.radiance.a;
-    let clouds = cloud.radiance.rgb;
+    // The clouds in front, with the air between them and the camera.
+    let opacity = 1.0 - cloud.a;
+    let clouds = cloud.rgb;
     var radiance = vec3<f32>(0.0);
     var alpha = 1.0;
     if caller_m < NO_GEOMETRY_M {
@@ -220,7 +205,7 @@ fn main(@builtin(global_invocation_id) invocation: vec3<u32>) {
         alpha = opacity;
         radiance = select(vec3<f32>(0.0), clouds / max(opacity, 1e-30), opacity > 0.0);
     } else {
-        radiance = sky_and_clouds(pixel, uv, dir, ground_m, cloud, clouds);
+        radiance = sky_and_clouds(pixel, uv, dir, ground_m, cloud);
     }
     if WRITE_LINEAR {
         // The f16 range (the sun disk exceeds it even exposed).
@@ -233,40 +218,18 @@ fn main(@builtin(global_invocation_id) invocation: vec3<u32>) {
     }
 }
 
-// Sky, sun or ground with the clouds (`cloud` at the pixel, `clouds` their light with the air
-// in front) over them, where the caller has no geometry; `ground_m` is the distance to the
-// ground along `dir` (3e38 where the ray misses it).
-fn sky_and_clouds(
-    pixel: vec2<f32>,
-    uv: vec2<f32>,
-    dir: vec3<f32>,
-    ground_m: f32,
-    cloud: CloudSample,
-    clouds: vec3<f32>,
-) -> vec3<f32> {
+// Sky, sun or ground with the clouds (`cloud` at the pixel: their light with the air in front,
+// and their transmittance) over them, where the caller has no geometry; `ground_m` is the
+// distance to the ground along `dir` (3e38 where the ray misses it).
+fn sky_and_clouds(pixel: vec2<f32>, uv: vec2<f32>, dir: vec3<f32>, ground_m: f32, cloud: vec4<f32>) -> vec3<f32> {
     let camera = frame.camera_position.xyz;
-    let sun = frame.sun_direction.xyz;
     let e_sun = frame.sun_illuminance.xyz;
-    let r = clamp_radius(length(camera));
-    let angles = zenith_and_sun_azimuth(camera, dir, sun);
-    // In-scatter along the view ray up to the ground or into space, and the ground seen through
-    // the air (ground.wgsl), filtered from its lower resolution.
-    var radiance = textureSampleLevel(sky_view_lut, lut_sampler, sky_view_uv(r, angles.x, angles.y), 0.0).rgb;
+    // The air's in-scatter to the ground or into space, the ground seen through the air, less
+    // what the cloud shadows take out of the air (background.wgsl), from the layer of this
+    // pixel's side of the horizon.
     let hits_ground = ground_m < 3.0e38;
-    if hits_ground {
-        radiance += textureSampleLevel(ground_radiance, lut_sampler, uv, 0.0).rgb;
-    }
-    radiance = radiance * e_sun * cloud.radiance.a + clouds;
-    // Shafts: the in-scatter loses what the cloud shadows take out of it, composed as the air's
-    // in-scatter is (tile_bindings.wgsl, above): the clouds' opacity 1 - T of it in front of
-    // their representative depth, T of it to the ground or into space behind them.
-    let open_km = min(ground_m / 1000.0, SHAFT_MAX_KM);
-    var removed = shadowed_inscatter(uv, open_km);
-    let opacity = 1.0 - cloud.radiance.a;
-    if opacity > 0.0 {
-        removed = mix(removed, shadowed_inscatter(uv, min(cloud.depth_m / 1000.0, open_km)), opacity);
-    }
-    radiance = max(radiance - removed, vec3<f32>(0.0));
+    let behind = textureSampleLevel(background, lut_sampler, uv, select(1, 0, hits_ground), 0.0).rgb;
+    var radiance = max(behind * e_sun * cloud.a + cloud.rgb, vec3<f32>(0.0));
     // The sun disk, added after the clouds: it is 10^5 to 10^6 times brighter than the clouds
     // round it, so the bilinear upsampling of the clouds' transmittance would leak it through
     // the fringe of every cloud edge it sits behind; it takes the least transmittance of the

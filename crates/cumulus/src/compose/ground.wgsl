@@ -1,7 +1,9 @@
 // Ground pass: the radiance the ground sends to the camera (Lambertian, in cloud shadow, seen
 // through the atmosphere), per unit sun illuminance, at an eighth of the image's resolution
-// across and half of it down (GROUND_SCALE in mod.rs); the compose pass adds it, filtered
-// bilinearly, where a pixel's ray meets the ground. The ground's light changes at the scale of
+// across and half of it down (GROUND_SCALE in mod.rs); the background pass (background.wgsl)
+// adds it, filtered bilinearly, to the air's light toward the ground. Each texel's ground is
+// seen through its own air: next to the horizon the ground points of neighbouring texels lie
+// kilometres apart. The ground's light changes at the scale of
 // the cloud shadows' map texels (tens of metres and more) and the ground has no texture; only
 // near the horizon do shadows shrink to a few pixels, and there they are foreshortened into
 // horizontal bands, so the vertical axis keeps more resolution (docs/lighting.md has the FLIP
@@ -9,7 +11,7 @@
 // evaluated for a sixteenth of the pixels.
 //
 // A texel whose ray misses the ground holds the ground at the horizon instead (its ray lowered
-// to just below it): a full-resolution pixel that meets the ground next to the horizon then
+// to just below it, toward_ground): a pixel that meets the ground next to the horizon then
 // filters only ground values, and the horizon stays as sharp as the image.
 
 #import functions
@@ -17,29 +19,6 @@
 #import compose_inputs
 
 @group(1) @binding(0) var ground_out: texture_storage_2d<rgba16float, write>;
-
-// How far below the horizon's zenith cosine a lowered ray points.
-const BELOW_HORIZON: f32 = 1e-4;
-
-// `dir`, or where it misses the ground, the direction of the same azimuth just below the
-// horizon seen from `origin` (planet-centred): the ray meets the ground where the horizon is.
-fn toward_ground(origin: vec3<f32>, dir: vec3<f32>) -> vec3<f32> {
-    let r = length(origin);
-    let up = origin / r;
-    let mu = dot(dir, up);
-    // The horizon's zenith cosine, -sqrt(1 - (R/r)^2), written without cancellation.
-    let bottom = atmosphere.bottom_radius;
-    let mu_horizon = -sqrt(max((r - bottom) * (r + bottom), 0.0)) / r;
-    let lowered = mu_horizon - BELOW_HORIZON;
-    if mu <= lowered {
-        return dir;
-    }
-    var across = dir - up * mu;
-    if length(across) < 1e-6 {
-        across = frame.camera_forward.xyz - up * dot(frame.camera_forward.xyz, up);
-    }
-    return normalize(across) * sqrt(1.0 - lowered * lowered) + up * lowered;
-}
 
 // What reaches the ground at world point p from the clouds' undersides, averaged over the
 // column above p and six columns where rays 45 degrees from the zenith cross the middle of the

@@ -1,4 +1,5 @@
-//! The compose passes: the ground under the clouds at lower resolution (`ground.wgsl`), the light
+//! The compose passes: what lies behind the clouds at lower resolution (`background.wgsl`: the
+//! air's in-scatter, the ground under the clouds, less the light shafts' removal), the light
 //! shafts' froxel volume (`light_shafts.wgsl`), and the compose pass itself: sky, sun disk and
 //! ground, the clouds, their shadows and light shafts composed over them, exposed and tonemapped
 //! (`compose.wgsl`, with the tonemappers of `tonemap.wgsl`) (or, where the caller's depth buffer
@@ -16,18 +17,31 @@ use sun_rect::SunRect;
 /// The ground target's resolution is the image's divided by these (x, y): the ground's light
 /// changes least across the screen (docs/lighting.md).
 pub const GROUND_SCALE: [u32; 2] = [8, 2];
+/// The background target has every row of the image and at least this many columns, each at
+/// most 8 pixels wide (background.wgsl): the air's in-scatter changes slowly across the screen
+/// but round the sun, whose glow spans a few degrees (at 240 columns a texel spans at most 0.4
+/// degrees of a 90-degree view); the distance to the ground next to the horizon changes fast
+/// down it.
+pub const BACKGROUND_COLUMNS: u32 = 240;
 /// The light-shaft volume's froxel columns are about this many across the image, each 8 to 16
 /// pixels wide: shafts change across the screen at the scale of the gaps between clouds (FLIP
 /// against a march per pixel in docs/lighting.md).
 pub const SHAFT_COLUMNS: u32 = 120;
 /// Depth slices of the light-shaft volume (`SHAFT_SLICES` in compose_inputs.wgsl).
 pub const SHAFT_SLICES: u32 = 32;
-/// Format of the ground target and the shaft volume.
+/// Format of the ground and background targets and the shaft volume.
 pub const INTERMEDIATE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 
 /// The ground target's size for an image of `size`.
 pub fn ground_size(size: [u32; 2]) -> [u32; 2] {
     [size[0].div_ceil(GROUND_SCALE[0]), size[1].div_ceil(GROUND_SCALE[1])]
+}
+
+/// The background target's size for an image of `size`: its two layers (toward the ground,
+/// toward space; background.wgsl) as the third.
+pub fn background_size(size: [u32; 2]) -> [u32; 3] {
+    let pixels = (size[0] / BACKGROUND_COLUMNS).clamp(1, 8);
+    [size[0].div_ceil(pixels), size[1], 2]
 }
 
 /// The light-shaft volume's size for an image of `size`: square columns of
@@ -100,6 +114,7 @@ fn pipelines(
 
 pub struct ComposePass {
     ground: ComputeShader,
+    background: ComputeShader,
     shafts: ComputeShader,
     /// Built with the default constants; its layouts make every bind group of the pass.
     compose: ComputeShader,
@@ -107,29 +122,33 @@ pub struct ComposePass {
     /// sun square) for that tonemapper.
     tonemapper: Tonemapper,
     pipelines: HashMap<ComposeOutputs, [ComputeShader; 2]>,
-    inputs: [wgpu::BindGroup; 3],
+    /// Group 0 of the ground, background, shaft and compose passes.
+    inputs: [wgpu::BindGroup; 4],
 }
 
-/// The group-2 bind groups of the three passes (cloud shadows, cloud targets, shaft settings).
+/// The group-2 bind groups of the ground, shaft and compose passes (cloud shadows, cloud
+/// targets, shaft settings).
 pub struct CloudGroups {
     ground: wgpu::BindGroup,
     shafts: wgpu::BindGroup,
     compose: wgpu::BindGroup,
 }
 
-/// The group-1 bind groups of the ground and shaft passes: their output targets.
+/// The group-1 bind groups of the ground, background and shaft passes: their targets.
 pub struct IntermediateGroups {
     ground: wgpu::BindGroup,
+    background: wgpu::BindGroup,
     shafts: wgpu::BindGroup,
 }
 
 impl ComposePass {
     pub fn new(device: &wgpu::Device, atmosphere: &AtmosphereResources) -> Self {
         let ground = ComputeShader::new(device, "ground");
+        let background = ComputeShader::new(device, "background");
         let shafts = ComputeShader::new(device, "light_shafts");
         let compose = ComputeShader::new(device, "compose");
-        let inputs = [&ground, &shafts, &compose].map(|s| atmosphere.bind_group0(device, s));
-        Self { ground, shafts, compose, tonemapper: Tonemapper::Agx, pipelines: HashMap::new(), inputs }
+        let inputs = [&ground, &background, &shafts, &compose].map(|s| atmosphere.bind_group0(device, s));
+        Self { ground, background, shafts, compose, tonemapper: Tonemapper::Agx, pipelines: HashMap::new(), inputs }
     }
 
     /// Rebuilds the compose pipelines for `tonemapper` unless they are for it already: the curve
@@ -147,14 +166,14 @@ impl ComposePass {
     /// Output bind group (compose.wgsl group 1): the display-encoded `Rgba8Unorm`, absolute
     /// `Rgba32Float` and exposed `Rgba16Float` targets (those `written` names are written, the
     /// others may be stand-ins), the caller-depth uniform and the caller's depth view, and the
-    /// ground target and shaft volume the other two passes write; with the pipelines for it.
+    /// background target (a 2D array view); with the pipelines for it.
     pub fn bind_outputs(
         &mut self,
         device: &wgpu::Device,
         outputs: [&wgpu::TextureView; 3],
         written: ComposeOutputs,
         caller: (&wgpu::Buffer, &wgpu::TextureView),
-        intermediates: (&wgpu::TextureView, &wgpu::TextureView),
+        background: &wgpu::TextureView,
     ) -> ComposeTarget {
         let [ldr, hdr, linear] = outputs;
         let (caller, caller_depth) = caller;
@@ -170,24 +189,28 @@ impl ComposePass {
                 (2, TextureView(linear)),
                 (3, caller.as_entire_binding()),
                 (4, TextureView(caller_depth)),
-                (5, TextureView(intermediates.0)),
-                (6, TextureView(intermediates.1)),
+                (5, TextureView(background)),
             ],
         );
         ComposeTarget { group, outputs: written }
     }
 
-    /// The ground and shaft passes' output groups: the ground target (of [`ground_size`]) and
-    /// the shaft volume (of [`shaft_volume_size`]).
+    /// The ground, background and shaft passes' groups: the ground target (of [`ground_size`])
+    /// the first writes, the background target (of [`background_size`], a 2D array view) the
+    /// second writes from it and from the shaft volume (of [`shaft_volume_size`]) the third
+    /// writes.
     pub fn bind_intermediates(
         &self,
         device: &wgpu::Device,
         ground: &wgpu::TextureView,
+        background: &wgpu::TextureView,
         shafts: &wgpu::TextureView,
     ) -> IntermediateGroups {
         use wgpu::BindingResource::TextureView;
+        let background_inputs = [(0, TextureView(background)), (1, TextureView(shafts)), (2, TextureView(ground))];
         IntermediateGroups {
             ground: self.ground.bind_group(device, 1, &[(0, TextureView(ground))]),
+            background: self.background.bind_group(device, 1, &background_inputs),
             shafts: self.shafts.bind_group(device, 1, &[(0, TextureView(shafts))]),
         }
     }
@@ -218,8 +241,28 @@ impl ComposePass {
         }
     }
 
-    /// Records the ground, shaft and compose passes of an image of `size`, the compose pass as
-    /// two dispatches where `sun` (the frame uniform's square) has pixels that may see the sun.
+    /// Records the light-shaft pass of an image of `size`: after the light view's transmittance
+    /// map, before the tile passes, which read the shafts in front of the clouds.
+    pub fn encode_shafts(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut Timer,
+        intermediates: &IntermediateGroups,
+        clouds: &CloudGroups,
+        size: [u32; 2],
+    ) {
+        let volume = shaft_volume_size(size);
+        self.shafts.dispatch(
+            encoder,
+            timer,
+            &[&self.inputs[2], &intermediates.shafts, &clouds.shafts],
+            [volume[0].div_ceil(8), volume[1].div_ceil(8), 1],
+        );
+    }
+
+    /// Records the ground, background and compose passes of an image of `size` (after
+    /// [`ComposePass::encode_shafts`] and the tile passes), the compose pass as two dispatches
+    /// where `sun` (the frame uniform's square) has pixels that may see the sun.
     #[allow(clippy::too_many_arguments)]
     pub fn encode(
         &self,
@@ -231,7 +274,7 @@ impl ComposePass {
         size: [u32; 2],
         sun: Option<SunRect>,
     ) {
-        let [inputs_ground, inputs_shafts, inputs_compose] = &self.inputs;
+        let [inputs_ground, inputs_background, _, inputs_compose] = &self.inputs;
         let ground = ground_size(size);
         self.ground.dispatch(
             encoder,
@@ -239,12 +282,12 @@ impl ComposePass {
             &[inputs_ground, &intermediates.ground, &clouds.ground],
             [ground[0].div_ceil(8), ground[1].div_ceil(8), 1],
         );
-        let volume = shaft_volume_size(size);
-        self.shafts.dispatch(
+        let background = background_size(size);
+        self.background.dispatch(
             encoder,
             timer,
-            &[inputs_shafts, &intermediates.shafts, &clouds.shafts],
-            [volume[0].div_ceil(8), volume[1].div_ceil(8), 1],
+            &[inputs_background, &intermediates.background],
+            [background[0].div_ceil(8), background[1].div_ceil(8), 1],
         );
         let [main, sun_pass] = &self.pipelines[&target.outputs];
         let groups = [inputs_compose, &target.group, &clouds.compose];

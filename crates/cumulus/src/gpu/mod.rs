@@ -53,6 +53,16 @@ pub fn storage_texture_2d(
     storage_texture(device, label, [size[0], size[1], 1], wgpu::TextureDimension::D2, format)
 }
 
+/// A 2D array storage texture of `size[2]` layers that passes also sample, of the same kind.
+pub fn storage_texture_2d_array(
+    device: &wgpu::Device,
+    label: &str,
+    size: [u32; 3],
+    format: wgpu::TextureFormat,
+) -> wgpu::Texture {
+    storage_texture(device, label, size, wgpu::TextureDimension::D2, format)
+}
+
 /// A 3D storage texture that passes also sample (a froxel volume), of the same kind.
 pub fn storage_texture_3d(
     device: &wgpu::Device,

@@ -29,6 +29,7 @@ pub const MODULE_FILES: &[(&str, &str)] = &[
     ("raster_luts", "raster/raster_luts.wgsl"),
     ("tonemap", "compose/tonemap.wgsl"),
     ("compose_inputs", "compose/compose_inputs.wgsl"),
+    ("shaft_lookup", "compose/shaft_lookup.wgsl"),
     ("caller_depth", "embed/caller_depth.wgsl"),
 ];
 
@@ -40,6 +41,7 @@ pub const PASS_FILES: &[(&str, &str)] = &[
     ("sky_view_lut", "atmosphere/sky_view_lut.wgsl"),
     ("aerial_perspective", "atmosphere/aerial_perspective.wgsl"),
     ("ground", "compose/ground.wgsl"),
+    ("background", "compose/background.wgsl"),
     ("light_shafts", "compose/light_shafts.wgsl"),
     ("compose", "compose/compose.wgsl"),
     ("embed", "embed/embed.wgsl"),

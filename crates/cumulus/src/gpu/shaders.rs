@@ -390,7 +390,7 @@ mod tests {
         };
         assert!(used("raster", 1).contains(&13) && !used("raster", 1).contains(&21));
         assert!(used("raymarch", 1).contains(&21) && !used("raymarch", 1).contains(&13));
-        assert_eq!(used("raster", 2), [0, 1]);
+        assert_eq!(used("raster", 2), [0, 1, 2]);
     }
 
     #[test]

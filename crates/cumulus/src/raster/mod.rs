@@ -18,6 +18,10 @@ use std::cell::Cell;
 
 /// The clouds' radiance + transmittance target.
 pub const CLOUD_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+/// Format of the clouds' depth target: kilometres in red (tile_bindings.wgsl, `write_clouds`).
+/// A filterable format, so the compose pass gathers a pixel's four texels' depths in one
+/// lookup; of those WebGPU can store to, the 16-bit float one (its other channels unused).
+pub const CLOUD_DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 
 /// Pixels per tile side (WGSL `TILE_SIZE`, the tile passes' workgroup size) for a cloud target
 /// of `size`: 8, or 4 below 180 rows. Every pixel of a tile tests every particle of the tile's
@@ -338,7 +342,7 @@ impl Rasterizer {
             if capacity == 0 { field.lattice.slots().saturating_mul(KEYS_PER_SLOT).max(1 << 16) } else { capacity };
         let bins = TileBins::new(device, queue, tiles[0] * tiles[1], capacity, &field.particles, TileOrder::Radix)?;
         let cloud = crate::gpu::storage_texture_2d(device, "cumulus.raster.cloud", size, CLOUD_FORMAT);
-        let depth = crate::gpu::storage_texture_2d(device, "cumulus.raster.depth", size, wgpu::TextureFormat::R32Float);
+        let depth = crate::gpu::storage_texture_2d(device, "cumulus.raster.depth", size, CLOUD_DEPTH_FORMAT);
         let (cloud_view, depth_view) = (cloud.create_view(&Default::default()), depth.create_view(&Default::default()));
         let linear = |label, mode| {
             device.create_sampler(&wgpu::SamplerDescriptor {
@@ -531,14 +535,18 @@ impl Rasterizer {
 
     /// Group 2 of the tile pass and of the ray march: the caller's depth (`uniform`: the
     /// `CallerDepth` uniform, `depth`: the caller's depth view, or a stand-in the uniform
-    /// disables). Built when the caller's depth buffer or projection changes, not per frame.
+    /// disables) and the image's light-shaft volume (`shafts`, compose/light_shafts.wgsl, which
+    /// the frame writes before the tile pass). Built when the caller's depth buffer or
+    /// projection or the image's targets change, not per frame.
     pub fn bind_caller(
         &self,
         device: &wgpu::Device,
         uniform: &wgpu::Buffer,
         depth: &wgpu::TextureView,
+        shafts: &wgpu::TextureView,
     ) -> CallerGroups {
-        let resources = [(0, uniform.as_entire_binding()), (1, wgpu::BindingResource::TextureView(depth))];
+        use wgpu::BindingResource::TextureView;
+        let resources = [(0, uniform.as_entire_binding()), (1, TextureView(depth)), (2, TextureView(shafts))];
         CallerGroups {
             raster: self.raster_pass.bind_group(device, 2, &resources),
             raymarch: self.raymarch_pass.bind_group(device, 2, &resources),

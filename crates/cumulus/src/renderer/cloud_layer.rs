@@ -136,7 +136,8 @@ impl CloudLayer {
     }
 
     /// Sets the camera view up for `scene`'s LUT settings and the image `size`, taking the LUTs
-    /// from `luts` when they change. Returns whether the rasterizer was rebuilt.
+    /// from `luts` when they change; its tile pass reads the image's light-shaft volume
+    /// `shafts`. Returns whether the rasterizer was rebuilt.
     #[allow(clippy::too_many_arguments)]
     pub fn configure_raster(
         &mut self,
@@ -147,6 +148,7 @@ impl CloudLayer {
         luts: &mut LutStore,
         atmosphere: &Atmosphere,
         stand_ins: &StandIns,
+        shafts: &wgpu::TextureView,
     ) -> Result<bool> {
         let settings = LutSettings::new(&scene.clouds, scene.clouds.lut_quality);
         let size = cloud_size(scene, size);
@@ -160,9 +162,17 @@ impl CloudLayer {
         let phase = cumulus_core::phase::PhaseFunction::from_clouds(&scene.clouds);
         let mut rasterizer = Rasterizer::new(device, &atmosphere.resources, &luts, &phase, self.mean_fill);
         rasterizer.resize(device, queue, size, &self.field, &self.light, &luts, 0)?;
-        let no_caller = rasterizer.bind_caller(device, &stand_ins.no_caller, &stand_ins.depth);
+        let no_caller = rasterizer.bind_caller(device, &stand_ins.no_caller, &stand_ins.depth, shafts);
         self.raster = Some(CloudRaster { settings, luts, rasterizer, size, no_caller });
         Ok(true)
+    }
+
+    /// Rebinds the tile pass's inputs from the image (no caller depth) to a new light-shaft
+    /// volume `shafts`, after the image's targets were made again.
+    pub fn bind_image(&mut self, device: &wgpu::Device, stand_ins: &StandIns, shafts: &wgpu::TextureView) {
+        if let Some(r) = &mut self.raster {
+            r.no_caller = r.rasterizer.bind_caller(device, &stand_ins.no_caller, &stand_ins.depth, shafts);
+        }
     }
 
     /// Uploads the frame's generation, light-view and camera parameters. `fixed_shell_m`: the

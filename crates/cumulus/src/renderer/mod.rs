@@ -189,10 +189,12 @@ impl Renderer {
         }
         self.compose.set_tonemapper(device, scene.render.tonemapper);
         let mut rebound = false;
-        if self.targets.as_ref().map(|t| (t.size, t.hdr.is_some())) != Some((size, self.hdr_output)) {
+        let new_targets = self.targets.as_ref().map(|t| (t.size, t.hdr.is_some())) != Some((size, self.hdr_output));
+        if new_targets {
             self.targets = Some(ImageTargets::new(device, size, self.hdr_output, &mut self.compose, &self.stand_ins));
             rebound = true;
         }
+        let shafts = &self.targets.as_ref().expect("made above").shaft_volume.view;
         if !scene.clouds.enabled {
             rebound |= self.clouds.take().is_some();
         } else {
@@ -203,7 +205,12 @@ impl Renderer {
                 rebound = true;
             }
             let clouds = self.clouds.as_mut().expect("built above");
-            rebound |= clouds.configure_raster(device, queue, scene, size, luts, &self.atmosphere, &self.stand_ins)?;
+            let rebuilt =
+                clouds.configure_raster(device, queue, scene, size, luts, &self.atmosphere, &self.stand_ins, shafts)?;
+            if new_targets && !rebuilt {
+                clouds.bind_image(device, &self.stand_ins, shafts);
+            }
+            rebound |= rebuilt;
         }
         let needed = self.key_counts.latest(device);
         rebound |= self.grow(device, queue, needed)?;
@@ -432,6 +439,14 @@ impl Renderer {
                     clouds.light.encode(encoder, timer, &clouds.field);
                 });
             }
+        }
+        // The light shafts, from that map (zeros without clouds): the tile passes take them out
+        // of the air in front of the clouds, the background pass out of the rest.
+        debug_group(encoder, self.debug_groups, "light shafts", |encoder| {
+            self.compose.encode_shafts(encoder, timer, &targets.intermediates, &self.compose_clouds, size);
+        });
+        if let Some(clouds) = &self.clouds {
+            let current = clouds.field_is_current();
             // Per pixel: the particles shaded from the LUTs and blended as volumes, up to the
             // caller's depth.
             if let (Some(r), Some(caller)) = (&clouds.raster, raster_caller) {
@@ -446,8 +461,8 @@ impl Renderer {
         if let Some(clouds) = &mut self.clouds {
             clouds.mark_recorded();
         }
-        // The ground and the light shafts at lower resolution; then sky, sun and ground radiance,
-        // the clouds over them; exposure, tonemap, sRGB.
+        // Sky, ground and shafts behind the clouds at lower resolution; then the clouds over them,
+        // the sun; exposure, tonemap, sRGB.
         debug_group(encoder, self.debug_groups, "compose", |encoder| {
             self.compose.encode(encoder, timer, &targets.intermediates, outputs, &self.compose_clouds, size, sun_rect);
         });

@@ -67,8 +67,8 @@ impl StandIns {
             light_uniform,
             light_bounds,
             light_map: sampled("cumulus.no_shadows.map", wgpu::TextureFormat::R32Float),
-            no_cloud: sampled("cumulus.no_clouds.radiance", wgpu::TextureFormat::Rgba32Float),
-            no_cloud_depth: sampled("cumulus.no_clouds.depth", wgpu::TextureFormat::R32Float),
+            no_cloud: sampled("cumulus.no_clouds.radiance", crate::raster::CLOUD_FORMAT),
+            no_cloud_depth: sampled("cumulus.no_clouds.depth", crate::raster::CLOUD_DEPTH_FORMAT),
             bytes,
         }
     }

@@ -34,9 +34,10 @@ pub struct ImageTargets {
     pub hdr: Option<ImageTarget>,
     /// Exposed linear radiance, made when a caller first renders into an `Rgba16Float` target.
     pub linear: Option<ImageTarget>,
-    /// The ground's radiance at lower resolution and the light-shaft volume (compose/), and the
-    /// bind groups of the passes that write them.
+    /// The ground's light and what lies behind the clouds at lower resolution and the
+    /// light-shaft volume (compose/), and the bind groups of the passes that write them.
     pub ground: ImageTarget,
+    pub background: ImageTarget,
     pub shaft_volume: ImageTarget,
     pub intermediates: IntermediateGroups,
     /// The compose pass's group 1 for [`crate::Renderer::render`].
@@ -49,6 +50,13 @@ impl ImageTargets {
         let hdr = keep_hdr.then(|| ImageTarget::new(device, "cumulus.hdr", size, HDR_FORMAT));
         let format = crate::compose::INTERMEDIATE_FORMAT;
         let ground = ImageTarget::new(device, "cumulus.ground", crate::compose::ground_size(size), format);
+        let layers = crate::compose::background_size(size);
+        let texture = crate::gpu::storage_texture_2d_array(device, "cumulus.background", layers, format);
+        let view = texture.create_view(&wgpu::TextureViewDescriptor {
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            ..Default::default()
+        });
+        let background = ImageTarget { texture, view };
         let texture = crate::gpu::storage_texture_3d(
             device,
             "cumulus.shaft_volume",
@@ -56,20 +64,26 @@ impl ImageTargets {
             format,
         );
         let shaft_volume = ImageTarget { view: texture.create_view(&Default::default()), texture };
-        let intermediates = compose.bind_intermediates(device, &ground.view, &shaft_volume.view);
+        let intermediates = compose.bind_intermediates(device, &ground.view, &background.view, &shaft_volume.view);
         let outputs = [&ldr.view, hdr.as_ref().map_or(&s.hdr, |h| &h.view), &s.linear];
         let written = ComposeOutputs { linear: false, hdr: keep_hdr, caller_depth: false };
-        let views = (&ground.view, &shaft_volume.view);
-        let own_outputs = compose.bind_outputs(device, outputs, written, (&s.no_caller, &s.depth), views);
-        Self { size, ldr, hdr, linear: None, ground, shaft_volume, intermediates, own_outputs }
+        let own_outputs = compose.bind_outputs(device, outputs, written, (&s.no_caller, &s.depth), &background.view);
+        Self { size, ldr, hdr, linear: None, ground, background, shaft_volume, intermediates, own_outputs }
     }
 
     pub fn bytes(&self) -> u64 {
-        [Some(&self.ldr), self.hdr.as_ref(), self.linear.as_ref(), Some(&self.ground), Some(&self.shaft_volume)]
-            .into_iter()
-            .flatten()
-            .map(|t| crate::gpu::texture_bytes(&t.texture))
-            .sum()
+        [
+            Some(&self.ldr),
+            self.hdr.as_ref(),
+            self.linear.as_ref(),
+            Some(&self.ground),
+            Some(&self.background),
+            Some(&self.shaft_volume),
+        ]
+        .into_iter()
+        .flatten()
+        .map(|t| crate::gpu::texture_bytes(&t.texture))
+        .sum()
     }
 }
 
@@ -135,11 +149,12 @@ impl CallerBindings {
         } else {
             (&targets.ldr.view, [&targets.ldr.view, hdr, &s.linear])
         };
-        let intermediates = (&targets.ground.view, &targets.shaft_volume.view);
         let written =
             ComposeOutputs { linear: key.linear(), hdr: targets.hdr.is_some(), caller_depth: uniform.is_some() };
-        let sky_outputs = parts.compose.bind_outputs(device, outputs, written, (uniform_ref, depth_ref), intermediates);
-        let raster = parts.rasterizer.map(|r| r.bind_caller(device, uniform_ref, depth_ref));
+        let sky_outputs =
+            parts.compose.bind_outputs(device, outputs, written, (uniform_ref, depth_ref), &targets.background.view);
+        let shafts = &targets.shaft_volume.view;
+        let raster = parts.rasterizer.map(|r| r.bind_caller(device, uniform_ref, depth_ref, shafts));
         parts.embed.add_format(device, key.format);
         let embed = parts.embed.bind_source(device, source);
         Self { key, uniform, sky_outputs, raster, embed }
