@@ -43,14 +43,29 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     // reads the column's integral at its own depth, so past the ground the column goes on
     // through the air just above it (the points are lifted onto the ground).
     let below = ball_interval(camera, dir, atmosphere.bottom_radius + shafts.cloud_base_m / 1000.0);
+    let lo = max(below.x, 0.0);
+    let hi = min(below.y, SHAFT_MAX_KM);
+    // The slices that part crosses (slice z ends at SHAFT_MAX_KM ((z + 1/2) / SHAFT_SLICES)^2,
+    // give or take one at each end): only they are marched, in a loop whose length differs by
+    // column, so a software GPU's SIMD lanes stop when their columns are done (with a fixed count
+    // it marched every slice of every column: rays that climb out of the shadowed air within a
+    // few kilometres, all the sky above the horizon from the ground, cost as much as the rest).
+    // Before them the volume holds nothing removed, after them all of it.
+    let n = f32(SHAFT_SLICES);
+    let first = u32(clamp(floor(n * sqrt(lo / SHAFT_MAX_KM) - 0.5), 0.0, n));
+    let end = select(0u, u32(clamp(ceil(n * sqrt(max(hi, 0.0) / SHAFT_MAX_KM) + 0.5), 0.0, n)), on && hi > lo);
+    for (var z = 0u; z < first; z++) {
+        textureStore(shaft_out, vec3<u32>(id.xy, z), vec4<f32>(0.0));
+    }
     var removed = vec3<f32>(0.0);
-    var t_prev = 0.0;
-    for (var z = 0u; z < SHAFT_SLICES; z++) {
-        let w = (f32(z) + 0.5) / f32(SHAFT_SLICES);
+    let w_prev = (f32(first) - 0.5) / n;
+    var t_prev = select(0.0, SHAFT_MAX_KM * w_prev * w_prev, first > 0u);
+    for (var z = first; z < end; z++) {
+        let w = (f32(z) + 0.5) / n;
         let t_slice = SHAFT_MAX_KM * w * w;
-        let t0 = max(t_prev, max(below.x, 0.0));
-        let t1 = min(t_slice, below.y);
-        if on && t1 > t0 {
+        let t0 = max(t_prev, lo);
+        let t1 = min(t_slice, hi);
+        if t1 > t0 {
             let dt = (t1 - t0) / f32(STEPS_PER_SLICE);
             var transmittance = transmittance_between(camera, above_ground(camera + dir * t0));
             for (var k = 0u; k < STEPS_PER_SLICE; k++) {
@@ -65,6 +80,9 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             }
         }
         t_prev = t_slice;
+        textureStore(shaft_out, vec3<u32>(id.xy, z), vec4<f32>(removed, 0.0));
+    }
+    for (var z = max(first, end); z < SHAFT_SLICES; z++) {
         textureStore(shaft_out, vec3<u32>(id.xy, z), vec4<f32>(removed, 0.0));
     }
 }
