@@ -1,19 +1,20 @@
 // Background pass: what lies behind the clouds, per unit sun illuminance, at up to an eighth of
-// the image's resolution across and all of it down (BACKGROUND_COLUMNS in mod.rs), in two layers the
-// compose pass filters bilinearly: layer 0 for pixels whose ray meets the ground, the air's
-// in-scatter up to the ground and the ground's radiance through the air (ground.wgsl);
-// layer 1 for the others, the in-scatter into space. From each the light shafts' removal is
-// taken (light_shafts.wgsl: what the cloud shadows take out of the air's single scattering), up
-// to the ground or to SHAFT_MAX_KM; the tile passes take out the part in front of the clouds.
+// the image's resolution across and all of it down (BACKGROUND_COLUMNS in mod.rs), in two
+// layers the compose pass filters bilinearly: layer 0 for pixels whose ray meets the ground,
+// the air's in-scatter up to the ground and the ground's radiance through the air
+// (ground.wgsl); layer 1 for the others, the in-scatter into space. From each the light shafts'
+// removal is taken (light_shafts.wgsl: what the cloud shadows take out of the air's single
+// scattering), up to the ground or to SHAFT_MAX_KM; the tile passes take out the part in front
+// of the clouds.
 // Neither clamps at zero: the two removal estimates (the shaft volume's march and the LUTs'
 // in-scatter) need not agree where shadows cover most of the air, and the compose pass clamps
 // the sum, as it did when it took the whole removal out at once.
 //
 // The sky-view LUT's in-scatter is smooth across the screen but for the horizon, the shaft
-// volume has a column per 8 to 16 pixels, and the ground's own light is at a quarter of these
-// rows; what changes fast is the distance to the ground next to the horizon, down the screen,
-// hence all the rows. On a software GPU the sky-view and shaft lookups per pixel were a third of
-// the compose pass; here they cost an eighth of that.
+// volume has a column per 8 to 16 pixels, and the ground's own light is at half these rows;
+// what changes fast is the distance to the ground next to the horizon, down the screen, hence
+// all the rows. On a software GPU the sky-view and shaft lookups per pixel were a third of the
+// compose pass; here, two layers for an eighth of the pixels, they cost a quarter of that.
 //
 // The horizon stays as sharp as the image: a layer-0 texel whose ray misses the ground holds the
 // ground at the horizon (toward_ground), a layer-1 texel whose ray meets it the sky just above

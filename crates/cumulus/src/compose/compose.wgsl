@@ -1,6 +1,7 @@
-// Compose pass: per pixel, the radiance that reaches the camera from the sky, the sun disk and the
-// ground (in cloud shadow), in absolute units (cd/m^2 per channel), with the rasterizer's clouds
-// composed over it; then exposed and tonemapped. One pass from radiance to display values, so no
+// Compose pass: per pixel, the radiance that reaches the camera, in absolute units (cd/m^2 per
+// channel): what lies behind the clouds (the air's in-scatter and the ground in cloud shadow,
+// less the light shafts: background.wgsl, at lower resolution) with the rasterizer's clouds
+// composed over it, and the sun disk; then exposed and tonemapped. One pass from radiance to display values, so no
 // full-resolution HDR image has to be kept between passes (16 bytes a pixel).
 //
 // Where the caller's depth buffer (library API) has geometry, the result is only what lies in
@@ -201,9 +202,11 @@ fn main(@builtin(global_invocation_id) invocation: vec3<u32>) {
     if caller_m < NO_GEOMETRY_M {
         // The caller's geometry hides sky, ground and what clouds lie behind it: what is left
         // is the clouds in front, over the caller's colour with alpha 1 - T (the caller's
-        // geometry gets no aerial perspective here).
+        // geometry gets no aerial perspective here). The shafts the tile passes take out of the
+        // air in front of the clouds may exceed its in-scatter there (the two estimates need not
+        // agree where shadows cover most of the air): no negative light.
         alpha = opacity;
-        radiance = select(vec3<f32>(0.0), clouds / max(opacity, 1e-30), opacity > 0.0);
+        radiance = select(vec3<f32>(0.0), max(clouds, vec3<f32>(0.0)) / max(opacity, 1e-30), opacity > 0.0);
     } else {
         radiance = sky_and_clouds(pixel, uv, dir, ground_m, cloud);
     }
