@@ -18,7 +18,6 @@ struct Shafts {
 }
 @group(2) @binding(5) var<uniform> shafts: Shafts;
 
-
 // Unit view direction through screen position uv (0..1, y down).
 fn view_direction_uv(uv: vec2<f32>) -> vec3<f32> {
     let ndc = vec2<f32>(2.0 * uv.x - 1.0, 1.0 - 2.0 * uv.y);

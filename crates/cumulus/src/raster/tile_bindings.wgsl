@@ -1,7 +1,7 @@
 // Bindings the tile passes share (raster.wgsl, raymarch.wgsl): group 1's camera view, particles,
 // sorted tile lists and cloud targets, and group 2's image inputs: the caller's depth and the
-// light-shaft volume. Each pass adds its own
-// group-1 entries; a pass's layout holds only the bindings its entry point reads.
+// light-shaft volume. Each pass adds its own group-1 entries; a pass's layout holds only the
+// bindings its entry point reads.
 
 #import raster_common
 #import caller_depth
@@ -31,9 +31,10 @@ const NO_CLOUD_KM: f32 = 65504.0;
 // them, T_air(d) C + (1 - T) (inscatter(0, d) - shadowed(0, d)) at their representative depth d
 // (metres; 3e38 for none), the air's in-scatter in front of the cloud not being hidden by it
 // and losing what the cloud shadows take out of it there (the light shafts; behind the clouds,
-// the background pass takes it out); and T and d, in kilometres (NO_CLOUD_KM for none). The air is added here, at the clouds'
-// resolution, and the compose pass upsamples the result: per image pixel the aerial perspective
-// was a fifth of that pass's cost at 1920x1080 on the software GPU, the shafts a tenth.
+// the background pass takes it out); and T and d, in kilometres (NO_CLOUD_KM for none). The
+// air is added here, at the clouds' resolution, and the compose pass upsamples the result: per
+// image pixel the aerial perspective was a fifth of that pass's cost at 1920x1080 on the
+// software GPU, the shafts a tenth.
 fn write_clouds(pixel: vec2u, dir: vec3f, colour: vec3f, transmittance: f32, depth_m: f32) {
     var seen = colour;
     if transmittance < 1.0 {
