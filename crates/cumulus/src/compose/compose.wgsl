@@ -13,6 +13,7 @@
 #import compose_inputs
 #import tonemap
 #import caller_depth
+#import cloud_depth
 
 // The scene's tonemapper (a TONEMAP_* of tonemap.wgsl): a constant of the pipeline, which is
 // built for it (ComposePass::set_tonemapper), so the pass runs one curve and not all four (a
@@ -101,9 +102,6 @@ fn sun_disk_pixel(pixel: vec2<f32>, center_dir: vec3<f32>) -> f32 {
     }
     return sum / f32(max(n * n, 1u));
 }
-
-// The depth target's "no clouds" (raster/tile_bindings.wgsl).
-const NO_CLOUD_KM: f32 = 65504.0;
 
 // The clouds at full-resolution pixel centre `pixel`: their radiance with the air in front of
 // them (the tile passes add it, with the shafts' part of it; raster/tile_bindings.wgsl) and

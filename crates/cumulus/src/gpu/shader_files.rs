@@ -27,6 +27,7 @@ pub const MODULE_FILES: &[(&str, &str)] = &[
     ("tile_bindings", "raster/tile_bindings.wgsl"),
     ("raster_blend", "raster/raster_blend.wgsl"),
     ("raster_luts", "raster/raster_luts.wgsl"),
+    ("cloud_depth", "raster/cloud_depth.wgsl"),
     ("tonemap", "compose/tonemap.wgsl"),
     ("compose_inputs", "compose/compose_inputs.wgsl"),
     ("shaft_lookup", "compose/shaft_lookup.wgsl"),

@@ -18,7 +18,7 @@ use std::cell::Cell;
 
 /// The clouds' radiance + transmittance target.
 pub const CLOUD_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
-/// Format of the clouds' depth target: kilometres in red (tile_bindings.wgsl, `write_clouds`).
+/// Format of the clouds' depth target: kilometres in red (cloud_depth.wgsl).
 /// A filterable format, so the compose pass gathers a pixel's four texels' depths in one
 /// lookup; of those WebGPU can store to, the 16-bit float one (its other channels unused).
 pub const CLOUD_DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;

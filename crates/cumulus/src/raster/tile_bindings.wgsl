@@ -7,6 +7,7 @@
 #import caller_depth
 #import functions
 #import shaft_lookup
+#import cloud_depth
 
 // Pixels per tile side, and the tile passes' workgroup size: 8, or 4 for small cloud targets
 // (raster::tile_size); the Rust side builds one pipeline for each.
@@ -24,14 +25,11 @@ const TILE_SIZE: u32 = TILE_SIZE_VALUE;
 // What the cloud shadows take out of the air's in-scatter (compose/light_shafts.wgsl).
 @group(2) @binding(2) var shaft_volume: texture_3d<f32>;
 
-// The depth target's "no clouds": the largest finite 16-bit float (raster::CLOUD_DEPTH_FORMAT).
-const NO_CLOUD_KM: f32 = 65504.0;
-
 // Writes a cloud target texel: the clouds' radiance `colour` seen through the air in front of
 // them, T_air(d) C + (1 - T) (inscatter(0, d) - shadowed(0, d)) at their representative depth d
 // (metres; 3e38 for none), the air's in-scatter in front of the cloud not being hidden by it
 // and losing what the cloud shadows take out of it there (the light shafts; behind the clouds,
-// the background pass takes it out); and T and d, in kilometres (NO_CLOUD_KM for none). The
+// the background pass takes it out); and T and d, in kilometres (cloud_depth.wgsl). The
 // air is added here, at the clouds' resolution, and the compose pass upsamples the result: per
 // image pixel the aerial perspective was a fifth of that pass's cost at 1920x1080 on the
 // software GPU, the shafts a tenth.
@@ -45,5 +43,5 @@ fn write_clouds(pixel: vec2u, dir: vec3f, colour: vec3f, transmittance: f32, dep
         seen = ap.transmittance * colour + (1.0 - transmittance) * (ap.inscatter - shadowed);
     }
     textureStore(cloud_out, pixel, vec4f(seen, transmittance));
-    textureStore(depth_out, pixel, vec4f(min(depth_m / 1000.0, NO_CLOUD_KM), 0.0, 0.0, 0.0));
+    textureStore(depth_out, pixel, vec4f(cloud_depth_km(depth_m), 0.0, 0.0, 0.0));
 }
