@@ -383,13 +383,16 @@ mod tests {
 
     #[test]
     fn used_bindings_come_from_the_entry_point() {
-        // The tile pass declares the ray march's light bindings nowhere, and the ray march reads
-        // none of the tile pass's LUT bindings: each layout holds only what its pass reads.
+        // The tile pass declares the ray march's light bindings nowhere, the ray march reads
+        // none of the tile pass's LUT bindings, and the scattering LUT (13), which the shading
+        // pass reads for the tile pass, is in the shading pass's layout alone: each layout holds
+        // only what its pass reads.
         let used = |name, group| -> Vec<u32> {
             pass(name, DEFAULT_DEFINES).1.iter().filter(|b| b.group == group).map(|b| b.binding).collect()
         };
-        assert!(used("raster", 1).contains(&13) && !used("raster", 1).contains(&21));
-        assert!(used("raymarch", 1).contains(&21) && !used("raymarch", 1).contains(&13));
+        assert!(used("raster", 1).contains(&11) && !used("raster", 1).contains(&21));
+        assert!(!used("raster", 1).contains(&13) && used("particle_shading", 1).contains(&13));
+        assert!(used("raymarch", 1).contains(&21) && !used("raymarch", 1).contains(&11));
         assert_eq!(used("raster", 2), [0, 1, 2]);
     }
 

@@ -1,6 +1,7 @@
 // Particle shading pass: once a frame, per visible particle, the light that reaches it (the
 // sun's beam through the cloud toward the sun, and the diffuse light of other particles, the sky
-// and the ground: field::transport, light/particle_light.wgsl), for the tile pass to read.
+// and the ground: field::transport, light/particle_light.wgsl) and the light its LUTs send toward
+// the eye, for the tile pass to read.
 // Every tile whose list holds a particle shades its pixels with the same values; computed there,
 // they were computed once per tile and particle (8 tiles a particle on average in the default
 // view, and on small targets, where tiles have few pixels, more time than the pixels took).
@@ -21,6 +22,9 @@
 // instead of each its own column's (docs/lighting.md, "Light shared between neighbours").
 // Particles outside the grid keep their own.
 @group(1) @binding(25) var<storage, read_write> smooth_grid: array<atomic<u32>>;
+// The scattering LUTs (the tile pass's, read here once per particle).
+@group(1) @binding(13) var scattering_lut: texture_3d<f32>;
+@group(1) @binding(14) var scattering_sampler: sampler;
 
 const SMOOTH_PASS: bool = SMOOTH_PASS_VALUE;
 // 250 m cells, 32 km across and 4 km up from a cell below the layer's base (Rasterizer's
@@ -137,6 +141,23 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     }
     sun_sunward = gather(end_sunward, sun_sunward);
     sun_far = gather(end_far, sun_far);
+    // The LUTs' single and multiple scattering toward the eye along the particle's central chord
+    // (entry point -d, d toward its centre) at its optical radius, per unit of that chord's
+    // homogeneous stand-in opacity (the unit sphere's diameter, 2 / |scaled| in metres): the
+    // tile pass reads them for every pixel of the particle, and the pixel's own chord's opacity
+    // then scales them, so thin rims do not glow. Read along the central chord because the LUTs
+    // hold an isolated sphere's light, bright sunward and dark at its far side and rims, and
+    // inside a cloud those rims outlined every particle against its neighbours (docs/lighting.md,
+    // "The LUTs along the central chord"); read once here, not per pixel there.
+    let to_center = p.center - raster.eye;
+    let d = select(raster.forward, normalize(to_center), dot(to_center, to_center) > 1e-6);
+    let inverse = quat_conjugate(p.rotation);
+    let scaled = quat_rotate(inverse, d) / p.semi_axes;
+    let local_dir = normalize(scaled);
+    let light_local = normalize(quat_rotate(inverse, -toward_sun) / p.semi_axes);
+    let ss_ms = scattering_lookup(scattering_lut, scattering_sampler, luts.scattering, tau_radius, -local_dir, local_dir, light_local);
+    let density = raster.extinction * p.density * p.morph;
+    let opacity_h = max(1.0 - exp(-density * luts.mean_fill * 2.0 / length(scaled)), 1e-6);
     let sun = sun_illuminance_at(km);
     let sky = sky_ambient_at(km);
     // The ground under the particle, lit through the whole column, reflects light up.
@@ -156,6 +177,6 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         sun * sunward.beam,
         tau_radius,
         vec3u(pack2x16float(diffuse.rg), pack2x16float(vec2f(diffuse.b, change.r)), pack2x16float(change.gb)),
-        0u,
+        pack2x16float(ss_ms / opacity_h),
     );
 }

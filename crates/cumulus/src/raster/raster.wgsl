@@ -14,15 +14,12 @@
 #import tile_bindings
 #import particle
 #import phase
-#import scattering_lookup
 #import raster_blend
 #import caller_depth
 #import raster_luts
 
 @group(1) @binding(11) var od_lut: texture_3d<f32>;
 @group(1) @binding(12) var od_sampler: sampler;
-@group(1) @binding(13) var scattering_lut: texture_3d<f32>;
-@group(1) @binding(14) var scattering_sampler: sampler;
 // What a pixel carries from one slice of its tile's list to the next (Rasterizer::encode):
 // its radiance and transmittance as four halves, and its representative depth.
 @group(1) @binding(22) var<storage, read_write> carry: array<u32>;
@@ -59,12 +56,10 @@ const PART: u32 = CHUNK / (GROUP_TILES * GROUP_TILES);
 const GROUP: u32 = 8u;
 const MIN_T: f32 = 0.01;
 
-// A loaded particle with what every pixel needs of it and is the same for all of them.
+// A loaded particle with the light every pixel of it shares.
 struct Shared {
     p: Particle,
     light: ParticleShading,
-    // Direction of the sunlight in the particle's unit-sphere frame.
-    light_local: vec3f,
 }
 
 var<workgroup> chunk: array<Shared, CHUNK>;
@@ -147,8 +142,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
         for (var slot = local_in_tile; slot < PART && base + slot < range.y; slot += TILE_SIZE * TILE_SIZE) {
             let v = values[base + slot];
             let p = particles[v];
-            let light_local = normalize(quat_rotate(quat_conjugate(p.rotation), -toward_sun) / p.semi_axes);
-            chunk[first + slot] = Shared(p, shading[v], light_local);
+            chunk[first + slot] = Shared(p, shading[v]);
         }
         workgroupBarrier();
         if local == 0u {
@@ -180,30 +174,22 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
                 let t1 = min(t.y, scene_depth);
                 // The particle's unit-sphere frame: entry point, direction and chord length there.
                 let inverse = quat_conjugate(q.rotation);
-                let scaled = quat_rotate(inverse, dir) / q.semi_axes;
-                let local_dir = normalize(scaled);
+                let local_dir = normalize(quat_rotate(inverse, dir) / q.semi_axes);
                 let entry = quat_rotate(inverse, raster.eye + dir * t.x - q.center) / q.semi_axes;
                 let mean_density = optical_depth_lookup(od_lut, od_sampler, luts.od_dim, entry, local_dir, 0.0).x;
                 let density = raster.extinction * q.density * q.morph;
                 let tau = density * mean_density * (t1 - t0);
-                // Light leaving the particle toward the camera, from the LUTs at the particle's
-                // optical radius (homogeneous stand-in of the same mean optical depth), read
-                // along the particle's central chord in this direction (entry point -local_dir)
-                // for every pixel of it: the LUTs hold an isolated sphere's light, bright sunward
-                // and dark at its far side and rims, and inside a cloud those rims outlined every
-                // particle against its neighbours (docs/lighting.md, "The LUTs along the central
-                // chord").
-                let ss_ms = scattering_lookup(scattering_lut, scattering_sampler, luts.scattering, chunk[k].light.tau_radius, -local_dir, local_dir, chunk[k].light_local);
-                let lit = chunk[k].light.sun * (phase_value * ss_ms.x + ss_ms.y);
-                // Per unit of the stand-in's opacity along that chord (the unit sphere's diameter,
-                // 2 / |scaled| in metres): the particle's source radiance toward the eye, which
-                // the pixel's own (noisy) chord's opacity then scales, so thin rims do not glow.
-                let opacity_h = max(1.0 - exp(-density * luts.mean_fill * 2.0 / length(scaled)), 1e-6);
+                // Light leaving the particle toward the camera: the LUTs' single scattering (times
+                // this pixel's phase) and multiple scattering along the particle's central chord,
+                // per unit of that chord's stand-in opacity (particle_shading.wgsl), the same for
+                // every pixel of it; the pixel's own chord's opacity then scales it.
+                let scattered = unpack2x16float(chunk[k].light.scattered);
+                let lit = chunk[k].light.sun * (phase_value * scattered.x + scattered.y);
                 // The diffuse light where this pixel sees the particle (within the first unit
                 // of optical depth along its chord), not one value for the whole particle.
                 let seen = t0 + 0.5 * min(t1 - t0, 1.0 / max(density * luts.mean_fill, 1e-9));
                 let diffuse = diffuse_at(chunk[k].light, q.center, toward_sun, raster.eye + dir * seen);
-                let source = lit / opacity_h + diffuse;
+                let source = lit + diffuse;
                 add_segment(&px, raster.pending, t0, t1, tau / (t1 - t0), source);
                 if px.transmittance < MIN_T {
                     done = true;

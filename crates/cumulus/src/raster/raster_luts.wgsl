@@ -32,7 +32,10 @@ struct ParticleShading {
     // field::transport) at the particle's centre, and how it changes per metre toward the sun,
     // as six f16: centre r, g | centre b, change r | change g, b (diffuse_at).
     diffuse: vec3u,
-    _pad: u32,
+    // The LUTs' single scattering (before the phase function) and multiple scattering toward
+    // the eye along the particle's central chord, per unit of that chord's stand-in opacity:
+    // two f16, the same for every pixel of the particle.
+    scattered: u32,
 }
 
 // The diffuse radiance of the particle centred at `center`, shaded as `light`, at world point
