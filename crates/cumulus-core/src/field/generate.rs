@@ -394,6 +394,11 @@ impl FieldParams {
         if morph <= 0.0 && !self.keep_all {
             return None;
         }
+        // Most of the lattice is out of the view and casts no shadow into it: tested before the
+        // cover's samples are taken.
+        if !self.keep_all && !self.column_may_be_kept(centre, s) {
+            return None;
+        }
         // Cover over n × n sub-samples of the cell: its mean (the cloudy area), its peak and
         // its centroid; and the peak excess (the tallest column).
         let n = (1u32 << ring).min(4);
@@ -413,6 +418,25 @@ impl FieldParams {
         let area = (sum / (n * n) as f32 / peak.max(AREA_PEAK_FLOOR)).clamp(MIN_AREA, 1.0);
         let column = peak.max(l.layers as f32 * self.height(maps, centre) * saturate(top / self.profile.dome_depth));
         Some(CellCover { ring, cell, centre, morph, area, centroid, column })
+    }
+
+    /// A sphere (centre, radius) round every particle the cell at `centre` (ring step `s`) can
+    /// emit: their ground positions lie within 0.625 s of the cell's centre per axis (the cover's
+    /// centroid, within 0.375 s, and the jitter), their centres within the layer, their radii at
+    /// most 1.38 spread s ([`Self::body`]'s size, spread and random scale); the margin covers
+    /// the planet's curvature across the cell (under 0.01 s at 60 km).
+    fn column_bound(&self, centre: Vec2, s: f32) -> (Vec3, f32) {
+        let c = curved_position(centre, self.altitude + 0.5 * self.thickness, self.planet_radius);
+        let reach = Vec2::new(0.625 * std::f32::consts::SQRT_2 * s, 0.5 * self.thickness).length();
+        (c, reach + 1.38 * self.profile.horizontal_spread * s + 0.05 * s + 50.0)
+    }
+
+    /// Whether any particle of the cell at `centre` can be kept: its column's bound meets the
+    /// view or casts a shadow into it. Holding every particle's own sphere, it culls none that
+    /// [`Self::place`] would keep.
+    fn column_may_be_kept(&self, centre: Vec2, s: f32) -> bool {
+        let (c, r) = self.column_bound(centre, s);
+        self.frustum.meets_sphere(c, r) || self.frustum.meets_swept_sphere(c, r, self.toward_sun, self.shadow_reach)
     }
 
     /// Per-slot random numbers from the world cell, ring, layer and seed.
@@ -542,6 +566,40 @@ mod tests {
         }
         // Near the origin the world is flat.
         assert!((curved_position(Vec2::new(100.0, 50.0), 1000.0, r) - Vec3::new(100.0, 1000.0, 50.0)).length() < 0.05);
+    }
+
+    #[test]
+    fn every_particle_lies_in_its_column_bound() {
+        // The cull before the cover's samples (column_may_be_kept) may drop a cell only if none
+        // of its particles could be kept: each particle's sphere lies in its cell's bound, for
+        // every cloud type, ring and layer.
+        for cloud_type in CloudType::ALL {
+            let mut scene = Scene::default();
+            scene.clouds.cloud_type = cloud_type;
+            scene.clouds.coverage = 0.9;
+            let maps = CoverageMaps::new(&scene.clouds).unwrap();
+            let noise = NoiseVolume::new(scene.clouds.seed);
+            let mut params = FieldParams::new(&scene, 1.0);
+            params.keep_all = true;
+            let l = params.lattice;
+            let mut checked = 0;
+            for ring in 0..l.rings {
+                for j in (0..l.dim()).step_by(3) {
+                    for i in (0..l.dim()).step_by(3) {
+                        let centre = l.centre(ring, l.cell(ring, i, j, params.camera_ground));
+                        let (c, r) = params.column_bound(centre, l.step(ring));
+                        for layer in 0..l.layers {
+                            let Some(p) = params.particle(&maps, &noise, ring, i, j, layer) else { continue };
+                            let radius = p.semi_axes.iter().copied().fold(0.0, f32::max);
+                            let out = (Vec3::from(p.center) - c).length() + radius - r;
+                            assert!(out <= 0.0, "{cloud_type:?} ring {ring} ({i}, {j}) layer {layer}: {out} m outside");
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+            assert!(checked > 1000, "{checked}");
+        }
     }
 
     #[test]

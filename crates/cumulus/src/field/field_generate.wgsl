@@ -144,6 +144,16 @@ fn meets_swept_sphere(c: vec3f, r: f32) -> bool {
     return true;
 }
 
+// A sphere (centre, radius) holding every particle cell `centre` (ring step s) can emit: their
+// ground positions lie within 0.625 s of the cell's centre per axis (centroid and jitter), their
+// centres within the layer, their radii at most 1.38 spread s (emit's size, spread and jitter);
+// the margin covers the planet's curvature across the cell (under 0.01 s at 60 km).
+fn column_bound(centre: vec2f, s: f32) -> vec4f {
+    let c = curved_position(centre, field.altitude + 0.5 * field.thickness);
+    let reach = length(vec2f(0.625 * sqrt(2.0) * s, 0.5 * field.thickness));
+    return vec4f(c, reach + 1.38 * field.shape.y * s + 0.05 * s + 50.0);
+}
+
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u) {
     let dim = field.inner + 2u * EXTENSION;
@@ -166,6 +176,16 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let morph = morph_weight(ring, centre);
     if morph <= 0.0 && !keep_all {
         return;
+    }
+    // Most of the lattice is out of the view and casts no shadow into it: a sphere round
+    // everything the cell's layers could emit (column_bound) is tested before the cover's
+    // samples are taken. It holds each particle's own sphere, so it culls none that `emit`
+    // would keep.
+    if !keep_all {
+        let bound = column_bound(centre, s);
+        if !(meets_sphere(bound.xyz, bound.w) || meets_swept_sphere(bound.xyz, bound.w)) {
+            return;
+        }
     }
     let n = min(1u << ring, 4u);
     var sum = 0.0;
