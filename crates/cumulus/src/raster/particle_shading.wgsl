@@ -177,6 +177,6 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         sun * sunward.beam,
         tau_radius,
         vec3u(pack2x16float(diffuse.rg), pack2x16float(vec2f(diffuse.b, change.r)), pack2x16float(change.gb)),
-        pack2x16float(ss_ms / opacity_h),
+        pack2x16float(min(ss_ms / opacity_h, vec2f(MAX_HALF))),
     );
 }
