@@ -97,22 +97,27 @@ struct Bounds {
 /// passes instead of per pixel at the texels' opacity-weighted depth by the compose pass, and
 /// the air's in-scatter behind the clouds read at the background pass's resolution (the others
 /// within 0.001 but default's block relMSE 0.028 -> 0.028 and relMSE 0.143 -> 0.144; before:
-/// sunset 0.614, 0.348, 0.147, 1.093, 0.940, 0.862, 1.013). The history of the renderer's
-/// figures is in docs/lighting.md.
+/// sunset 0.614, 0.348, 0.147, 1.093, 0.940, 0.862, 1.013). Then the LUTs' light read once per
+/// particle (overcast's block relMSE 0.036 -> 0.036, the others within 0.002) and the nearness
+/// length three quarters of the layer's thickness instead of all of it (before: default 0.144,
+/// 0.179, 0.028, 1.004, 1.028, 0.998, 0.879; sunset 0.682, 0.351, 0.152, 1.097, 0.927, 0.858,
+/// 1.013; overcast 0.100, 0.182, 0.036, 0.900, 0.926, 1.026, 0.922; flythrough 0.089, 0.202,
+/// 0.021, 0.906, 0.974, 0.979, 0.931; above 0.115, 0.186, 0.043, 0.957, 0.929, 0.998, 0.964).
+/// The history of the renderer's figures is in docs/lighting.md.
 /// The errors' bounds are the measured values plus about 10 % for other drivers; the ratios'
 /// ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.143 | 0.179 | 0.028 | 1.003 | 1.028 | 0.997 | 0.879 |
-/// | sunset | 0.682 | 0.351 | 0.152 | 1.097 | 0.927 | 0.858 | 1.013 |
-/// | overcast | 0.100 | 0.182 | 0.036 | 0.898 | 0.925 | 1.027 | 0.922 |
-/// | flythrough | 0.089 | 0.200 | 0.021 | 0.905 | 0.977 | 0.978 | 0.931 |
-/// | above | 0.115 | 0.185 | 0.043 | 0.958 | 0.930 | 0.998 | 0.965 |
+/// | default | 0.129 | 0.176 | 0.026 | 0.981 | 1.007 | 1.009 | 0.879 |
+/// | sunset | 0.669 | 0.351 | 0.150 | 1.082 | 0.916 | 0.885 | 1.013 |
+/// | overcast | 0.095 | 0.186 | 0.036 | 0.882 | 0.905 | 1.036 | 0.922 |
+/// | flythrough | 0.085 | 0.198 | 0.021 | 0.891 | 0.948 | 0.983 | 0.930 |
+/// | above | 0.108 | 0.186 | 0.041 | 0.935 | 0.908 | 1.006 | 0.964 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.158, 0.197, 0.031],
+        max_error: [0.142, 0.194, 0.029],
         mean: [0.92, 1.08],
         median: [0.95, 1.11],
         blue_red: [0.92, 1.08],
@@ -120,7 +125,7 @@ const BOUNDS: &[Bounds] = &[
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.75, 0.386, 0.167],
+        max_error: [0.74, 0.386, 0.165],
         mean: [1.01, 1.18],
         median: [0.86, 1.02],
         blue_red: [0.79, 0.93],
@@ -128,7 +133,7 @@ const BOUNDS: &[Bounds] = &[
     },
     Bounds {
         preset: "overcast",
-        max_error: [0.11, 0.201, 0.04],
+        max_error: [0.105, 0.205, 0.04],
         mean: [0.83, 0.97],
         median: [0.85, 1.0],
         blue_red: [0.94, 1.11],
@@ -136,7 +141,7 @@ const BOUNDS: &[Bounds] = &[
     },
     Bounds {
         preset: "flythrough",
-        max_error: [0.097, 0.22, 0.023],
+        max_error: [0.094, 0.218, 0.023],
         mean: [0.83, 0.98],
         median: [0.9, 1.06],
         blue_red: [0.9, 1.06],
@@ -144,7 +149,7 @@ const BOUNDS: &[Bounds] = &[
     },
     Bounds {
         preset: "above",
-        max_error: [0.127, 0.204, 0.047],
+        max_error: [0.119, 0.205, 0.046],
         mean: [0.88, 1.03],
         median: [0.86, 1.0],
         blue_red: [0.92, 1.08],

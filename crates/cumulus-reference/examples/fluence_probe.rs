@@ -27,7 +27,7 @@ use std::path::Path;
 
 use cumulus_core::Scene;
 use cumulus_core::field::occlusion::{
-    SUN_POINT_DEPTH, mean_fill, optical_depth_toward_sun, particle_sun_optical_depth, reach,
+    SUN_POINT_DEPTH, mean_fill, nearness_length, optical_depth_toward_sun, particle_sun_optical_depth, reach,
 };
 use cumulus_core::field::transport::{Column, TransportParams, particle_light, slab_mean_radiance_collimated};
 use cumulus_core::field::{CoverageMaps, FieldParams, Frustum};
@@ -87,7 +87,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let p = &particles[i];
             let center = Vec3::from(p.center);
             let [above, above_near, below_near] =
-                particle_sun_optical_depth(&particles, i, toward_sun, sigma, clouds.thickness_m);
+                particle_sun_optical_depth(&particles, i, toward_sun, sigma, nearness_length(clouds.thickness_m));
             let radius = (p.semi_axes[0] * p.semi_axes[1] * p.semi_axes[2]).cbrt();
             let own = 2.0 * extinction * p.density * p.morph * fill * radius;
             let column = Column { above, above_near, below_near, own };

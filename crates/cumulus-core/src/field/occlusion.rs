@@ -106,6 +106,17 @@ pub fn reach(p: &Particle, dir: Vec3) -> f32 {
 /// Fraction of the way from the centre to the sunward surface where occlusion is measured.
 pub const SUN_POINT_DEPTH: f32 = 0.8;
 
+/// The nearness length of [`particle_sun_optical_depth`] as a fraction of the layer's
+/// thickness: the distance along the sun's ray over which a particle exchanges diffused light
+/// with other cloud (docs/lighting.md, "Why nearness", where the fraction is measured).
+pub const NEARNESS_OF_THICKNESS: f32 = 0.75;
+
+/// The nearness length (metres) for a layer `thickness_m` thick.
+#[must_use]
+pub fn nearness_length(thickness_m: f32) -> f32 {
+    NEARNESS_OF_THICKNESS * thickness_m
+}
+
 /// The other particles along the sun's ray through particle `index`: their optical depth toward
 /// the sun from its [`sun_point`], and the same toward and away from the sun (from the mirror
 /// point where sunlight leaves it) weighted by nearness over `diffusion_length` metres

@@ -197,7 +197,7 @@ impl CloudLayer {
             sigma,
             max_radius,
             mean_cosine,
-            scene.clouds.thickness_m,
+            cumulus_core::field::occlusion::nearness_length(scene.clouds.thickness_m),
             occlusion,
         );
         self.uniforms = Some((field, light));
