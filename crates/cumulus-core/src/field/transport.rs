@@ -30,10 +30,11 @@
 //! - sky light from above and light reflected by the ground from below diffuse through the same
 //!   column, turned vertical (`τ_v = τ μ₀` for a slab under a sun of elevation sine `μ₀`);
 //! - diffused light is exchanged with *nearby* cloud: the column's depths are weighted by
-//!   `1 / (1 + (t / L)²)` along the ray (`L` the layer's thickness), since a cloud kilometres
-//!   away along the ray fills little of the particle's sky and light escapes through the
-//!   layer's top and base long before; farther cloud toward the sun only screens the near
-//!   column, which its slab transmittance then lights.
+//!   `1 / (1 + (t / L)²)` along the ray (`L` three quarters of the layer's thickness,
+//!   `occlusion::nearness_length`), since a cloud kilometres away along the ray fills little
+//!   of the particle's sky and light escapes through the layer's top and base long before;
+//!   farther cloud toward the sun only screens the near column, which its slab transmittance
+//!   then lights.
 
 /// Optical depths of the other particles along the sun's ray through a particle, and the
 /// particle's own.

@@ -178,8 +178,9 @@ impl LightOcclusion {
     /// Uploads the frame's light view: the sun direction, the layer's extinction per unit
     /// density (`extinction · mean_fill`), the largest particle radius and the phase function's
     /// mean cosine (for how far light diffuses through the column, `field::transport`) and the
-    /// distance over which neighbours exchange diffused light (the layer's thickness). Without `occlusion` the map reads as "no
-    /// shadows" (and the caller skips [`LightOcclusion::encode`]).
+    /// distance over which neighbours exchange diffused light
+    /// (`field::occlusion::nearness_length`). Without `occlusion` the map reads as "no shadows"
+    /// (and the caller skips [`LightOcclusion::encode`]).
     #[allow(clippy::too_many_arguments)]
     pub fn prepare(
         &self,
