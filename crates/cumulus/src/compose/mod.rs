@@ -3,8 +3,8 @@
 //! shafts' froxel volume (`light_shafts.wgsl`), and the compose pass itself: sky, sun disk and
 //! ground, the clouds, their shadows and light shafts composed over them, exposed and tonemapped
 //! (`compose.wgsl`, with the tonemappers of `tonemap.wgsl`) (or, where the caller's depth buffer
-//! has geometry, the clouds in front of it). What the three share in group 2 is in
-//! `compose_inputs.wgsl`.
+//! has geometry, the clouds in front of it). What the ground, shaft and compose passes share in
+//! group 2 is in `compose_inputs.wgsl`.
 
 pub mod sun_rect;
 
@@ -27,7 +27,8 @@ pub const BACKGROUND_COLUMNS: u32 = 240;
 /// pixels wide: shafts change across the screen at the scale of the gaps between clouds (FLIP
 /// against a march per pixel in docs/lighting.md).
 pub const SHAFT_COLUMNS: u32 = 120;
-/// Depth slices of the light-shaft volume (`SHAFT_SLICES` in compose_inputs.wgsl).
+/// Depth slices of the light-shaft volume (`SHAFT_SLICES` in shaft_lookup.wgsl, held to it by a
+/// test).
 pub const SHAFT_SLICES: u32 = 32;
 /// Format of the ground and background targets and the shaft volume.
 pub const INTERMEDIATE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
@@ -295,5 +296,17 @@ impl ComposePass {
         if let Some(rect) = sun {
             sun_pass.dispatch(encoder, timer, &groups, [rect.size.div_ceil(8), rect.size.div_ceil(8), 1]);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SHAFT_SLICES;
+    use crate::gpu::shaders::source;
+
+    #[test]
+    fn the_shaft_volume_has_the_slices_its_readers_expect() {
+        let slices = format!("const SHAFT_SLICES: u32 = {SHAFT_SLICES}u;");
+        assert!(source("light_shafts").contains(&slices), "shaft_lookup.wgsl's slices are not {slices}");
     }
 }

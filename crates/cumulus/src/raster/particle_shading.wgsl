@@ -109,7 +109,9 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let toward_sun = frame.sun_direction.xyz;
     let km = planet_km_from_world(p.center);
     let radius = pow(p.semi_axes.x * p.semi_axes.y * p.semi_axes.z, 1.0 / 3.0);
-    let tau_radius = raster.extinction * p.density * p.morph * luts.mean_fill * radius;
+    // Extinction per metre, and the optical radius of the particle's homogeneous stand-in.
+    let density = raster.extinction * p.density * p.morph;
+    let tau_radius = density * luts.mean_fill * radius;
     let sun_sine = dot(normalize(km), toward_sun);
     let own = 2.0 * tau_radius;
     let above = p.sun_optical_depth.x;
@@ -156,7 +158,6 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let local_dir = normalize(scaled);
     let light_local = normalize(quat_rotate(inverse, -toward_sun) / p.semi_axes);
     let ss_ms = scattering_lookup(scattering_lut, scattering_sampler, luts.scattering, tau_radius, -local_dir, local_dir, light_local);
-    let density = raster.extinction * p.density * p.morph;
     let opacity_h = max(1.0 - exp(-density * luts.mean_fill * 2.0 / length(scaled)), 1e-6);
     let sun = sun_illuminance_at(km);
     let sky = sky_ambient_at(km);
