@@ -52,12 +52,18 @@ fn tile_define(tile: u32) -> [(&'static str, &'static str); 1] {
     [("TILE_SIZE_VALUE", if tile == 4 { "4u" } else { "8u" })]
 }
 /// The shading pass's smoothing grid (particle_shading.wgsl, GRID_DIM, held to it by a test):
-/// 128 x 16 x 128 cells of 250 m, two u32 each.
-const SMOOTH_GRID_DIM: [u64; 3] = [128, 16, 128];
+/// 256 x 16 x 256 cells of 250 m (64 km across, 4 km up), two u32 each.
+const SMOOTH_GRID_DIM: [u64; 3] = [256, 16, 256];
 const SMOOTH_GRID_BYTES: u64 = SMOOTH_GRID_DIM[0] * SMOOTH_GRID_DIM[1] * SMOOTH_GRID_DIM[2] * 8;
+// The resolve pass's workgroups (8 x 4 x 8, shared_light_resolve.wgsl) tile the grid exactly.
+const _: () = assert!(
+    SMOOTH_GRID_DIM[0].is_multiple_of(8)
+        && SMOOTH_GRID_DIM[1].is_multiple_of(4)
+        && SMOOTH_GRID_DIM[2].is_multiple_of(8)
+);
 
 /// Bytes of one particle's `ParticleShading` (raster_luts.wgsl).
-const SHADING_BYTES: u64 = 32;
+const SHADING_BYTES: u64 = 48;
 
 /// Most open segments a pixel can keep (WGSL `MAX_PENDING`).
 pub const MAX_PENDING: u32 = 4;
@@ -170,6 +176,10 @@ struct Targets {
     /// The particles' diffused sunlight splatted into a camera-centred grid by the shading
     /// pass and read back by its smoothing dispatch (particle_shading.wgsl), cleared each frame.
     smooth_grid: wgpu::Buffer,
+    /// The grid's sums as a filterable volume (shared_light_resolve.wgsl), which the tile pass
+    /// samples where each pixel sees a particle, and the resolve pass's bindings.
+    shared_volume: wgpu::Texture,
+    resolve_group: wgpu::BindGroup,
     raymarch_group: wgpu::BindGroup,
     /// The tile pass's group 1, one per slice of the tile lists (each binds its `RasterSlice`).
     raster_groups: Vec<wgpu::BindGroup>,
@@ -217,6 +227,8 @@ pub struct Rasterizer {
     shading_pass: ComputeShader,
     /// The shading pass's second dispatch (`SMOOTH_PASS`), on the same layouts.
     smoothing_pass: ComputeShader,
+    /// Turns the grid's fixed-point sums into the volume the tile pass samples.
+    resolve_pass: ComputeShader,
     raster_pass: ComputeShader,
     slices_pass: ComputeShader,
     raymarch_pass: ComputeShader,
@@ -257,6 +269,7 @@ impl Rasterizer {
         let shading_pass = ComputeShader::new(device, "particle_shading");
         let mut smoothing_pass = shading_pass.sibling(device, &[("SMOOTH_PASS_VALUE", "true")]);
         smoothing_pass.name = "particle_smoothing";
+        let resolve_pass = ComputeShader::new(device, "shared_light_resolve");
         let raster_pass = ComputeShader::new(device, "raster");
         let slices_pass = ComputeShader::new(device, "raster_slices");
         let raymarch_pass = ComputeShader::new(device, "raymarch");
@@ -301,6 +314,7 @@ impl Rasterizer {
             bin_pass,
             shading_pass,
             smoothing_pass,
+            resolve_pass,
             raster_pass,
             slices_pass,
             raymarch_pass,
@@ -441,10 +455,25 @@ impl Rasterizer {
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
+        let [gx, gy, gz] = SMOOTH_GRID_DIM.map(|n| n as u32);
+        let shared_volume = crate::gpu::storage_texture_3d(
+            device,
+            "cumulus.raster.shared_volume",
+            [gx, gy, gz],
+            wgpu::TextureFormat::Rgba16Float,
+        );
+        let shared_view = shared_volume.create_view(&Default::default());
+        let shared_sampler = linear("cumulus.raster.shared_sampler", wgpu::AddressMode::ClampToEdge);
+        let resolve_group = self.resolve_pass.bind_group0(
+            device,
+            &[(0, smooth_grid.as_entire_binding()), (1, wgpu::BindingResource::TextureView(&shared_view))],
+        );
         let mut resources = resources.to_vec();
         resources.push((22, carry.as_entire_binding()));
         resources.push((24, shading.as_entire_binding()));
         resources.push((25, smooth_grid.as_entire_binding()));
+        resources.push((26, wgpu::BindingResource::TextureView(&shared_view)));
+        resources.push((27, wgpu::BindingResource::Sampler(&shared_sampler)));
         let bin_group = self.bin_pass.bind_group0(device, &resources);
         let shading_group = self.shading_pass.bind_group(device, 1, &resources);
         // Group 1 of the tile passes (group 0 is the atmosphere's).
@@ -473,6 +502,8 @@ impl Rasterizer {
             shading,
             shading_group,
             smooth_grid,
+            shared_volume,
+            resolve_group,
             raymarch_group,
             raster_groups,
             _slice_uniforms: slice_uniforms,
@@ -590,17 +621,14 @@ impl Rasterizer {
             return;
         }
         // The light every visible particle receives, once for all the tiles that list it: its
-        // own, splatted into the grid, then the grid's where it sees the particle.
+        // own, splatted into the grid; the grid made a volume for the tile pass; then the grid's
+        // at the particle's two ends.
         encoder.clear_buffer(&t.smooth_grid, 0, None);
-        for pass in [&self.shading_pass, &self.smoothing_pass] {
-            pass.dispatch_indirect(
-                encoder,
-                timer,
-                &[&self.shading_atmosphere_group, &t.shading_group],
-                &field.dispatch_args,
-                0,
-            );
-        }
+        let shading_groups = [&self.shading_atmosphere_group, &t.shading_group];
+        self.shading_pass.dispatch_indirect(encoder, timer, &shading_groups, &field.dispatch_args, 0);
+        let [gx, gy, gz] = SMOOTH_GRID_DIM.map(|n| n as u32);
+        self.resolve_pass.dispatch(encoder, timer, &[&t.resolve_group], [gx / 8, gy / 4, gz / 8]);
+        self.smoothing_pass.dispatch_indirect(encoder, timer, &shading_groups, &field.dispatch_args, 0);
         // One dispatch per slice of the tile lists (in one compute pass), each as many workgroups as
         // raster_slices.wgsl finds the longest list needs (none past its end).
         self.slices_pass.dispatch(encoder, timer, &[&t.slices_group], [1, 1, 1]);
@@ -636,6 +664,7 @@ impl Rasterizer {
                 + t.carry.size()
                 + t.shading.size()
                 + t.smooth_grid.size()
+                + crate::gpu::texture_bytes(&t.shared_volume)
                 + t._slice_uniforms.size()
                 + t.slice_args.size()
                 + t.slice_params.size()
@@ -681,6 +710,9 @@ mod tests {
         let [x, y, z] = SMOOTH_GRID_DIM;
         let grid = format!("const GRID_DIM: vec3i = vec3i({x}, {y}, {z});");
         assert!(source("particle_shading").contains(&grid), "particle_shading.wgsl's grid is not {grid}");
+        // The shading buffer holds one WGSL ParticleShading per particle slot.
+        let (span, _) = crate::gpu::shaders::wgsl_struct_layout(&raster, "ParticleShading");
+        assert_eq!(u64::from(span), SHADING_BYTES);
         assert_wgsl_offsets!(&raster, RasterLuts, "RasterLuts", [
             od_dim => "od_dim", phase => "phase", mean_fill => "mean_fill", mean_cosine => "mean_cosine",
             forward_fraction => "forward_fraction", scattering_size => "scattering",

@@ -11,66 +11,31 @@
 #import raster_common
 #import particle_light
 #import raster_luts
+#import shared_light
 
 @group(1) @binding(0) var<uniform> raster: RasterUniform;
 @group(1) @binding(1) var<storage, read> particles: array<Particle>;
 @group(1) @binding(2) var<storage, read> field_args: array<u32, 4>;
 @group(1) @binding(24) var<storage, read_write> shading: array<ParticleShading>;
 // The particles' diffused sunlight splatted into a camera-centred grid (weight times light and
-// weight, fixed point, two words a cell): the first dispatch writes it, the second (SMOOTH_PASS)
-// reads it back at each particle's two ends, so that particles at one place share one light
-// instead of each its own column's (docs/lighting.md, "Light shared between neighbours").
-// Particles outside the grid keep their own.
+// weight, fixed point, two words a cell, shared_light.wgsl): the first dispatch writes it, the
+// second (SMOOTH_PASS) reads it back at each particle's two ends for the particle's own light,
+// and the tile pass reads it (as shared_light_resolve.wgsl's volume) where each pixel sees the
+// particle, so that particles at one place share one light instead of each its own column's,
+// and no particle's outline is a step in it (docs/lighting.md, "Light shared between
+// neighbours"). Particles outside the grid keep their own.
 @group(1) @binding(25) var<storage, read_write> smooth_grid: array<atomic<u32>>;
 // The scattering LUTs (the tile pass's, read here once per particle).
 @group(1) @binding(13) var scattering_lut: texture_3d<f32>;
 @group(1) @binding(14) var scattering_sampler: sampler;
 
 const SMOOTH_PASS: bool = SMOOTH_PASS_VALUE;
-// 250 m cells, 32 km across and 4 km up from a cell below the layer's base (Rasterizer's
-// SMOOTH_GRID_BYTES).
-const GRID_CELL_M: f32 = 250.0;
-const GRID_DIM: vec3i = vec3i(128, 16, 128);
-// Fixed point of the sums: 2^20 per unit of weight. A particle's weight is at most MAX_MASS and
-// its light (per unit sun illuminance) about 1, so a cell holds some 250 of the heaviest before
-// a u32 overflows.
-const GRID_FIXED: f32 = 1048576.0;
-const MAX_MASS: f32 = 16.0;
-
-// The grid's corner (world metres): centred on the eye across, snapped to its cells so that a
-// moving eye does not move them.
-fn grid_origin() -> vec3f {
-    let c = floor(raster.eye / GRID_CELL_M) * GRID_CELL_M;
-    let half = 0.5 * vec3f(GRID_DIM) * GRID_CELL_M;
-    return vec3f(c.x - half.x, raster.layer_base_m - GRID_CELL_M, c.z - half.z);
-}
-
-fn grid_index(c: vec3i) -> i32 {
-    if any(c < vec3i(0)) || any(c >= GRID_DIM) {
-        return -1;
-    }
-    return c.x + GRID_DIM.x * (c.y + GRID_DIM.y * c.z);
-}
-
-// Corner k (0-7) of the eight cells round world point x: its index (-1 outside the grid) and
-// its trilinear weight.
-struct GridCorner {
-    index: i32,
-    weight: f32,
-}
-
-fn grid_corner(x: vec3f, k: i32) -> GridCorner {
-    let q = (x - grid_origin()) / GRID_CELL_M - 0.5;
-    let o = vec3i(k & 1, (k >> 1) & 1, (k >> 2) & 1);
-    let f = q - floor(q);
-    let t = select(1.0 - f, f, o == vec3i(1));
-    return GridCorner(grid_index(vec3i(floor(q)) + o), t.x * t.y * t.z);
-}
 
 // Adds `weight` of light `value` at world point x, trilinearly over the eight cells round it.
 fn splat(x: vec3f, weight: f32, value: f32) {
+    let origin = grid_origin(raster.eye, raster.layer_base_m);
     for (var k = 0; k < 8; k++) {
-        let c = grid_corner(x, k);
+        let c = grid_corner(x, k, origin);
         if c.index < 0 {
             continue;
         }
@@ -82,17 +47,18 @@ fn splat(x: vec3f, weight: f32, value: f32) {
 
 // The grid's light at world point x (trilinear), or `own` where it holds too little weight.
 fn gather(x: vec3f, own: f32) -> f32 {
+    let origin = grid_origin(raster.eye, raster.layer_base_m);
     var sum = 0.0;
     var weight = 0.0;
     for (var k = 0; k < 8; k++) {
-        let c = grid_corner(x, k);
+        let c = grid_corner(x, k, origin);
         if c.index < 0 {
             continue;
         }
         sum += c.weight * f32(atomicLoad(&smooth_grid[2 * c.index]));
         weight += c.weight * f32(atomicLoad(&smooth_grid[2 * c.index + 1]));
     }
-    return select(own, sum / weight, weight > 0.01 * GRID_FIXED);
+    return select(own, sum / weight, weight > GRID_MIN_WEIGHT * GRID_FIXED);
 }
 
 @compute @workgroup_size(64)
@@ -168,16 +134,22 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     // transmittance of the sky's light).
     let bounce = ground_bounce(atmosphere.ground_albedo.xyz, 1.0 - ground_e.y);
     let ground_exitance = atmosphere.ground_albedo.xyz * (sun * ground_e.x + sky * ground_e.y) * bounce;
-    let diffuse_sunward = sun * sun_sunward + sky * sunward.sky + ground_exitance * sunward.ground;
-    let diffuse_far = sun * sun_far + sky * far.sky + ground_exitance * far.ground;
+    // The sky's and the ground's diffuse light; the sun's diffused light is kept apart, per unit
+    // of the sun's illuminance, since the tile pass takes it from the grid where it can.
+    let rest_sunward = sky * sunward.sky + ground_exitance * sunward.ground;
+    let rest_far = sky * far.sky + ground_exitance * far.ground;
     // Per metre toward the sun from the centre, over the particle's reach along the sun's ray.
-    let change = (diffuse_sunward - diffuse_far) / (2.0 * max(reach, 1e-3));
+    let to_metres = 1.0 / (2.0 * max(reach, 1e-3));
+    let rest_change = (rest_sunward - rest_far) * to_metres;
     // Halves: kept below the largest (a sun far brighter than Earth's could pass it).
-    let diffuse = min(0.5 * (diffuse_sunward + diffuse_far), vec3f(MAX_HALF));
+    let rest = min(0.5 * (rest_sunward + rest_far), vec3f(MAX_HALF));
+    let sun_own = vec2f(0.5 * (sun_sunward + sun_far), (sun_sunward - sun_far) * to_metres);
+    let sun_fraction = sun / max(frame.sun_illuminance.xyz, vec3f(1e-30));
     shading[i] = ParticleShading(
         sun * sunward.beam,
-        tau_radius,
-        vec3u(pack2x16float(diffuse.rg), pack2x16float(vec2f(diffuse.b, change.r)), pack2x16float(change.gb)),
         pack2x16float(min(ss_ms / opacity_h, vec2f(MAX_HALF))),
+        vec3u(pack2x16float(rest.rg), pack2x16float(vec2f(rest.b, rest_change.r)), pack2x16float(rest_change.gb)),
+        pack2x16float(sun_own),
+        vec2u(pack2x16float(sun_fraction.rg), pack2x16float(vec2f(sun_fraction.b, 0.0))),
     );
 }

@@ -17,6 +17,7 @@
 #import raster_blend
 #import caller_depth
 #import raster_luts
+#import shared_light
 
 @group(1) @binding(11) var od_lut: texture_3d<f32>;
 @group(1) @binding(12) var od_sampler: sampler;
@@ -27,6 +28,10 @@
 @group(1) @binding(23) var<uniform> slice: RasterSlice;
 // The light each particle receives (particle_shading.wgsl).
 @group(1) @binding(24) var<storage, read> shading: array<ParticleShading>;
+// The particles' diffused sunlight shared in a camera-centred grid (particle_shading.wgsl,
+// shared_light_resolve.wgsl): weight times light and weight per cell.
+@group(1) @binding(26) var shared_volume: texture_3d<f32>;
+@group(1) @binding(27) var shared_sampler: sampler;
 
 // A tile's list is walked in slices of at most `count` particles, one dispatch each, so that no
 // invocation runs unboundedly long (the software GPU cuts an invocation off after 65,535 loop
@@ -55,6 +60,19 @@ const PART: u32 = CHUNK / (GROUP_TILES * GROUP_TILES);
 // Particles whose ray tests are written out in a row (`meets`, eight calls).
 const GROUP: u32 = 8u;
 const MIN_T: f32 = 0.01;
+
+// The diffused sunlight (per unit of the sun's illuminance) at world point x: the grid's
+// weighted mean where it holds enough of the particles' weight, the particle's own `own` where
+// it holds none, and between them in between, so that no particle's rim ends at a step.
+fn shared_sunlight(x: vec3f, own: f32) -> f32 {
+    let uvw = (x - grid_origin(raster.eye, raster.layer_base_m)) / (GRID_CELL_M * vec3f(GRID_DIM));
+    if any(uvw < vec3f(0.0)) || any(uvw > vec3f(1.0)) {
+        return own;
+    }
+    let sums = textureSampleLevel(shared_volume, shared_sampler, uvw, 0.0).xy;
+    let shared_light = sums.x / max(sums.y, 1e-30);
+    return mix(own, shared_light, clamp(sums.y / GRID_MIN_WEIGHT, 0.0, 1.0));
+}
 
 // A loaded particle with the light every pixel of it shares.
 struct Shared {
@@ -188,7 +206,10 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
                 // The diffuse light where this pixel sees the particle (within the first unit
                 // of optical depth along its chord), not one value for the whole particle.
                 let seen = t0 + 0.5 * min(t1 - t0, 1.0 / max(density * luts.mean_fill, 1e-9));
-                let diffuse = diffuse_at(chunk[k].light, q.center, toward_sun, raster.eye + dir * seen);
+                let at = raster.eye + dir * seen;
+                let own = own_sunlight_at(chunk[k].light, q.center, toward_sun, at);
+                let diffuse = diffuse_at(chunk[k].light, q.center, toward_sun, at)
+                    + sun_at_particle(chunk[k].light) * shared_sunlight(at, own);
                 let source = lit + diffuse;
                 add_segment(&px, raster.pending, t0, t1, tau / (t1 - t0), source);
                 if px.transmittance < MIN_T {

@@ -1,0 +1,47 @@
+// The camera-centred grid in which the particle shading pass shares the particles' diffused
+// sunlight (particle_shading.wgsl splats and reads it at each particle's two ends; the tile pass,
+// raster.wgsl, reads it where each pixel sees a particle): its placement and trilinear corners.
+// shared_light_resolve.wgsl turns its sums into the volume the tile pass samples.
+
+// 250 m cells, 32 km across and 4 km up from a cell below the layer's base (Rasterizer's
+// SMOOTH_GRID_BYTES).
+const GRID_CELL_M: f32 = 250.0;
+const GRID_DIM: vec3i = vec3i(256, 16, 256);
+// Fixed point of the sums: 2^20 per unit of weight. A particle's weight is at most MAX_MASS and
+// its light (per unit sun illuminance) about 1, so a cell holds some 250 of the heaviest before
+// a u32 overflows.
+const GRID_FIXED: f32 = 1048576.0;
+const MAX_MASS: f32 = 16.0;
+// Summed weight (particle mass in cells, trilinearly spread) below which a point takes its own
+// particle's light rather than the grid's, and fades between them up to it.
+const GRID_MIN_WEIGHT: f32 = 0.01;
+
+// The grid's corner (world metres) for the eye at `eye` and the layer's base at `base_m`:
+// centred on the eye across, snapped to its cells so that a moving eye does not move them.
+fn grid_origin(eye: vec3f, base_m: f32) -> vec3f {
+    let c = floor(eye / GRID_CELL_M) * GRID_CELL_M;
+    let half = 0.5 * vec3f(GRID_DIM) * GRID_CELL_M;
+    return vec3f(c.x - half.x, base_m - GRID_CELL_M, c.z - half.z);
+}
+
+fn grid_index(c: vec3i) -> i32 {
+    if any(c < vec3i(0)) || any(c >= GRID_DIM) {
+        return -1;
+    }
+    return c.x + GRID_DIM.x * (c.y + GRID_DIM.y * c.z);
+}
+
+// Corner k (0-7) of the eight cells round world point x, in the grid whose corner is at
+// `origin`: its index (-1 outside the grid) and its trilinear weight.
+struct GridCorner {
+    index: i32,
+    weight: f32,
+}
+
+fn grid_corner(x: vec3f, k: i32, origin: vec3f) -> GridCorner {
+    let q = (x - origin) / GRID_CELL_M - 0.5;
+    let o = vec3i(k & 1, (k >> 1) & 1, (k >> 2) & 1);
+    let f = q - floor(q);
+    let t = select(1.0 - f, f, o == vec3i(1));
+    return GridCorner(grid_index(vec3i(floor(q)) + o), t.x * t.y * t.z);
+}

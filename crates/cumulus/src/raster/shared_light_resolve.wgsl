@@ -1,0 +1,23 @@
+// Turns the shared light's fixed-point sums (particle_shading.wgsl's first dispatch) into a
+// filterable volume, once a frame, so that the tile pass reads a point's light with one
+// trilinear sample in place of sixteen loads: per cell, weight times light and weight, in
+// units of weight (f16 holds both within 0.1 %, and the ratio of their trilinear means is
+// what shared_light_at returns).
+
+#import shared_light
+
+@group(0) @binding(0) var<storage, read> sums: array<u32>;
+@group(0) @binding(1) var shared_volume: texture_storage_3d<rgba16float, write>;
+
+@compute @workgroup_size(8, 4, 8)
+fn main(@builtin(global_invocation_id) gid: vec3u) {
+    let c = vec3i(gid);
+    let i = grid_index(c);
+    if i < 0 {
+        return;
+    }
+    let light = f32(sums[2 * i]) / GRID_FIXED;
+    let weight = f32(sums[2 * i + 1]) / GRID_FIXED;
+    // Kept below the largest f16 (a cell holds about 250 of the heaviest particles' weight).
+    textureStore(shared_volume, c, vec4f(min(vec2f(light, weight), vec2f(65504.0)), 0.0, 0.0));
+}
