@@ -103,56 +103,61 @@ struct Bounds {
 /// 0.179, 0.028, 1.004, 1.028, 0.998, 0.879; sunset 0.682, 0.351, 0.152, 1.097, 0.927, 0.858,
 /// 1.013; overcast 0.100, 0.182, 0.036, 0.900, 0.926, 1.026, 0.922; flythrough 0.089, 0.202,
 /// 0.021, 0.906, 0.974, 0.979, 0.931; above 0.115, 0.186, 0.043, 0.957, 0.929, 0.998, 0.964).
+/// Then the shared diffused sunlight read where each pixel sees a particle instead of at the
+/// particle's two ends, in a grid 64 km across instead of 32 (before: default 0.129, 0.176,
+/// 0.026, 0.981, 1.007, 1.009, 0.879; sunset 0.669, 0.351, 0.150, 1.082, 0.916, 0.885, 1.013;
+/// overcast 0.095, 0.186, 0.036, 0.882, 0.905, 1.036, 0.922; flythrough 0.085, 0.198, 0.021,
+/// 0.891, 0.948, 0.983, 0.930; above 0.108, 0.186, 0.041, 0.935, 0.908, 1.006, 0.964).
 /// The history of the renderer's figures is in docs/lighting.md.
 /// The errors' bounds are the measured values plus about 10 % for other drivers; the ratios'
 /// ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.129 | 0.176 | 0.026 | 0.981 | 1.007 | 1.009 | 0.879 |
-/// | sunset | 0.669 | 0.351 | 0.150 | 1.082 | 0.916 | 0.885 | 1.013 |
-/// | overcast | 0.095 | 0.186 | 0.036 | 0.882 | 0.905 | 1.036 | 0.922 |
-/// | flythrough | 0.085 | 0.198 | 0.021 | 0.891 | 0.948 | 0.983 | 0.930 |
-/// | above | 0.108 | 0.186 | 0.041 | 0.935 | 0.908 | 1.006 | 0.964 |
+/// | default | 0.121 | 0.176 | 0.024 | 0.953 | 0.978 | 1.024 | 0.879 |
+/// | sunset | 0.668 | 0.355 | 0.152 | 1.072 | 0.902 | 0.896 | 1.013 |
+/// | overcast | 0.091 | 0.187 | 0.039 | 0.856 | 0.882 | 1.049 | 0.922 |
+/// | flythrough | 0.084 | 0.199 | 0.021 | 0.885 | 0.937 | 0.985 | 0.929 |
+/// | above | 0.105 | 0.193 | 0.044 | 0.909 | 0.879 | 1.017 | 0.963 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.142, 0.194, 0.029],
-        mean: [0.92, 1.08],
-        median: [0.95, 1.11],
-        blue_red: [0.92, 1.08],
+        max_error: [0.133, 0.194, 0.027],
+        mean: [0.88, 1.03],
+        median: [0.90, 1.06],
+        blue_red: [0.94, 1.11],
         ground: Some([0.81, 0.95]),
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.74, 0.386, 0.165],
-        mean: [1.01, 1.18],
-        median: [0.86, 1.02],
-        blue_red: [0.79, 0.93],
+        max_error: [0.735, 0.39, 0.167],
+        mean: [0.99, 1.16],
+        median: [0.83, 0.97],
+        blue_red: [0.82, 0.97],
         ground: Some([0.93, 1.09]),
     },
     Bounds {
         preset: "overcast",
-        max_error: [0.105, 0.205, 0.04],
-        mean: [0.83, 0.97],
-        median: [0.85, 1.0],
-        blue_red: [0.94, 1.11],
+        max_error: [0.10, 0.206, 0.043],
+        mean: [0.79, 0.92],
+        median: [0.81, 0.95],
+        blue_red: [0.97, 1.13],
         ground: Some([0.85, 1.00]),
     },
     Bounds {
         preset: "flythrough",
-        max_error: [0.094, 0.218, 0.023],
-        mean: [0.83, 0.98],
-        median: [0.9, 1.06],
-        blue_red: [0.9, 1.06],
+        max_error: [0.092, 0.219, 0.024],
+        mean: [0.81, 0.96],
+        median: [0.86, 1.01],
+        blue_red: [0.91, 1.06],
         ground: Some([0.86, 1.01]),
     },
     Bounds {
         preset: "above",
-        max_error: [0.119, 0.205, 0.046],
-        mean: [0.88, 1.03],
-        median: [0.86, 1.0],
-        blue_red: [0.92, 1.08],
+        max_error: [0.116, 0.212, 0.049],
+        mean: [0.84, 0.98],
+        median: [0.81, 0.95],
+        blue_red: [0.94, 1.10],
         ground: Some([0.89, 1.04]),
     },
 ];
