@@ -63,7 +63,7 @@ const _: () = assert!(
 );
 
 /// Bytes of one particle's `ParticleShading` (raster_luts.wgsl).
-const SHADING_BYTES: u64 = 48;
+const SHADING_BYTES: u64 = 32;
 
 /// Most open segments a pixel can keep (WGSL `MAX_PENDING`).
 pub const MAX_PENDING: u32 = 4;

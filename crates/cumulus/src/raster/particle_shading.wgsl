@@ -146,10 +146,10 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let sun_own = vec2f(0.5 * (sun_sunward + sun_far), (sun_sunward - sun_far) * to_metres);
     let sun_fraction = sun / max(frame.sun_illuminance.xyz, vec3f(1e-30));
     shading[i] = ParticleShading(
-        sun * sunward.beam,
-        pack2x16float(min(ss_ms / opacity_h, vec2f(MAX_HALF))),
         vec3u(pack2x16float(rest.rg), pack2x16float(vec2f(rest.b, rest_change.r)), pack2x16float(rest_change.gb)),
+        pack2x16float(min(ss_ms / opacity_h, vec2f(MAX_HALF))),
+        vec2u(pack2x16float(sun_fraction.rg), pack2x16float(vec2f(sun_fraction.b, sunward.beam))),
         pack2x16float(sun_own),
-        vec2u(pack2x16float(sun_fraction.rg), pack2x16float(vec2f(sun_fraction.b, 0.0))),
+        0u,
     );
 }

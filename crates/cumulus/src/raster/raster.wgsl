@@ -202,7 +202,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
                 // per unit of that chord's stand-in opacity (particle_shading.wgsl), the same for
                 // every pixel of it; the pixel's own chord's opacity then scales it.
                 let scattered = unpack2x16float(chunk[k].light.scattered);
-                let lit = chunk[k].light.sun * (phase_value * scattered.x + scattered.y);
+                let lit = beam_at_particle(chunk[k].light) * (phase_value * scattered.x + scattered.y);
                 // The diffuse light where this pixel sees the particle (within the first unit
                 // of optical depth along its chord), not one value for the whole particle.
                 let seen = t0 + 0.5 * min(t1 - t0, 1.0 / max(density * luts.mean_fill, 1e-9));

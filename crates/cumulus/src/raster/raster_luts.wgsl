@@ -25,23 +25,23 @@ const MAX_HALF: f32 = 65504.0;
 
 // The light that reaches one particle, the same for every pixel that shades it.
 struct ParticleShading {
-    // The sun's beam that reaches the particle (its LUT terms scale it), per channel.
-    sun: vec3f,
-    // The LUTs' single scattering (before the phase function) and multiple scattering toward
-    // the eye along the particle's central chord, per unit of that chord's stand-in opacity:
-    // two f16, the same for every pixel of the particle.
-    scattered: u32,
     // Diffuse radiance of the sky and the ground (an isotropic source, field::transport) at the
     // particle's centre, and how it changes per metre toward the sun, as six f16: centre r, g |
     // centre b, change r | change g, b (diffuse_at).
     diffuse: vec3u,
+    // The LUTs' single scattering (before the phase function) and multiple scattering toward
+    // the eye along the particle's central chord, per unit of that chord's stand-in opacity:
+    // two f16, the same for every pixel of the particle.
+    scattered: u32,
+    // The sun's illuminance at the particle as a fraction of the top of the atmosphere's, per
+    // channel, and the transmittance of the sun's beam to it through other particles (its LUT
+    // terms scale it; f16: r, g | b, beam).
+    sun_fraction: vec2u,
     // The sun's light diffused by other particles toward the eye, per unit of the sun's
     // illuminance at the particle, at its centre and per metre toward the sun (two f16): the
     // particle's own, read where the shared grid holds too little (shared_sunlight).
     sun_own: u32,
-    // The sun's illuminance at the particle as a fraction of the top of the atmosphere's, per
-    // channel (f16: r, g | b, 0).
-    sun_fraction: vec2u,
+    _pad: u32,
 }
 
 // The sky's and the ground's diffuse radiance of the particle centred at `center`, shaded as
@@ -65,4 +65,9 @@ fn sun_at_particle(light: ParticleShading) -> vec3f {
     let a = unpack2x16float(light.sun_fraction.x);
     let b = unpack2x16float(light.sun_fraction.y);
     return vec3f(a, b.x) * frame.sun_illuminance.xyz;
+}
+
+// The sun's beam that reaches the particle (lux per channel).
+fn beam_at_particle(light: ParticleShading) -> vec3f {
+    return sun_at_particle(light) * unpack2x16float(light.sun_fraction.y).y;
 }
