@@ -104,7 +104,8 @@ struct Bounds {
 /// 1.013; overcast 0.100, 0.182, 0.036, 0.900, 0.926, 1.026, 0.922; flythrough 0.089, 0.202,
 /// 0.021, 0.906, 0.974, 0.979, 0.931; above 0.115, 0.186, 0.043, 0.957, 0.929, 0.998, 0.964).
 /// Then the shared diffused sunlight read where each pixel sees a particle instead of at the
-/// particle's two ends, in a grid 64 km across instead of 32 (before: default 0.129, 0.176,
+/// particle's two ends, in a grid 64 km across instead of 32, and the rims of particles wider
+/// than its cells taking its beam (within 0.002 of without; before: default 0.129, 0.176,
 /// 0.026, 0.981, 1.007, 1.009, 0.879; sunset 0.669, 0.351, 0.150, 1.082, 0.916, 0.885, 1.013;
 /// overcast 0.095, 0.186, 0.036, 0.882, 0.905, 1.036, 0.922; flythrough 0.085, 0.198, 0.021,
 /// 0.891, 0.948, 0.983, 0.930; above 0.108, 0.186, 0.041, 0.935, 0.908, 1.006, 0.964).
@@ -114,11 +115,11 @@ struct Bounds {
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.121 | 0.176 | 0.024 | 0.953 | 0.978 | 1.024 | 0.879 |
+/// | default | 0.120 | 0.176 | 0.024 | 0.954 | 0.980 | 1.023 | 0.879 |
 /// | sunset | 0.668 | 0.355 | 0.152 | 1.072 | 0.902 | 0.896 | 1.013 |
-/// | overcast | 0.091 | 0.187 | 0.039 | 0.856 | 0.882 | 1.049 | 0.922 |
-/// | flythrough | 0.084 | 0.199 | 0.021 | 0.885 | 0.937 | 0.985 | 0.929 |
-/// | above | 0.105 | 0.193 | 0.044 | 0.909 | 0.879 | 1.017 | 0.963 |
+/// | overcast | 0.092 | 0.187 | 0.039 | 0.856 | 0.883 | 1.049 | 0.922 |
+/// | flythrough | 0.084 | 0.199 | 0.021 | 0.885 | 0.937 | 0.984 | 0.929 |
+/// | above | 0.105 | 0.193 | 0.044 | 0.907 | 0.879 | 1.019 | 0.963 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",

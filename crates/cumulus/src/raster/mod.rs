@@ -52,9 +52,9 @@ fn tile_define(tile: u32) -> [(&'static str, &'static str); 1] {
     [("TILE_SIZE_VALUE", if tile == 4 { "4u" } else { "8u" })]
 }
 /// The shading pass's smoothing grid (particle_shading.wgsl, GRID_DIM, held to it by a test):
-/// 256 x 16 x 256 cells of 250 m (64 km across, 4 km up), two u32 each.
+/// 256 x 16 x 256 cells of 250 m (64 km across, 4 km up), three u32 each.
 const SMOOTH_GRID_DIM: [u64; 3] = [256, 16, 256];
-const SMOOTH_GRID_BYTES: u64 = SMOOTH_GRID_DIM[0] * SMOOTH_GRID_DIM[1] * SMOOTH_GRID_DIM[2] * 8;
+const SMOOTH_GRID_BYTES: u64 = SMOOTH_GRID_DIM[0] * SMOOTH_GRID_DIM[1] * SMOOTH_GRID_DIM[2] * 12;
 // The resolve pass's workgroups (8 x 4 x 8, shared_light_resolve.wgsl) tile the grid exactly.
 const _: () = assert!(
     SMOOTH_GRID_DIM[0].is_multiple_of(8)

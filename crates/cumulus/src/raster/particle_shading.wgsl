@@ -17,8 +17,8 @@
 @group(1) @binding(1) var<storage, read> particles: array<Particle>;
 @group(1) @binding(2) var<storage, read> field_args: array<u32, 4>;
 @group(1) @binding(24) var<storage, read_write> shading: array<ParticleShading>;
-// The particles' diffused sunlight splatted into a camera-centred grid (weight times light and
-// weight, fixed point, two words a cell, shared_light.wgsl): the first dispatch writes it, the
+// The particles' diffused sunlight and beam splatted into a camera-centred grid (weight times
+// light, weight, weight times beam: fixed point, three words a cell, shared_light.wgsl): the first dispatch writes it, the
 // second (SMOOTH_PASS) reads it back at each particle's two ends for the particle's own light,
 // and the tile pass reads it (as shared_light_resolve.wgsl's volume) where each pixel sees the
 // particle, so that particles at one place share one light instead of each its own column's,
@@ -31,8 +31,9 @@
 
 const SMOOTH_PASS: bool = SMOOTH_PASS_VALUE;
 
-// Adds `weight` of light `value` at world point x, trilinearly over the eight cells round it.
-fn splat(x: vec3f, weight: f32, value: f32) {
+// Adds `weight` of diffused light `value` and of beam transmittance `beam` at world point x,
+// trilinearly over the eight cells round it.
+fn splat(x: vec3f, weight: f32, value: f32, beam: f32) {
     let origin = grid_origin(raster.eye, raster.layer_base_m);
     for (var k = 0; k < 8; k++) {
         let c = grid_corner(x, k, origin);
@@ -40,8 +41,9 @@ fn splat(x: vec3f, weight: f32, value: f32) {
             continue;
         }
         let w = weight * c.weight;
-        atomicAdd(&smooth_grid[2 * c.index], u32(w * max(value, 0.0) * GRID_FIXED + 0.5));
-        atomicAdd(&smooth_grid[2 * c.index + 1], u32(w * GRID_FIXED + 0.5));
+        atomicAdd(&smooth_grid[3 * c.index], u32(w * max(value, 0.0) * GRID_FIXED + 0.5));
+        atomicAdd(&smooth_grid[3 * c.index + 1], u32(w * GRID_FIXED + 0.5));
+        atomicAdd(&smooth_grid[3 * c.index + 2], u32(w * clamp(beam, 0.0, 1.0) * GRID_FIXED + 0.5));
     }
 }
 
@@ -55,8 +57,8 @@ fn gather(x: vec3f, own: f32) -> f32 {
         if c.index < 0 {
             continue;
         }
-        sum += c.weight * f32(atomicLoad(&smooth_grid[2 * c.index]));
-        weight += c.weight * f32(atomicLoad(&smooth_grid[2 * c.index + 1]));
+        sum += c.weight * f32(atomicLoad(&smooth_grid[3 * c.index]));
+        weight += c.weight * f32(atomicLoad(&smooth_grid[3 * c.index + 1]));
     }
     return select(own, sum / weight, weight > GRID_MIN_WEIGHT * GRID_FIXED);
 }
@@ -103,8 +105,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         // optical mass: its density times its volume in cells. The second writes its shading.
         let volume = p.semi_axes.x * p.semi_axes.y * p.semi_axes.z / (GRID_CELL_M * GRID_CELL_M * GRID_CELL_M);
         let mass = min(p.density * p.morph * volume, MAX_MASS);
-        splat(end_sunward, 0.5 * mass, sun_sunward);
-        splat(end_far, 0.5 * mass, sun_far);
+        splat(end_sunward, 0.5 * mass, sun_sunward, sunward.beam);
+        splat(end_far, 0.5 * mass, sun_far, sunward.beam);
         return;
     }
     sun_sunward = gather(end_sunward, sun_sunward);

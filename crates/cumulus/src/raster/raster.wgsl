@@ -60,18 +60,28 @@ const PART: u32 = CHUNK / (GROUP_TILES * GROUP_TILES);
 // Particles whose ray tests are written out in a row (`meets`, eight calls).
 const GROUP: u32 = 8u;
 const MIN_T: f32 = 0.01;
+// Where across a particle (the view ray's closest approach to its centre, in its unit sphere)
+// its rim begins to take the shared beam (shared_sunlight).
+const RIM_START: f32 = 0.5;
 
-// The diffused sunlight (per unit of the sun's illuminance) at world point x: the grid's
-// weighted mean where it holds enough of the particles' weight, the particle's own `own` where
-// it holds none, and between them in between, so that no particle's rim ends at a step.
-fn shared_sunlight(x: vec3f, own: f32) -> f32 {
+// The sun's light at world point x, shared between neighbours (shared_light.wgsl): (the
+// diffused sunlight per unit of the sun's illuminance, the beam's transmittance). The diffused
+// light is the grid's weighted mean where it holds enough of the particles' weight, the
+// particle's own (`own.x`) where it holds none, and between them in between, so that no
+// particle's outline is a step in it. The beam stays the particle's own column's (`own.y`)
+// but toward its rim, where it takes the grid's by `rim` (0-1): no beam taken per pixel came
+// closer to the path tracer than the particle's column (docs/lighting.md, "Read where each
+// pixel sees the particle"), but a rim that keeps its own beam outlines the particle against
+// the one behind it.
+fn shared_sunlight(x: vec3f, own: vec2f, rim: f32) -> vec2f {
     let uvw = (x - grid_origin(raster.eye, raster.layer_base_m)) / (GRID_CELL_M * vec3f(GRID_DIM));
     if any(uvw < vec3f(0.0)) || any(uvw > vec3f(1.0)) {
         return own;
     }
-    let sums = textureSampleLevel(shared_volume, shared_sampler, uvw, 0.0).xy;
-    let shared_light = sums.x / max(sums.y, 1e-30);
-    return mix(own, shared_light, clamp(sums.y / GRID_MIN_WEIGHT, 0.0, 1.0));
+    let sums = textureSampleLevel(shared_volume, shared_sampler, uvw, 0.0).xyz;
+    let shared_light = sums.xz / max(sums.y, 1e-30);
+    let held = clamp(sums.y / GRID_MIN_WEIGHT, 0.0, 1.0);
+    return vec2f(mix(own.x, shared_light.x, held), mix(own.y, shared_light.y, held * rim));
 }
 
 // A loaded particle with the light every pixel of it shares.
@@ -202,14 +212,22 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
                 // per unit of that chord's stand-in opacity (particle_shading.wgsl), the same for
                 // every pixel of it; the pixel's own chord's opacity then scales it.
                 let scattered = unpack2x16float(chunk[k].light.scattered);
-                let lit = beam_at_particle(chunk[k].light) * (phase_value * scattered.x + scattered.y);
-                // The diffuse light where this pixel sees the particle (within the first unit
-                // of optical depth along its chord), not one value for the whole particle.
+                // How far toward the particle's outline the pixel's ray passes (0 through its
+                // centre, 1 grazing it), and so how much of the shared beam it takes; none for
+                // particles no wider than a grid cell, whose rims the grid does not resolve.
+                let miss = sqrt(max(dot(entry, entry) - dot(entry, local_dir) * dot(entry, local_dir), 0.0));
+                let wide = clamp(max(q.semi_axes.x, q.semi_axes.z) / GRID_CELL_M - 0.5, 0.0, 1.0);
+                let rim = wide * smoothstep(RIM_START, 1.0, miss);
+                // Where this pixel sees the particle (within the first unit of optical depth
+                // along its chord): its diffuse light and its rim's beam are taken there, not
+                // one value for the whole particle.
                 let seen = t0 + 0.5 * min(t1 - t0, 1.0 / max(density * luts.mean_fill, 1e-9));
                 let at = raster.eye + dir * seen;
-                let own = own_sunlight_at(chunk[k].light, q.center, toward_sun, at);
-                let diffuse = diffuse_at(chunk[k].light, q.center, toward_sun, at)
-                    + sun_at_particle(chunk[k].light) * shared_sunlight(at, own);
+                let own = vec2f(own_sunlight_at(chunk[k].light, q.center, toward_sun, at), own_beam(chunk[k].light));
+                let shared_here = shared_sunlight(at, own, rim);
+                let sun = sun_at_particle(chunk[k].light);
+                let lit = sun * shared_here.y * (phase_value * scattered.x + scattered.y);
+                let diffuse = diffuse_at(chunk[k].light, q.center, toward_sun, at) + sun * shared_here.x;
                 let source = lit + diffuse;
                 add_segment(&px, raster.pending, t0, t1, tau / (t1 - t0), source);
                 if px.transmittance < MIN_T {

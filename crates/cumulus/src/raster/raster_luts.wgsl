@@ -67,7 +67,7 @@ fn sun_at_particle(light: ParticleShading) -> vec3f {
     return vec3f(a, b.x) * frame.sun_illuminance.xyz;
 }
 
-// The sun's beam that reaches the particle (lux per channel).
-fn beam_at_particle(light: ParticleShading) -> vec3f {
-    return sun_at_particle(light) * unpack2x16float(light.sun_fraction.y).y;
+// The transmittance of the sun's beam to the particle through the other particles.
+fn own_beam(light: ParticleShading) -> f32 {
+    return unpack2x16float(light.sun_fraction.y).y;
 }

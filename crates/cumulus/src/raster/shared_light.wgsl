@@ -1,5 +1,5 @@
 // The camera-centred grid in which the particle shading pass shares the particles' diffused
-// sunlight (particle_shading.wgsl splats and reads it at each particle's two ends; the tile pass,
+// sunlight and their beams' transmittance (particle_shading.wgsl splats and reads it at each particle's two ends; the tile pass,
 // raster.wgsl, reads it where each pixel sees a particle): its placement and trilinear corners.
 // shared_light_resolve.wgsl turns its sums into the volume the tile pass samples.
 

@@ -1,8 +1,8 @@
 // Turns the shared light's fixed-point sums (particle_shading.wgsl's first dispatch) into a
 // filterable volume, once a frame, so that the tile pass reads a point's light with one
-// trilinear sample in place of sixteen loads: per cell, weight times light and weight, in
-// units of weight (f16 holds both within 0.1 %, and the ratio of their trilinear means is
-// what shared_light_at returns).
+// trilinear sample in place of 24 loads: per cell, weight times light, weight and weight times
+// beam, in units of weight (f16 holds them within 0.1 %, and the ratios of their trilinear
+// means are what the tile pass's shared_sunlight returns).
 
 #import shared_light
 
@@ -16,8 +16,9 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     if i < 0 {
         return;
     }
-    let light = f32(sums[2 * i]) / GRID_FIXED;
-    let weight = f32(sums[2 * i + 1]) / GRID_FIXED;
+    let light = f32(sums[3 * i]) / GRID_FIXED;
+    let weight = f32(sums[3 * i + 1]) / GRID_FIXED;
+    let beam = f32(sums[3 * i + 2]) / GRID_FIXED;
     // Kept below the largest f16 (a cell holds about 250 of the heaviest particles' weight).
-    textureStore(shared_volume, c, vec4f(min(vec2f(light, weight), vec2f(65504.0)), 0.0, 0.0));
+    textureStore(shared_volume, c, vec4f(min(vec3f(light, weight, beam), vec3f(65504.0)), 0.0));
 }
