@@ -18,12 +18,13 @@
 @group(1) @binding(2) var<storage, read> field_args: array<u32, 4>;
 @group(1) @binding(24) var<storage, read_write> shading: array<ParticleShading>;
 // The particles' diffused sunlight and beam splatted into a camera-centred grid (weight times
-// light, weight, weight times beam: fixed point, three words a cell, shared_light.wgsl): the first dispatch writes it, the
-// second (SMOOTH_PASS) reads it back at each particle's two ends for the particle's own light,
-// and the tile pass reads it (as shared_light_resolve.wgsl's volume) where each pixel sees the
-// particle, so that particles at one place share one light instead of each its own column's,
-// and no particle's outline is a step in it (docs/lighting.md, "Light shared between
-// neighbours"). Particles outside the grid keep their own.
+// light, weight, weight times beam: fixed point, three words a cell, shared_light.wgsl): the
+// first dispatch writes it, the second (SMOOTH_PASS) reads it back at each particle's two ends
+// for the particle's own light, and the tile pass reads it (as shared_light_resolve.wgsl's
+// volume) where each pixel sees the particle, so that particles at one place share one light
+// instead of each its own column's, and no particle's outline is a step in it
+// (docs/lighting.md, "Light shared between neighbours"). Particles outside the grid keep
+// their own.
 @group(1) @binding(25) var<storage, read_write> smooth_grid: array<atomic<u32>>;
 // The scattering LUTs (the tile pass's, read here once per particle).
 @group(1) @binding(13) var scattering_lut: texture_3d<f32>;

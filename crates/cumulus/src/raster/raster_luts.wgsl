@@ -41,6 +41,7 @@ struct ParticleShading {
     // illuminance at the particle, at its centre and per metre toward the sun (two f16): the
     // particle's own, read where the shared grid holds too little (shared_sunlight).
     sun_own: u32,
+    // Unused: the record is 32 bytes (Rasterizer's SHADING_BYTES).
     _pad: u32,
 }
 

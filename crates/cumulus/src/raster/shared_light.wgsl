@@ -1,10 +1,11 @@
 // The camera-centred grid in which the particle shading pass shares the particles' diffused
-// sunlight and their beams' transmittance (particle_shading.wgsl splats and reads it at each particle's two ends; the tile pass,
-// raster.wgsl, reads it where each pixel sees a particle): its placement and trilinear corners.
-// shared_light_resolve.wgsl turns its sums into the volume the tile pass samples.
+// sunlight and their beams' transmittance (particle_shading.wgsl splats it, and reads it at
+// each particle's two ends; the tile pass, raster.wgsl, reads it where each pixel sees a
+// particle): its placement and trilinear corners. shared_light_resolve.wgsl turns its sums
+// into the volume the tile pass samples.
 
-// 250 m cells, 32 km across and 4 km up from a cell below the layer's base (Rasterizer's
-// SMOOTH_GRID_BYTES).
+// 250 m cells, 64 km across and 4 km up from a cell below the layer's base (Rasterizer's
+// SMOOTH_GRID_DIM, held to it by a test).
 const GRID_CELL_M: f32 = 250.0;
 const GRID_DIM: vec3i = vec3i(256, 16, 256);
 // Fixed point of the sums: 2^20 per unit of weight. A particle's weight is at most MAX_MASS and
