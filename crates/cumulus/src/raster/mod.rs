@@ -173,8 +173,9 @@ struct Targets {
     /// the particle shading pass, read by the tile pass.
     shading: wgpu::Buffer,
     shading_group: wgpu::BindGroup,
-    /// The particles' diffused sunlight splatted into a camera-centred grid by the shading
-    /// pass and read back by its smoothing dispatch (particle_shading.wgsl), cleared each frame.
+    /// The particles' diffused sunlight and beam splatted into a camera-centred grid by the
+    /// shading pass, made a volume by the resolve pass and read back by the smoothing dispatch
+    /// (particle_shading.wgsl), cleared each frame.
     smooth_grid: wgpu::Buffer,
     /// The grid's sums as a filterable volume (shared_light_resolve.wgsl), which the tile pass
     /// samples where each pixel sees a particle, and the resolve pass's bindings.

@@ -28,8 +28,9 @@
 @group(1) @binding(23) var<uniform> slice: RasterSlice;
 // The light each particle receives (particle_shading.wgsl).
 @group(1) @binding(24) var<storage, read> shading: array<ParticleShading>;
-// The particles' diffused sunlight shared in a camera-centred grid (particle_shading.wgsl,
-// shared_light_resolve.wgsl): weight times light and weight per cell.
+// The particles' diffused sunlight and beam shared in a camera-centred grid
+// (particle_shading.wgsl, shared_light_resolve.wgsl): weight times light, weight and weight
+// times beam per cell.
 @group(1) @binding(26) var shared_volume: texture_3d<f32>;
 @group(1) @binding(27) var shared_sampler: sampler;
 
@@ -214,7 +215,8 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
                 let scattered = unpack2x16float(chunk[k].light.scattered);
                 // How far toward the particle's outline the pixel's ray passes (0 through its
                 // centre, 1 grazing it), and so how much of the shared beam it takes; none for
-                // particles no wider than a grid cell, whose rims the grid does not resolve.
+                // particles no wider than a grid cell (semi-axes x and z: the horizontal ones
+                // of the field's particles), whose rims the grid does not resolve.
                 let miss = sqrt(max(dot(entry, entry) - dot(entry, local_dir) * dot(entry, local_dir), 0.0));
                 let wide = clamp(max(q.semi_axes.x, q.semi_axes.z) / GRID_CELL_M - 0.5, 0.0, 1.0);
                 let rim = wide * smoothstep(RIM_START, 1.0, miss);
