@@ -52,9 +52,11 @@ fn tile_define(tile: u32) -> [(&'static str, &'static str); 1] {
     [("TILE_SIZE_VALUE", if tile == 4 { "4u" } else { "8u" })]
 }
 /// The shading pass's smoothing grid (particle_shading.wgsl, GRID_DIM, held to it by a test):
-/// 256 x 16 x 256 cells of 250 m (64 km across, 4 km up), three u32 each.
+/// 256 x 16 x 256 cells of 250 m (64 km across, 4 km up), SMOOTH_GRID_WORDS u32 each
+/// (shared_light.wgsl's GRID_WORDS, held to it by the same test).
 const SMOOTH_GRID_DIM: [u64; 3] = [256, 16, 256];
-const SMOOTH_GRID_BYTES: u64 = SMOOTH_GRID_DIM[0] * SMOOTH_GRID_DIM[1] * SMOOTH_GRID_DIM[2] * 12;
+const SMOOTH_GRID_WORDS: u64 = 3;
+const SMOOTH_GRID_BYTES: u64 = SMOOTH_GRID_DIM[0] * SMOOTH_GRID_DIM[1] * SMOOTH_GRID_DIM[2] * SMOOTH_GRID_WORDS * 4;
 // The resolve pass's workgroups (8 x 4 x 8, shared_light_resolve.wgsl) tile the grid exactly.
 const _: () = assert!(
     SMOOTH_GRID_DIM[0].is_multiple_of(8)
@@ -711,6 +713,8 @@ mod tests {
         let [x, y, z] = SMOOTH_GRID_DIM;
         let grid = format!("const GRID_DIM: vec3i = vec3i({x}, {y}, {z});");
         assert!(source("particle_shading").contains(&grid), "particle_shading.wgsl's grid is not {grid}");
+        let words = format!("const GRID_WORDS: i32 = {SMOOTH_GRID_WORDS};");
+        assert!(source("particle_shading").contains(&words), "shared_light.wgsl's cells are not {words}");
         // The shading buffer holds one WGSL ParticleShading per particle slot.
         let (span, _) = crate::gpu::shaders::wgsl_struct_layout(&raster, "ParticleShading");
         assert_eq!(u64::from(span), SHADING_BYTES);

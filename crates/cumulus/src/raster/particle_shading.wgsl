@@ -42,9 +42,9 @@ fn splat(x: vec3f, weight: f32, value: f32, beam: f32) {
             continue;
         }
         let w = weight * c.weight;
-        atomicAdd(&smooth_grid[3 * c.index], u32(w * max(value, 0.0) * GRID_FIXED + 0.5));
-        atomicAdd(&smooth_grid[3 * c.index + 1], u32(w * GRID_FIXED + 0.5));
-        atomicAdd(&smooth_grid[3 * c.index + 2], u32(w * clamp(beam, 0.0, 1.0) * GRID_FIXED + 0.5));
+        atomicAdd(&smooth_grid[grid_word(c.index, WORD_LIGHT)], u32(w * max(value, 0.0) * GRID_FIXED + 0.5));
+        atomicAdd(&smooth_grid[grid_word(c.index, WORD_WEIGHT)], u32(w * GRID_FIXED + 0.5));
+        atomicAdd(&smooth_grid[grid_word(c.index, WORD_BEAM)], u32(w * clamp(beam, 0.0, 1.0) * GRID_FIXED + 0.5));
     }
 }
 
@@ -58,8 +58,8 @@ fn gather(x: vec3f, own: f32) -> f32 {
         if c.index < 0 {
             continue;
         }
-        sum += c.weight * f32(atomicLoad(&smooth_grid[3 * c.index]));
-        weight += c.weight * f32(atomicLoad(&smooth_grid[3 * c.index + 1]));
+        sum += c.weight * f32(atomicLoad(&smooth_grid[grid_word(c.index, WORD_LIGHT)]));
+        weight += c.weight * f32(atomicLoad(&smooth_grid[grid_word(c.index, WORD_WEIGHT)]));
     }
     return select(own, sum / weight, weight > GRID_MIN_WEIGHT * GRID_FIXED);
 }

@@ -16,6 +16,12 @@ const MAX_MASS: f32 = 16.0;
 // Summed weight (particle mass in cells, trilinearly spread) below which a point takes its own
 // particle's light rather than the grid's, and fades between them up to it.
 const GRID_MIN_WEIGHT: f32 = 0.01;
+// Words a cell holds (Rasterizer's SMOOTH_GRID_WORDS), in this order: weight times diffused
+// light, weight, weight times beam transmittance.
+const GRID_WORDS: i32 = 3;
+const WORD_LIGHT: i32 = 0;
+const WORD_WEIGHT: i32 = 1;
+const WORD_BEAM: i32 = 2;
 
 // The grid's corner (world metres) for the eye at `eye` and the layer's base at `base_m`:
 // centred on the eye across, snapped to its cells so that a moving eye does not move them.
@@ -23,6 +29,11 @@ fn grid_origin(eye: vec3f, base_m: f32) -> vec3f {
     let c = floor(eye / GRID_CELL_M) * GRID_CELL_M;
     let half = 0.5 * vec3f(GRID_DIM) * GRID_CELL_M;
     return vec3f(c.x - half.x, base_m - GRID_CELL_M, c.z - half.z);
+}
+
+// Where word `word` of cell `index` lies in the sums.
+fn grid_word(index: i32, word: i32) -> i32 {
+    return GRID_WORDS * index + word;
 }
 
 fn grid_index(c: vec3i) -> i32 {

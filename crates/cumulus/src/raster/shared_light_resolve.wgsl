@@ -16,9 +16,9 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     if i < 0 {
         return;
     }
-    let light = f32(sums[3 * i]) / GRID_FIXED;
-    let weight = f32(sums[3 * i + 1]) / GRID_FIXED;
-    let beam = f32(sums[3 * i + 2]) / GRID_FIXED;
+    let light = f32(sums[grid_word(i, WORD_LIGHT)]) / GRID_FIXED;
+    let weight = f32(sums[grid_word(i, WORD_WEIGHT)]) / GRID_FIXED;
+    let beam = f32(sums[grid_word(i, WORD_BEAM)]) / GRID_FIXED;
     // Kept below the largest f16 (a cell holds about 250 of the heaviest particles' weight).
     textureStore(shared_volume, c, vec4f(min(vec3f(light, weight, beam), vec3f(65504.0)), 0.0));
 }
