@@ -51,18 +51,20 @@ pub fn raster_groups(size: [u32; 2]) -> [u32; 2] {
 fn tile_define(tile: u32) -> [(&'static str, &'static str); 1] {
     [("TILE_SIZE_VALUE", if tile == 4 { "4u" } else { "8u" })]
 }
-/// The shading pass's smoothing grid (particle_shading.wgsl, GRID_DIM, held to it by a test):
+/// The shading pass's smoothing grid (shared_light.wgsl's GRID_DIM, held to it by a test):
 /// 256 x 16 x 256 cells of 250 m (64 km across, 4 km up), SMOOTH_GRID_WORDS u32 each
 /// (shared_light.wgsl's GRID_WORDS, held to it by the same test).
 const SMOOTH_GRID_DIM: [u64; 3] = [256, 16, 256];
+/// Its near level, after it in the same buffer (shared_light.wgsl's NEAR_DIM): 128 x 48 x 128
+/// cells of 62.5 m (8 km across, 3 km up).
+const NEAR_GRID_DIM: [u64; 3] = [128, 48, 128];
 const SMOOTH_GRID_WORDS: u64 = 3;
-const SMOOTH_GRID_BYTES: u64 = SMOOTH_GRID_DIM[0] * SMOOTH_GRID_DIM[1] * SMOOTH_GRID_DIM[2] * SMOOTH_GRID_WORDS * 4;
-// The resolve pass's workgroups (8 x 4 x 8, shared_light_resolve.wgsl) tile the grid exactly.
-const _: () = assert!(
-    SMOOTH_GRID_DIM[0].is_multiple_of(8)
-        && SMOOTH_GRID_DIM[1].is_multiple_of(4)
-        && SMOOTH_GRID_DIM[2].is_multiple_of(8)
-);
+const SMOOTH_GRID_CELLS: u64 = SMOOTH_GRID_DIM[0] * SMOOTH_GRID_DIM[1] * SMOOTH_GRID_DIM[2]
+    + NEAR_GRID_DIM[0] * NEAR_GRID_DIM[1] * NEAR_GRID_DIM[2];
+const SMOOTH_GRID_BYTES: u64 = SMOOTH_GRID_CELLS * SMOOTH_GRID_WORDS * 4;
+/// The resolve pass's workgroup (shared_light_resolve.wgsl: one invocation per cell of both
+/// levels).
+const RESOLVE_GROUP: u64 = 64;
 
 /// Bytes of one particle's `ParticleShading` (raster_luts.wgsl).
 const SHADING_BYTES: u64 = 32;
@@ -182,6 +184,8 @@ struct Targets {
     /// The grid's sums as a filterable volume (shared_light_resolve.wgsl), which the tile pass
     /// samples where each pixel sees a particle, and the resolve pass's bindings.
     shared_volume: wgpu::Texture,
+    /// The near level's volume.
+    near_volume: wgpu::Texture,
     resolve_group: wgpu::BindGroup,
     raymarch_group: wgpu::BindGroup,
     /// The tile pass's group 1, one per slice of the tile lists (each binds its `RasterSlice`).
@@ -458,18 +462,21 @@ impl Rasterizer {
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let [gx, gy, gz] = SMOOTH_GRID_DIM.map(|n| n as u32);
-        let shared_volume = crate::gpu::storage_texture_3d(
-            device,
-            "cumulus.raster.shared_volume",
-            [gx, gy, gz],
-            wgpu::TextureFormat::Rgba16Float,
-        );
+        let volume = |label, dim: [u64; 3]| {
+            crate::gpu::storage_texture_3d(device, label, dim.map(|n| n as u32), wgpu::TextureFormat::Rgba16Float)
+        };
+        let shared_volume = volume("cumulus.raster.shared_volume", SMOOTH_GRID_DIM);
+        let near_volume = volume("cumulus.raster.near_volume", NEAR_GRID_DIM);
         let shared_view = shared_volume.create_view(&Default::default());
+        let near_view = near_volume.create_view(&Default::default());
         let shared_sampler = linear("cumulus.raster.shared_sampler", wgpu::AddressMode::ClampToEdge);
         let resolve_group = self.resolve_pass.bind_group0(
             device,
-            &[(0, smooth_grid.as_entire_binding()), (1, wgpu::BindingResource::TextureView(&shared_view))],
+            &[
+                (0, smooth_grid.as_entire_binding()),
+                (1, wgpu::BindingResource::TextureView(&shared_view)),
+                (2, wgpu::BindingResource::TextureView(&near_view)),
+            ],
         );
         let mut resources = resources.to_vec();
         resources.push((22, carry.as_entire_binding()));
@@ -477,6 +484,7 @@ impl Rasterizer {
         resources.push((25, smooth_grid.as_entire_binding()));
         resources.push((26, wgpu::BindingResource::TextureView(&shared_view)));
         resources.push((27, wgpu::BindingResource::Sampler(&shared_sampler)));
+        resources.push((28, wgpu::BindingResource::TextureView(&near_view)));
         let bin_group = self.bin_pass.bind_group0(device, &resources);
         let shading_group = self.shading_pass.bind_group(device, 1, &resources);
         // Group 1 of the tile passes (group 0 is the atmosphere's).
@@ -506,6 +514,7 @@ impl Rasterizer {
             shading_group,
             smooth_grid,
             shared_volume,
+            near_volume,
             resolve_group,
             raymarch_group,
             raster_groups,
@@ -629,8 +638,8 @@ impl Rasterizer {
         encoder.clear_buffer(&t.smooth_grid, 0, None);
         let shading_groups = [&self.shading_atmosphere_group, &t.shading_group];
         self.shading_pass.dispatch_indirect(encoder, timer, &shading_groups, &field.dispatch_args, 0);
-        let [gx, gy, gz] = SMOOTH_GRID_DIM.map(|n| n as u32);
-        self.resolve_pass.dispatch(encoder, timer, &[&t.resolve_group], [gx / 8, gy / 4, gz / 8]);
+        let groups = SMOOTH_GRID_CELLS.div_ceil(RESOLVE_GROUP) as u32;
+        self.resolve_pass.dispatch(encoder, timer, &[&t.resolve_group], [groups, 1, 1]);
         self.smoothing_pass.dispatch_indirect(encoder, timer, &shading_groups, &field.dispatch_args, 0);
         // One dispatch per slice of the tile lists (in one compute pass), each as many workgroups as
         // raster_slices.wgsl finds the longest list needs (none past its end).
@@ -668,6 +677,7 @@ impl Rasterizer {
                 + t.shading.size()
                 + t.smooth_grid.size()
                 + crate::gpu::texture_bytes(&t.shared_volume)
+                + crate::gpu::texture_bytes(&t.near_volume)
                 + t._slice_uniforms.size()
                 + t.slice_args.size()
                 + t.slice_params.size()
@@ -713,6 +723,9 @@ mod tests {
         let [x, y, z] = SMOOTH_GRID_DIM;
         let grid = format!("const GRID_DIM: vec3i = vec3i({x}, {y}, {z});");
         assert!(source("particle_shading").contains(&grid), "particle_shading.wgsl's grid is not {grid}");
+        let [x, y, z] = NEAR_GRID_DIM;
+        let near = format!("const NEAR_DIM: vec3i = vec3i({x}, {y}, {z});");
+        assert!(source("particle_shading").contains(&near), "shared_light.wgsl's near grid is not {near}");
         let words = format!("const GRID_WORDS: i32 = {SMOOTH_GRID_WORDS};");
         assert!(source("particle_shading").contains(&words), "shared_light.wgsl's cells are not {words}");
         // The shading buffer holds one WGSL ParticleShading per particle slot.

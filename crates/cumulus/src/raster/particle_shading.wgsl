@@ -31,30 +31,47 @@
 @group(1) @binding(14) var scattering_sampler: sampler;
 
 const SMOOTH_PASS: bool = SMOOTH_PASS_VALUE;
+// How far out along its horizontal semi-axes a particle is splatted into the near grid.
+const NEAR_SPREAD: f32 = 0.6;
 
-// Adds `weight` of diffused light `value` and of beam transmittance `beam` at world point x,
+// Adds `weight` of beam transmittance `beam` at world point x to the grid's `level`,
 // trilinearly over the eight cells round it.
-fn splat(x: vec3f, weight: f32, value: f32, beam: f32) {
-    let origin = grid_origin(raster.eye, raster.layer_base_m);
+fn splat_beam(level: GridLevel, x: vec3f, weight: f32, beam: f32) {
+    let origin = grid_origin(level, raster.eye, raster.layer_base_m);
     for (var k = 0; k < 8; k++) {
-        let c = grid_corner(x, k, origin);
+        let c = grid_corner(level, x, k, origin);
         if c.index < 0 {
             continue;
         }
         let w = weight * c.weight;
-        atomicAdd(&smooth_grid[grid_word(c.index, WORD_LIGHT)], u32(w * max(value, 0.0) * GRID_FIXED + 0.5));
         atomicAdd(&smooth_grid[grid_word(c.index, WORD_WEIGHT)], u32(w * GRID_FIXED + 0.5));
         atomicAdd(&smooth_grid[grid_word(c.index, WORD_BEAM)], u32(w * clamp(beam, 0.0, 1.0) * GRID_FIXED + 0.5));
     }
 }
 
-// The grid's light at world point x (trilinear), or `own` where it holds too little weight.
+// The same with `weight` of diffused light `value` too. (The near level holds the beam only:
+// its diffused light, read by the tile pass, made four of quality.rs's five views worse;
+// docs/lighting.md, "The near grid".)
+fn splat(level: GridLevel, x: vec3f, weight: f32, value: f32, beam: f32) {
+    let origin = grid_origin(level, raster.eye, raster.layer_base_m);
+    for (var k = 0; k < 8; k++) {
+        let c = grid_corner(level, x, k, origin);
+        if c.index >= 0 {
+            atomicAdd(&smooth_grid[grid_word(c.index, WORD_LIGHT)], u32(weight * c.weight * max(value, 0.0) * GRID_FIXED + 0.5));
+        }
+    }
+    splat_beam(level, x, weight, beam);
+}
+
+// The coarse grid's light at world point x (trilinear), or `own` where it holds too little
+// weight.
 fn gather(x: vec3f, own: f32) -> f32 {
-    let origin = grid_origin(raster.eye, raster.layer_base_m);
+    let level = coarse_grid();
+    let origin = grid_origin(level, raster.eye, raster.layer_base_m);
     var sum = 0.0;
     var weight = 0.0;
     for (var k = 0; k < 8; k++) {
-        let c = grid_corner(x, k, origin);
+        let c = grid_corner(level, x, k, origin);
         if c.index < 0 {
             continue;
         }
@@ -104,10 +121,26 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     if !SMOOTH_PASS {
         // The first dispatch only adds the particle's light to the grid, weighted by its
         // optical mass: its density times its volume in cells. The second writes its shading.
-        let volume = p.semi_axes.x * p.semi_axes.y * p.semi_axes.z / (GRID_CELL_M * GRID_CELL_M * GRID_CELL_M);
-        let mass = min(p.density * p.morph * volume, MAX_MASS);
-        splat(end_sunward, 0.5 * mass, sun_sunward, sunward.beam);
-        splat(end_far, 0.5 * mass, sun_far, sunward.beam);
+        let volume = p.semi_axes.x * p.semi_axes.y * p.semi_axes.z;
+        let mass = min(p.density * p.morph * volume / (GRID_CELL_M * GRID_CELL_M * GRID_CELL_M), MAX_MASS);
+        splat(coarse_grid(), end_sunward, 0.5 * mass, sun_sunward, sunward.beam);
+        splat(coarse_grid(), end_far, 0.5 * mass, sun_far, sunward.beam);
+        // The near grid's cells are finer than the particles: each is splatted across its
+        // body (its centre, its two ends on the sun's ray and 0.6 of the way out along its
+        // two horizontal axes), so that the cells inside it hold its own beam, not only its
+        // neighbours' (splatted at its ends alone, the rims of the particles below a cloud's
+        // upper ones took those ones' beam: bright arcs along their outlines).
+        let near_mass = min(p.density * p.morph * volume / (NEAR_CELL_M * NEAR_CELL_M * NEAR_CELL_M), MAX_MASS);
+        let near_level = near_grid();
+        let across_x = quat_rotate(p.rotation, vec3f(NEAR_SPREAD * p.semi_axes.x, 0.0, 0.0));
+        let across_z = quat_rotate(p.rotation, vec3f(0.0, 0.0, NEAR_SPREAD * p.semi_axes.z));
+        splat_beam(near_level, p.center, 0.2 * near_mass, sunward.beam);
+        splat_beam(near_level, end_sunward, 0.1 * near_mass, sunward.beam);
+        splat_beam(near_level, end_far, 0.1 * near_mass, sunward.beam);
+        splat_beam(near_level, p.center + across_x, 0.15 * near_mass, sunward.beam);
+        splat_beam(near_level, p.center - across_x, 0.15 * near_mass, sunward.beam);
+        splat_beam(near_level, p.center + across_z, 0.15 * near_mass, sunward.beam);
+        splat_beam(near_level, p.center - across_z, 0.15 * near_mass, sunward.beam);
         return;
     }
     sun_sunward = gather(end_sunward, sun_sunward);

@@ -33,6 +33,9 @@
 // times beam per cell.
 @group(1) @binding(26) var shared_volume: texture_3d<f32>;
 @group(1) @binding(27) var shared_sampler: sampler;
+// The near grid's volume (finer cells round the eye: weight and weight times beam; its first
+// channel is unused).
+@group(1) @binding(28) var near_volume: texture_3d<f32>;
 
 // A tile's list is walked in slices of at most `count` particles, one dispatch each, so that no
 // invocation runs unboundedly long (the software GPU cuts an invocation off after 65,535 loop
@@ -62,27 +65,44 @@ const PART: u32 = CHUNK / (GROUP_TILES * GROUP_TILES);
 const GROUP: u32 = 8u;
 const MIN_T: f32 = 0.01;
 // Where across a particle (the view ray's closest approach to its centre, in its unit sphere)
-// its rim begins to take the shared beam (shared_sunlight).
+// its rim begins to take the coarse grid's beam (shared_sunlight).
 const RIM_START: f32 = 0.5;
 
 // The sun's light at world point x, shared between neighbours (shared_light.wgsl): (the
 // diffused sunlight per unit of the sun's illuminance, the beam's transmittance). The diffused
-// light is the grid's weighted mean where it holds enough of the particles' weight, the
+// light is the coarse grid's weighted mean where it holds enough of the particles' weight, the
 // particle's own (`own.x`) where it holds none, and between them in between, so that no
-// particle's outline is a step in it. The beam stays the particle's own column's (`own.y`)
-// but toward its rim, where it takes the grid's by `rim` (0-1): no beam taken per pixel came
-// closer to the path tracer than the particle's column (docs/lighting.md, "Read where each
-// pixel sees the particle"), but a rim that keeps its own beam outlines the particle against
-// the one behind it.
-fn shared_sunlight(x: vec3f, own: vec2f, rim: f32) -> vec2f {
-    let uvw = (x - grid_origin(raster.eye, raster.layer_base_m)) / (GRID_CELL_M * vec3f(GRID_DIM));
-    if any(uvw < vec3f(0.0)) || any(uvw > vec3f(1.0)) {
-        return own;
+// particle's outline is a step in it. The beam is the particle's own column's (`own.y`), the
+// coarse grid's toward the rim of a particle wider than its cells (`rim.x`, 0-1), and the near
+// grid's, where it reaches, across the whole of a particle wider than its cells (`rim.y`): no
+// beam taken per pixel came closer to the path tracer than the particles' columns
+// (docs/lighting.md, "Read where each pixel sees the particle"), and the grids' beams are
+// means of those columns, in which a particle that keeps its own beam is no disc of its own.
+fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f) -> vec2f {
+    let coarse = level_sums(shared_volume, coarse_grid(), x);
+    let coarse_light = coarse.xz / max(coarse.y, 1e-30);
+    let coarse_held = clamp(coarse.y / GRID_MIN_WEIGHT, 0.0, 1.0) * coarse.w;
+    let near = level_sums(near_volume, near_grid(), x);
+    let near_beam = near.z / max(near.y, 1e-30);
+    let near_held = clamp(near.y / GRID_MIN_WEIGHT, 0.0, 1.0) * near.w;
+    let beam = mix(mix(own.y, coarse_light.y, coarse_held * rim.x), near_beam, near_held * rim.y);
+    return vec2f(mix(own.x, coarse_light.x, coarse_held), beam);
+}
+
+// The level's sums at world point x (weight times light, weight, weight times beam: one
+// trilinear sample of its volume) and how far x lies inside it (w): 1 from two cells inside its
+// sides and top, down to 0 at the outermost cells' centres, so that its edge is no step. Its
+// bottom lies a cell below the layer's base, under every particle.
+fn level_sums(volume: texture_3d<f32>, level: GridLevel, x: vec3f) -> vec4f {
+    let cells = (x - grid_origin(level, raster.eye, raster.layer_base_m)) / level.cell_m;
+    let dim = vec3f(level.dim);
+    let from_edge = min(min(cells.x, dim.x - cells.x), min(cells.z, dim.z - cells.z));
+    let inside = clamp((min(from_edge, dim.y - cells.y) - 0.5) / 2.0, 0.0, 1.0);
+    if inside <= 0.0 || cells.y < 0.0 {
+        return vec4f(0.0);
     }
-    let sums = textureSampleLevel(shared_volume, shared_sampler, uvw, 0.0).xyz;
-    let shared_light = sums.xz / max(sums.y, 1e-30);
-    let held = clamp(sums.y / GRID_MIN_WEIGHT, 0.0, 1.0);
-    return vec2f(mix(own.x, shared_light.x, held), mix(own.y, shared_light.y, held * rim));
+    let sums = textureSampleLevel(volume, shared_sampler, cells / dim, 0.0).xyz;
+    return vec4f(sums, inside);
 }
 
 // A loaded particle with the light every pixel of it shares.
@@ -214,12 +234,13 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
                 // every pixel of it; the pixel's own chord's opacity then scales it.
                 let scattered = unpack2x16float(chunk[k].light.scattered);
                 // How far toward the particle's outline the pixel's ray passes (0 through its
-                // centre, 1 grazing it), and so how much of the shared beam it takes; none for
-                // particles no wider than a grid cell (semi-axes x and z: the horizontal ones
-                // of the field's particles), whose rims the grid does not resolve.
+                // centre, 1 grazing it), and so how much of the coarse grid's beam it takes;
+                // how much of the near grid's beam the whole particle takes. None for particles
+                // no wider than a grid's cell (semi-axes x and z: the horizontal ones of the
+                // field's particles), which the grid does not resolve.
                 let miss = sqrt(max(dot(entry, entry) - dot(entry, local_dir) * dot(entry, local_dir), 0.0));
-                let wide = clamp(max(q.semi_axes.x, q.semi_axes.z) / GRID_CELL_M - 0.5, 0.0, 1.0);
-                let rim = wide * smoothstep(RIM_START, 1.0, miss);
+                let wide = clamp(max(q.semi_axes.x, q.semi_axes.z) / vec2f(GRID_CELL_M, NEAR_CELL_M) - 0.5, vec2f(0.0), vec2f(1.0));
+                let rim = wide * vec2f(smoothstep(RIM_START, 1.0, miss), 1.0);
                 // Where this pixel sees the particle (within the first unit of optical depth
                 // along its chord): its diffuse light and its rim's beam are taken there, not
                 // one value for the whole particle.
