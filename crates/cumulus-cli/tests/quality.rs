@@ -109,17 +109,22 @@ struct Bounds {
 /// 0.026, 0.981, 1.007, 1.009, 0.879; sunset 0.669, 0.351, 0.150, 1.082, 0.916, 0.885, 1.013;
 /// overcast 0.095, 0.186, 0.036, 0.882, 0.905, 1.036, 0.922; flythrough 0.085, 0.198, 0.021,
 /// 0.891, 0.948, 0.983, 0.930; above 0.108, 0.186, 0.041, 0.935, 0.908, 1.006, 0.964).
+/// Then the particles near the eye taking the beam of a finer level of that grid across their
+/// whole disc (docs/lighting.md, "The near grid"; flythrough's block relMSE 0.021 -> 0.020, the
+/// others within 0.001; before: default 0.120, 0.176, 0.024, 0.954, 0.980, 1.023, 0.879;
+/// overcast 0.092, 0.187, 0.039, 0.856, 0.883, 1.049, 0.922; flythrough 0.084, 0.199, 0.021,
+/// 0.885, 0.937, 0.984, 0.929; above 0.105, 0.193, 0.044, 0.907, 0.879, 1.019, 0.963).
 /// The history of the renderer's figures is in docs/lighting.md.
 /// The errors' bounds are the measured values plus about 10 % for other drivers; the ratios'
 /// ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.120 | 0.176 | 0.024 | 0.954 | 0.980 | 1.023 | 0.879 |
+/// | default | 0.120 | 0.177 | 0.024 | 0.954 | 0.981 | 1.023 | 0.879 |
 /// | sunset | 0.668 | 0.355 | 0.152 | 1.072 | 0.902 | 0.896 | 1.013 |
-/// | overcast | 0.092 | 0.187 | 0.039 | 0.856 | 0.883 | 1.049 | 0.922 |
-/// | flythrough | 0.084 | 0.199 | 0.021 | 0.885 | 0.937 | 0.984 | 0.929 |
-/// | above | 0.105 | 0.193 | 0.044 | 0.907 | 0.879 | 1.019 | 0.963 |
+/// | overcast | 0.092 | 0.188 | 0.039 | 0.857 | 0.886 | 1.048 | 0.922 |
+/// | flythrough | 0.083 | 0.195 | 0.020 | 0.886 | 0.946 | 0.985 | 0.929 |
+/// | above | 0.105 | 0.194 | 0.044 | 0.907 | 0.880 | 1.019 | 0.963 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
