@@ -65,6 +65,8 @@ const SMOOTH_GRID_BYTES: u64 = SMOOTH_GRID_CELLS * SMOOTH_GRID_WORDS * 4;
 /// The resolve pass's workgroup (shared_light_resolve.wgsl: one invocation per cell of both
 /// levels).
 const RESOLVE_GROUP: u64 = 64;
+// Its one-dimensional dispatch stays within WebGPU's workgroups per dimension.
+const _: () = assert!(SMOOTH_GRID_CELLS.div_ceil(RESOLVE_GROUP) <= 65_535);
 
 /// Bytes of one particle's `ParticleShading` (raster_luts.wgsl).
 const SHADING_BYTES: u64 = 32;
@@ -722,7 +724,7 @@ mod tests {
         assert_wgsl_layout!(&raster, RasterSlice, "RasterSlice", [first, count, carry_in, carry_out]);
         let [x, y, z] = SMOOTH_GRID_DIM;
         let grid = format!("const GRID_DIM: vec3i = vec3i({x}, {y}, {z});");
-        assert!(source("particle_shading").contains(&grid), "particle_shading.wgsl's grid is not {grid}");
+        assert!(source("particle_shading").contains(&grid), "shared_light.wgsl's grid is not {grid}");
         let [x, y, z] = NEAR_GRID_DIM;
         let near = format!("const NEAR_DIM: vec3i = vec3i({x}, {y}, {z});");
         assert!(source("particle_shading").contains(&near), "shared_light.wgsl's near grid is not {near}");
