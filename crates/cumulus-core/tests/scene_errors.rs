@@ -270,3 +270,12 @@ fn a_weather_map_height_needs_a_weather_map() {
     let message = error("[clouds]\nweather_map_height = true\n", &[]);
     assert_mentions(&message, &["scenes/bad.toml", "clouds.weather_map_height", "true", "clouds.weather_map"]);
 }
+
+#[test]
+fn a_light_term_alone_is_refused_in_raymarch_mode() {
+    let e = error("[render]\nmode = \"raymarch\"\nlight_term = \"beam\"\n", &[]);
+    assert_mentions(&e, &["render.light_term", "\"beam\"", "\"all\" in raymarch mode"]);
+    let e = error("", &["render.light_term=sun"]);
+    assert_mentions(&e, &["render.light_term", "\"sun\"", "all, beam, diffused_sun, sky_ground, none"]);
+    assert!(Scene::parse("[render]\nlight_term = \"diffused_sun\"\n", FILE, &[]).is_ok());
+}

@@ -3,6 +3,7 @@
 //! the camera should see it, the ground below the horizon.
 
 use cumulus_core::Scene;
+use cumulus_core::scene::LightTerm;
 use glam::Vec3;
 
 mod common;
@@ -237,4 +238,41 @@ fn light_shafts_darken_the_air_in_cloud_shadow_only() {
     let (on, off) =
         (mean(&["render.occlusion=\"none\""]), mean(&["render.occlusion=\"none\"", "render.light_shafts=false"]));
     assert!((on - off).abs() <= 1e-6 * off, "{on} vs {off}");
+}
+
+#[test]
+fn the_light_terms_add_up_to_the_whole_frame() {
+    let Some(ctx) = context() else { return };
+    // From above the layer: sunlit tops, shadowed flanks and cloud over the ground, where every
+    // term is large somewhere.
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/above.toml");
+    let render = |term: LightTerm| {
+        let overrides = vec![format!("render.light_term={}", term.name())];
+        let scene = Scene::load(std::path::Path::new(path), &overrides).expect("above scene loads");
+        cumulus::render_image(&ctx, &scene, SIZE, &mut common::luts()).unwrap()
+    };
+    let frames: Vec<(LightTerm, cumulus::Image)> = LightTerm::ALL.iter().map(|&t| (t, render(t))).collect();
+    let frame = |term: LightTerm| &frames.iter().find(|(t, _)| *t == term).unwrap().1;
+    let (whole, none) = (frame(LightTerm::All), frame(LightTerm::None));
+    // Each term alone is drawn with the clouds' whole opacity: what lies behind them and the
+    // air in front are in every frame, so the three terms' frames less twice the frame without
+    // the clouds' light are the whole frame (to the cloud target's half floats).
+    let terms = [LightTerm::Beam, LightTerm::DiffusedSun, LightTerm::SkyGround];
+    let mut cloud_light = [0.0f64; 3];
+    let mut worst = 0.0f32;
+    for (i, (w, n)) in whole.hdr.iter().zip(&none.hdr).enumerate() {
+        for c in 0..3 {
+            let sum: f32 = terms.iter().map(|&t| frame(t).hdr[i][c]).sum::<f32>() - 2.0 * n[c];
+            worst = worst.max((sum - w[c]).abs() / w[c].max(1.0));
+        }
+        for (k, &t) in terms.iter().enumerate() {
+            cloud_light[k] += f64::from(frame(t).hdr[i][1] - n[1]);
+        }
+    }
+    assert!(worst < 0.005, "the terms' sum differs from the whole frame by {worst} of it");
+    // And each term is some of the clouds' light (none is drawn as nothing or twice).
+    let total: f64 = cloud_light.iter().sum();
+    for (k, &t) in terms.iter().enumerate() {
+        assert!(cloud_light[k] > 0.05 * total, "{} holds {:.3} of the clouds' light", t.name(), cloud_light[k] / total);
+    }
 }

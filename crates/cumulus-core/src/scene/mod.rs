@@ -253,6 +253,61 @@ pub struct Render {
     pub occlusion: OcclusionMode,
     /// Light shafts: cloud shadows in the air below the clouds.
     pub light_shafts: bool,
+    /// Which of the clouds' own light the particle modes draw: `all`, or one term alone for
+    /// diagnosis (`beam`, `diffused_sun`, `sky_ground`, `none`), each with the clouds' full
+    /// opacity, so that the terms' frames add up to the whole (docs/lighting.md).
+    pub light_term: LightTerm,
+}
+
+/// The terms of the light a cloud particle sends toward the eye (docs/lighting.md, "What is
+/// computed"), as `render.light_term` selects them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LightTerm {
+    /// Every term: the frame as it is.
+    #[default]
+    All,
+    /// The sun's beam: the particle LUTs' single and multiple scattering times the beam's
+    /// transmittance to the particle.
+    Beam,
+    /// The sun's light diffused by the other particles (the shared grid's, or the particle's
+    /// own column's).
+    DiffusedSun,
+    /// The sky's and the ground's diffuse light.
+    SkyGround,
+    /// No light of the clouds' own: they only dim what lies behind them.
+    None,
+}
+
+impl LightTerm {
+    /// Every value, in the order they are listed to users.
+    pub const ALL: [LightTerm; 5] =
+        [LightTerm::All, LightTerm::Beam, LightTerm::DiffusedSun, LightTerm::SkyGround, LightTerm::None];
+
+    /// The name used in scene files and on the command line.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            LightTerm::All => "all",
+            LightTerm::Beam => "beam",
+            LightTerm::DiffusedSun => "diffused_sun",
+            LightTerm::SkyGround => "sky_ground",
+            LightTerm::None => "none",
+        }
+    }
+
+    /// The weights of the beam, the diffused sunlight and the sky's and the ground's light
+    /// (the tile pass's `term_*` uniforms, raster.wgsl).
+    #[must_use]
+    pub fn weights(&self) -> [f32; 3] {
+        match self {
+            LightTerm::All => [1.0, 1.0, 1.0],
+            LightTerm::Beam => [1.0, 0.0, 0.0],
+            LightTerm::DiffusedSun => [0.0, 1.0, 0.0],
+            LightTerm::SkyGround => [0.0, 0.0, 1.0],
+            LightTerm::None => [0.0, 0.0, 0.0],
+        }
+    }
 }
 
 /// How particles occlude the sun.
@@ -291,6 +346,7 @@ impl Default for Render {
             cloud_scale: 2,
             occlusion: OcclusionMode::Tiling,
             light_shafts: true,
+            light_term: LightTerm::All,
             exposure_ev100: 14.0,
             tonemapper: Tonemapper::Agx,
         }

@@ -5,7 +5,7 @@ use std::fmt;
 
 use glam::Vec3;
 
-use super::{Atmosphere, Camera, Clouds, Ground, Render, Scene, Sun};
+use super::{Atmosphere, BlendMode, Camera, Clouds, Ground, LightTerm, Render, Scene, Sun};
 
 /// Camera `x` and `z`.
 const CAMERA_HORIZONTAL_M: Allowed = Allowed::closed(-1e6, 1e6, "m");
@@ -167,6 +167,15 @@ impl Render {
         check_count("render.raymarch_steps", self.raymarch_steps, RAYMARCH_STEPS)?;
         check_count("render.shadow_steps", self.shadow_steps, SHADOW_STEPS)?;
         check_count("render.raymarch_octaves", self.raymarch_octaves, RAYMARCH_OCTAVES)?;
+        if self.mode == BlendMode::Raymarch && self.light_term != LightTerm::All {
+            // The ray march's light is one sum per step, not the particles' terms.
+            return Err(Issue {
+                path: "render.light_term",
+                value: format!("\"{}\"", self.light_term.name()),
+                allowed: "\"all\" in raymarch mode (its terms are drawn by the volume and alpha modes)".into(),
+                limited_by: Some("render.mode"),
+            });
+        }
         if !CLOUD_SCALES.contains(&self.cloud_scale) {
             let (last, others) = CLOUD_SCALES.split_last().expect("at least one cloud scale");
             let others: Vec<String> = others.iter().map(u32::to_string).collect();

@@ -123,9 +123,11 @@ pub struct RasterUniform {
     pub pending: u32,
     /// The cloud layer's base altitude, where the shading pass's smoothing grid starts.
     pub layer_base_m: f32,
-    pub _pad0: u32,
-    pub _pad1: u32,
-    pub _pad2: u32,
+    /// The weights of the particles' light terms the tile pass draws (`render.light_term`):
+    /// the sun's beam, the diffused sunlight, the sky's and the ground's light.
+    pub term_beam: f32,
+    pub term_diffused_sun: f32,
+    pub term_sky_ground: f32,
 }
 
 /// WGSL `RasterLuts` (raster.wgsl).
@@ -534,8 +536,9 @@ impl Rasterizer {
     }
 
     /// Uploads the frame's camera view (after [`Rasterizer::resize`]); `layer_base_m` is the
-    /// cloud layer's base altitude, where the smoothing grid starts.
-    pub fn prepare(&self, queue: &wgpu::Queue, view: &CameraView, extinction: f32, layer_base_m: f32) {
+    /// cloud layer's base altitude, where the smoothing grid starts; `terms` the weights of the
+    /// particles' light terms (`LightTerm::weights`).
+    pub fn prepare(&self, queue: &wgpu::Queue, view: &CameraView, extinction: f32, layer_base_m: f32, terms: [f32; 3]) {
         let t = self.targets.as_ref().expect("Rasterizer::resize before prepare");
         let pending = match self.blending {
             Blending::Volume(k) => k.clamp(1, MAX_PENDING),
@@ -570,9 +573,9 @@ impl Rasterizer {
             extinction,
             pending,
             layer_base_m,
-            _pad0: 0,
-            _pad1: 0,
-            _pad2: 0,
+            term_beam: terms[0],
+            term_diffused_sun: terms[1],
+            term_sky_ground: terms[2],
         };
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&u));
         self.uploaded.set(Some(u));
@@ -716,9 +719,9 @@ mod tests {
                 extinction,
                 pending,
                 layer_base_m,
-                _pad0,
-                _pad1,
-                _pad2,
+                term_beam,
+                term_diffused_sun,
+                term_sky_ground,
             ]
         );
         assert_wgsl_layout!(&raster, RasterSlice, "RasterSlice", [first, count, carry_in, carry_out]);

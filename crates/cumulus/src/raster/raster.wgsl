@@ -250,8 +250,9 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
                 let shared_here = shared_sunlight(at, own, rim);
                 let sun = sun_at_particle(chunk[k].light);
                 let lit = sun * shared_here.y * (phase_value * scattered.x + scattered.y);
-                let diffuse = diffuse_at(chunk[k].light, q.center, toward_sun, at) + sun * shared_here.x;
-                let source = lit + diffuse;
+                let diffused_sun = sun * shared_here.x;
+                let sky_ground = diffuse_at(chunk[k].light, q.center, toward_sun, at);
+                let source = raster.term_beam * lit + raster.term_diffused_sun * diffused_sun + raster.term_sky_ground * sky_ground;
                 add_segment(&px, raster.pending, t0, t1, tau / (t1 - t0), source);
                 if px.transmittance < MIN_T {
                     done = true;

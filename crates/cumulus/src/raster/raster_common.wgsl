@@ -23,9 +23,12 @@ struct RasterUniform {
     // The cloud layer's base altitude (world metres), where the shading pass's smoothing
     // grid starts (particle_shading.wgsl).
     layer_base_m: f32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
+    // The weights of the particles' light terms the tile pass draws (render.light_term: 1 for
+    // every term but in a diagnosis): the sun's beam, the diffused sunlight, the sky's and the
+    // ground's light.
+    term_beam: f32,
+    term_diffused_sun: f32,
+    term_sky_ground: f32,
 }
 
 const DEPTH_SCALE_M: f32 = 10.0;

@@ -204,7 +204,9 @@ impl CloudLayer {
         if let Some(r) = &mut self.raster {
             let shell_m = fixed_shell_m.unwrap_or_else(|| cumulus_core::field::generate::layer_shell(&scene.clouds));
             r.rasterizer.set_blending(blending(&scene.render, shell_m));
-            r.rasterizer.prepare(queue, &camera_view(scene, &params, size), extinction, scene.clouds.altitude_m);
+            let view = camera_view(scene, &params, size);
+            let terms = scene.render.light_term.weights();
+            r.rasterizer.prepare(queue, &view, extinction, scene.clouds.altitude_m, terms);
         }
     }
 
