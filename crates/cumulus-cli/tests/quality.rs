@@ -114,55 +114,61 @@ struct Bounds {
 /// others within 0.001; before: default 0.120, 0.176, 0.024, 0.954, 0.980, 1.023, 0.879;
 /// overcast 0.092, 0.187, 0.039, 0.856, 0.883, 1.049, 0.922; flythrough 0.084, 0.199, 0.021,
 /// 0.885, 0.937, 0.984, 0.929; above 0.105, 0.193, 0.044, 0.907, 0.879, 1.019, 0.963).
+/// Then the cloud under each particle measured straight down as well as along the sun's ray,
+/// and the diffused sunlight that escapes a shaded point sideways taken out (docs/lighting.md,
+/// "The view from above: a shaded flank and the tops"; before: default 0.120, 0.177, 0.024,
+/// 0.954, 0.981, 1.023, 0.879; sunset 0.668, 0.355, 0.152, 1.072, 0.902, 0.896, 1.013; overcast
+/// 0.092, 0.188, 0.039, 0.857, 0.886, 1.048, 0.922; flythrough 0.083, 0.195, 0.020, 0.886,
+/// 0.946, 0.985, 0.929; above 0.105, 0.194, 0.044, 0.907, 0.880, 1.019, 0.963).
 /// The history of the renderer's figures is in docs/lighting.md.
 /// The errors' bounds are the measured values plus about 10 % for other drivers; the ratios'
 /// ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.120 | 0.177 | 0.024 | 0.954 | 0.981 | 1.023 | 0.879 |
-/// | sunset | 0.668 | 0.355 | 0.152 | 1.072 | 0.902 | 0.896 | 1.013 |
-/// | overcast | 0.092 | 0.188 | 0.039 | 0.857 | 0.886 | 1.048 | 0.922 |
-/// | flythrough | 0.083 | 0.195 | 0.020 | 0.886 | 0.946 | 0.985 | 0.929 |
-/// | above | 0.105 | 0.194 | 0.044 | 0.907 | 0.880 | 1.019 | 0.963 |
+/// | default | 0.119 | 0.176 | 0.022 | 0.953 | 0.975 | 1.026 | 0.879 |
+/// | sunset | 0.660 | 0.352 | 0.150 | 1.078 | 0.894 | 0.893 | 1.013 |
+/// | overcast | 0.088 | 0.183 | 0.034 | 0.864 | 0.895 | 1.054 | 0.922 |
+/// | flythrough | 0.073 | 0.178 | 0.018 | 0.868 | 0.925 | 0.994 | 0.926 |
+/// | above | 0.089 | 0.181 | 0.033 | 0.919 | 0.911 | 1.020 | 0.963 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.133, 0.194, 0.027],
+        max_error: [0.131, 0.194, 0.025],
         mean: [0.88, 1.03],
-        median: [0.90, 1.06],
+        median: [0.90, 1.05],
         blue_red: [0.94, 1.11],
         ground: Some([0.81, 0.95]),
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.735, 0.39, 0.167],
+        max_error: [0.726, 0.387, 0.165],
         mean: [0.99, 1.16],
-        median: [0.83, 0.97],
-        blue_red: [0.82, 0.97],
+        median: [0.82, 0.97],
+        blue_red: [0.82, 0.96],
         ground: Some([0.93, 1.09]),
     },
     Bounds {
         preset: "overcast",
-        max_error: [0.10, 0.206, 0.043],
-        mean: [0.79, 0.92],
-        median: [0.81, 0.95],
-        blue_red: [0.97, 1.13],
+        max_error: [0.097, 0.201, 0.038],
+        mean: [0.79, 0.93],
+        median: [0.82, 0.97],
+        blue_red: [0.97, 1.14],
         ground: Some([0.85, 1.00]),
     },
     Bounds {
         preset: "flythrough",
-        max_error: [0.092, 0.219, 0.024],
-        mean: [0.81, 0.96],
-        median: [0.86, 1.01],
-        blue_red: [0.91, 1.06],
-        ground: Some([0.86, 1.01]),
+        max_error: [0.080, 0.196, 0.020],
+        mean: [0.80, 0.94],
+        median: [0.85, 1.00],
+        blue_red: [0.91, 1.07],
+        ground: Some([0.85, 1.00]),
     },
     Bounds {
         preset: "above",
-        max_error: [0.116, 0.212, 0.049],
-        mean: [0.84, 0.98],
-        median: [0.81, 0.95],
+        max_error: [0.098, 0.199, 0.037],
+        mean: [0.85, 0.99],
+        median: [0.84, 0.98],
         blue_red: [0.94, 1.10],
         ground: Some([0.89, 1.04]),
     },

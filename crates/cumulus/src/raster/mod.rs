@@ -128,6 +128,13 @@ pub struct RasterUniform {
     pub term_beam: f32,
     pub term_diffused_sun: f32,
     pub term_sky_ground: f32,
+    /// The light pass's nearness length (`field::occlusion::nearness_length`), with which the
+    /// shading pass weights the cloud under each particle; 0 without occlusion (no cloud
+    /// dims or lights another).
+    pub diffusion_length_m: f32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
 }
 
 /// WGSL `RasterLuts` (raster.wgsl).
@@ -235,8 +242,10 @@ pub struct Rasterizer {
     uniform: wgpu::Buffer,
     luts_uniform: wgpu::Buffer,
     bin_pass: ComputeShader,
+    /// The shading pass's three dispatches (particle_shading.wgsl's `STEP`), on the same
+    /// layouts: the grid's weights and beams, its diffused light, the particles' shading.
     shading_pass: ComputeShader,
-    /// The shading pass's second dispatch (`SMOOTH_PASS`), on the same layouts.
+    light_pass: ComputeShader,
     smoothing_pass: ComputeShader,
     /// Turns the grid's fixed-point sums into the volume the tile pass samples.
     resolve_pass: ComputeShader,
@@ -278,7 +287,9 @@ impl Rasterizer {
     ) -> Self {
         let bin_pass = ComputeShader::new(device, "camera_bin");
         let shading_pass = ComputeShader::new(device, "particle_shading");
-        let mut smoothing_pass = shading_pass.sibling(device, &[("SMOOTH_PASS_VALUE", "true")]);
+        let mut light_pass = shading_pass.sibling(device, &[("SHADING_STEP_VALUE", "1u")]);
+        light_pass.name = "particle_grid_light";
+        let mut smoothing_pass = shading_pass.sibling(device, &[("SHADING_STEP_VALUE", "2u")]);
         smoothing_pass.name = "particle_smoothing";
         let resolve_pass = ComputeShader::new(device, "shared_light_resolve");
         let raster_pass = ComputeShader::new(device, "raster");
@@ -324,6 +335,7 @@ impl Rasterizer {
             luts_uniform,
             bin_pass,
             shading_pass,
+            light_pass,
             smoothing_pass,
             resolve_pass,
             raster_pass,
@@ -538,7 +550,15 @@ impl Rasterizer {
     /// Uploads the frame's camera view (after [`Rasterizer::resize`]); `layer_base_m` is the
     /// cloud layer's base altitude, where the smoothing grid starts; `terms` the weights of the
     /// particles' light terms (`LightTerm::weights`).
-    pub fn prepare(&self, queue: &wgpu::Queue, view: &CameraView, extinction: f32, layer_base_m: f32, terms: [f32; 3]) {
+    pub fn prepare(
+        &self,
+        queue: &wgpu::Queue,
+        view: &CameraView,
+        extinction: f32,
+        layer_base_m: f32,
+        terms: [f32; 3],
+        diffusion_length_m: f32,
+    ) {
         let t = self.targets.as_ref().expect("Rasterizer::resize before prepare");
         let pending = match self.blending {
             Blending::Volume(k) => k.clamp(1, MAX_PENDING),
@@ -576,6 +596,10 @@ impl Rasterizer {
             term_beam: terms[0],
             term_diffused_sun: terms[1],
             term_sky_ground: terms[2],
+            diffusion_length_m,
+            _pad0: 0,
+            _pad1: 0,
+            _pad2: 0,
         };
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&u));
         self.uploaded.set(Some(u));
@@ -643,6 +667,7 @@ impl Rasterizer {
         encoder.clear_buffer(&t.smooth_grid, 0, None);
         let shading_groups = [&self.shading_atmosphere_group, &t.shading_group];
         self.shading_pass.dispatch_indirect(encoder, timer, &shading_groups, &field.dispatch_args, 0);
+        self.light_pass.dispatch_indirect(encoder, timer, &shading_groups, &field.dispatch_args, 0);
         let groups = SMOOTH_GRID_CELLS.div_ceil(RESOLVE_GROUP) as u32;
         self.resolve_pass.dispatch(encoder, timer, &[&t.resolve_group], [groups, 1, 1]);
         self.smoothing_pass.dispatch_indirect(encoder, timer, &shading_groups, &field.dispatch_args, 0);
@@ -722,6 +747,10 @@ mod tests {
                 term_beam,
                 term_diffused_sun,
                 term_sky_ground,
+                diffusion_length_m,
+                _pad0,
+                _pad1,
+                _pad2,
             ]
         );
         assert_wgsl_layout!(&raster, RasterSlice, "RasterSlice", [first, count, carry_in, carry_out]);

@@ -19,7 +19,7 @@
 @group(1) @binding(24) var<storage, read_write> shading: array<ParticleShading>;
 // The particles' diffused sunlight and beam splatted into a camera-centred grid (weight times
 // light, weight, weight times beam: fixed point, three words a cell, shared_light.wgsl): the
-// first dispatch writes it, the second (SMOOTH_PASS) reads it back at each particle's two ends
+// first two dispatches write it (STEP), the third reads it back at each particle's two ends
 // for the particle's own light, and the tile pass reads it (as shared_light_resolve.wgsl's
 // volume) where each pixel sees the particle, so that particles at one place share one light
 // instead of each its own column's, and no particle's outline is a step in it
@@ -30,9 +30,23 @@
 @group(1) @binding(13) var scattering_lut: texture_3d<f32>;
 @group(1) @binding(14) var scattering_sampler: sampler;
 
-const SMOOTH_PASS: bool = SMOOTH_PASS_VALUE;
+// The pass's three dispatches, in order (Rasterizer::record): the particles' weights and beams
+// splatted into both grid levels; their diffused sunlight, which reads the weights for the
+// cloud under each particle (depth_below), splatted into the coarse level; their shading, with
+// the coarse level's light read back at their two ends.
+const STEP: u32 = SHADING_STEP_VALUE;
+const STEP_WEIGHTS: u32 = 0u;
+const STEP_LIGHT: u32 = 1u;
+const STEP_SHADE: u32 = 2u;
 // How far out along its horizontal semi-axes a particle is splatted into the near grid.
 const NEAR_SPREAD: f32 = 0.6;
+// depth_below's samples: every half coarse cell, down through the layer (at most 4 km, the
+// coarse level's height).
+const BELOW_STEP: f32 = 0.5;
+const BELOW_SAMPLES: i32 = 32;
+// Where under the particle depth_below starts: its base pulled in, as the light pass pulls in
+// the points it measures from (light_occlusion.wgsl's SUN_POINT_DEPTH).
+const BASE_DEPTH: f32 = 0.8;
 
 // Adds `weight` of beam transmittance `beam` at world point x to the grid's `level`,
 // trilinearly over the eight cells round it.
@@ -49,10 +63,11 @@ fn splat_beam(level: GridLevel, x: vec3f, weight: f32, beam: f32) {
     }
 }
 
-// The same with `weight` of diffused light `value` too. (The near level holds the beam only:
-// its diffused light, read by the tile pass, made four of quality.rs's five views worse;
-// docs/lighting.md, "The near grid".)
-fn splat(level: GridLevel, x: vec3f, weight: f32, value: f32, beam: f32) {
+// Adds `weight` of diffused light `value` at world point x to the coarse level, whose weights
+// splat_beam has added. (The near level holds the beam only: its diffused light, read by the
+// tile pass, made four of quality.rs's five views worse; docs/lighting.md, "The near grid".)
+fn splat_light(x: vec3f, weight: f32, value: f32) {
+    let level = coarse_grid();
     let origin = grid_origin(level, raster.eye, raster.layer_base_m);
     for (var k = 0; k < 8; k++) {
         let c = grid_corner(level, x, k, origin);
@@ -60,7 +75,57 @@ fn splat(level: GridLevel, x: vec3f, weight: f32, value: f32, beam: f32) {
             atomicAdd(&smooth_grid[grid_word(c.index, WORD_LIGHT)], u32(weight * c.weight * max(value, 0.0) * GRID_FIXED + 0.5));
         }
     }
-    splat_beam(level, x, weight, beam);
+}
+
+// Along one axis, in cell units (grid_corner's q), the overlap of the trilinear footprints of
+// two points: the sum over grid points c of hat(u - c) hat(v - c). The coarse level's weight
+// that a particle splatted at v leaves at u is the product of the three axes' overlaps.
+fn footprint_overlap(u: f32, v: f32) -> f32 {
+    let c = floor(u);
+    let hat = max(vec2f(0.0), 1.0 - abs(vec2f(u - c, u - c - 1.0)));
+    let other = max(vec2f(0.0), 1.0 - abs(vec2f(v - c, v - c - 1.0)));
+    return dot(hat, other);
+}
+
+// The optical depth of the other particles straight down from world point x, each metre at
+// distance t weighted by nearness 1 / (1 + (t / L)^2) as the light pass weights its chords
+// (light_occlusion.wgsl), from the coarse level's weights: a cell's weight is its particles'
+// density times their semi-axes' product per cell volume, so times 4/3 pi the homogeneous
+// ellipsoids' mean density in it. The particle's own weight (`own`, half at each of its ends
+// `end_a` and `end_b`) is taken out. The light pass measures the cloud under a particle along the sun's
+// ray only; a particle on a cloud's top whose ray away from the sun leaves the cloud through
+// its side has the cloud under it all the same, which reflects its diffused light back up.
+fn depth_below(x: vec3f, own: f32, end_a: vec3f, end_b: vec3f) -> f32 {
+    if raster.diffusion_length_m <= 0.0 {
+        return 0.0;
+    }
+    let level = coarse_grid();
+    let origin = grid_origin(level, raster.eye, raster.layer_base_m);
+    let step = BELOW_STEP * GRID_CELL_M;
+    let qa = (end_a - origin) / GRID_CELL_M - 0.5;
+    let qb = (end_b - origin) / GRID_CELL_M - 0.5;
+    var depth = 0.0;
+    for (var n = 0; n < BELOW_SAMPLES; n++) {
+        let t = (f32(n) + 0.5) * step;
+        let at = x - vec3f(0.0, t, 0.0);
+        if at.y < origin.y {
+            break;
+        }
+        var weight = 0.0;
+        for (var k = 0; k < 8; k++) {
+            let c = grid_corner(level, at, k, origin);
+            if c.index >= 0 {
+                weight += c.weight * f32(atomicLoad(&smooth_grid[grid_word(c.index, WORD_WEIGHT)]));
+            }
+        }
+        let q = (at - origin) / GRID_CELL_M - 0.5;
+        let own_a = footprint_overlap(q.x, qa.x) * footprint_overlap(q.y, qa.y) * footprint_overlap(q.z, qa.z);
+        let own_b = footprint_overlap(q.x, qb.x) * footprint_overlap(q.y, qb.y) * footprint_overlap(q.z, qb.z);
+        let others = max(weight / GRID_FIXED - 0.5 * own * (own_a + own_b), 0.0);
+        let near = 1.0 / (1.0 + (t / raster.diffusion_length_m) * (t / raster.diffusion_length_m));
+        depth += others * near;
+    }
+    return raster.extinction * luts.mean_fill * (4.0 / 3.0 * PI) * depth * step;
 }
 
 // The coarse grid's light at world point x (trilinear), or `own` where it holds too little
@@ -104,27 +169,41 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let near = unpack2x16float(bitcast<u32>(p.sun_optical_depth.y));
     let g = luts.mean_cosine;
     let f = luts.forward_fraction;
+    let reach = ellipsoid_reach(p, toward_sun);
+    let end_sunward = p.center + reach * toward_sun;
+    let end_far = p.center - reach * toward_sun;
+    // The particle's weight in the grid: its optical mass, its density times its volume in
+    // cells (its half at each end on the sun's ray).
+    let volume = p.semi_axes.x * p.semi_axes.y * p.semi_axes.z;
+    let mass = min(p.density * p.morph * volume / (GRID_CELL_M * GRID_CELL_M * GRID_CELL_M), MAX_MASS);
+    // The cloud under the particle that reflects its diffused light: along the sun's ray (the
+    // light pass's) or straight down from its base, whichever holds more (once the weights are
+    // in: depth_below).
+    var below = near.y;
+    if STEP != STEP_WEIGHTS {
+        let base = p.center - vec3f(0.0, BASE_DEPTH * ellipsoid_reach(p, vec3f(0.0, 1.0, 0.0)), 0.0);
+        below = max(below, depth_below(base, mass, end_sunward, end_far));
+    }
     // The light at the particle's sunward side and at its far side: the tile pass runs the
     // diffuse part linearly between them (particle_light is linear in `along` for diffuse light
     // and close to it for the collimated beam's e^-s over one particle), so that it runs on from
     // one particle of a stack to the next.
-    let sunward = particle_light(above, near, own, g, f, sun_sine, 1.0);
-    let far = particle_light(above, near, own, g, f, sun_sine, -1.0);
+    let sunward = particle_light(above, vec2f(near.x, below), own, g, f, sun_sine, 1.0);
+    let far = particle_light(above, vec2f(near.x, below), own, g, f, sun_sine, -1.0);
     // The sun's diffused light toward the eye: a sunlit face seen from the sun's side sends
     // back more than the mean (sun_diffuse_toward).
     let mu = -dot(normalize(raster.eye - p.center), toward_sun);
     var sun_sunward = sun_diffuse_toward(sunward, mu);
     var sun_far = sun_diffuse_toward(far, mu);
-    let reach = ellipsoid_reach(p, toward_sun);
-    let end_sunward = p.center + reach * toward_sun;
-    let end_far = p.center - reach * toward_sun;
-    if !SMOOTH_PASS {
-        // The first dispatch only adds the particle's light to the grid, weighted by its
-        // optical mass: its density times its volume in cells. The second writes its shading.
-        let volume = p.semi_axes.x * p.semi_axes.y * p.semi_axes.z;
-        let mass = min(p.density * p.morph * volume / (GRID_CELL_M * GRID_CELL_M * GRID_CELL_M), MAX_MASS);
-        splat(coarse_grid(), end_sunward, 0.5 * mass, sun_sunward, sunward.beam);
-        splat(coarse_grid(), end_far, 0.5 * mass, sun_far, sunward.beam);
+    if STEP == STEP_LIGHT {
+        // The coarse level's light, weighted by the particle's optical mass.
+        splat_light(end_sunward, 0.5 * mass, sun_sunward);
+        splat_light(end_far, 0.5 * mass, sun_far);
+        return;
+    }
+    if STEP == STEP_WEIGHTS {
+        splat_beam(coarse_grid(), end_sunward, 0.5 * mass, sunward.beam);
+        splat_beam(coarse_grid(), end_far, 0.5 * mass, sunward.beam);
         // The near grid's cells are finer than the particles: each is splatted across its
         // body (its centre, its two ends on the sun's ray and 0.6 of the way out along its
         // two horizontal axes), so that the cells inside it hold its own beam, not only its

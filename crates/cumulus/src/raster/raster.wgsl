@@ -67,18 +67,24 @@ const MIN_T: f32 = 0.01;
 // Where across a particle (the view ray's closest approach to its centre, in its unit sphere)
 // its rim begins to take the coarse grid's beam (shared_sunlight).
 const RIM_START: f32 = 0.5;
+// lateral_escape's points round a pixel's point, and the share of the shaded, clear-sided light
+// taken out (0.8: measured against quality.rs's references and the view from above's zoom;
+// docs/lighting.md, same section).
+const LATERAL_SAMPLES: i32 = 6;
+const LATERAL_ESCAPE: f32 = 0.8;
 
 // The sun's light at world point x, shared between neighbours (shared_light.wgsl): (the
 // diffused sunlight per unit of the sun's illuminance, the beam's transmittance). The diffused
 // light is the coarse grid's weighted mean where it holds enough of the particles' weight, the
 // particle's own (`own.x`) where it holds none, and between them in between, so that no
-// particle's outline is a step in it. The beam is the particle's own column's (`own.y`), the
-// coarse grid's toward the rim of a particle wider than its cells (`rim.x`, 0-1), and the near
-// grid's, where it reaches, across the whole of a particle wider than its cells (`rim.y`): no
-// beam taken per pixel came closer to the path tracer than the particles' columns
-// (docs/lighting.md, "Read where each pixel sees the particle"), and the grids' beams are
-// means of those columns, in which a particle that keeps its own beam is no disc of its own.
-fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f) -> vec2f {
+// particle's outline is a step in it; less what escapes sideways where x is shaded
+// (lateral_escape). The beam is the particle's own column's (`own.y`), the coarse grid's
+// toward the rim of a particle wider than its cells (`rim.x`, 0-1), and the near grid's, where
+// it reaches, across the whole of a particle wider than its cells (`rim.y`): no beam taken per
+// pixel came closer to the path tracer than the particles' columns (docs/lighting.md, "Read
+// where each pixel sees the particle"), and the grids' beams are means of those columns, in
+// which a particle that keeps its own beam is no disc of its own.
+fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f, toward_sun: vec3f) -> vec2f {
     let coarse = level_sums(shared_volume, coarse_grid(), x);
     let coarse_light = coarse.xz / max(coarse.y, 1e-30);
     let coarse_held = clamp(coarse.y / GRID_MIN_WEIGHT, 0.0, 1.0) * coarse.w;
@@ -86,7 +92,40 @@ fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f) -> vec2f {
     let near_beam = near.z / max(near.y, 1e-30);
     let near_held = clamp(near.y / GRID_MIN_WEIGHT, 0.0, 1.0) * near.w;
     let beam = mix(mix(own.y, coarse_light.y, coarse_held * rim.x), near_beam, near_held * rim.y);
-    return vec2f(mix(own.x, coarse_light.x, coarse_held), beam);
+    let escape = coarse_held * lateral_escape(x, coarse.y, coarse_light.y, toward_sun);
+    return vec2f(mix(own.x, coarse_light.x, coarse_held) * (1.0 - escape), beam);
+}
+
+// The share of the diffused sunlight at world point x that leaves the cloud sideways before it
+// gets there, from the coarse grid: its weight at x (`weight`) and its beam there (`beam`). The
+// column along the sun's ray is a laterally infinite slab, which keeps every bit of the light it
+// diffuses; a cloud's side lets it out. Where x lies in the sun's beam the light enters there
+// and the column's top is right; where it is shaded, its diffused light came from elsewhere in
+// the cloud, and the more of the plane across the sun's ray round x is clear air, the less of
+// it arrived (docs/lighting.md, "The view from above: a shaded flank and the tops": the flank
+// of a cloud seen from above was 2-2.5 times the path tracer, nearly all of it diffused
+// sunlight). The fill of that plane is the grid's weight at LATERAL_SAMPLES points one cell
+// from x, each relative to x's and at most 1; the escape LATERAL_ESCAPE times the shade
+// (1 - beam) times the clear share (1 - fill).
+fn lateral_escape(x: vec3f, weight: f32, beam: f32, toward_sun: vec3f) -> f32 {
+    if weight <= 0.0 {
+        return 0.0;
+    }
+    let level = coarse_grid();
+    let origin = grid_origin(level, raster.eye, raster.layer_base_m);
+    let to_texture = 1.0 / (level.cell_m * vec3f(level.dim));
+    // Two unit vectors across the sun's ray.
+    let other = select(vec3f(0.0, 1.0, 0.0), vec3f(1.0, 0.0, 0.0), abs(toward_sun.y) > 0.9);
+    let u = normalize(cross(toward_sun, other));
+    let v = cross(toward_sun, u);
+    var fill = 0.0;
+    for (var i = 0; i < LATERAL_SAMPLES; i++) {
+        let a = f32(i) * TAU / f32(LATERAL_SAMPLES);
+        let p = x + level.cell_m * (cos(a) * u + sin(a) * v);
+        let around = textureSampleLevel(shared_volume, shared_sampler, (p - origin) * to_texture, 0.0).y;
+        fill += min(around / weight, 1.0);
+    }
+    return LATERAL_ESCAPE * (1.0 - clamp(beam, 0.0, 1.0)) * (1.0 - fill / f32(LATERAL_SAMPLES));
 }
 
 // The level's sums at world point x (weight times light, weight, weight times beam: one
@@ -247,7 +286,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
                 let seen = t0 + 0.5 * min(t1 - t0, 1.0 / max(density * luts.mean_fill, 1e-9));
                 let at = raster.eye + dir * seen;
                 let own = vec2f(own_sunlight_at(chunk[k].light, q.center, toward_sun, at), own_beam(chunk[k].light));
-                let shared_here = shared_sunlight(at, own, rim);
+                let shared_here = shared_sunlight(at, own, rim, toward_sun);
                 let sun = sun_at_particle(chunk[k].light);
                 let lit = sun * shared_here.y * (phase_value * scattered.x + scattered.y);
                 let diffused_sun = sun * shared_here.x;

@@ -29,6 +29,12 @@ struct RasterUniform {
     term_beam: f32,
     term_diffused_sun: f32,
     term_sky_ground: f32,
+    // The light pass's nearness length, with which the shading pass weights the cloud under
+    // each particle (particle_shading.wgsl's depth_below); 0 without occlusion.
+    diffusion_length_m: f32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 const DEPTH_SCALE_M: f32 = 10.0;

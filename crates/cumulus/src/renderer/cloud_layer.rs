@@ -191,22 +191,16 @@ impl CloudLayer {
         let max_radius = cumulus_core::field::generate::max_semi_axis(&self.field.lattice);
         let mean_cosine = cumulus_core::phase::PhaseFunction::from_clouds(&scene.clouds).mean_cosine() as f32;
         let sigma = extinction * self.mean_fill;
-        let light = self.light.prepare(
-            queue,
-            params.toward_sun,
-            sigma,
-            max_radius,
-            mean_cosine,
-            cumulus_core::field::occlusion::nearness_length(scene.clouds.thickness_m),
-            occlusion,
-        );
+        let nearness_m = cumulus_core::field::occlusion::nearness_length(scene.clouds.thickness_m);
+        let light = self.light.prepare(queue, params.toward_sun, sigma, max_radius, mean_cosine, nearness_m, occlusion);
         self.uniforms = Some((field, light));
         if let Some(r) = &mut self.raster {
             let shell_m = fixed_shell_m.unwrap_or_else(|| cumulus_core::field::generate::layer_shell(&scene.clouds));
             r.rasterizer.set_blending(blending(&scene.render, shell_m));
             let view = camera_view(scene, &params, size);
             let terms = scene.render.light_term.weights();
-            r.rasterizer.prepare(queue, &view, extinction, scene.clouds.altitude_m, terms);
+            let nearness_m = if occlusion { nearness_m } else { 0.0 };
+            r.rasterizer.prepare(queue, &view, extinction, scene.clouds.altitude_m, terms, nearness_m);
         }
     }
 
