@@ -1,4 +1,4 @@
-// Turns the shared light's fixed-point sums (particle_shading.wgsl's first dispatch) into
+// Turns the shared light's fixed-point sums (particle_shading.wgsl's first two dispatches) into
 // filterable volumes, one per level of the grid, once a frame, so that the tile pass reads a
 // point's light with one trilinear sample in place of 24 loads: per cell, weight times light,
 // weight and weight times beam, in units of weight (f16 holds them within 0.1 %, and the
