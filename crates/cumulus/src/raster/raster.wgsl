@@ -67,11 +67,15 @@ const MIN_T: f32 = 0.01;
 // Where across a particle (the view ray's closest approach to its centre, in its unit sphere)
 // its rim begins to take the coarse grid's beam (shared_sunlight).
 const RIM_START: f32 = 0.5;
-// lateral_escape's points round a pixel's point, and the share of the shaded, clear-sided light
-// taken out (0.8: measured against quality.rs's references and the view from above's zoom;
-// docs/lighting.md, same section).
-const LATERAL_SAMPLES: i32 = 6;
+// lateral_escape's points round a pixel's point (four measured as six did, at two thirds of
+// their cost), and the share of the shaded, clear-sided light it takes out (0.8: measured
+// against quality.rs's references and the view from above's zoom; docs/lighting.md, "The view
+// from above: a shaded flank and the tops").
+const LATERAL_SAMPLES: i32 = 4;
 const LATERAL_ESCAPE: f32 = 0.8;
+// Shade below which a point is taken as sunlit and lateral_escape reads nothing (the tile pass's
+// most frequent case on a sunlit face).
+const MIN_SHADE: f32 = 0.02;
 
 // The sun's light at world point x, shared between neighbours (shared_light.wgsl): (the
 // diffused sunlight per unit of the sun's illuminance, the beam's transmittance). The diffused
@@ -108,7 +112,7 @@ fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f, toward_sun: vec3f) -> vec2f
 // from x, each relative to x's and at most 1; the escape LATERAL_ESCAPE times the shade
 // (1 - beam) times the clear share (1 - fill).
 fn lateral_escape(x: vec3f, weight: f32, beam: f32, toward_sun: vec3f) -> f32 {
-    if weight <= 0.0 {
+    if weight <= 0.0 || beam >= 1.0 - MIN_SHADE {
         return 0.0;
     }
     let level = coarse_grid();
