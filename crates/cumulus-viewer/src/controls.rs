@@ -5,7 +5,7 @@ use crate::camera::FlyCamera;
 use crate::debug_views::DebugView;
 use cumulus::gpu::TimingMode;
 use cumulus_core::Scene;
-use cumulus_core::scene::{BlendMode, CloudType, DensityModel, LutQuality, OcclusionMode, Tonemapper};
+use cumulus_core::scene::{BlendMode, CloudType, DensityModel, LightTerm, LutQuality, OcclusionMode, Tonemapper};
 use cumulus_io::lut_builds::Readiness;
 use egui::{ComboBox, Slider, Ui};
 
@@ -189,6 +189,19 @@ pub fn panel(
                 for v in DebugView::ALL {
                     ui.selectable_value(&mut settings.debug, v, v.name());
                 }
+            });
+            // One term of the clouds' light alone (render.light_term); the ray march has none
+            // (and a scene saved in raymarch mode must not hold one).
+            let r = &mut scene.render;
+            if r.mode == BlendMode::Raymarch {
+                r.light_term = LightTerm::All;
+            }
+            ui.add_enabled_ui(r.mode != BlendMode::Raymarch, |ui| {
+                ComboBox::from_label("cloud light").selected_text(r.light_term.name()).show_ui(ui, |ui| {
+                    for t in LightTerm::ALL {
+                        ui.selectable_value(&mut r.light_term, t, t.name());
+                    }
+                });
             });
             ui.checkbox(&mut settings.show_timings, "timings overlay");
             ComboBox::from_label("pass timing").selected_text(timing_name(settings.timing)).show_ui(ui, |ui| {
