@@ -178,11 +178,15 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let mass = min(p.density * p.morph * volume / (GRID_CELL_M * GRID_CELL_M * GRID_CELL_M), MAX_MASS);
     // The cloud under the particle that reflects its diffused light: along the sun's ray (the
     // light pass's) or straight down from its base, whichever holds more (once the weights are
-    // in: depth_below).
+    // in: depth_below, walked once in the light step, which leaves it in the particle's
+    // shading record for the shade step).
     var below = near.y;
-    if STEP != STEP_WEIGHTS {
+    if STEP == STEP_LIGHT {
         let base = p.center - vec3f(0.0, BASE_DEPTH * ellipsoid_reach(p, vec3f(0.0, 1.0, 0.0)), 0.0);
         below = max(below, depth_below(base, mass, end_sunward, end_far));
+        shading[i].below = bitcast<u32>(below);
+    } else if STEP == STEP_SHADE {
+        below = bitcast<f32>(shading[i].below);
     }
     // The light at the particle's sunward side and at its far side: the tile pass runs the
     // diffuse part linearly between them (particle_light is linear in `along` for diffuse light
@@ -265,6 +269,6 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         pack2x16float(min(ss_ms / opacity_h, vec2f(MAX_HALF))),
         vec2u(pack2x16float(sun_fraction.rg), pack2x16float(vec2f(sun_fraction.b, sunward.beam))),
         pack2x16float(sun_own),
-        0u,
+        bitcast<u32>(below),
     );
 }
