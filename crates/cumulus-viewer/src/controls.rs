@@ -74,6 +74,11 @@ pub fn panel(
     status: &Status,
 ) -> Vec<Action> {
     let mut actions = Vec::new();
+    // The ray march has no light terms, and a scene saved in raymarch mode must not hold one;
+    // here, not in the "Debug and timing" header, whose contents run only while it is open.
+    if scene.render.mode == BlendMode::Raymarch {
+        scene.render.light_term = LightTerm::All;
+    }
     egui::ScrollArea::vertical().show(ui, |ui| {
         ui.heading("Cumulus");
         ui.label(egui::RichText::new(status.adapter).small());
@@ -190,12 +195,8 @@ pub fn panel(
                     ui.selectable_value(&mut settings.debug, v, v.name());
                 }
             });
-            // One term of the clouds' light alone (render.light_term); the ray march has none
-            // (and a scene saved in raymarch mode must not hold one).
+            // One term of the clouds' light alone (render.light_term); the ray march has none.
             let r = &mut scene.render;
-            if r.mode == BlendMode::Raymarch {
-                r.light_term = LightTerm::All;
-            }
             ui.add_enabled_ui(r.mode != BlendMode::Raymarch, |ui| {
                 ComboBox::from_label("cloud light").selected_text(r.light_term.name()).show_ui(ui, |ui| {
                     for t in LightTerm::ALL {
