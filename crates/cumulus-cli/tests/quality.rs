@@ -120,56 +120,61 @@ struct Bounds {
 /// 0.954, 0.981, 1.023, 0.879; sunset 0.668, 0.355, 0.152, 1.072, 0.902, 0.896, 1.013; overcast
 /// 0.092, 0.188, 0.039, 0.857, 0.886, 1.048, 0.922; flythrough 0.083, 0.195, 0.020, 0.886,
 /// 0.946, 0.985, 0.929; above 0.105, 0.194, 0.044, 0.907, 0.880, 1.019, 0.963).
+/// Then a sunlit point's diffused sunlight raised toward the light of the cloud round it across
+/// the sun's ray (docs/lighting.md, "The light a cloud's side lets out"; before: default 0.119,
+/// 0.175, 0.022, 0.955, 0.978, 1.025, 0.879; sunset 0.661, 0.352, 0.150, 1.080, 0.895, 0.890,
+/// 1.013; overcast 0.088, 0.182, 0.034, 0.866, 0.897, 1.053, 0.922; flythrough 0.073, 0.179,
+/// 0.018, 0.867, 0.919, 0.994, 0.926; above 0.089, 0.181, 0.033, 0.919, 0.911, 1.020, 0.963).
 /// The history of the renderer's figures is in docs/lighting.md.
 /// The errors' bounds are the measured values plus about 10 % for other drivers; the ratios'
 /// ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.119 | 0.175 | 0.022 | 0.955 | 0.978 | 1.025 | 0.879 |
-/// | sunset | 0.661 | 0.352 | 0.150 | 1.080 | 0.895 | 0.890 | 1.013 |
-/// | overcast | 0.088 | 0.182 | 0.034 | 0.866 | 0.897 | 1.053 | 0.922 |
-/// | flythrough | 0.073 | 0.179 | 0.018 | 0.867 | 0.919 | 0.994 | 0.926 |
-/// | above | 0.089 | 0.181 | 0.033 | 0.919 | 0.911 | 1.020 | 0.963 |
+/// | default | 0.124 | 0.174 | 0.022 | 0.981 | 1.003 | 1.011 | 0.879 |
+/// | sunset | 0.660 | 0.351 | 0.150 | 1.080 | 0.896 | 0.891 | 1.013 |
+/// | overcast | 0.086 | 0.178 | 0.030 | 0.879 | 0.907 | 1.047 | 0.922 |
+/// | flythrough | 0.073 | 0.172 | 0.016 | 0.873 | 0.962 | 0.992 | 0.928 |
+/// | above | 0.089 | 0.170 | 0.029 | 0.950 | 0.949 | 1.006 | 0.964 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.131, 0.194, 0.025],
-        mean: [0.88, 1.03],
-        median: [0.90, 1.05],
-        blue_red: [0.94, 1.11],
+        max_error: [0.136, 0.191, 0.024],
+        mean: [0.90, 1.06],
+        median: [0.92, 1.08],
+        blue_red: [0.93, 1.09],
         ground: Some([0.81, 0.95]),
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.726, 0.387, 0.165],
-        mean: [0.99, 1.16],
+        max_error: [0.726, 0.386, 0.165],
+        mean: [0.99, 1.17],
         median: [0.82, 0.97],
         blue_red: [0.82, 0.96],
         ground: Some([0.93, 1.09]),
     },
     Bounds {
         preset: "overcast",
-        max_error: [0.097, 0.201, 0.038],
-        mean: [0.79, 0.93],
-        median: [0.82, 0.97],
-        blue_red: [0.97, 1.14],
+        max_error: [0.095, 0.196, 0.033],
+        mean: [0.81, 0.95],
+        median: [0.83, 0.98],
+        blue_red: [0.96, 1.13],
         ground: Some([0.85, 1.00]),
     },
     Bounds {
         preset: "flythrough",
-        max_error: [0.080, 0.196, 0.020],
+        max_error: [0.080, 0.189, 0.018],
         mean: [0.80, 0.94],
-        median: [0.85, 1.00],
+        median: [0.89, 1.04],
         blue_red: [0.91, 1.07],
         ground: Some([0.85, 1.00]),
     },
     Bounds {
         preset: "above",
-        max_error: [0.098, 0.199, 0.037],
-        mean: [0.85, 0.99],
-        median: [0.84, 0.98],
-        blue_red: [0.94, 1.10],
+        max_error: [0.098, 0.187, 0.032],
+        mean: [0.87, 1.03],
+        median: [0.87, 1.02],
+        blue_red: [0.93, 1.09],
         ground: Some([0.89, 1.04]),
     },
 ];

@@ -67,28 +67,28 @@ const MIN_T: f32 = 0.01;
 // Where across a particle (the view ray's closest approach to its centre, in its unit sphere)
 // its rim begins to take the coarse grid's beam (shared_sunlight).
 const RIM_START: f32 = 0.5;
-// lateral_escape's points round a pixel's point (four measured as six did, at two thirds of
-// their cost), and the share of the shaded, clear-sided light it takes out (0.8: measured
+// lateral_exchange's share of the shaded, clear-sided light it takes out (0.8: measured
 // against quality.rs's references and the view from above's zoom; docs/lighting.md, "The view
-// from above: a shaded flank and the tops").
-const LATERAL_SAMPLES: i32 = 4;
+// from above: a shaded flank and the tops"; its four points measured as six did, at two thirds
+// of their cost), and the share of the difference to the light round it that a sunlit point
+// below it gains, times its beam.
 const LATERAL_ESCAPE: f32 = 0.8;
-// Shade below which a point is taken as sunlit and lateral_escape reads nothing (the tile pass's
-// most frequent case on a sunlit face).
+const LATERAL_GAIN: f32 = 1.0;
+// Shade below which a point is taken as sunlit and nothing escapes from it.
 const MIN_SHADE: f32 = 0.02;
 
 // The sun's light at world point x, shared between neighbours (shared_light.wgsl): (the
 // diffused sunlight per unit of the sun's illuminance, the beam's transmittance). The diffused
 // light is the coarse grid's weighted mean where it holds enough of the particles' weight, the
 // particle's own (`own.x`) where it holds none, and between them in between, so that no
-// particle's outline is a step in it; less what escapes sideways where x is shaded
-// (lateral_escape). The beam is the particle's own column's (`own.y`), the coarse grid's
-// toward the rim of a particle wider than its cells (`rim.x`, 0-1), and the near grid's, where
-// it reaches, across the whole of a particle wider than its cells (`rim.y`): no beam taken per
-// pixel came closer to the path tracer than the particles' columns (docs/lighting.md, "Read
-// where each pixel sees the particle"), and the grids' beams are means of those columns, in
-// which a particle that keeps its own beam is no disc of its own.
-fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f, toward_sun: vec3f) -> vec2f {
+// particle's outline is a step in it; with what the cloud round x across the sun's ray gives it
+// or takes from it (lateral_exchange). The beam is the particle's own column's (`own.y`), the
+// coarse grid's toward the rim of a particle wider than its cells (`rim.x`, 0-1), and the near
+// grid's, where it reaches, across the whole of a particle wider than its cells (`rim.y`): no
+// beam taken per pixel came closer to the path tracer than the particles' columns
+// (docs/lighting.md, "Read where each pixel sees the particle"), and the grids' beams are means
+// of those columns, in which a particle that keeps its own beam is no disc of its own.
+fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f, plane: SunPlane) -> vec2f {
     let coarse = level_sums(shared_volume, coarse_grid(), x);
     let coarse_light = coarse.xz / max(coarse.y, 1e-30);
     let coarse_held = clamp(coarse.y / GRID_MIN_WEIGHT, 0.0, 1.0) * coarse.w;
@@ -96,40 +96,60 @@ fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f, toward_sun: vec3f) -> vec2f
     let near_beam = near.z / max(near.y, 1e-30);
     let near_held = clamp(near.y / GRID_MIN_WEIGHT, 0.0, 1.0) * near.w;
     let beam = mix(mix(own.y, coarse_light.y, coarse_held * rim.x), near_beam, near_held * rim.y);
-    let escape = coarse_held * lateral_escape(x, coarse.y, coarse_light.y, toward_sun);
-    return vec2f(mix(own.x, coarse_light.x, coarse_held) * (1.0 - escape), beam);
+    let diffused = mix(own.x, coarse_light.x, coarse_held);
+    let lateral = lateral_exchange(x, coarse.y, coarse_light.y, plane);
+    let gain = LATERAL_GAIN * clamp(coarse_light.y, 0.0, 1.0) * max(lateral.y - diffused, 0.0);
+    return vec2f((diffused + coarse_held * gain) * (1.0 - coarse_held * lateral.x), beam);
 }
 
-// The share of the diffused sunlight at world point x that leaves the cloud sideways before it
-// gets there, from the coarse grid: its weight at x (`weight`) and its beam there (`beam`). The
-// column along the sun's ray is a laterally infinite slab, which keeps every bit of the light it
-// diffuses; a cloud's side lets it out. Where x lies in the sun's beam the light enters there
-// and the column's top is right; where it is shaded, its diffused light came from elsewhere in
-// the cloud, and the more of the plane across the sun's ray round x is clear air, the less of
-// it arrived (docs/lighting.md, "The view from above: a shaded flank and the tops": the flank
-// of a cloud seen from above was 2-2.5 times the path tracer, nearly all of it diffused
-// sunlight). The fill of that plane is the grid's weight at LATERAL_SAMPLES points one cell
-// from x, each relative to x's and at most 1; the escape LATERAL_ESCAPE times the shade
-// (1 - beam) times the clear share (1 - fill).
-fn lateral_escape(x: vec3f, weight: f32, beam: f32, toward_sun: vec3f) -> f32 {
-    if weight <= 0.0 || beam >= 1.0 - MIN_SHADE {
-        return 0.0;
-    }
+// The plane across the sun's ray in the coarse grid's texture coordinates: the grid's corner and
+// its scale (world to texture), and two steps of one cell across the ray. The same for every
+// pixel of a frame: built once per invocation.
+struct SunPlane {
+    origin: vec3f,
+    to_texture: vec3f,
+    u: vec3f,
+    v: vec3f,
+}
+
+fn sun_plane(toward_sun: vec3f) -> SunPlane {
     let level = coarse_grid();
-    let origin = grid_origin(level, raster.eye, raster.layer_base_m);
     let to_texture = 1.0 / (level.cell_m * vec3f(level.dim));
-    // Two unit vectors across the sun's ray.
     let other = select(vec3f(0.0, 1.0, 0.0), vec3f(1.0, 0.0, 0.0), abs(toward_sun.y) > 0.9);
     let u = normalize(cross(toward_sun, other));
     let v = cross(toward_sun, u);
-    var fill = 0.0;
-    for (var i = 0; i < LATERAL_SAMPLES; i++) {
-        let a = f32(i) * TAU / f32(LATERAL_SAMPLES);
-        let p = x + level.cell_m * (cos(a) * u + sin(a) * v);
-        let around = textureSampleLevel(shared_volume, shared_sampler, (p - origin) * to_texture, 0.0).y;
-        fill += min(around / weight, 1.0);
+    let step = level.cell_m * to_texture;
+    return SunPlane(grid_origin(level, raster.eye, raster.layer_base_m), to_texture, step * u, step * v);
+}
+
+// What the cloud round world point x, across the sun's ray, does to its diffused sunlight, from
+// the coarse grid read at the four points one cell from x in that plane (its weight at x is
+// `weight`, its beam there `beam`): (the share that escapes, the diffused light round x).
+//
+// The column along the sun's ray is a laterally infinite slab, which keeps every bit of the light
+// it diffuses; a cloud's side lets it out. Where x is shaded its diffused light came from
+// elsewhere in the cloud, and the more of the plane round x is clear air, the less of it arrived
+// (docs/lighting.md, "The view from above: a shaded flank and the tops": the flank of a cloud
+// seen from above was 2-2.5 times the path tracer, nearly all of it diffused sunlight): the
+// plane's fill is the four points' weights, each relative to x's and at most 1, and the escape
+// LATERAL_ESCAPE times the shade (1 - beam) times the clear share (1 - fill); none where x is
+// sunlit. The light a cloud's side lets out goes into what stands beside it: a sunlit puff
+// beside a dense cloud, whose own column holds little, is lit by the cloud (docs/clouds.md, "The
+// particles' outlines"); the points' weighted mean light is what the caller raises a sunlit
+// point's light toward (LATERAL_GAIN).
+fn lateral_exchange(x: vec3f, weight: f32, beam: f32, plane: SunPlane) -> vec2f {
+    if weight <= 0.0 {
+        return vec2f(0.0);
     }
-    return LATERAL_ESCAPE * (1.0 - clamp(beam, 0.0, 1.0)) * (1.0 - fill / f32(LATERAL_SAMPLES));
+    let at = (x - plane.origin) * plane.to_texture;
+    let a = textureSampleLevel(shared_volume, shared_sampler, at + plane.u, 0.0).xy;
+    let b = textureSampleLevel(shared_volume, shared_sampler, at - plane.u, 0.0).xy;
+    let c = textureSampleLevel(shared_volume, shared_sampler, at + plane.v, 0.0).xy;
+    let d = textureSampleLevel(shared_volume, shared_sampler, at - plane.v, 0.0).xy;
+    let fill = 0.25 * dot(min(vec4f(a.y, b.y, c.y, d.y) / weight, vec4f(1.0)), vec4f(1.0));
+    let shade = select(1.0 - clamp(beam, 0.0, 1.0), 0.0, beam >= 1.0 - MIN_SHADE);
+    let around = (a.x + b.x + c.x + d.x) / max(a.y + b.y + c.y + d.y, 1e-30);
+    return vec2f(LATERAL_ESCAPE * shade * (1.0 - fill), around);
 }
 
 // The level's sums at world point x (weight times light, weight, weight times beam: one
@@ -184,6 +204,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
     let dir = camera_ray(raster, vec2f(pixel) + 0.5);
     let scene_depth = min(ground_distance_m(frame.camera_position.xyz, dir, 1e9), caller_ray_distance_m(caller, caller_depth, raster.size, pixel, dir, raster.forward));
     let toward_sun = frame.sun_direction.xyz;
+    let plane = sun_plane(toward_sun);
     // The scattering angle depends on the pixel alone.
     let phase_value = phase(dot(dir, toward_sun), luts.phase);
     var px = empty_pixel();
@@ -283,14 +304,14 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
                 // field's particles), which the grid does not resolve.
                 let miss = sqrt(max(dot(entry, entry) - dot(entry, local_dir) * dot(entry, local_dir), 0.0));
                 let wide = clamp(max(q.semi_axes.x, q.semi_axes.z) / vec2f(GRID_CELL_M, NEAR_CELL_M) - 0.5, vec2f(0.0), vec2f(1.0));
-                let rim = wide * vec2f(smoothstep(RIM_START, 1.0, miss), 1.0);
+                let rim = vec2f(1.0, wide.y);
                 // Where this pixel sees the particle (within the first unit of optical depth
                 // along its chord): its diffuse light and its rim's beam are taken there, not
                 // one value for the whole particle.
                 let seen = t0 + 0.5 * min(t1 - t0, 1.0 / max(density * luts.mean_fill, 1e-9));
                 let at = raster.eye + dir * seen;
                 let own = vec2f(own_sunlight_at(chunk[k].light, q.center, toward_sun, at), own_beam(chunk[k].light));
-                let shared_here = shared_sunlight(at, own, rim, toward_sun);
+                let shared_here = shared_sunlight(at, own, rim, plane);
                 let sun = sun_at_particle(chunk[k].light);
                 let lit = sun * shared_here.y * (phase_value * scattered.x + scattered.y);
                 let diffused_sun = sun * shared_here.x;
