@@ -66,6 +66,12 @@ fn far_diffuse_share(sun_sine: f32) -> f32 {
     return clamp(2.0 * sun_sine, 0.0, 1.0);
 }
 
+// Transmittance of the sun's beam through other particles' optical depth `above` toward the sun,
+// the forward-peak fraction f of their scattering counted as unscattered (similarity).
+fn sun_beam(above: f32, f: f32) -> f32 {
+    return exp(-(1.0 - f) * above);
+}
+
 // `above`: other particles' optical depth toward the sun; `near`: the same toward and away from
 // the sun weighted by nearness (the cloud the particle exchanges diffused light with); `own`:
 // the particle's optical diameter; g: the phase function's mean cosine; f: its forward-peak
@@ -75,7 +81,7 @@ fn far_diffuse_share(sun_sine: f32) -> f32 {
 // next instead of stepping at each particle's outline).
 fn particle_light(above: f32, near: vec2f, own: f32, g: f32, f: f32, sun_sine: f32, along: f32) -> ParticleLight {
     let k = 1.0 - g;
-    let beam = exp(-(1.0 - f) * above);
+    let beam = sun_beam(above, f);
     let own_above = 0.5 * k * own * (1.0 - along);
     let own_below = 0.5 * k * own * (1.0 + along);
     // Farther cloud toward the sun screens the near cloud: what it lets through, direct or

@@ -176,6 +176,29 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     // cells (its half at each end on the sun's ray).
     let volume = p.semi_axes.x * p.semi_axes.y * p.semi_axes.z;
     let mass = min(p.density * p.morph * volume / (GRID_CELL_M * GRID_CELL_M * GRID_CELL_M), MAX_MASS);
+    if STEP == STEP_WEIGHTS {
+        // The beam alone: the diffused light is the next steps'.
+        let beam = sun_beam(above, f);
+        splat_beam(coarse_grid(), end_sunward, 0.5 * mass, beam);
+        splat_beam(coarse_grid(), end_far, 0.5 * mass, beam);
+        // The near grid's cells are finer than the particles: each is splatted across its
+        // body (its centre, its two ends on the sun's ray and 0.6 of the way out along its
+        // two horizontal axes), so that the cells inside it hold its own beam, not only its
+        // neighbours' (splatted at its ends alone, the rims of the particles below a cloud's
+        // upper ones took those ones' beam: bright arcs along their outlines).
+        let near_mass = min(p.density * p.morph * volume / (NEAR_CELL_M * NEAR_CELL_M * NEAR_CELL_M), MAX_MASS);
+        let near_level = near_grid();
+        let across_x = quat_rotate(p.rotation, vec3f(NEAR_SPREAD * p.semi_axes.x, 0.0, 0.0));
+        let across_z = quat_rotate(p.rotation, vec3f(0.0, 0.0, NEAR_SPREAD * p.semi_axes.z));
+        splat_beam(near_level, p.center, 0.2 * near_mass, beam);
+        splat_beam(near_level, end_sunward, 0.1 * near_mass, beam);
+        splat_beam(near_level, end_far, 0.1 * near_mass, beam);
+        splat_beam(near_level, p.center + across_x, 0.15 * near_mass, beam);
+        splat_beam(near_level, p.center - across_x, 0.15 * near_mass, beam);
+        splat_beam(near_level, p.center + across_z, 0.15 * near_mass, beam);
+        splat_beam(near_level, p.center - across_z, 0.15 * near_mass, beam);
+        return;
+    }
     // The cloud under the particle that reflects its diffused light: along the sun's ray (the
     // light pass's) or straight down from its base, whichever holds more (once the weights are
     // in: depth_below, walked once in the light step, which leaves it in the particle's
@@ -203,27 +226,6 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         // The coarse level's light, weighted by the particle's optical mass.
         splat_light(end_sunward, 0.5 * mass, sun_sunward);
         splat_light(end_far, 0.5 * mass, sun_far);
-        return;
-    }
-    if STEP == STEP_WEIGHTS {
-        splat_beam(coarse_grid(), end_sunward, 0.5 * mass, sunward.beam);
-        splat_beam(coarse_grid(), end_far, 0.5 * mass, sunward.beam);
-        // The near grid's cells are finer than the particles: each is splatted across its
-        // body (its centre, its two ends on the sun's ray and 0.6 of the way out along its
-        // two horizontal axes), so that the cells inside it hold its own beam, not only its
-        // neighbours' (splatted at its ends alone, the rims of the particles below a cloud's
-        // upper ones took those ones' beam: bright arcs along their outlines).
-        let near_mass = min(p.density * p.morph * volume / (NEAR_CELL_M * NEAR_CELL_M * NEAR_CELL_M), MAX_MASS);
-        let near_level = near_grid();
-        let across_x = quat_rotate(p.rotation, vec3f(NEAR_SPREAD * p.semi_axes.x, 0.0, 0.0));
-        let across_z = quat_rotate(p.rotation, vec3f(0.0, 0.0, NEAR_SPREAD * p.semi_axes.z));
-        splat_beam(near_level, p.center, 0.2 * near_mass, sunward.beam);
-        splat_beam(near_level, end_sunward, 0.1 * near_mass, sunward.beam);
-        splat_beam(near_level, end_far, 0.1 * near_mass, sunward.beam);
-        splat_beam(near_level, p.center + across_x, 0.15 * near_mass, sunward.beam);
-        splat_beam(near_level, p.center - across_x, 0.15 * near_mass, sunward.beam);
-        splat_beam(near_level, p.center + across_z, 0.15 * near_mass, sunward.beam);
-        splat_beam(near_level, p.center - across_z, 0.15 * near_mass, sunward.beam);
         return;
     }
     sun_sunward = gather(end_sunward, sun_sunward);
