@@ -304,7 +304,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
                 // field's particles), which the grid does not resolve.
                 let miss = sqrt(max(dot(entry, entry) - dot(entry, local_dir) * dot(entry, local_dir), 0.0));
                 let wide = clamp(max(q.semi_axes.x, q.semi_axes.z) / vec2f(GRID_CELL_M, NEAR_CELL_M) - 0.5, vec2f(0.0), vec2f(1.0));
-                let rim = vec2f(1.0, wide.y);
+                let rim = wide * vec2f(smoothstep(RIM_START, 1.0, miss), 1.0);
                 // Where this pixel sees the particle (within the first unit of optical depth
                 // along its chord): its diffuse light and its rim's beam are taken there, not
                 // one value for the whole particle.
