@@ -111,13 +111,7 @@ fn depth_below(x: vec3f, own: f32, end_a: vec3f, end_b: vec3f) -> f32 {
         if at.y < origin.y {
             break;
         }
-        var weight = 0.0;
-        for (var k = 0; k < 8; k++) {
-            let c = grid_corner(level, at, k, origin);
-            if c.index >= 0 {
-                weight += c.weight * f32(atomicLoad(&smooth_grid[grid_word(c.index, WORD_WEIGHT)]));
-            }
-        }
+        let weight = coarse_sum(at, origin, WORD_WEIGHT);
         let q = (at - origin) / GRID_CELL_M - 0.5;
         let own_a = footprint_overlap(q.x, qa.x) * footprint_overlap(q.y, qa.y) * footprint_overlap(q.z, qa.z);
         let own_b = footprint_overlap(q.x, qb.x) * footprint_overlap(q.y, qb.y) * footprint_overlap(q.z, qb.z);
@@ -128,21 +122,26 @@ fn depth_below(x: vec3f, own: f32, end_a: vec3f, end_b: vec3f) -> f32 {
     return raster.extinction * luts.mean_fill * (4.0 / 3.0 * PI) * depth * step;
 }
 
+// Word `word` of the coarse level's sums at world point x, trilinear over the eight cells round
+// it (fixed point; `origin` the level's corner).
+fn coarse_sum(x: vec3f, origin: vec3f, word: i32) -> f32 {
+    let level = coarse_grid();
+    var sum = 0.0;
+    for (var k = 0; k < 8; k++) {
+        let c = grid_corner(level, x, k, origin);
+        if c.index >= 0 {
+            sum += c.weight * f32(atomicLoad(&smooth_grid[grid_word(c.index, word)]));
+        }
+    }
+    return sum;
+}
+
 // The coarse grid's light at world point x (trilinear), or `own` where it holds too little
 // weight.
 fn gather(x: vec3f, own: f32) -> f32 {
-    let level = coarse_grid();
-    let origin = grid_origin(level, raster.eye, raster.layer_base_m);
-    var sum = 0.0;
-    var weight = 0.0;
-    for (var k = 0; k < 8; k++) {
-        let c = grid_corner(level, x, k, origin);
-        if c.index < 0 {
-            continue;
-        }
-        sum += c.weight * f32(atomicLoad(&smooth_grid[grid_word(c.index, WORD_LIGHT)]));
-        weight += c.weight * f32(atomicLoad(&smooth_grid[grid_word(c.index, WORD_WEIGHT)]));
-    }
+    let origin = grid_origin(coarse_grid(), raster.eye, raster.layer_base_m);
+    let sum = coarse_sum(x, origin, WORD_LIGHT);
+    let weight = coarse_sum(x, origin, WORD_WEIGHT);
     return select(own, sum / weight, weight > GRID_MIN_WEIGHT * GRID_FIXED);
 }
 
