@@ -125,57 +125,64 @@ struct Bounds {
 /// 0.175, 0.022, 0.955, 0.978, 1.025, 0.879; sunset 0.661, 0.352, 0.150, 1.080, 0.895, 0.890,
 /// 1.013; overcast 0.088, 0.182, 0.034, 0.866, 0.897, 1.053, 0.922; flythrough 0.073, 0.179,
 /// 0.018, 0.867, 0.919, 0.994, 0.926; above 0.089, 0.181, 0.033, 0.919, 0.911, 1.020, 0.963).
+/// Then the ground's light under a particle taken from the ground it sees below it instead of
+/// its own shadow, and a shaded point's diffused sunlight dimmed toward an eye upstream of its
+/// flow (docs/lighting.md, "The ground a particle sees, and the light a shaded side sends
+/// toward the eye"; before: default 0.125, 0.172, 0.022, 0.982, 1.005, 1.012, 0.879; sunset
+/// 0.661, 0.352, 0.150, 1.080, 0.895, 0.890, 1.013; overcast 0.085, 0.177, 0.030, 0.881, 0.907,
+/// 1.047, 0.922; flythrough 0.073, 0.175, 0.017, 0.876, 0.926, 0.992, 0.926; above 0.088,
+/// 0.169, 0.028, 0.951, 0.950, 1.006, 0.964).
 /// The history of the renderer's figures is in docs/lighting.md.
 /// The errors' bounds are the measured values plus about 10 % for other drivers; the ratios'
 /// ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.125 | 0.172 | 0.022 | 0.982 | 1.005 | 1.012 | 0.879 |
-/// | sunset | 0.661 | 0.352 | 0.150 | 1.080 | 0.895 | 0.890 | 1.013 |
-/// | overcast | 0.085 | 0.177 | 0.030 | 0.881 | 0.907 | 1.047 | 0.922 |
-/// | flythrough | 0.073 | 0.175 | 0.017 | 0.876 | 0.926 | 0.992 | 0.926 |
-/// | above | 0.088 | 0.169 | 0.028 | 0.951 | 0.950 | 1.006 | 0.964 |
+/// | default | 0.137 | 0.159 | 0.0177 | 1.031 | 1.089 | 0.995 | 0.879 |
+/// | sunset | 0.644 | 0.364 | 0.153 | 1.055 | 0.852 | 0.922 | 1.013 |
+/// | overcast | 0.081 | 0.167 | 0.0239 | 0.900 | 0.921 | 1.044 | 0.922 |
+/// | flythrough | 0.073 | 0.165 | 0.0131 | 0.899 | 0.938 | 0.991 | 0.927 |
+/// | above | 0.069 | 0.156 | 0.0171 | 0.937 | 0.911 | 1.012 | 0.965 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.138, 0.189, 0.024],
-        mean: [0.90, 1.06],
-        median: [0.92, 1.09],
-        blue_red: [0.93, 1.09],
-        ground: Some([0.81, 0.95]),
+        max_error: [0.151, 0.176, 0.0195],
+        mean: [0.94, 1.12],
+        median: [1.00, 1.18],
+        blue_red: [0.91, 1.08],
+        ground: Some([0.80, 0.95]),
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.727, 0.387, 0.165],
-        mean: [0.99, 1.17],
-        median: [0.82, 0.97],
-        blue_red: [0.82, 0.96],
-        ground: Some([0.93, 1.09]),
+        max_error: [0.709, 0.401, 0.169],
+        mean: [0.97, 1.14],
+        median: [0.78, 0.93],
+        blue_red: [0.84, 1.00],
+        ground: Some([0.93, 1.10]),
     },
     Bounds {
         preset: "overcast",
-        max_error: [0.094, 0.195, 0.033],
-        mean: [0.81, 0.95],
-        median: [0.83, 0.98],
+        max_error: [0.089, 0.184, 0.0263],
+        mean: [0.82, 0.98],
+        median: [0.84, 1.00],
         blue_red: [0.96, 1.13],
-        ground: Some([0.85, 1.00]),
+        ground: Some([0.84, 1.00]),
     },
     Bounds {
         preset: "flythrough",
-        max_error: [0.080, 0.193, 0.018],
-        mean: [0.81, 0.95],
-        median: [0.85, 1.00],
-        blue_red: [0.91, 1.07],
-        ground: Some([0.85, 1.00]),
+        max_error: [0.081, 0.182, 0.0144],
+        mean: [0.82, 0.98],
+        median: [0.86, 1.02],
+        blue_red: [0.91, 1.08],
+        ground: Some([0.85, 1.01]),
     },
     Bounds {
         preset: "above",
-        max_error: [0.097, 0.186, 0.031],
-        mean: [0.87, 1.03],
-        median: [0.87, 1.03],
-        blue_red: [0.93, 1.09],
-        ground: Some([0.89, 1.04]),
+        max_error: [0.076, 0.172, 0.0188],
+        mean: [0.86, 1.02],
+        median: [0.83, 0.99],
+        blue_red: [0.93, 1.10],
+        ground: Some([0.88, 1.05]),
     },
 ];
 

@@ -17,46 +17,9 @@
 #import functions
 #import particle_light
 #import compose_inputs
+#import ground_light
 
 @group(1) @binding(0) var ground_out: texture_storage_2d<rgba16float, write>;
-
-// What reaches the ground at world point p from the clouds' undersides, averaged over the
-// column above p and six columns where rays 45 degrees from the zenith cross the middle of the
-// layer (the cosine-weighted hemisphere in seven directions: 1/3 overhead, 1/9 each around):
-// x, the fraction of the clear sky's irradiance the clouds let through (the diffuse
-// transmittance of each column, field::transport, the column along the sun turned vertical),
-// so a gap next to a cloud lets its sky through; y, the sunlight the clouds' bases send down
-// diffusely, per unit sun illuminance (each column's diffuse transmittance less its direct
-// beam, at the share far_diffuse_share of a low sun); z, the light the clouds' bases reflect
-// back down of what the ground sends up (each column's diffuse reflectance, one less its
-// diffuse transmittance). A cloud's diffused
-// sunlight leaves its base under the cloud, not along the sun's ray into its shadow: under an
-// isolated cloud high above, the shadow on the ground lies a slant away from the cloud, and the
-// sky overhead is clear.
-fn light_from_clouds(p: vec3<f32>, cos_sun: f32, bounds: LightBounds) -> vec3<f32> {
-    if light.map_size == 0u {
-        return vec3<f32>(1.0, 0.0, 0.0);
-    }
-    let h = max(0.5 * (shafts.cloud_base_m + shafts.cloud_top_m) - p.y, 0.0);
-    let direct_sun = max(cos_sun, 0.0);
-    var sky = 0.0;
-    var sun_diffuse = 0.0;
-    var reflected = 0.0;
-    for (var i = 0; i < 7; i++) {
-        let angle = f32(i) * (2.0 * PI / 6.0);
-        let offset = select(vec3<f32>(cos(angle) * h, 0.0, sin(angle) * h), vec3<f32>(0.0), i == 6);
-        let q = p + offset + vec3<f32>(0.0, h, 0.0);
-        let weight = select(2.0 / 18.0, 1.0 / 3.0, i == 6);
-        // At the interpolated depth: the depth of the interpolated transmittance follows the
-        // thinnest texel, and under thick cloud jumps from texel to texel.
-        let tau = cloud_column(light, bounds, shadow_map, q).y;
-        let through = ground_irradiance(tau, light.mean_cosine, cos_sun);
-        sky += weight * through.y;
-        sun_diffuse += weight * max(through.x - exp(-tau) * direct_sun, 0.0);
-        reflected += weight * (1.0 - through.y);
-    }
-    return vec3<f32>(sky, sun_diffuse * far_diffuse_share(cos_sun), reflected);
-}
 
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -77,7 +40,8 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let world = world_from_planet_km(pg);
     let bounds = decode_bounds(light_bounds);
     let column = cloud_column(light, bounds, shadow_map, world);
-    let from_clouds = light_from_clouds(world, cos_sun, bounds);
+    let middle_m = 0.5 * (shafts.cloud_base_m + shafts.cloud_top_m);
+    let from_clouds = light_from_clouds(light, bounds, shadow_map, world, cos_sun, middle_m);
     let sun_ground = column.x * max(cos_sun, 0.0) + from_clouds.y;
     // The light that bounces between the ground and the cloud bases adds to it.
     let bounce = ground_bounce(atmosphere.ground_albedo.xyz, from_clouds.z);

@@ -23,6 +23,7 @@ pub const MODULE_FILES: &[(&str, &str)] = &[
     ("light_common", "light/light_common.wgsl"),
     ("cloud_shadow", "light/cloud_shadow.wgsl"),
     ("particle_light", "light/particle_light.wgsl"),
+    ("ground_light", "light/ground_light.wgsl"),
     ("raster_common", "raster/raster_common.wgsl"),
     ("tile_bindings", "raster/tile_bindings.wgsl"),
     ("raster_blend", "raster/raster_blend.wgsl"),

@@ -501,6 +501,7 @@ impl Rasterizer {
         resources.push((26, wgpu::BindingResource::TextureView(&shared_view)));
         resources.push((27, wgpu::BindingResource::Sampler(&shared_sampler)));
         resources.push((28, wgpu::BindingResource::TextureView(&near_view)));
+        resources.push((29, wgpu::BindingResource::TextureView(light.shadow_inputs().map)));
         let bin_group = self.bin_pass.bind_group0(device, &resources);
         let shading_group = self.shading_pass.bind_group(device, 1, &resources);
         // Group 1 of the tile passes (group 0 is the atmosphere's).

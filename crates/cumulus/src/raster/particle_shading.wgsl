@@ -12,6 +12,7 @@
 #import particle_light
 #import raster_luts
 #import shared_light
+#import ground_light
 
 @group(1) @binding(0) var<uniform> raster: RasterUniform;
 @group(1) @binding(1) var<storage, read> particles: array<Particle>;
@@ -29,6 +30,10 @@
 // The scattering LUTs (the tile pass's, read here once per particle).
 @group(1) @binding(13) var scattering_lut: texture_3d<f32>;
 @group(1) @binding(14) var scattering_sampler: sampler;
+// The light view and its optical-depth map (light/): the ground a particle sees under it.
+@group(1) @binding(15) var<uniform> light: LightUniform;
+@group(1) @binding(16) var<storage, read> light_bounds: array<u32, 8>;
+@group(1) @binding(29) var shadow_map: texture_2d<f32>;
 
 // The pass's three dispatches, in order (Rasterizer::record): the particles' weights and beams
 // splatted into both grid levels; their diffused sunlight, which reads the weights for the
@@ -247,12 +252,12 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let opacity_h = max(1.0 - exp(-density * luts.mean_fill * 2.0 / length(scaled)), 1e-6);
     let sun = sun_illuminance_at(km);
     let sky = sky_ambient_at(km);
-    // The ground under the particle, lit through the whole column, reflects light up.
-    let ground_e = ground_irradiance(above + own + near.y, g, sun_sine);
+    // The ground the particle sees under it reflects light up.
+    let ground_point = world_from_planet_km(normalize(km) * atmosphere.bottom_radius);
+    let ground_e = ground_seen_from_above(light, decode_bounds(light_bounds), shadow_map, ground_point, max(p.center.y - ground_point.y, 0.0), sun_sine);
     // With the light that bounces between the ground and the cloud bases, as the ground pass
-    // has it (transport::ground_bounce, the column's diffuse reflectance 1 - its diffuse
-    // transmittance of the sky's light).
-    let bounce = ground_bounce(atmosphere.ground_albedo.xyz, 1.0 - ground_e.y);
+    // has it (transport::ground_bounce).
+    let bounce = ground_bounce(atmosphere.ground_albedo.xyz, ground_e.z);
     let ground_exitance = atmosphere.ground_albedo.xyz * (sun * ground_e.x + sky * ground_e.y) * bounce;
     // The sky's and the ground's diffuse light; the sun's diffused light is kept apart, per unit
     // of the sun's illuminance, since the tile pass takes it from the grid where it can.

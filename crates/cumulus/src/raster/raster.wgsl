@@ -76,6 +76,10 @@ const LATERAL_ESCAPE: f32 = 0.8;
 const LATERAL_GAIN: f32 = 1.0;
 // Shade below which a point is taken as sunlit and nothing escapes from it.
 const MIN_SHADE: f32 = 0.02;
+// The emergent radiance of a diffusion field toward cosine mu from its flux, 1 + 3/2 mu
+// (Eddington), and the least of it taken (toward_eye).
+const EMERGENT_SLOPE: f32 = 1.5;
+const MIN_EMERGENT: f32 = 0.2;
 
 // The sun's light at world point x, shared between neighbours (shared_light.wgsl): (the
 // diffused sunlight per unit of the sun's illuminance, the beam's transmittance). The diffused
@@ -87,8 +91,10 @@ const MIN_SHADE: f32 = 0.02;
 // grid's, where it reaches, across the whole of a particle wider than its cells (`rim.y`): no
 // beam taken per pixel came closer to the path tracer than the particles' columns
 // (docs/lighting.md, "Read where each pixel sees the particle"), and the grids' beams are means
-// of those columns, in which a particle that keeps its own beam is no disc of its own.
-fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f, plane: SunPlane) -> vec2f {
+// of those columns, in which a particle that keeps its own beam is no disc of its own. The
+// diffused light is what leaves x toward the eye (toward_eye: `flux_cosine` is the cosine from
+// the direction to the eye to the diffused light's flow).
+fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f, plane: SunPlane, flux_cosine: f32) -> vec2f {
     let coarse = level_sums(shared_volume, coarse_grid(), x);
     let coarse_light = coarse.xz / max(coarse.y, 1e-30);
     let coarse_held = clamp(coarse.y / GRID_MIN_WEIGHT, 0.0, 1.0) * coarse.w;
@@ -99,7 +105,25 @@ fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f, plane: SunPlane) -> vec2f {
     let diffused = mix(own.x, coarse_light.x, coarse_held);
     let lateral = lateral_exchange(x, coarse.y, coarse_light.y, plane);
     let gain = LATERAL_GAIN * clamp(coarse_light.y, 0.0, 1.0) * max(lateral.y - diffused, 0.0);
-    return vec2f((diffused + coarse_held * gain) * (1.0 - coarse_held * lateral.x), beam);
+    let escaped = (diffused + coarse_held * gain) * (1.0 - coarse_held * lateral.x);
+    return vec2f(escaped * toward_eye(flux_cosine, 1.0 - clamp(beam, 0.0, 1.0)), beam);
+}
+
+// The share of a point's diffused sunlight that leaves it toward the eye, at cosine
+// `flux_cosine` from the light's flow, where the sun's beam leaves `shade` of it in shadow.
+//
+// The slab along the sun's ray gives the mean radiance J, the same in every direction. In a
+// diffusion field the radiance toward cosine mu from the flux is J (1 + 3/2 mu) (Eddington),
+// and in a shaded part of a cloud the diffused sunlight flows away from the sun and down, out
+// of its far side and its base (`against_flow` in main): an eye
+// upstream of that flow, on the sun's side and above, sees less of it. The shaded flank of a
+// cloud seen from above was 1.5-1.75 times the path tracer in the clouds' own light (the
+// ground's light taken out of both: ground albedo 0), the far bases seen from the ground 1.1-1.8
+// (docs/lighting.md, "The light a shaded side sends toward the eye"). Only the dimming half is
+// taken: the brightening half (an eye downstream, below a base) measured worse, since the
+// slab's J at a shaded point already holds the light the LUT-calibrated model gives it there.
+fn toward_eye(flux_cosine: f32, shade: f32) -> f32 {
+    return max(1.0 + EMERGENT_SLOPE * min(flux_cosine, 0.0) * shade, MIN_EMERGENT);
 }
 
 // The plane across the sun's ray in the coarse grid's texture coordinates: the grid's corner and
@@ -205,6 +229,10 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
     let scene_depth = min(ground_distance_m(frame.camera_position.xyz, dir, 1e9), caller_ray_distance_m(caller, caller_depth, raster.size, pixel, dir, raster.forward));
     let toward_sun = frame.sun_direction.xyz;
     let plane = sun_plane(toward_sun);
+    // Where the sun's diffused light comes from at shaded points (it flows away from the sun and
+    // down, toward_eye), and the cosine from the direction to the eye (-dir) to its flow.
+    let against_flow = normalize(toward_sun + vec3f(0.0, 1.0, 0.0));
+    let flux_cosine = dot(dir, against_flow);
     // The scattering angle depends on the pixel alone.
     let phase_value = phase(dot(dir, toward_sun), luts.phase);
     var px = empty_pixel();
@@ -311,7 +339,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
                 let seen = t0 + 0.5 * min(t1 - t0, 1.0 / max(density * luts.mean_fill, 1e-9));
                 let at = raster.eye + dir * seen;
                 let own = vec2f(own_sunlight_at(chunk[k].light, q.center, toward_sun, at), own_beam(chunk[k].light));
-                let shared_here = shared_sunlight(at, own, rim, plane);
+                let shared_here = shared_sunlight(at, own, rim, plane, flux_cosine);
                 let sun = sun_at_particle(chunk[k].light);
                 let lit = sun * shared_here.y * (phase_value * scattered.x + scattered.y);
                 let diffused_sun = sun * shared_here.x;
