@@ -115,13 +115,14 @@ fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f, plane: SunPlane, flux_cosin
 // The slab along the sun's ray gives the mean radiance J, the same in every direction. In a
 // diffusion field the radiance toward cosine mu from the flux is J (1 + 3/2 mu) (Eddington),
 // and in a shaded part of a cloud the diffused sunlight flows away from the sun and down, out
-// of its far side and its base (`against_flow` in main): an eye
-// upstream of that flow, on the sun's side and above, sees less of it. The shaded flank of a
-// cloud seen from above was 1.5-1.75 times the path tracer in the clouds' own light (the
-// ground's light taken out of both: ground albedo 0), the far bases seen from the ground 1.1-1.8
-// (docs/lighting.md, "The light a shaded side sends toward the eye"). Only the dimming half is
-// taken: the brightening half (an eye downstream, below a base) measured worse, since the
-// slab's J at a shaded point already holds the light the LUT-calibrated model gives it there.
+// of its far side and its base (`against_flow` in main): an eye upstream of that flow, on the
+// sun's side and above, sees less of it. Without the ground's light (ground albedo 0 here and
+// in the path tracer) the shaded flank of a cloud seen from above was about twice the path
+// tracer, the far bases seen from the ground with the sun behind the eye 1.1-1.85 times
+// (docs/lighting.md, "The ground a particle sees, and the light a shaded side sends toward the
+// eye"). Only the dimming half is taken: the brightening half (an eye downstream, looking
+// toward the sun or up at a base) measured worse, the sunset and the views inside the layer
+// too bright.
 fn toward_eye(flux_cosine: f32, shade: f32) -> f32 {
     return max(1.0 + EMERGENT_SLOPE * min(flux_cosine, 0.0) * shade, MIN_EMERGENT);
 }
