@@ -231,8 +231,10 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
     let toward_sun = frame.sun_direction.xyz;
     let plane = sun_plane(toward_sun);
     // Where the sun's diffused light comes from at shaded points (it flows away from the sun and
-    // down, toward_eye), and the cosine from the direction to the eye (-dir) to its flow.
-    let against_flow = normalize(toward_sun + vec3f(0.0, 1.0, 0.0));
+    // down, toward_eye), and the cosine from the direction to the eye (-dir) to its flow; none
+    // for a sun straight below (which scenes do not allow, the library's callers might).
+    let axis = toward_sun + vec3f(0.0, 1.0, 0.0);
+    let against_flow = axis * inverseSqrt(max(dot(axis, axis), 1e-12));
     let flux_cosine = dot(dir, against_flow);
     // The scattering angle depends on the pixel alone.
     let phase_value = phase(dot(dir, toward_sun), luts.phase);
