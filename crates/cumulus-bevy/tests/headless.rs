@@ -86,10 +86,12 @@ fn a_bevy_camera_draws_cumulus_clouds_behind_and_in_front_of_its_meshes() {
     // (1.5 km) and lower in the view than any cloud nearer than it, so its colour shows.
     let (tx, ty) = pixel_of(&scene, [-3000.0, 1000.0, -9000.0]).expect("the tower is ahead");
     let i = 4 * (ty * SIZE[0] as usize + tx);
-    let (tower, sky) = (&meshes[i..i + 3], &plain[i..i + 3]);
-    println!("tower pixel ({tx}, {ty}): {tower:?} with the mesh, {sky:?} without");
+    let (tower, behind) = (&meshes[i..i + 3], &plain[i..i + 3]);
+    println!("tower pixel ({tx}, {ty}): {tower:?} with the mesh, {behind:?} without");
     assert!(tower[0] > tower[2] + 20, "the tower's red does not show at ({tx}, {ty}): {tower:?}");
-    assert!(sky[2] > sky[0], "the sky behind the tower is not blue: {sky:?}");
+    // Behind it lie the far clouds at the horizon and the sky: grey to blue, never red, so the
+    // red is the tower's.
+    assert!(behind[0] <= behind[2] + 5, "what lies behind the tower is red: {behind:?}");
 
     // Its top, 3.5 km up in the cloud layer, is behind the clouds between it and the camera:
     // the tower changes the image there much less than below the cloud base.
