@@ -219,8 +219,9 @@ enum Command {
         /// Image size of every frame.
         #[arg(long, value_name = "WxH", value_parser = parse_size, default_value = "96x54")]
         size: [u32; 2],
-        /// Samples per pixel of the references.
-        #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+        /// Samples per pixel of the references (at 64 their noise is about a fifth of the default
+        /// view's block relMSE; the report gives it per preset).
+        #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
         spp: u32,
         /// Seed of the references.
         #[arg(long, default_value_t = 1)]

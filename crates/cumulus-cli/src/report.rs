@@ -1,8 +1,8 @@
 //! `cumulus report --out DIR`: the quality-and-speed report. For each preset at a small size:
 //! the path-traced reference, the renderer's `volume`, `alpha` and `raymarch` (at several step
 //! counts) frames, their error against the reference over the clouds (per pixel and over 4x4
-//! block averages), the lighting of their clouds and ground against the reference's, their GPU
-//! times, and a contact sheet of the images and FLIP heat maps; written as `DIR/report.md`,
+//! block averages), the lighting of their clouds and ground against the reference's, the
+//! reference's own noise in the block errors, their GPU times, and a contact sheet of the images and FLIP heat maps; written as `DIR/report.md`,
 //! `DIR/report.json` and `DIR/contact_sheet.png`.
 
 use crate::compare::{DEFAULT_BLOCK, LightingReport, Mask, comparison};
@@ -11,7 +11,7 @@ use anyhow::Context;
 use cumulus::gpu::{GpuContext, Timer};
 use cumulus_core::Scene;
 use cumulus_core::scene::BlendMode;
-use cumulus_reference::metrics::{BlockMetrics, Metrics, heatmap};
+use cumulus_reference::metrics::{self, BlockMetrics, Metrics, heatmap};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -47,6 +47,10 @@ struct PresetReport {
     preset: String,
     reference_spp: u32,
     reference_seconds: f64,
+    /// The reference's own noise in a test's block relMSE against it (the rest is the test's
+    /// bias): `metrics::reference_block_noise` of its two halves; `None` for one sample per
+    /// pixel, which has no halves.
+    reference_block_noise: Option<f64>,
     particles: usize,
     modes: Vec<ModeRow>,
     /// Frame time of the ray march interpolated to the volume mode's block relMSE (per-pixel
@@ -108,17 +112,23 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         let scene = Scene::load(&path, opts.overrides)
             .with_context(|| format!("preset {preset}: cannot load {}", path.display()))?;
         eprintln!("{preset}: reference, {} spp at {}x{}", opts.spp, opts.size[0], opts.size[1]);
+        // Traced in two passes of half the samples each: the first pass's image and the second's
+        // are independent estimates (reference_noise).
         let sampling = crate::reference::Sampling {
             spp: opts.spp,
             seed: opts.seed,
-            pass_spp: None,
+            pass_spp: Some(opts.spp.div_ceil(2)),
             quiet: false,
             // The air below the clouds' top in their shadows: what the renderer's light shafts
             // model (the clear air has no shadows; the traced air converges far slower).
             air: cumulus_reference::tracer::AirLight::Shadowed,
             forward_peak: crate::reference::ForwardPeak::Truncated,
         };
-        let (reference, seconds, particles) = crate::reference::render(&scene, opts.size, &sampling, &mut |_| Ok(()))?;
+        let mut first_half = None;
+        let (reference, seconds, particles) = crate::reference::render(&scene, opts.size, &sampling, &mut |image| {
+            first_half.get_or_insert_with(|| image.radiance.clone());
+            Ok(())
+        })?;
         let dir = opts.out.join(preset);
         std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
         crate::output::write_reference_exr(&dir.join("reference.exr"), &reference)?;
@@ -128,6 +138,8 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             alpha: Some(reference.cloud_opacity),
             ground: Some(reference.ground_fraction),
         };
+        let reference_block_noise =
+            first_half.filter(|_| opts.spp >= 2).map(|half| reference_noise(&reference, &half, opts.spp));
         let mut images = vec![cumulus_core::display::display_pixels(&reference.rgb, opts.size[0], &scene.render)];
         let mut heats = vec![vec![[0, 0, 0, 255]; (opts.size[0] * opts.size[1]) as usize]];
         let mut modes = Vec::new();
@@ -173,6 +185,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             preset: preset.clone(),
             reference_spp: opts.spp,
             reference_seconds: seconds,
+            reference_block_noise,
             particles,
             modes,
             speedup_at_matched_error: speedup,
@@ -184,6 +197,23 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
     crate::output::write_bytes(&opts.out.join("report.md"), markdown(&report, opts).as_bytes())?;
     eprintln!("wrote {}", opts.out.join("report.md").display());
     Ok(())
+}
+
+/// The reference's noise in the errors against it, from the image of its first half of samples,
+/// `first`, and that of the rest, recovered from the whole (`second = (n whole - n1 first) / n2`).
+fn reference_noise(whole: &ExrImage, first: &[[f32; 3]], spp: u32) -> f64 {
+    let n1 = spp.div_ceil(2);
+    let n2 = spp - n1;
+    let (n, m1, m2) = (f64::from(spp), f64::from(n1), f64::from(n2));
+    let second: Vec<[f32; 3]> = whole
+        .rgb
+        .iter()
+        .zip(first)
+        .map(|(w, f)| std::array::from_fn(|c| ((n * f64::from(w[c]) - m1 * f64::from(f[c])) / m2) as f32))
+        .collect();
+    let mask =
+        whole.alpha.as_ref().map(|a| a.iter().map(|&v| v > crate::compare::CLOUD_MASK_OPACITY).collect::<Vec<_>>());
+    metrics::reference_block_noise(first, &second, &whole.rgb, whole.size, mask.as_deref(), DEFAULT_BLOCK, [n1, n2])
 }
 
 /// Tiles of `size`, 2 px apart, row by row.
@@ -259,14 +289,23 @@ fn markdown(r: &Report, opts: &Options) -> String {
             );
         }
     }
-    let _ =
-        writeln!(md, "\n| preset | particles | reference s | ray march / volume frame time at volume's block relMSE |");
-    let _ = writeln!(md, "|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "\nThe reference's noise: the part of a test's block relMSE that the reference's own Monte-Carlo noise adds to \
+         the test's bias, from its two halves of independent samples against each other (a quarter of their block \
+         relMSE).\n"
+    );
+    let _ = writeln!(
+        md,
+        "| preset | particles | reference s | reference noise in block relMSE | ray march / volume frame time at volume's block relMSE |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|");
     for p in &r.presets {
         let speed = p
             .speedup_at_matched_error
             .map_or_else(|| "not reached by the step counts tested".to_string(), |s| format!("{s:.1}x"));
-        let _ = writeln!(md, "| {} | {} | {:.0} | {} |", p.preset, p.particles, p.reference_seconds, speed);
+        let noise = p.reference_block_noise.map_or_else(|| "-".to_string(), |n| format!("{n:.4}"));
+        let _ = writeln!(md, "| {} | {} | {:.0} | {noise} | {speed} |", p.preset, p.particles, p.reference_seconds);
     }
     let _ = writeln!(
         md,

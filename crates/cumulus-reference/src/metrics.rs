@@ -134,6 +134,41 @@ pub fn compare_blocks(
     BlockMetrics { block: block.max(1), relmse: m.relmse, mape: m.mape, flip_mean: m.flip_mean, blocks: m.pixels }
 }
 
+/// The noise of `whole`, a reference made of two independent halves of its samples, `first` and
+/// `second` (each the mean of its own n1 and n2 samples), in the relMSE of `block` x `block`
+/// block averages of a test against it: the part of the test's expected block relMSE that is
+/// not its bias. The halves' difference holds the variance of both; the whole holds n1 n2 /
+/// (n1 + n2)² of it (a quarter for equal halves); so the noise is the mean of that share of
+/// (first − second)² over `whole`² + ε, as [`compare`] normalises a test's error. Over the blocks
+/// most of whose pixels `mask` keeps. (Per pixel no such split holds: there the reference's
+/// noise in the denominator makes the relMSE of a test against it grow more than this.)
+#[must_use]
+pub fn reference_block_noise(
+    first: &[[f32; 3]],
+    second: &[[f32; 3]],
+    whole: &[[f32; 3]],
+    size: [u32; 2],
+    mask: Option<&[bool]>,
+    block: u32,
+    samples: [u32; 2],
+) -> f64 {
+    let [n1, n2] = samples.map(f64::from);
+    let share = n1 * n2 / ((n1 + n2) * (n1 + n2)).max(1.0);
+    let (a, _) = block_average(first, size, block);
+    let (b, _) = block_average(second, size, block);
+    let (w, _) = block_average(whole, size, block);
+    let kept = mask.map(|m| block_mask(m, size, block));
+    let (mut sum, mut n) = (0.0f64, 0usize);
+    for k in (0..w.len()).filter(|&k| kept.as_ref().is_none_or(|m| m[k])) {
+        for c in 0..3 {
+            let (d, r) = (f64::from(a[k][c]) - f64::from(b[k][c]), f64::from(w[k][c]));
+            sum += share * d * d / (r * r + RELATIVE_EPSILON);
+        }
+        n += 1;
+    }
+    sum / (3.0 * n.max(1) as f64)
+}
+
 /// How bright and how blue a set of pixels is.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Lighting {
@@ -327,6 +362,29 @@ mod tests {
         assert_eq!((block.block, block.blocks), (2, 256));
         let block = compare_blocks(&biased, &r, size, None, 2);
         assert!((block.mape - 0.2).abs() < 1e-3, "{block:?}");
+    }
+
+    #[test]
+    fn reference_noise_is_what_the_noise_adds_to_a_tests_error() {
+        // A flat truth of 100 and two halves with independent noise of ±10 per pixel: a test
+        // equal to the truth has no bias, and its block error against their whole is the
+        // whole's noise alone.
+        let size = [64, 64];
+        let n = 4096;
+        let mut rng = crate::rng::Pcg32::for_batch(3, 0);
+        let mut half =
+            || (0..n).map(|_| [if rng.next_f64() < 0.5 { 90.0 } else { 110.0 }; 3]).collect::<Vec<[f32; 3]>>();
+        let (first, second) = (half(), half());
+        let whole: Vec<[f32; 3]> =
+            first.iter().zip(&second).map(|(a, b)| std::array::from_fn(|c| 0.5 * (a[c] + b[c]))).collect();
+        let truth = vec![[100.0f32; 3]; n];
+        let noise = reference_block_noise(&first, &second, &whole, size, None, 2, [8, 8]);
+        let actual = compare_blocks(&truth, &whole, size, None, 2).relmse;
+        // 1/2 of a half's 1 % in the whole, 1/4 of that in 2x2 blocks.
+        assert!((actual - 0.00125).abs() < 0.0002, "{actual}");
+        assert!((noise / actual - 1.0).abs() < 0.15, "{noise} {actual}");
+        // No noise where the halves agree.
+        assert_eq!(reference_block_noise(&truth, &truth, &truth, size, None, 2, [8, 8]), 0.0);
     }
 
     #[test]
