@@ -132,55 +132,59 @@ struct Bounds {
 /// 0.661, 0.352, 0.150, 1.080, 0.895, 0.890, 1.013; overcast 0.085, 0.177, 0.030, 0.881, 0.907,
 /// 1.047, 0.922; flythrough 0.073, 0.175, 0.017, 0.876, 0.926, 0.992, 0.926; above 0.088,
 /// 0.169, 0.028, 0.951, 0.950, 1.006, 0.964).
+/// Then the light shafts' froxel columns one per pixel at this size, as many across as at
+/// 1920x1080, instead of eight pixels wide (docs/lighting.md, "Shaft columns of small images";
+/// before: default 0.137, 0.159, 0.0177, 1.031, 1.089, 0.995, 0.879; sunset 0.644, 0.364, 0.153,
+/// 1.055, 0.852, 0.922, 1.013; the others within 0.001 but above's block relMSE 0.0171 -> 0.0175).
 /// The history of the renderer's figures is in docs/lighting.md.
 /// The errors' bounds are the measured values plus about 10 % for other drivers; the ratios'
 /// ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.137 | 0.159 | 0.0177 | 1.031 | 1.089 | 0.995 | 0.879 |
-/// | sunset | 0.644 | 0.364 | 0.153 | 1.055 | 0.852 | 0.922 | 1.013 |
-/// | overcast | 0.081 | 0.167 | 0.0239 | 0.900 | 0.921 | 1.044 | 0.922 |
-/// | flythrough | 0.073 | 0.165 | 0.0131 | 0.899 | 0.938 | 0.991 | 0.927 |
-/// | above | 0.069 | 0.156 | 0.0171 | 0.937 | 0.911 | 1.012 | 0.965 |
+/// | default | 0.136 | 0.157 | 0.0160 | 1.025 | 1.077 | 0.988 | 0.879 |
+/// | sunset | 0.551 | 0.326 | 0.103 | 1.032 | 0.850 | 0.928 | 1.008 |
+/// | overcast | 0.081 | 0.166 | 0.0239 | 0.899 | 0.920 | 1.040 | 0.922 |
+/// | flythrough | 0.073 | 0.164 | 0.0130 | 0.899 | 0.939 | 0.991 | 0.924 |
+/// | above | 0.069 | 0.156 | 0.0175 | 0.943 | 0.920 | 1.015 | 0.965 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.151, 0.176, 0.0195],
-        mean: [0.94, 1.12],
-        median: [1.00, 1.18],
-        blue_red: [0.91, 1.08],
+        max_error: [0.15, 0.173, 0.0177],
+        mean: [0.94, 1.11],
+        median: [0.99, 1.17],
+        blue_red: [0.90, 1.07],
         ground: Some([0.80, 0.95]),
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.709, 0.401, 0.169],
-        mean: [0.97, 1.14],
-        median: [0.78, 0.93],
-        blue_red: [0.84, 1.00],
-        ground: Some([0.93, 1.10]),
+        max_error: [0.607, 0.359, 0.114],
+        mean: [0.94, 1.12],
+        median: [0.78, 0.92],
+        blue_red: [0.85, 1.01],
+        ground: Some([0.92, 1.09]),
     },
     Bounds {
         preset: "overcast",
-        max_error: [0.089, 0.184, 0.0263],
+        max_error: [0.0888, 0.183, 0.0263],
         mean: [0.82, 0.98],
         median: [0.84, 1.00],
-        blue_red: [0.96, 1.13],
+        blue_red: [0.95, 1.13],
         ground: Some([0.84, 1.00]),
     },
     Bounds {
         preset: "flythrough",
-        max_error: [0.081, 0.182, 0.0144],
+        max_error: [0.0799, 0.181, 0.0143],
         mean: [0.82, 0.98],
         median: [0.86, 1.02],
         blue_red: [0.91, 1.08],
-        ground: Some([0.85, 1.01]),
+        ground: Some([0.85, 1.00]),
     },
     Bounds {
         preset: "above",
-        max_error: [0.076, 0.172, 0.0188],
+        max_error: [0.0764, 0.172, 0.0193],
         mean: [0.86, 1.02],
-        median: [0.83, 0.99],
+        median: [0.84, 1.00],
         blue_red: [0.93, 1.10],
         ground: Some([0.88, 1.05]),
     },

@@ -11,7 +11,7 @@
 // the sum, as it did when it took the whole removal out at once.
 //
 // The sky-view LUT's in-scatter is smooth across the screen but for the horizon, the shaft
-// volume has a column per 8 to 16 pixels, and the ground's own light is at half these rows;
+// volume has a column per up to 16 pixels, and the ground's own light is at half these rows;
 // what changes fast is the distance to the ground next to the horizon, down the screen, hence
 // all the rows. On a software GPU the sky-view and shaft lookups per pixel were a third of the
 // compose pass; here, two layers for an eighth of the pixels, they cost a quarter of that.

@@ -1,5 +1,5 @@
 // Light-shaft volume: per froxel of a grid over the view frustum (about 120 columns across the
-// image, 8 to 16 pixels each; SHAFT_SLICES slices spaced quadratically to SHAFT_MAX_KM), the
+// image, at most 16 pixels each; SHAFT_SLICES slices spaced quadratically to SHAFT_MAX_KM), the
 // single-scattered sunlight that the clouds' shadows take out of the air between the camera and
 // the froxel, per unit sun illuminance. The compose pass subtracts it, at each pixel's depth,
 // from the in-scatter the sky-view and aerial-perspective LUTs give (which assume no clouds).

@@ -23,9 +23,12 @@ pub const GROUND_SCALE: [u32; 2] = [8, 2];
 /// degrees of a 90-degree view); the distance to the ground next to the horizon changes fast
 /// down it.
 pub const BACKGROUND_COLUMNS: u32 = 240;
-/// The light-shaft volume's froxel columns are about this many across the image, each 8 to 16
+/// The light-shaft volume's froxel columns are about this many across the image, each at most 16
 /// pixels wide: shafts change across the screen at the scale of the gaps between clouds (FLIP
-/// against a march per pixel in docs/lighting.md).
+/// against a march per pixel in docs/lighting.md). Small images keep as many columns as they
+/// have pixels, not fewer: with columns of at least 8 pixels a 96-pixel-wide image had 12, and
+/// at the horizon under a low sun a column 8 rows high spread the air of the gap below the
+/// clouds' far edge over the clouds above it (docs/lighting.md, "Shaft columns of small images").
 pub const SHAFT_COLUMNS: u32 = 120;
 /// Depth slices of the light-shaft volume (`SHAFT_SLICES` in shaft_lookup.wgsl, held to it by a
 /// test).
@@ -54,7 +57,7 @@ pub fn shaft_volume_size(size: [u32; 2]) -> [u32; 3] {
 
 /// Pixels per side of a light-shaft column for an image of `size`.
 pub fn shaft_column_pixels(size: [u32; 2]) -> u32 {
-    (size[0] / SHAFT_COLUMNS).clamp(8, 16)
+    (size[0] / SHAFT_COLUMNS).clamp(1, 16)
 }
 
 /// The WGSL `TONEMAP_*` constant of a tonemapper (tonemap.wgsl), as `TONEMAPPER_VALUE`.
