@@ -136,21 +136,26 @@ struct Bounds {
 /// 1920x1080, instead of eight pixels wide (docs/lighting.md, "Shaft columns of small images";
 /// before: default 0.137, 0.159, 0.0177, 1.031, 1.089, 0.995, 0.879; sunset 0.644, 0.364, 0.153,
 /// 1.055, 0.852, 0.922, 1.013; the others within 0.001 but above's block relMSE 0.0171 -> 0.0175).
+/// Then the shafts through the layer's air up to its top, each point shadowed by the share of
+/// its column above it (docs/lighting.md, "The air inside the layer"; before: default 0.136,
+/// 0.157, 0.0160, 1.025, 1.077, 0.988, 0.879; sunset 0.551, 0.326, 0.103, 1.032, 0.850, 0.928,
+/// 1.008; overcast 0.081, 0.166, 0.0239, 0.899, 0.920, 1.040, 0.922; flythrough 0.073, 0.164,
+/// 0.0130, 0.899, 0.939, 0.991, 0.924; above 0.069, 0.156, 0.0175, 0.943, 0.920, 1.015, 0.965).
 /// The history of the renderer's figures is in docs/lighting.md.
 /// The errors' bounds are the measured values plus about 10 % for other drivers; the ratios'
 /// ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.136 | 0.157 | 0.0160 | 1.025 | 1.077 | 0.988 | 0.879 |
-/// | sunset | 0.551 | 0.326 | 0.103 | 1.032 | 0.850 | 0.928 | 1.008 |
-/// | overcast | 0.081 | 0.166 | 0.0239 | 0.899 | 0.920 | 1.040 | 0.922 |
-/// | flythrough | 0.073 | 0.164 | 0.0130 | 0.899 | 0.939 | 0.991 | 0.924 |
-/// | above | 0.069 | 0.156 | 0.0175 | 0.943 | 0.920 | 1.015 | 0.965 |
+/// | default | 0.133 | 0.156 | 0.0152 | 1.018 | 1.070 | 0.981 | 0.879 |
+/// | sunset | 0.332 | 0.336 | 0.0925 | 0.921 | 0.773 | 1.055 | 1.008 |
+/// | overcast | 0.080 | 0.165 | 0.0244 | 0.895 | 0.919 | 1.036 | 0.922 |
+/// | flythrough | 0.072 | 0.166 | 0.0132 | 0.896 | 0.935 | 0.985 | 0.922 |
+/// | above | 0.069 | 0.156 | 0.0176 | 0.937 | 0.912 | 1.009 | 0.964 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.15, 0.173, 0.0177],
+        max_error: [0.146, 0.172, 0.0167],
         mean: [0.94, 1.11],
         median: [0.99, 1.17],
         blue_red: [0.90, 1.07],
@@ -158,10 +163,10 @@ const BOUNDS: &[Bounds] = &[
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.607, 0.359, 0.114],
-        mean: [0.94, 1.12],
-        median: [0.78, 0.92],
-        blue_red: [0.85, 1.01],
+        max_error: [0.365, 0.370, 0.102],
+        mean: [0.85, 0.99],
+        median: [0.71, 0.83],
+        blue_red: [0.97, 1.14],
         ground: Some([0.92, 1.09]),
     },
     Bounds {

@@ -8,8 +8,19 @@
 // across the screen at the scale of the gaps between clouds, so a froxel column per 8 x 8 to
 // 16 x 16 pixels holds them (FLIP against a per-pixel march in docs/lighting.md): one thread
 // marches a column, 64 steps in all, where a march per pixel took 12 steps for each pixel. Only
-// the part of the ray below the cloud base is marched: the light-space map holds the whole
-// field's transmittance toward the sun there, and that is where shadows are.
+// the part of the ray below the layer's top is marched, where shadows are: below the cloud base
+// the light-space map holds the whole field's transmittance toward the sun; inside the layer a
+// point takes the share of its column that lies above it (sunward_share).
+
+// The share of the optical depth on the light-space map's column through a point at altitude
+// `h` that lies between it and the sun: all of it at the cloud base and below, none at the
+// layer's top, linearly between (the particles fill the layer's height about evenly). Under a
+// low sun a view ray toward it crosses tens of kilometres of the layer's air before it meets a
+// cloud: taken as clear, that air was a third to a half of the horizon's light toward the sunset
+// where the path tracer's shadows leave a twelfth of it.
+fn sunward_share(h_m: f32) -> f32 {
+    return clamp((shafts.cloud_top_m - h_m) / max(shafts.cloud_top_m - shafts.cloud_base_m, 1.0), 0.0, 1.0);
+}
 
 #import functions
 #import compose_inputs
@@ -38,11 +49,11 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let phase_m = mie_phase(cos_theta, atmosphere.mie_g);
     let bounds = decode_bounds(light_bounds);
     let on = shafts.enabled != 0u && light.map_size != 0u;
-    // The view ray's part below the cloud base, up to SHAFT_MAX_KM. Not cut at the ground: a
+    // The view ray's part below the layer's top, up to SHAFT_MAX_KM. Not cut at the ground: a
     // pixel near the horizon, whose own ray meets the ground farther than the froxel column's,
     // reads the column's integral at its own depth, so past the ground the column goes on
     // through the air just above it (the points are lifted onto the ground).
-    let below = ball_interval(camera, dir, atmosphere.bottom_radius + shafts.cloud_base_m / 1000.0);
+    let below = ball_interval(camera, dir, atmosphere.bottom_radius + shafts.cloud_top_m / 1000.0);
     let lo = max(below.x, 0.0);
     let hi = min(below.y, SHAFT_MAX_KM);
     // The slices that part crosses (slice z ends at SHAFT_MAX_KM ((z + 1/2) / SHAFT_SLICES)^2,
@@ -72,7 +83,8 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
                 let p = above_ground(camera + dir * (t0 + (f32(k) + 0.5) * dt));
                 let r = length(p);
                 let m = medium_at(r - atmosphere.bottom_radius);
-                let shadow = 1.0 - cloud_shadow(light, bounds, shadow_map, world_from_planet_km(p));
+                let column = max(cloud_shadow(light, bounds, shadow_map, world_from_planet_km(p)), 1e-30);
+                let shadow = 1.0 - pow(column, sunward_share(1000.0 * (r - atmosphere.bottom_radius)));
                 let sun_t = transmittance_to_top(r, dot(p, sun) / r) * planet_shadow(p, sun);
                 let single = (m.rayleigh_scattering * phase_r + m.mie_scattering * phase_m) * sun_t;
                 removed += transmittance * single * shadow * segment_weight(m.extinction, dt);
