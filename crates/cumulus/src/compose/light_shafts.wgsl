@@ -16,8 +16,8 @@
 // `h` that lies between it and the sun: all of it at the cloud base and below, none at the
 // layer's top, linearly between (the particles fill the layer's height about evenly). Under a
 // low sun a view ray toward it crosses tens of kilometres of the layer's air before it meets a
-// cloud: taken as clear, that air was a third to a half of the horizon's light toward the sunset
-// where the path tracer's shadows leave a twelfth of it.
+// cloud: taken as clear, the air in front of the clouds toward the sunset was as bright as the
+// path tracer's whole frame there (docs/lighting.md, "The air inside the layer").
 fn sunward_share(h_m: f32) -> f32 {
     return clamp((shafts.cloud_top_m - h_m) / max(shafts.cloud_top_m - shafts.cloud_base_m, 1.0), 0.0, 1.0);
 }
