@@ -34,6 +34,11 @@ pub enum Mask {
     Ground,
 }
 
+/// The pixels a cloud-opacity channel counts as cloud (opacity above [`CLOUD_MASK_OPACITY`]).
+pub fn cloud_pixels(alpha: &[f32]) -> Vec<bool> {
+    alpha.iter().map(|&a| a > CLOUD_MASK_OPACITY).collect()
+}
+
 /// The cloud mask from whichever image carries an opacity channel (the reference first).
 fn cloud_mask(test: &ExrImage, reference: &ExrImage, names: [&Path; 2]) -> anyhow::Result<Vec<bool>> {
     let Some(alpha) = reference.alpha.as_ref().or(test.alpha.as_ref()) else {
@@ -44,7 +49,7 @@ fn cloud_mask(test: &ExrImage, reference: &ExrImage, names: [&Path; 2]) -> anyho
             names[1].display()
         );
     };
-    Ok(alpha.iter().map(|&a| a > CLOUD_MASK_OPACITY).collect())
+    Ok(cloud_pixels(alpha))
 }
 
 /// The ground mask from whichever image carries a ground channel (the reference first).
@@ -168,7 +173,7 @@ pub fn lighting_report(test: &ExrImage, reference: &ExrImage) -> LightingReport 
     let ground = reference.ground.as_ref().or(test.ground.as_ref());
     let over = |mask: Option<Vec<bool>>| mask.and_then(|m| metrics::compare_lighting(&test.rgb, &reference.rgb, &m));
     LightingReport {
-        clouds: over(alpha.map(|a| a.iter().map(|&v| v > CLOUD_MASK_OPACITY).collect())),
+        clouds: over(alpha.map(|a| cloud_pixels(a))),
         opaque_clouds: over(alpha.map(|a| a.iter().map(|&v| v > OPAQUE_MASK_OPACITY).collect())),
         ground: over(ground.map(|g| g.iter().map(|&v| v >= GROUND_MASK_FRACTION).collect())),
     }

@@ -2,8 +2,8 @@
 //! the path-traced reference, the renderer's `volume`, `alpha` and `raymarch` (at several step
 //! counts) frames, their error against the reference over the clouds (per pixel and over 4x4
 //! block averages), the lighting of their clouds and ground against the reference's, the
-//! reference's own noise in the block errors, their GPU times, and a contact sheet of the images and FLIP heat maps; written as `DIR/report.md`,
-//! `DIR/report.json` and `DIR/contact_sheet.png`.
+//! reference's own noise in the block errors, their GPU times, and a contact sheet of the images
+//! and FLIP heat maps; written as `DIR/report.md`, `DIR/report.json` and `DIR/contact_sheet.png`.
 
 use crate::compare::{DEFAULT_BLOCK, LightingReport, Mask, comparison};
 use crate::output::ExrImage;
@@ -211,8 +211,7 @@ fn reference_noise(whole: &ExrImage, first: &[[f32; 3]], spp: u32) -> f64 {
         .zip(first)
         .map(|(w, f)| std::array::from_fn(|c| ((n * f64::from(w[c]) - m1 * f64::from(f[c])) / m2) as f32))
         .collect();
-    let mask =
-        whole.alpha.as_ref().map(|a| a.iter().map(|&v| v > crate::compare::CLOUD_MASK_OPACITY).collect::<Vec<_>>());
+    let mask = whole.alpha.as_deref().map(crate::compare::cloud_pixels);
     metrics::reference_block_noise(first, &second, &whole.rgb, whole.size, mask.as_deref(), DEFAULT_BLOCK, [n1, n2])
 }
 

@@ -82,9 +82,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             for (var k = 0u; k < STEPS_PER_SLICE; k++) {
                 let p = above_ground(camera + dir * (t0 + (f32(k) + 0.5) * dt));
                 let r = length(p);
-                let m = medium_at(r - atmosphere.bottom_radius);
+                let altitude_km = r - atmosphere.bottom_radius;
+                let m = medium_at(altitude_km);
                 let column = max(cloud_shadow(light, bounds, shadow_map, world_from_planet_km(p)), 1e-30);
-                let shadow = 1.0 - pow(column, sunward_share(1000.0 * (r - atmosphere.bottom_radius)));
+                let shadow = 1.0 - pow(column, sunward_share(1000.0 * altitude_km));
                 let sun_t = transmittance_to_top(r, dot(p, sun) / r) * planet_shadow(p, sun);
                 let single = (m.rayleigh_scattering * phase_r + m.mie_scattering * phase_m) * sun_t;
                 removed += transmittance * single * shadow * segment_weight(m.extinction, dt);
