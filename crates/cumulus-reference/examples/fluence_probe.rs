@@ -18,7 +18,10 @@
 //! - `toward_eye`: the radiance travelling toward the eye at the centre (a cone of
 //!   `EYE_CONE_DEG`), and `face`: the same at the particle's side facing the eye, with the
 //!   model's mean radiance there (`model_face`, at its `along`): what a pixel that sees the
-//!   particle takes, against what the renderer gives it.
+//!   particle takes, against what the renderer gives it;
+//! - `traced_above`: the path tracer's optical depth from the centre toward the sun through the
+//!   field's own density (the particle's half chord included), to set beside the column's
+//!   `above + own / 2`.
 //!
 //! Run it with the sky and the ground off (zero atmosphere coefficients, ground albedo 0) to see
 //! the clouds' transport of sunlight alone.
@@ -79,7 +82,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let stride = (candidates.len() / count.max(1)).max(1);
     let probes: Vec<(usize, f32)> = candidates.iter().step_by(stride).take(count).copied().collect();
     println!(
-        "index,height,radius,own,above,above_near,below_near,beam,model,reference,stderr,off_peak,off_peak_err,toward_eye,toward_eye_err,to_eye,mu_eye,along,model_face,face,face_err"
+        "index,height,radius,own,above,above_near,below_near,beam,model,reference,stderr,off_peak,off_peak_err,toward_eye,toward_eye_err,to_eye,mu_eye,along,model_face,face,face_err,traced_above"
     );
     let rows: Vec<String> = probes
         .par_iter()
@@ -143,8 +146,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let (off_mean, off_err) = off.get();
             let mu_eye = f64::from((eye - center).normalize().dot(toward_sun));
             let height = frame.environment.altitude(center) - f64::from(clouds.altitude_m);
+            // The path tracer's own optical depth from the centre toward the sun (the particle's
+            // half chord included), against the column's `above + own / 2`.
+            let traced_above = -frame.medium.transmittance_quadrature(center, toward_sun, 30_000.0, 8).max(1e-300).ln();
             format!(
-                "{i},{height:.1},{radius:.1},{own:.3},{above:.3},{above_near:.3},{below_near:.3},{:.4},{model:.5},{mean:.5},{stderr:.5},{off_mean:.5},{off_err:.5},{seen_mean:.5},{seen_err:.5},{front:.3},{mu_eye:.3},{along:.3},{model_face:.5},{face_mean:.5},{face_err:.5}",
+                "{i},{height:.1},{radius:.1},{own:.3},{above:.3},{above_near:.3},{below_near:.3},{:.4},{model:.5},{mean:.5},{stderr:.5},{off_mean:.5},{off_err:.5},{seen_mean:.5},{seen_err:.5},{front:.3},{mu_eye:.3},{along:.3},{model_face:.5},{face_mean:.5},{face_err:.5},{traced_above:.3}",
                 beam
             )
         })
