@@ -141,56 +141,62 @@ struct Bounds {
 /// 0.157, 0.0160, 1.025, 1.077, 0.988, 0.879; sunset 0.551, 0.326, 0.103, 1.032, 0.850, 0.928,
 /// 1.008; overcast 0.081, 0.166, 0.0239, 0.899, 0.920, 1.040, 0.922; flythrough 0.073, 0.164,
 /// 0.0130, 0.899, 0.939, 0.991, 0.924; above 0.069, 0.156, 0.0175, 0.943, 0.920, 1.015, 0.965).
+/// Then the light the cloud round a base returns to it, and a base's sky and ground light taken
+/// with their flux toward an eye below (docs/lighting.md, "The light the cloud round a base
+/// returns"; before: default 0.133, 0.156, 0.0152, 1.018, 1.070, 0.981, 0.879; sunset 0.332,
+/// 0.336, 0.0925, 0.921, 0.773, 1.055, 1.008; overcast 0.080, 0.165, 0.0244, 0.895, 0.919, 1.036,
+/// 0.922; flythrough 0.072, 0.166, 0.0132, 0.896, 0.935, 0.985, 0.922; above 0.069, 0.156,
+/// 0.0176, 0.937, 0.912, 1.009, 0.964).
 /// The history of the renderer's figures is in docs/lighting.md.
 /// The errors' bounds are the measured values plus about 10 % for other drivers; the ratios'
 /// ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.133 | 0.156 | 0.0152 | 1.018 | 1.070 | 0.981 | 0.879 |
-/// | sunset | 0.332 | 0.336 | 0.0925 | 0.921 | 0.773 | 1.055 | 1.008 |
-/// | overcast | 0.080 | 0.165 | 0.0244 | 0.895 | 0.919 | 1.036 | 0.922 |
-/// | flythrough | 0.072 | 0.166 | 0.0132 | 0.896 | 0.935 | 0.985 | 0.922 |
-/// | above | 0.069 | 0.156 | 0.0176 | 0.937 | 0.912 | 1.009 | 0.964 |
+/// | default | 0.142 | 0.164 | 0.0185 | 1.053 | 1.112 | 0.979 | 0.879 |
+/// | sunset | 0.335 | 0.307 | 0.0818 | 0.977 | 0.862 | 1.097 | 1.008 |
+/// | overcast | 0.077 | 0.172 | 0.0218 | 0.902 | 0.919 | 1.074 | 0.922 |
+/// | flythrough | 0.074 | 0.165 | 0.0123 | 0.908 | 0.957 | 0.985 | 0.923 |
+/// | above | 0.073 | 0.148 | 0.0147 | 0.985 | 0.972 | 0.989 | 0.967 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.146, 0.172, 0.0167],
-        mean: [0.94, 1.11],
-        median: [0.99, 1.17],
+        max_error: [0.156, 0.180, 0.0204],
+        mean: [0.97, 1.14],
+        median: [1.02, 1.20],
         blue_red: [0.90, 1.07],
         ground: Some([0.80, 0.95]),
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.365, 0.370, 0.102],
-        mean: [0.85, 0.99],
-        median: [0.71, 0.83],
-        blue_red: [0.97, 1.14],
+        max_error: [0.369, 0.338, 0.0900],
+        mean: [0.90, 1.06],
+        median: [0.79, 0.93],
+        blue_red: [1.01, 1.18],
         ground: Some([0.92, 1.09]),
     },
     Bounds {
         preset: "overcast",
-        max_error: [0.0888, 0.183, 0.0263],
-        mean: [0.82, 0.98],
+        max_error: [0.0848, 0.189, 0.0240],
+        mean: [0.83, 0.97],
         median: [0.84, 1.00],
-        blue_red: [0.95, 1.13],
+        blue_red: [0.99, 1.16],
         ground: Some([0.84, 1.00]),
     },
     Bounds {
         preset: "flythrough",
-        max_error: [0.0799, 0.181, 0.0143],
-        mean: [0.82, 0.98],
-        median: [0.86, 1.02],
+        max_error: [0.0812, 0.182, 0.0135],
+        mean: [0.84, 0.98],
+        median: [0.88, 1.03],
         blue_red: [0.91, 1.08],
         ground: Some([0.85, 1.00]),
     },
     Bounds {
         preset: "above",
-        max_error: [0.0764, 0.172, 0.0193],
-        mean: [0.86, 1.02],
-        median: [0.84, 1.00],
-        blue_red: [0.93, 1.10],
+        max_error: [0.0802, 0.163, 0.0162],
+        mean: [0.91, 1.06],
+        median: [0.89, 1.05],
+        blue_red: [0.91, 1.07],
         ground: Some([0.88, 1.05]),
     },
 ];

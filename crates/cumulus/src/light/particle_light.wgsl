@@ -112,6 +112,14 @@ fn particle_light(above: f32, near: vec2f, own: f32, g: f32, f: f32, sun_sine: f
     );
 }
 
+// The radiance the particle's own slab holds of its beam at `along` (particle_light's own share,
+// per unit sun illuminance, before the beam's transmittance): what particle_light takes out of
+// the column's light because the particle's LUTs hold its own light, a lone sphere's.
+fn own_slab_light(own: f32, g: f32, along: f32) -> f32 {
+    let k = 1.0 - g;
+    return slab_mean_radiance_collimated(0.5 * k * own * (1.0 - along), 0.5 * k * own * (1.0 + along)) * INV_PI;
+}
+
 // Ground irradiance under a column of optical depth tau along the sun: (sun, sky) per unit sun
 // illuminance and per unit sky irradiance (transport::ground_irradiance).
 fn ground_irradiance(tau: f32, g: f32, sun_sine: f32) -> vec2f {

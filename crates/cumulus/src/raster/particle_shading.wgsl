@@ -150,6 +150,39 @@ fn gather(x: vec3f, own: f32) -> f32 {
     return select(own, sum / weight, weight > GRID_MIN_WEIGHT * GRID_FIXED);
 }
 
+// The share of a particle's own slab light (own_slab_light) that the cloud round it returns to
+// it (docs/lighting.md, "The light the cloud round a base returns"). particle_light takes the
+// particle's own slab out of the column's light because its LUTs hold its own light, a lone
+// sphere's; a particle in a sheet of cloud holds more, from the neighbours beside it across
+// the sun's ray that the column does not see (the path tracer's sunlit bases hold about twice
+// the column's light). Given back where the plane round it is cloud (lateral_fill) and nothing
+// under it holds that light in the column already (e^-s of the scaled depth below, s = (1 - g)
+// times `below`, the optical depth under it).
+fn returned_share(x: vec3f, toward_sun: vec3f, below: f32, g: f32) -> f32 {
+    return lateral_fill(x, toward_sun) * exp(-(1.0 - g) * below);
+}
+
+// How much of the plane across the sun's ray round world point x is cloud: the coarse level's
+// weight one cell from x at four points in that plane, each relative to x's and at most 1 (the
+// tile pass's lateral_exchange takes its fill the same way).
+fn lateral_fill(x: vec3f, toward_sun: vec3f) -> f32 {
+    let origin = grid_origin(coarse_grid(), raster.eye, raster.layer_base_m);
+    let centre = coarse_sum(x, origin, WORD_WEIGHT);
+    if centre <= 0.0 {
+        return 0.0;
+    }
+    let other = select(vec3f(0.0, 1.0, 0.0), vec3f(1.0, 0.0, 0.0), abs(toward_sun.y) > 0.9);
+    let u = normalize(cross(toward_sun, other));
+    let v = cross(toward_sun, u);
+    let around = vec4f(
+        coarse_sum(x + u * GRID_CELL_M, origin, WORD_WEIGHT),
+        coarse_sum(x - u * GRID_CELL_M, origin, WORD_WEIGHT),
+        coarse_sum(x + v * GRID_CELL_M, origin, WORD_WEIGHT),
+        coarse_sum(x - v * GRID_CELL_M, origin, WORD_WEIGHT),
+    );
+    return 0.25 * dot(min(around / centre, vec4f(1.0)), vec4f(1.0));
+}
+
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u) {
     let i = gid.x;
@@ -206,21 +239,29 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     // The cloud under the particle that reflects its diffused light: along the sun's ray (the
     // light pass's) or straight down from its base, whichever holds more (once the weights are
     // in: depth_below, walked once in the light step, which leaves it in the particle's
-    // shading record for the shade step).
+    // shading record for the shade step). With it, the share of its own slab's light the cloud
+    // round it returns (below: none in the weights' step, which splats the beam alone).
     var below = near.y;
+    var returned = 0.0;
     if STEP == STEP_LIGHT {
         let base = p.center - vec3f(0.0, BASE_DEPTH * ellipsoid_reach(p, vec3f(0.0, 1.0, 0.0)), 0.0);
         below = max(below, depth_below(base, mass, end_sunward, end_far));
-        shading[i].below = bitcast<u32>(below);
+        returned = returned_share(p.center, toward_sun, below, g);
+        shading[i].below = pack2x16float(vec2f(below, returned));
     } else if STEP == STEP_SHADE {
-        below = bitcast<f32>(shading[i].below);
+        let kept = unpack2x16float(shading[i].below);
+        below = kept.x;
+        returned = kept.y;
     }
     // The light at the particle's sunward side and at its far side: the tile pass runs the
     // diffuse part linearly between them (particle_light is linear in `along` for diffuse light
     // and close to it for the collimated beam's e^-s over one particle), so that it runs on from
     // one particle of a stack to the next.
-    let sunward = particle_light(above, vec2f(near.x, below), own, g, f, sun_sine, 1.0);
-    let far = particle_light(above, vec2f(near.x, below), own, g, f, sun_sine, -1.0);
+    var sunward = particle_light(above, vec2f(near.x, below), own, g, f, sun_sine, 1.0);
+    var far = particle_light(above, vec2f(near.x, below), own, g, f, sun_sine, -1.0);
+    // What the cloud round a base returns to it (returned_share).
+    sunward.sun_diffuse += returned * sunward.beam * own_slab_light(own, g, 1.0);
+    far.sun_diffuse += returned * far.beam * own_slab_light(own, g, -1.0);
     // The sun's diffused light toward the eye: a sunlit face seen from the sun's side sends
     // back more than the mean (sun_diffuse_toward).
     let mu = -dot(normalize(raster.eye - p.center), toward_sun);
@@ -261,8 +302,17 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let ground_exitance = atmosphere.ground_albedo.xyz * (sun * ground_e.x + sky * ground_e.y) * bounce;
     // The sky's and the ground's diffuse light; the sun's diffused light is kept apart, per unit
     // of the sun's illuminance, since the tile pass takes it from the grid where it can.
-    let rest_sunward = sky * sunward.sky + ground_exitance * sunward.ground;
-    let rest_far = sky * far.sky + ground_exitance * far.ground;
+    // Toward an eye below, a base's diffuse light is not its mean (Eddington, I = I0 + mu I1):
+    // the sky's flows down and out through the base toward the eye, the ground's up into it,
+    // away from the eye; I1 is the vertical column's first moment (slab_first_moment of its
+    // depths above and below, as particle_light turns them vertical). Only below: the vertical
+    // flux is the outward one at the flat bases, not at the domed tops and billowed flanks.
+    let eye_below = min(normalize(raster.eye - p.center).y, 0.0);
+    let mu_v = max(sun_sine, MIN_SUN_SINE);
+    let k = 1.0 - g;
+    let moment = slab_first_moment(k * near.x * mu_v + 0.5 * k * own, k * below * mu_v + 0.5 * k * own) * INV_PI;
+    let rest_sunward = sky * (sunward.sky - eye_below * moment) + ground_exitance * max(sunward.ground + eye_below * moment, 0.0);
+    let rest_far = sky * (far.sky - eye_below * moment) + ground_exitance * max(far.ground + eye_below * moment, 0.0);
     // Per metre toward the sun from the centre, over the particle's reach along the sun's ray.
     let to_metres = 1.0 / (2.0 * max(reach, 1e-3));
     let rest_change = (rest_sunward - rest_far) * to_metres;

@@ -41,9 +41,10 @@ struct ParticleShading {
     // illuminance at the particle, at its centre and per metre toward the sun (two f16): the
     // particle's own, read where the shared grid holds too little (shared_sunlight).
     sun_own: u32,
-    // The optical depth of the cloud under the particle (an f32's bits), as the shading pass's
-    // light step measured it for its shade step (particle_shading.wgsl's depth_below); the
-    // tile pass does not read it. The record is 32 bytes (Rasterizer's SHADING_BYTES).
+    // The optical depth of the cloud under the particle and the share of its own slab's light
+    // the cloud round it returns (two f16), as the shading pass's light step measured them for
+    // its shade step (particle_shading.wgsl's depth_below and returned_share); the tile pass
+    // does not read them. The record is 32 bytes (Rasterizer's SHADING_BYTES).
     below: u32,
 }
 
