@@ -72,6 +72,14 @@ fn sun_beam(above: f32, f: f32) -> f32 {
     return exp(-(1.0 - f) * above);
 }
 
+// The mean radiance (times pi) that the particle's own slab holds of its beam at `along`, per
+// unit of the beam: what particle_light takes out of the column's light because the particle's
+// LUTs hold its own light, a lone sphere's (particle_shading.wgsl gives part of it back).
+fn own_slab_radiance(own: f32, g: f32, along: f32) -> f32 {
+    let k = 1.0 - g;
+    return slab_mean_radiance_collimated(0.5 * k * own * (1.0 - along), 0.5 * k * own * (1.0 + along));
+}
+
 // `above`: other particles' optical depth toward the sun; `near`: the same toward and away from
 // the sun weighted by nearness (the cloud the particle exchanges diffused light with); `own`:
 // the particle's optical diameter; g: the phase function's mean cosine; f: its forward-peak
@@ -95,7 +103,7 @@ fn particle_light(above: f32, near: vec2f, own: f32, g: f32, f: f32, sun_sine: f
     let s_below = k * near.y + own_below;
     let environment = collimated * slab_mean_radiance_collimated(s_above, s_below)
         + diffused * slab_mean_radiance(s_above, s_below);
-    let self_radiance = slab_mean_radiance_collimated(own_above, own_below);
+    let self_radiance = own_slab_radiance(own, g, along);
     let sun_diffuse = max(environment - beam * self_radiance, 0.0) * INV_PI;
     let sun_flux = (collimated * slab_first_moment_collimated(s_above, s_below)
         + diffused * slab_first_moment(s_above, s_below)
@@ -110,14 +118,6 @@ fn particle_light(above: f32, near: vec2f, own: f32, g: f32, f: f32, sun_sine: f
         slab_mean_radiance(up, down) * INV_PI,
         slab_mean_radiance(down, up) * INV_PI,
     );
-}
-
-// The radiance the particle's own slab holds of its beam at `along` (particle_light's own share,
-// per unit sun illuminance, before the beam's transmittance): what particle_light takes out of
-// the column's light because the particle's LUTs hold its own light, a lone sphere's.
-fn own_slab_light(own: f32, g: f32, along: f32) -> f32 {
-    let k = 1.0 - g;
-    return slab_mean_radiance_collimated(0.5 * k * own * (1.0 - along), 0.5 * k * own * (1.0 + along)) * INV_PI;
 }
 
 // Ground irradiance under a column of optical depth tau along the sun: (sun, sky) per unit sun

@@ -150,7 +150,7 @@ fn gather(x: vec3f, own: f32) -> f32 {
     return select(own, sum / weight, weight > GRID_MIN_WEIGHT * GRID_FIXED);
 }
 
-// The share of a particle's own slab light (own_slab_light) that the cloud round it returns to
+// The share of a particle's own slab light (own_slab_radiance) that the cloud round it returns to
 // it (docs/lighting.md, "The light the cloud round a base returns"). particle_light takes the
 // particle's own slab out of the column's light because its LUTs hold its own light, a lone
 // sphere's; a particle in a sheet of cloud holds more, from the neighbours beside it across
@@ -162,25 +162,23 @@ fn returned_share(x: vec3f, toward_sun: vec3f, below: f32, g: f32) -> f32 {
     return lateral_fill(x, toward_sun) * exp(-(1.0 - g) * below);
 }
 
-// How much of the plane across the sun's ray round world point x is cloud: the coarse level's
-// weight one cell from x at four points in that plane, each relative to x's and at most 1 (the
-// tile pass's lateral_exchange takes its fill the same way).
+// How much of the plane across the sun's ray round world point x is cloud (plane_fill), from the
+// coarse level's weights one cell from x in that plane, as the tile pass's lateral_exchange reads
+// them from the level's volume.
 fn lateral_fill(x: vec3f, toward_sun: vec3f) -> f32 {
     let origin = grid_origin(coarse_grid(), raster.eye, raster.layer_base_m);
     let centre = coarse_sum(x, origin, WORD_WEIGHT);
     if centre <= 0.0 {
         return 0.0;
     }
-    let other = select(vec3f(0.0, 1.0, 0.0), vec3f(1.0, 0.0, 0.0), abs(toward_sun.y) > 0.9);
-    let u = normalize(cross(toward_sun, other));
-    let v = cross(toward_sun, u);
+    let step = across_sun(toward_sun) * GRID_CELL_M;
     let around = vec4f(
-        coarse_sum(x + u * GRID_CELL_M, origin, WORD_WEIGHT),
-        coarse_sum(x - u * GRID_CELL_M, origin, WORD_WEIGHT),
-        coarse_sum(x + v * GRID_CELL_M, origin, WORD_WEIGHT),
-        coarse_sum(x - v * GRID_CELL_M, origin, WORD_WEIGHT),
+        coarse_sum(x + step[0], origin, WORD_WEIGHT),
+        coarse_sum(x - step[0], origin, WORD_WEIGHT),
+        coarse_sum(x + step[1], origin, WORD_WEIGHT),
+        coarse_sum(x - step[1], origin, WORD_WEIGHT),
     );
-    return 0.25 * dot(min(around / centre, vec4f(1.0)), vec4f(1.0));
+    return plane_fill(around, centre);
 }
 
 @compute @workgroup_size(64)
@@ -260,11 +258,12 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     var sunward = particle_light(above, vec2f(near.x, below), own, g, f, sun_sine, 1.0);
     var far = particle_light(above, vec2f(near.x, below), own, g, f, sun_sine, -1.0);
     // What the cloud round a base returns to it (returned_share).
-    sunward.sun_diffuse += returned * sunward.beam * own_slab_light(own, g, 1.0);
-    far.sun_diffuse += returned * far.beam * own_slab_light(own, g, -1.0);
+    sunward.sun_diffuse += returned * sunward.beam * own_slab_radiance(own, g, 1.0) * INV_PI;
+    far.sun_diffuse += returned * far.beam * own_slab_radiance(own, g, -1.0) * INV_PI;
     // The sun's diffused light toward the eye: a sunlit face seen from the sun's side sends
     // back more than the mean (sun_diffuse_toward).
-    let mu = -dot(normalize(raster.eye - p.center), toward_sun);
+    let to_eye = normalize(raster.eye - p.center);
+    let mu = -dot(to_eye, toward_sun);
     var sun_sunward = sun_diffuse_toward(sunward, mu);
     var sun_far = sun_diffuse_toward(far, mu);
     if STEP == STEP_LIGHT {
@@ -305,9 +304,10 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     // Toward an eye below, a base's diffuse light is not its mean (Eddington, I = I0 + mu I1):
     // the sky's flows down and out through the base toward the eye, the ground's up into it,
     // away from the eye; I1 is the vertical column's first moment (slab_first_moment of its
-    // depths above and below, as particle_light turns them vertical). Only below: the vertical
+    // depths above and below at the particle's centre, as particle_light turns them vertical).
+    // Only below: the vertical
     // flux is the outward one at the flat bases, not at the domed tops and billowed flanks.
-    let eye_below = min(normalize(raster.eye - p.center).y, 0.0);
+    let eye_below = min(to_eye.y, 0.0);
     let mu_v = max(sun_sine, MIN_SUN_SINE);
     let k = 1.0 - g;
     let moment = slab_first_moment(k * near.x * mu_v + 0.5 * k * own, k * below * mu_v + 0.5 * k * own) * INV_PI;

@@ -140,11 +140,9 @@ struct SunPlane {
 fn sun_plane(toward_sun: vec3f) -> SunPlane {
     let level = coarse_grid();
     let to_texture = 1.0 / (level.cell_m * vec3f(level.dim));
-    let other = select(vec3f(0.0, 1.0, 0.0), vec3f(1.0, 0.0, 0.0), abs(toward_sun.y) > 0.9);
-    let u = normalize(cross(toward_sun, other));
-    let v = cross(toward_sun, u);
+    let axes = across_sun(toward_sun);
     let step = level.cell_m * to_texture;
-    return SunPlane(grid_origin(level, raster.eye, raster.layer_base_m), to_texture, step * u, step * v);
+    return SunPlane(grid_origin(level, raster.eye, raster.layer_base_m), to_texture, step * axes[0], step * axes[1]);
 }
 
 // What the cloud round world point x, across the sun's ray, does to its diffused sunlight, from
@@ -171,7 +169,7 @@ fn lateral_exchange(x: vec3f, weight: f32, beam: f32, plane: SunPlane) -> vec2f 
     let b = textureSampleLevel(shared_volume, shared_sampler, at - plane.u, 0.0).xy;
     let c = textureSampleLevel(shared_volume, shared_sampler, at + plane.v, 0.0).xy;
     let d = textureSampleLevel(shared_volume, shared_sampler, at - plane.v, 0.0).xy;
-    let fill = 0.25 * dot(min(vec4f(a.y, b.y, c.y, d.y) / weight, vec4f(1.0)), vec4f(1.0));
+    let fill = plane_fill(vec4f(a.y, b.y, c.y, d.y), weight);
     let shade = select(1.0 - clamp(beam, 0.0, 1.0), 0.0, beam >= 1.0 - MIN_SHADE);
     let around = (a.x + b.x + c.x + d.x) / max(a.y + b.y + c.y + d.y, 1e-30);
     return vec2f(LATERAL_ESCAPE * shade * (1.0 - fill), around);

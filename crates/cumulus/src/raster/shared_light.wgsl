@@ -48,6 +48,21 @@ fn near_grid() -> GridLevel {
     return GridLevel(NEAR_CELL_M, NEAR_DIM, GRID_DIM.x * GRID_DIM.y * GRID_DIM.z);
 }
 
+// Two unit axes across the sun's ray (columns of the matrix): the plane in which the cloud round
+// a point is read, by the tile pass (raster.wgsl's lateral_exchange) and the shading pass
+// (particle_shading.wgsl's lateral_fill) alike.
+fn across_sun(toward_sun: vec3f) -> mat2x3f {
+    let other = select(vec3f(0.0, 1.0, 0.0), vec3f(1.0, 0.0, 0.0), abs(toward_sun.y) > 0.9);
+    let u = normalize(cross(toward_sun, other));
+    return mat2x3f(u, cross(toward_sun, u));
+}
+
+// How much of that plane round a point is cloud, from the grid's weight at four points one cell
+// out in it (`around`) and at the point (`centre`): each relative to the point's, at most 1.
+fn plane_fill(around: vec4f, centre: f32) -> f32 {
+    return 0.25 * dot(min(around / centre, vec4f(1.0)), vec4f(1.0));
+}
+
 // The level's corner (world metres) for the eye at `eye` and the layer's base at `base_m`:
 // centred on the eye across, snapped to its cells so that a moving eye does not move them.
 fn grid_origin(level: GridLevel, eye: vec3f, base_m: f32) -> vec3f {
