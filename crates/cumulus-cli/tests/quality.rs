@@ -147,24 +147,28 @@ struct Bounds {
 /// 0.336, 0.0925, 0.921, 0.773, 1.055, 1.008; overcast 0.080, 0.165, 0.0244, 0.895, 0.919, 1.036,
 /// 0.922; flythrough 0.072, 0.166, 0.0132, 0.896, 0.935, 0.985, 0.922; above 0.069, 0.156,
 /// 0.0176, 0.937, 0.912, 1.009, 0.964).
+/// Then the sunlit faces' reflected light seen through the clouds' tops only (docs/lighting.md,
+/// "The reflected light seen through the tops"; before: default 0.142, 0.164, 0.0185, 1.053,
+/// 1.112, 0.979, 0.879; overcast 0.077, 0.172, 0.0218, 0.902, 0.919, 1.074, 0.922; above 0.073,
+/// 0.148, 0.0147, 0.985, 0.972, 0.989, 0.967; the sunset and the view inside the layer unchanged).
 /// The history of the renderer's figures is in docs/lighting.md.
 /// The errors' bounds are the measured values plus about 10 % for other drivers; the ratios'
 /// ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.142 | 0.164 | 0.0185 | 1.053 | 1.112 | 0.979 | 0.879 |
+/// | default | 0.107 | 0.148 | 0.0133 | 1.013 | 1.081 | 0.997 | 0.879 |
 /// | sunset | 0.335 | 0.307 | 0.0818 | 0.977 | 0.862 | 1.097 | 1.008 |
-/// | overcast | 0.077 | 0.172 | 0.0218 | 0.902 | 0.919 | 1.074 | 0.922 |
+/// | overcast | 0.076 | 0.172 | 0.0222 | 0.897 | 0.917 | 1.077 | 0.922 |
 /// | flythrough | 0.074 | 0.165 | 0.0123 | 0.908 | 0.957 | 0.985 | 0.923 |
-/// | above | 0.073 | 0.148 | 0.0147 | 0.985 | 0.972 | 0.989 | 0.967 |
+/// | above | 0.068 | 0.149 | 0.0155 | 0.949 | 0.946 | 1.005 | 0.966 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.156, 0.180, 0.0204],
-        mean: [0.97, 1.14],
-        median: [1.02, 1.20],
-        blue_red: [0.90, 1.07],
+        max_error: [0.118, 0.163, 0.0146],
+        mean: [0.93, 1.09],
+        median: [0.99, 1.17],
+        blue_red: [0.92, 1.08],
         ground: Some([0.80, 0.95]),
     },
     Bounds {
@@ -177,7 +181,7 @@ const BOUNDS: &[Bounds] = &[
     },
     Bounds {
         preset: "overcast",
-        max_error: [0.0848, 0.189, 0.0240],
+        max_error: [0.0836, 0.189, 0.0244],
         mean: [0.83, 0.97],
         median: [0.84, 1.00],
         blue_red: [0.99, 1.16],
@@ -193,10 +197,10 @@ const BOUNDS: &[Bounds] = &[
     },
     Bounds {
         preset: "above",
-        max_error: [0.0802, 0.163, 0.0162],
-        mean: [0.91, 1.06],
-        median: [0.89, 1.05],
-        blue_red: [0.91, 1.07],
+        max_error: [0.0745, 0.164, 0.0171],
+        mean: [0.87, 1.02],
+        median: [0.87, 1.02],
+        blue_red: [0.92, 1.09],
         ground: Some([0.88, 1.05]),
     },
 ];

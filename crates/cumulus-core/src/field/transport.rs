@@ -142,14 +142,18 @@ pub fn slab_first_moment_collimated(s_above: f32, s_below: f32) -> f32 {
 
 /// The diffuse radiance of the sun's light from other particles travelling along `mu`, the
 /// cosine between the direction it travels and the sunlight's (`−1`: straight back toward the
-/// sun): the mean plus the first moment where the light flows back toward the sun and the
-/// direction is on the sun's side, `I₀ + max(−μ, 0) max(−I₁, 0)`. That half of the moment is
-/// the light a sunlit face reflects, which the column along the sun's ray gets right; the
-/// other half, the light flowing on along the rays, leaves a finite cloud through its sides
-/// and base as much as along the rays, and is left out (docs/lighting.md).
+/// sun), toward an eye at vertical cosine `up` from the particle (1: straight above it): the
+/// mean plus the first moment where the light flows back toward the sun, the direction is on
+/// the sun's side and the eye above, `I₀ + max(−μ, 0) max(up, 0) max(−I₁, 0)`. That half of the
+/// moment is the light a sunlit face reflects, which the column along the sun's ray gets right;
+/// the other half, the light flowing on along the rays, leaves a finite cloud through its sides
+/// and base as much as along the rays, and is left out. A layer's sunlit faces are its clouds'
+/// tops: an eye sees them in proportion to their area projected toward it, the sine of its
+/// elevation above the particle, and none of them from below, where it looks at bases and
+/// lower flanks (docs/lighting.md, "A sunlit face's reflection toward the eye").
 #[must_use]
-pub fn sun_diffuse_toward(light: &ParticleLight, mu: f32) -> f32 {
-    light.sun_diffuse + (-mu).max(0.0) * (-light.sun_flux).max(0.0)
+pub fn sun_diffuse_toward(light: &ParticleLight, mu: f32, up: f32) -> f32 {
+    light.sun_diffuse + (-mu).max(0.0) * up.max(0.0) * (-light.sun_flux).max(0.0)
 }
 
 /// Total (direct + diffuse) transmittance of a conservative slab of scaled vertical optical
@@ -369,19 +373,23 @@ mod tests {
         let p = TransportParams::new(G, 0.6);
         // Alone: no light of other particles, no moment.
         let alone = particle_light(Column::alone(5.0), p, 1.0);
-        assert!(alone.sun_flux.abs() < 1e-6 && sun_diffuse_toward(&alone, -1.0).abs() < 1e-6, "{alone:?}");
+        assert!(alone.sun_flux.abs() < 1e-6 && sun_diffuse_toward(&alone, -1.0, 1.0).abs() < 1e-6, "{alone:?}");
         // On top of a thick cloud, at its sunward side: the cloud below reflects the light back
         // toward the sun.
         let on_top = particle_light(Column { below_near: 200.0, ..Column::alone(5.0) }, p, 1.0);
         assert!(on_top.sun_flux < 0.0, "{on_top:?}");
-        let back = sun_diffuse_toward(&on_top, -1.0);
+        let back = sun_diffuse_toward(&on_top, -1.0, 1.0);
         assert!((back - (on_top.sun_diffuse - on_top.sun_flux)).abs() < 1e-6 && back > 1.5 * on_top.sun_diffuse);
-        // Seen across the rays or from the far side: the mean.
-        assert_eq!(sun_diffuse_toward(&on_top, 0.0), on_top.sun_diffuse);
-        assert_eq!(sun_diffuse_toward(&on_top, 0.7), on_top.sun_diffuse);
+        // From above at 30 degrees of elevation, the tops' projected area: half the moment.
+        let low = sun_diffuse_toward(&on_top, -1.0, 0.5);
+        assert!((low - (on_top.sun_diffuse - 0.5 * on_top.sun_flux)).abs() < 1e-6);
+        // Seen across the rays, from the far side or from below: the mean.
+        assert_eq!(sun_diffuse_toward(&on_top, 0.0, 1.0), on_top.sun_diffuse);
+        assert_eq!(sun_diffuse_toward(&on_top, 0.7, 1.0), on_top.sun_diffuse);
+        assert_eq!(sun_diffuse_toward(&on_top, -1.0, -0.3), on_top.sun_diffuse);
         // Deep under a thick cloud the light flows on along the rays: the mean from either side.
         let under = particle_light(Column { above: 500.0, above_near: 500.0, ..Column::alone(5.0) }, p, 0.0);
-        assert!(under.sun_flux > 0.0 && sun_diffuse_toward(&under, -1.0) == under.sun_diffuse, "{under:?}");
+        assert!(under.sun_flux > 0.0 && sun_diffuse_toward(&under, -1.0, 1.0) == under.sun_diffuse, "{under:?}");
     }
 
     #[test]

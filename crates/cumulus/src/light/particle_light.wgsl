@@ -46,11 +46,12 @@ fn slab_first_moment_collimated(s_above: f32, s_below: f32) -> f32 {
     return 0.25 * ((5.0 - exp(-s)) / (s + 4.0 / 3.0) - 3.0 * exp(-s_above));
 }
 
-// The sun's diffused light travelling along cosine mu from the sunlight's direction: the mean
-// plus the moment of the light a sunlit face reflects back toward the sun's side
+// The sun's diffused light travelling along cosine mu from the sunlight's direction, toward an
+// eye at vertical cosine `up` from the particle: the mean plus the moment of the light a sunlit
+// face reflects back toward the sun's side, seen through the tops' area projected toward the eye
 // (transport::sun_diffuse_toward).
-fn sun_diffuse_toward(light: ParticleLight, mu: f32) -> f32 {
-    return light.sun_diffuse + max(-mu, 0.0) * max(-light.sun_flux, 0.0);
+fn sun_diffuse_toward(light: ParticleLight, mu: f32, up: f32) -> f32 {
+    return light.sun_diffuse + max(-mu, 0.0) * max(up, 0.0) * max(-light.sun_flux, 0.0);
 }
 
 // Total transmittance of a conservative slab of scaled vertical depth s for a beam at cosine mu.

@@ -260,12 +260,12 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     // What the cloud round a base returns to it (returned_share).
     sunward.sun_diffuse += returned * sunward.beam * own_slab_radiance(own, g, 1.0) * INV_PI;
     far.sun_diffuse += returned * far.beam * own_slab_radiance(own, g, -1.0) * INV_PI;
-    // The sun's diffused light toward the eye: a sunlit face seen from the sun's side sends
-    // back more than the mean (sun_diffuse_toward).
+    // The sun's diffused light toward the eye: a sunlit top seen from the sun's side and above
+    // sends back more than the mean (sun_diffuse_toward).
     let to_eye = normalize(raster.eye - p.center);
     let mu = -dot(to_eye, toward_sun);
-    var sun_sunward = sun_diffuse_toward(sunward, mu);
-    var sun_far = sun_diffuse_toward(far, mu);
+    var sun_sunward = sun_diffuse_toward(sunward, mu, to_eye.y);
+    var sun_far = sun_diffuse_toward(far, mu, to_eye.y);
     if STEP == STEP_LIGHT {
         // The coarse level's light, weighted by the particle's optical mass.
         splat_light(end_sunward, 0.5 * mass, sun_sunward);
