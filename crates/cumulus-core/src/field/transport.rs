@@ -150,7 +150,7 @@ pub fn slab_first_moment_collimated(s_above: f32, s_below: f32) -> f32 {
 /// and base as much as along the rays, and is left out. A layer's sunlit faces are its clouds'
 /// tops: an eye sees them in proportion to their area projected toward it, the sine of its
 /// elevation above the particle, and none of them from below, where it looks at bases and
-/// lower flanks (docs/lighting.md, "A sunlit face's reflection toward the eye").
+/// lower flanks (docs/lighting.md, "The reflected light seen through the tops").
 #[must_use]
 pub fn sun_diffuse_toward(light: &ParticleLight, mu: f32, up: f32) -> f32 {
     light.sun_diffuse + (-mu).max(0.0) * up.max(0.0) * (-light.sun_flux).max(0.0)
