@@ -305,8 +305,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     // the sky's flows down and out through the base toward the eye, the ground's up into it,
     // away from the eye; I1 is the vertical column's first moment (slab_first_moment of its
     // depths above and below at the particle's centre, as particle_light turns them vertical).
-    // Only below: the vertical
-    // flux is the outward one at the flat bases, not at the domed tops and billowed flanks.
+    // Only below: the vertical flux is the outward one at the flat bases, not at the domed tops
+    // and billowed flanks.
     let eye_below = min(to_eye.y, 0.0);
     let mu_v = max(sun_sine, MIN_SUN_SINE);
     let k = 1.0 - g;
