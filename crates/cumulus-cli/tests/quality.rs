@@ -151,56 +151,61 @@ struct Bounds {
 /// "The reflected light seen through the tops"; before: default 0.142, 0.164, 0.0185, 1.053,
 /// 1.112, 0.979, 0.879; overcast 0.077, 0.172, 0.0218, 0.902, 0.919, 1.074, 0.922; above 0.073,
 /// 0.148, 0.0147, 0.985, 0.972, 0.989, 0.967; the sunset and the view inside the layer unchanged).
+/// Then the diffused light leaving a cloud's surface by the way it faces the eye (docs/lighting.md,
+/// "The light leaving through the surface the eye sees"; before: default 0.107, 0.148, 0.0133,
+/// 1.013, 1.081, 0.997, 0.879; sunset 0.335, 0.307, 0.0818, 0.977, 0.862, 1.097, 1.008; overcast
+/// 0.076, 0.172, 0.0222, 0.897, 0.917, 1.077, 0.922; flythrough 0.074, 0.165, 0.0123, 0.908,
+/// 0.957, 0.985, 0.923; above 0.068, 0.149, 0.0155, 0.949, 0.946, 1.005, 0.966).
 /// The history of the renderer's figures is in docs/lighting.md.
 /// The errors' bounds are the measured values plus about 10 % for other drivers; the ratios'
 /// ranges about ±8 % around what was measured:
 ///
 /// | preset | relMSE | FLIP | block relMSE | mean | median | blue/red | ground |
 /// |---|---|---|---|---|---|---|---|
-/// | default | 0.107 | 0.148 | 0.0133 | 1.013 | 1.081 | 0.997 | 0.879 |
-/// | sunset | 0.335 | 0.307 | 0.0818 | 0.977 | 0.862 | 1.097 | 1.008 |
-/// | overcast | 0.076 | 0.172 | 0.0222 | 0.897 | 0.917 | 1.077 | 0.922 |
-/// | flythrough | 0.074 | 0.165 | 0.0123 | 0.908 | 0.957 | 0.985 | 0.923 |
-/// | above | 0.068 | 0.149 | 0.0155 | 0.949 | 0.946 | 1.005 | 0.966 |
+/// | default | 0.099 | 0.145 | 0.0128 | 1.009 | 1.075 | 0.999 | 0.879 |
+/// | sunset | 0.334 | 0.307 | 0.0822 | 0.975 | 0.862 | 1.100 | 1.008 |
+/// | overcast | 0.075 | 0.167 | 0.0203 | 0.910 | 0.932 | 1.073 | 0.922 |
+/// | flythrough | 0.078 | 0.172 | 0.0132 | 0.916 | 0.998 | 0.983 | 0.923 |
+/// | above | 0.068 | 0.146 | 0.0145 | 0.962 | 0.962 | 1.000 | 0.967 |
 const BOUNDS: &[Bounds] = &[
     Bounds {
         preset: "default",
-        max_error: [0.118, 0.163, 0.0146],
+        max_error: [0.109, 0.160, 0.0141],
         mean: [0.93, 1.09],
-        median: [0.99, 1.17],
+        median: [0.99, 1.16],
         blue_red: [0.92, 1.08],
         ground: Some([0.80, 0.95]),
     },
     Bounds {
         preset: "sunset",
-        max_error: [0.369, 0.338, 0.0900],
-        mean: [0.90, 1.06],
+        max_error: [0.368, 0.338, 0.0904],
+        mean: [0.90, 1.05],
         median: [0.79, 0.93],
-        blue_red: [1.01, 1.18],
+        blue_red: [1.01, 1.19],
         ground: Some([0.92, 1.09]),
     },
     Bounds {
         preset: "overcast",
-        max_error: [0.0836, 0.189, 0.0244],
-        mean: [0.83, 0.97],
-        median: [0.84, 1.00],
+        max_error: [0.0825, 0.184, 0.0223],
+        mean: [0.84, 0.98],
+        median: [0.86, 1.01],
         blue_red: [0.99, 1.16],
         ground: Some([0.84, 1.00]),
     },
     Bounds {
         preset: "flythrough",
-        max_error: [0.0812, 0.182, 0.0135],
-        mean: [0.84, 0.98],
-        median: [0.88, 1.03],
-        blue_red: [0.91, 1.08],
+        max_error: [0.0853, 0.189, 0.0145],
+        mean: [0.84, 0.99],
+        median: [0.92, 1.08],
+        blue_red: [0.90, 1.06],
         ground: Some([0.85, 1.00]),
     },
     Bounds {
         preset: "above",
-        max_error: [0.0745, 0.164, 0.0171],
-        mean: [0.87, 1.02],
-        median: [0.87, 1.02],
-        blue_red: [0.92, 1.09],
+        max_error: [0.0747, 0.160, 0.0160],
+        mean: [0.89, 1.04],
+        median: [0.89, 1.04],
+        blue_red: [0.92, 1.08],
         ground: Some([0.88, 1.05]),
     },
 ];

@@ -74,6 +74,12 @@ const RIM_START: f32 = 0.5;
 // below it gains, times its beam.
 const LATERAL_ESCAPE: f32 = 0.8;
 const LATERAL_GAIN: f32 = 1.0;
+// The light a cloud's surface sends toward the eye (surface_emergence): the outward cosine at
+// which the factor is one, and how much of the factor a point on the surface takes (measured
+// against `cumulus report`'s and quality.rs's references of both fields; docs/lighting.md, "The
+// light leaving through the surface the eye sees").
+const SURFACE_MEAN_COSINE: f32 = 1.0 / 3.0;
+const SURFACE_SHARE: f32 = 0.3;
 // Shade below which a point is taken as sunlit and nothing escapes from it.
 const MIN_SHADE: f32 = 0.02;
 // The emergent radiance of a diffusion field toward cosine mu from its flux, 1 + 3/2 mu
@@ -93,8 +99,9 @@ const MIN_EMERGENT: f32 = 0.2;
 // (docs/lighting.md, "Read where each pixel sees the particle"), and the grids' beams are means
 // of those columns, in which a particle that keeps its own beam is no disc of its own. The
 // diffused light is what leaves x toward the eye (toward_eye: `flux_cosine` is the cosine from
-// the direction to the eye to the diffused light's flow).
-fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f, plane: SunPlane, flux_cosine: f32) -> vec2f {
+// the direction to the eye to the diffused light's flow; surface_emergence: `to_eye` the
+// direction to the eye).
+fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f, plane: SunPlane, flux_cosine: f32, to_eye: vec3f) -> vec2f {
     let coarse = level_sums(shared_volume, coarse_grid(), x);
     let coarse_light = coarse.xz / max(coarse.y, 1e-30);
     let coarse_held = clamp(coarse.y / GRID_MIN_WEIGHT, 0.0, 1.0) * coarse.w;
@@ -104,9 +111,42 @@ fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f, plane: SunPlane, flux_cosin
     let beam = mix(mix(own.y, coarse_light.y, coarse_held * rim.x), near_beam, near_held * rim.y);
     let diffused = mix(own.x, coarse_light.x, coarse_held);
     let lateral = lateral_exchange(x, coarse.y, coarse_light.y, plane);
-    let gain = LATERAL_GAIN * clamp(coarse_light.y, 0.0, 1.0) * max(lateral.y - diffused, 0.0);
-    let escaped = (diffused + coarse_held * gain) * (1.0 - coarse_held * lateral.x);
-    return vec2f(escaped * toward_eye(flux_cosine, 1.0 - clamp(beam, 0.0, 1.0)), beam);
+    let gain = LATERAL_GAIN * clamp(coarse_light.y, 0.0, 1.0) * max(lateral.around - diffused, 0.0);
+    let escaped = (diffused + coarse_held * gain) * (1.0 - coarse_held * lateral.escape);
+    let emergence = mix(1.0, surface_emergence(x, coarse.y, lateral.across, plane, to_eye), coarse_held);
+    return vec2f(escaped * toward_eye(flux_cosine, 1.0 - clamp(beam, 0.0, 1.0)) * emergence, beam);
+}
+
+// The share of the diffused light at x, near a cloud's surface, that leaves toward the eye, from
+// the way the surface faces it.
+//
+// In a diffusion field the radiance leaving a free surface at cosine mu from its outward normal
+// is J (1 + 3/2 mu) (Marshak's condition: no diffuse light enters from outside), so a face
+// turned toward the eye sends it more of its light than one seen edge-on. The column along the
+// sun's ray gives one J toward every eye, at the level measured against the path tracer; the
+// factor shares it out by the way the surface faces the eye, one where it is seen at
+// SURFACE_MEAN_COSINE, and no less than at cosine -1/2 where it faces away (seen through thin
+// cloud). The outward normal is the coarse grid's weight gradient (`across`, its two components
+// across the sun's ray from lateral_exchange's points; the one along the ray from two more, a
+// cell toward and away from the sun), and how much x lies on a surface the gradient's size
+// against the weight there (one cell of falloff to clear air is one).
+fn surface_emergence(x: vec3f, weight: f32, across: vec2f, plane: SunPlane, to_eye: vec3f) -> f32 {
+    if weight <= 0.0 {
+        return 1.0;
+    }
+    let at = (x - plane.origin) * plane.to_texture;
+    let toward = textureSampleLevel(shared_volume, shared_sampler, at + plane.s, 0.0).y;
+    let away = textureSampleLevel(shared_volume, shared_sampler, at - plane.s, 0.0).y;
+    // Per cell, along (u, v, toward the sun).
+    let gradient = vec3f(across, 0.5 * (toward - away));
+    let size = length(gradient);
+    if size <= 0.0 {
+        return 1.0;
+    }
+    let eye = vec3f(dot(plane.axis_u, to_eye), dot(plane.axis_v, to_eye), dot(plane.toward_sun, to_eye));
+    let outward_cosine = -dot(gradient, eye) / size;
+    let facing = (1.0 + EMERGENT_SLOPE * max(outward_cosine, -0.5)) / (1.0 + EMERGENT_SLOPE * SURFACE_MEAN_COSINE);
+    return mix(1.0, facing, SURFACE_SHARE * clamp(size / weight, 0.0, 1.0));
 }
 
 // The share of a point's diffused sunlight that leaves it toward the eye, at cosine
@@ -135,6 +175,11 @@ struct SunPlane {
     to_texture: vec3f,
     u: vec3f,
     v: vec3f,
+    // A cell toward the sun, in texture coordinates; the plane's world axes and the sun's.
+    s: vec3f,
+    axis_u: vec3f,
+    axis_v: vec3f,
+    toward_sun: vec3f,
 }
 
 fn sun_plane(toward_sun: vec3f) -> SunPlane {
@@ -142,12 +187,13 @@ fn sun_plane(toward_sun: vec3f) -> SunPlane {
     let to_texture = 1.0 / (level.cell_m * vec3f(level.dim));
     let axes = across_sun(toward_sun);
     let step = level.cell_m * to_texture;
-    return SunPlane(grid_origin(level, raster.eye, raster.layer_base_m), to_texture, step * axes[0], step * axes[1]);
+    let origin = grid_origin(level, raster.eye, raster.layer_base_m);
+    return SunPlane(origin, to_texture, step * axes[0], step * axes[1], step * toward_sun, axes[0], axes[1], toward_sun);
 }
 
 // What the cloud round world point x, across the sun's ray, does to its diffused sunlight, from
 // the coarse grid read at the four points one cell from x in that plane (its weight at x is
-// `weight`, its beam there `beam`): (the share that escapes, the diffused light round x).
+// `weight`, its beam there `beam`): what it reads there (Lateral).
 //
 // The column along the sun's ray is a laterally infinite slab, which keeps every bit of the light
 // it diffuses; a cloud's side lets it out. Where x is shaded its diffused light came from
@@ -160,9 +206,9 @@ fn sun_plane(toward_sun: vec3f) -> SunPlane {
 // beside a dense cloud, whose own column holds little, is lit by the cloud (docs/clouds.md, "The
 // particles' outlines"); the points' weighted mean light is what the caller raises a sunlit
 // point's light toward (LATERAL_GAIN).
-fn lateral_exchange(x: vec3f, weight: f32, beam: f32, plane: SunPlane) -> vec2f {
+fn lateral_exchange(x: vec3f, weight: f32, beam: f32, plane: SunPlane) -> Lateral {
     if weight <= 0.0 {
-        return vec2f(0.0);
+        return Lateral(0.0, 0.0, vec2f(0.0));
     }
     let at = (x - plane.origin) * plane.to_texture;
     let a = textureSampleLevel(shared_volume, shared_sampler, at + plane.u, 0.0).xy;
@@ -172,7 +218,16 @@ fn lateral_exchange(x: vec3f, weight: f32, beam: f32, plane: SunPlane) -> vec2f 
     let fill = plane_fill(vec4f(a.y, b.y, c.y, d.y), weight);
     let shade = select(1.0 - clamp(beam, 0.0, 1.0), 0.0, beam >= 1.0 - MIN_SHADE);
     let around = (a.x + b.x + c.x + d.x) / max(a.y + b.y + c.y + d.y, 1e-30);
-    return vec2f(LATERAL_ESCAPE * shade * (1.0 - fill), around);
+    return Lateral(LATERAL_ESCAPE * shade * (1.0 - fill), around, 0.5 * vec2f(a.y - b.y, c.y - d.y));
+}
+
+// What lateral_exchange reads round a point: the share of its diffused light that escapes, the
+// diffused light round it, and the weight's gradient across the sun's ray (per cell, along the
+// plane's two axes; surface_emergence).
+struct Lateral {
+    escape: f32,
+    around: f32,
+    across: vec2f,
 }
 
 // The level's sums at world point x (weight times light, weight, weight times beam: one
@@ -340,7 +395,7 @@ fn main(@builtin(workgroup_id) wg: vec3u, @builtin(local_invocation_index) local
                 let seen = t0 + 0.5 * min(t1 - t0, 1.0 / max(density * luts.mean_fill, 1e-9));
                 let at = raster.eye + dir * seen;
                 let own = vec2f(own_sunlight_at(chunk[k].light, q.center, toward_sun, at), own_beam(chunk[k].light));
-                let shared_here = shared_sunlight(at, own, rim, plane, flux_cosine);
+                let shared_here = shared_sunlight(at, own, rim, plane, flux_cosine, -dir);
                 let sun = sun_at_particle(chunk[k].light);
                 let lit = sun * shared_here.y * (phase_value * scattered.x + scattered.y);
                 let diffused_sun = sun * shared_here.x;
