@@ -113,11 +113,11 @@ fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f, plane: SunPlane, flux_cosin
     let lateral = lateral_exchange(x, coarse.y, coarse_light.y, plane);
     let gain = LATERAL_GAIN * clamp(coarse_light.y, 0.0, 1.0) * max(lateral.around - diffused, 0.0);
     let escaped = (diffused + coarse_held * gain) * (1.0 - coarse_held * lateral.escape);
-    let emergence = mix(1.0, surface_emergence(x, coarse.y, lateral.across, plane, to_eye), coarse_held);
+    let emergence = mix(1.0, surface_emergence(lateral.gradient, coarse.y, plane, to_eye), coarse_held);
     return vec2f(escaped * toward_eye(flux_cosine, 1.0 - clamp(beam, 0.0, 1.0)) * emergence, beam);
 }
 
-// The share of the diffused light at x, near a cloud's surface, that leaves toward the eye, from
+// The share of the diffused light at a point near a cloud's surface that leaves toward the eye, from
 // the way the surface faces it.
 //
 // In a diffusion field the radiance leaving a free surface at cosine mu from its outward normal
@@ -126,19 +126,10 @@ fn shared_sunlight(x: vec3f, own: vec2f, rim: vec2f, plane: SunPlane, flux_cosin
 // sun's ray gives one J toward every eye, at the level measured against the path tracer; the
 // factor shares it out by the way the surface faces the eye, one where it is seen at
 // SURFACE_MEAN_COSINE, and no less than at cosine -1/2 where it faces away (seen through thin
-// cloud). The outward normal is the coarse grid's weight gradient (`across`, its two components
-// across the sun's ray from lateral_exchange's points; the one along the ray from two more, a
-// cell toward and away from the sun), and how much x lies on a surface the gradient's size
-// against the weight there (one cell of falloff to clear air is one).
-fn surface_emergence(x: vec3f, weight: f32, across: vec2f, plane: SunPlane, to_eye: vec3f) -> f32 {
-    if weight <= 0.0 {
-        return 1.0;
-    }
-    let at = (x - plane.origin) * plane.to_texture;
-    let toward = textureSampleLevel(shared_volume, shared_sampler, at + plane.s, 0.0).y;
-    let away = textureSampleLevel(shared_volume, shared_sampler, at - plane.s, 0.0).y;
-    // Per cell, along (u, v, toward the sun).
-    let gradient = vec3f(across, 0.5 * (toward - away));
+// cloud). The outward normal is the coarse grid's weight gradient as lateral_exchange reads it
+// (per cell, along the plane's axes and toward the sun), and how much the point lies on a
+// surface the gradient's size against the weight there (one cell of falloff to clear air is one).
+fn surface_emergence(gradient: vec3f, weight: f32, plane: SunPlane, to_eye: vec3f) -> f32 {
     let size = length(gradient);
     if size <= 0.0 {
         return 1.0;
@@ -193,7 +184,8 @@ fn sun_plane(toward_sun: vec3f) -> SunPlane {
 
 // What the cloud round world point x, across the sun's ray, does to its diffused sunlight, from
 // the coarse grid read at the four points one cell from x in that plane (its weight at x is
-// `weight`, its beam there `beam`): what it reads there (Lateral).
+// `weight`, its beam there `beam`), and the weight's gradient there, from those points and two
+// more a cell toward and away from the sun (Lateral).
 //
 // The column along the sun's ray is a laterally infinite slab, which keeps every bit of the light
 // it diffuses; a cloud's side lets it out. Where x is shaded its diffused light came from
@@ -208,7 +200,7 @@ fn sun_plane(toward_sun: vec3f) -> SunPlane {
 // point's light toward (LATERAL_GAIN).
 fn lateral_exchange(x: vec3f, weight: f32, beam: f32, plane: SunPlane) -> Lateral {
     if weight <= 0.0 {
-        return Lateral(0.0, 0.0, vec2f(0.0));
+        return Lateral(0.0, 0.0, vec3f(0.0));
     }
     let at = (x - plane.origin) * plane.to_texture;
     let a = textureSampleLevel(shared_volume, shared_sampler, at + plane.u, 0.0).xy;
@@ -218,16 +210,19 @@ fn lateral_exchange(x: vec3f, weight: f32, beam: f32, plane: SunPlane) -> Latera
     let fill = plane_fill(vec4f(a.y, b.y, c.y, d.y), weight);
     let shade = select(1.0 - clamp(beam, 0.0, 1.0), 0.0, beam >= 1.0 - MIN_SHADE);
     let around = (a.x + b.x + c.x + d.x) / max(a.y + b.y + c.y + d.y, 1e-30);
-    return Lateral(LATERAL_ESCAPE * shade * (1.0 - fill), around, 0.5 * vec2f(a.y - b.y, c.y - d.y));
+    let toward = textureSampleLevel(shared_volume, shared_sampler, at + plane.s, 0.0).y;
+    let away = textureSampleLevel(shared_volume, shared_sampler, at - plane.s, 0.0).y;
+    let gradient = 0.5 * vec3f(a.y - b.y, c.y - d.y, toward - away);
+    return Lateral(LATERAL_ESCAPE * shade * (1.0 - fill), around, gradient);
 }
 
 // What lateral_exchange reads round a point: the share of its diffused light that escapes, the
-// diffused light round it, and the weight's gradient across the sun's ray (per cell, along the
-// plane's two axes; surface_emergence).
+// diffused light round it, and the weight's gradient (per cell, along the plane's two axes and
+// toward the sun; surface_emergence).
 struct Lateral {
     escape: f32,
     around: f32,
-    across: vec2f,
+    gradient: vec3f,
 }
 
 // The level's sums at world point x (weight times light, weight, weight times beam: one
